@@ -1,0 +1,322 @@
+"""Nonlinear 2-mass model of the wire-driven linear DC motor actuator (paper section 2, eqs. 1-2).
+
+State x = [y_m, v_m, y_p, v_p]: motor position and velocity, wire (load) position and velocity,
+in m and m/s. The model is hybrid: the friction mode is 0 (motor stuck) or +1/-1 (slipping in
+that direction); the wire mode is 0 (slack), +1 (taut, pulling the load forward) or -1 (taut,
+pushing it back). Inside one mode the right-hand side is smooth; mode changes are located events.
+"""
+
+import math
+import numbers
+from dataclasses import dataclass, fields, replace as dataclass_replace
+
+import numpy as np
+
+PAPER_NUMERATOR = (5608.0, 7852444.0)  # eq. (2)
+PAPER_DENOMINATOR = (1.0, 364.0, 320733.0, 43960000.0, 0.0)  # s (s^3 + 364 s^2 + ...), eq. (2)
+
+EVENT_TIME_TOLERANCE = 1e-12  # s, width of the bracket an event time is located to
+
+_POSITIVE = ("motor_mass", "load_mass", "wire_stiffness", "force_constant", "max_force",
+             "load_pulley_radius")
+
+
+@dataclass(frozen=True)
+class PlantParameters:
+    """Parameters of the 2-mass model (paper Table 1) plus the nonlinearities of section 2.2."""
+
+    motor_mass: float          # M [kg]
+    load_mass: float           # L [kg]
+    motor_damping: float       # k_a [N s/m]
+    wire_stiffness: float      # k_j [N/m]
+    wire_damping: float        # d_j [N s/m]
+    force_constant: float = 17.0      # k_f [N per unit command]
+    max_force: float = 17.0           # F_max [N], actuator saturation
+    coulomb_friction: float = 6.0     # F_c [N], on the motor (static level = Coulomb level)
+    backlash: float = 0.3e-3          # b [m], total dead-zone width of the wire
+    load_pulley_radius: float = 5e-3  # r [m]; k_t = 1 / r
+
+    def __post_init__(self):
+        self.validated()
+
+    @classmethod
+    def identified(cls, numerator=PAPER_NUMERATOR, denominator=PAPER_DENOMINATOR,
+                   force_constant=17.0, **overrides) -> "PlantParameters":
+        """Invert eq. (1) for the coefficients of eq. (2) in closed form; k_f is the free scale.
+
+        numerator = (b1, b0), denominator = (1, a2, a1, a0, 0). Raises ValueError when the
+        coefficients belong to no 2-mass system with positive masses.
+        """
+        num, den = np.asarray(numerator, dtype=float), np.asarray(denominator, dtype=float)
+        if num.shape != (2,) or den.shape != (5,) or den[4] != 0.0:
+            raise ValueError("identification: need numerator (b1, b0) and denominator "
+                             f"(1, a2, a1, a0, 0) (got {tuple(num)}, {tuple(den)})")
+        b1, b0 = (float(c) for c in num / den[0])
+        a2, a1, a0 = (float(c) for c in den[1:4] / den[0])
+        if not all(math.isfinite(c) and c > 0.0 for c in (b1, b0, a2, a1, a0, force_constant)):
+            raise ValueError("identification: coefficients and force_constant must be finite "
+                             f"and > 0 (got b1={b1}, b0={b0}, a2={a2}, a1={a1}, a0={a0}, "
+                             f"force_constant={force_constant})")
+        k_f = force_constant
+        k_a = k_f * a0 / b0                    # a0 / b0 = k_a / k_f
+        stiffness_per_damping = b0 / b1        # k_j / d_j
+        damping_pq = b1 / k_f                  # d_j p q, with p = 1/M, q = 1/L
+        damping_sum = (a1 - k_a * b1 / k_f) / stiffness_per_damping   # d_j (p + q)
+        p = (a2 - damping_sum) / k_a           # a2 = d_j (p + q) + k_a p
+        if p <= 0.0:
+            raise ValueError("identification: no physical 2-mass system: motor mass "
+                             f"M = 1/{p:.4g} kg is not positive")
+        motor_mass = 1.0 / p
+        load_mass = damping_sum / damping_pq - motor_mass    # (p + q) / (p q) = M + L
+        if load_mass <= 0.0:
+            raise ValueError("identification: no physical 2-mass system: load mass "
+                             f"L = {load_mass:.4g} kg is not positive")
+        wire_damping = damping_pq * motor_mass * load_mass
+        values = dict(motor_mass=motor_mass, load_mass=load_mass, motor_damping=k_a,
+                      wire_stiffness=stiffness_per_damping * wire_damping,
+                      wire_damping=wire_damping, force_constant=k_f)
+        values.update(overrides)
+        return cls(**values)
+
+    def validated(self) -> "PlantParameters":
+        """Return self, or raise ValueError("<field>: <reason> (got <value>)")."""
+        for field in fields(self):
+            value = getattr(self, field.name)
+            if (not isinstance(value, numbers.Real) or isinstance(value, bool)
+                    or not math.isfinite(value)):
+                raise ValueError(f"{field.name}: must be a finite number (got {value})")
+            if field.name in _POSITIVE and not value > 0:
+                raise ValueError(f"{field.name}: must be > 0 (got {value})")
+            if value < 0:
+                raise ValueError(f"{field.name}: must be >= 0 (got {value})")
+        return self
+
+    def replace(self, **changes) -> "PlantParameters":
+        """A copy with some fields changed (validated)."""
+        return dataclass_replace(self, **changes)
+
+    @property
+    def k_t(self) -> float:
+        """Wire position to output angle [rad/m] (Table 1)."""
+        return 1.0 / self.load_pulley_radius
+
+    def transfer_function(self) -> tuple[np.ndarray, np.ndarray]:
+        """(num, den) of eq. (1), u -> y_p, highest power first."""
+        M, L = self.motor_mass, self.load_mass
+        k_a, k_j, d_j, k_f = self.motor_damping, self.wire_stiffness, self.wire_damping, self.force_constant
+        num = np.array([k_f * d_j, k_f * k_j]) / (L * M)
+        den = np.array([1.0, d_j / M + d_j / L + k_a / M, k_j / M + k_j / L + k_a * d_j / (L * M),
+                        k_a * k_j / (L * M), 0.0])
+        return num, den
+
+    def linear_state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C, D) of the linear part of the model (no backlash, friction or saturation), y = y_p."""
+        M, L = self.motor_mass, self.load_mass
+        k_a, k_j, d_j = self.motor_damping, self.wire_stiffness, self.wire_damping
+        A = np.array([[0.0, 1.0, 0.0, 0.0],
+                      [-k_j / M, -(k_a + d_j) / M, k_j / M, d_j / M],
+                      [0.0, 0.0, 0.0, 1.0],
+                      [k_j / L, d_j / L, -k_j / L, -d_j / L]])
+        B = np.array([[0.0], [self.force_constant / M], [0.0], [0.0]])
+        C = np.array([[0.0, 0.0, 1.0, 0.0]])
+        D = np.zeros((1, 1))
+        return A, B, C, D
+
+
+@dataclass
+class PlantState:
+    """Continuous state of the plant and the friction mode it is in."""
+
+    motor_position: float = 0.0   # y_m [m]
+    motor_velocity: float = 0.0   # v_m [m/s]
+    load_position: float = 0.0    # y_p [m]
+    load_velocity: float = 0.0    # v_p [m/s]
+    motor_stuck: bool = True      # friction mode: stuck (v_m = 0 held by static friction)
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.motor_position, self.motor_velocity, self.load_position,
+                         self.load_velocity])
+
+    @classmethod
+    def from_array(cls, x, motor_stuck: bool) -> "PlantState":
+        return cls(float(x[0]), float(x[1]), float(x[2]), float(x[3]), motor_stuck)
+
+
+def actuator_force(command: float, params: PlantParameters) -> float:
+    """F_motor = clip(k_f u, -F_max, F_max)."""
+    return min(max(params.force_constant * command, -params.max_force), params.max_force)
+
+
+def dead_zone(delta: float, backlash: float) -> float:
+    """Wire stretch beyond the backlash gap: 0 inside |delta| <= b/2."""
+    half = 0.5 * backlash
+    if delta > half:
+        return delta - half
+    if delta < -half:
+        return delta + half
+    return 0.0
+
+
+def wire_force_in_mode(x, wire: int, params: PlantParameters) -> float:
+    """F_w of wire mode `wire`: 0 when slack, k_j (delta -+ b/2) + d_j (v_m - v_p) when taut."""
+    if wire == 0:
+        return 0.0
+    stretch = x[0] - x[2] - wire * 0.5 * params.backlash
+    return params.wire_stiffness * stretch + params.wire_damping * (x[1] - x[3])
+
+
+def wire_mode(x, params: PlantParameters) -> int:
+    """Wire mode of state x: +1 if delta > b/2 and the taut force is > 0, -1 if delta < -b/2 and
+    it is < 0, else 0 (inside the gap, or the damper would push on a wire that can only pull)."""
+    delta, half = x[0] - x[2], 0.5 * params.backlash
+    if delta > half and wire_force_in_mode(x, 1, params) > 0.0:
+        return 1
+    if delta < -half and wire_force_in_mode(x, -1, params) < 0.0:
+        return -1
+    return 0
+
+
+def wire_force(x, params: PlantParameters) -> float:
+    """F_w with backlash and the tension-only clamp."""
+    return wire_force_in_mode(x, wire_mode(x, params), params)
+
+
+def friction_mode(x, force: float, params: PlantParameters) -> int:
+    """Friction mode at x: sign(v_m) while moving; at v_m = 0 stuck (0) while |F_motor - F_w| <= F_c,
+    else slipping in the direction of the net force."""
+    if x[1] != 0.0:
+        return 1 if x[1] > 0.0 else -1
+    net = force - wire_force(x, params)
+    if abs(net) <= params.coulomb_friction:
+        return 0
+    return 1 if net > 0.0 else -1
+
+
+def plant_rhs(x, friction: int, wire: int, force: float, params: PlantParameters) -> np.ndarray:
+    """dx/dt of the 2-mass model (eq. 1 plus friction and backlash) in a fixed mode.
+
+    M dv_m/dt = F_motor - k_a v_m - F_w - F_c sign(v_m) while slipping, 0 while stuck;
+    L dv_p/dt = F_w.
+    """
+    f_w = wire_force_in_mode(x, wire, params)
+    if friction == 0:
+        motor_acceleration = 0.0
+    else:
+        motor_acceleration = (force - params.motor_damping * x[1] - f_w
+                              - params.coulomb_friction * friction) / params.motor_mass
+    return np.array([x[1], motor_acceleration, x[3], f_w / params.load_mass])
+
+
+def rk4_step(x, friction: int, wire: int, force: float, h: float, params: PlantParameters) -> np.ndarray:
+    """One classical Runge-Kutta step of length h in a fixed mode."""
+    k1 = plant_rhs(x, friction, wire, force, params)
+    k2 = plant_rhs(x + 0.5 * h * k1, friction, wire, force, params)
+    k3 = plant_rhs(x + 0.5 * h * k2, friction, wire, force, params)
+    k4 = plant_rhs(x + h * k3, friction, wire, force, params)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def leaves_mode(x, friction: int, wire: int, force: float, params: PlantParameters) -> bool:
+    """Event guards: the wire mode changed, a stuck motor broke away, or v_m crossed zero."""
+    if wire_mode(x, params) != wire:
+        return True
+    if friction == 0:
+        return abs(force - wire_force_in_mode(x, wire, params)) > params.coulomb_friction
+    return friction * x[1] < 0.0
+
+
+def flow(x, force: float, duration: float, params: PlantParameters) -> np.ndarray:
+    """Integrate the hybrid model over `duration` (one RK4 sub-step) at constant actuator force.
+
+    If the RK4 step ends outside its mode, the step length to the first event is bisected to
+    EVENT_TIME_TOLERANCE, the state is advanced exactly to just past it, the mode is decided
+    again (at a velocity zero crossing with v_m set to 0) and the rest of the sub-step follows.
+    """
+    elapsed = 0.0
+    while elapsed < duration:
+        h = duration - elapsed
+        wire = wire_mode(x, params)
+        friction = friction_mode(x, force, params)
+        x_end = rk4_step(x, friction, wire, force, h, params)
+        if not leaves_mode(x_end, friction, wire, force, params):
+            return x_end
+        inside, outside = 0.0, h
+        while outside - inside > EVENT_TIME_TOLERANCE:
+            middle = 0.5 * (inside + outside)
+            if leaves_mode(rk4_step(x, friction, wire, force, middle, params), friction, wire, force, params):
+                outside = middle
+            else:
+                inside = middle
+        x = rk4_step(x, friction, wire, force, outside, params)
+        if friction * x[1] < 0.0:
+            x[1] = 0.0
+        elapsed += outside
+    return x
+
+
+class WirePlant:
+    """Nonlinear plant on a fixed tick (continuous update kept apart from the discrete tick)."""
+
+    def __init__(self, params: PlantParameters, tick: float = 200e-6, substeps: int = 8,
+                 state: PlantState | None = None):
+        if not (isinstance(tick, numbers.Real) and math.isfinite(tick) and tick > 0):
+            raise ValueError(f"tick: must be a finite number > 0 (got {tick})")
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise ValueError(f"substeps: must be a whole number >= 1 (got {substeps})")
+        self.params = params.validated()
+        self.tick = float(tick)
+        self.substeps = substeps
+        self.ticks = 0
+        self.command = 0.0
+        state = PlantState() if state is None else state
+        x = state.as_array()
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"state: must be finite (got {state})")
+        self.state = PlantState.from_array(x, friction_mode(x, self.motor_force(), self.params) == 0)
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s], ticks * tick."""
+        return self.ticks * self.tick
+
+    def step(self, command: float, previous_command: float | None = None, delay: float = 0.0) -> PlantState:
+        """Advance one tick. The actuator holds previous_command for the first `delay` seconds of the tick
+        (the DSP's ADC + compute + DAC conversion time) and applies `command` for the rest.
+        previous_command=None means the last command applied."""
+        previous = self.command if previous_command is None else previous_command
+        if not (math.isfinite(command) and math.isfinite(previous)):
+            raise ValueError(f"command: must be finite (got {command}, previous {previous})")
+        if not 0.0 <= delay <= self.tick:
+            raise ValueError(f"delay: must be in [0, tick={self.tick}] (got {delay})")
+        force = actuator_force(command, self.params)
+        previous_force = actuator_force(previous, self.params)
+        x = self.state.as_array()
+        grid = [self.tick * j / self.substeps for j in range(self.substeps + 1)]
+        for start, end in zip(grid[:-1], grid[1:]):
+            if start < delay < end:
+                x = flow(x, previous_force, delay - start, self.params)
+                start = delay
+            x = flow(x, previous_force if end <= delay else force, end - start, self.params)
+        self.command = float(command)
+        self.ticks += 1
+        self.state = PlantState.from_array(x, friction_mode(x, force, self.params) == 0)
+        return self.state
+
+    def motor_force(self) -> float:
+        """Actuator force now applied [N]: F_motor of the last command."""
+        return actuator_force(self.command, self.params)
+
+    def wire_force(self) -> float:
+        """F_w at the current state [N]."""
+        return wire_force(self.state.as_array(), self.params)
+
+    def output_angle(self) -> float:
+        """y = k_t y_p [rad]."""
+        return self.params.k_t * self.state.load_position
+
+    def energy(self) -> float:
+        """Kinetic energy of both masses plus wire potential 0.5 k_j dz(delta)^2 [J]."""
+        s, p = self.state, self.params
+        stretch = dead_zone(s.motor_position - s.load_position, p.backlash)
+        return 0.5 * (p.motor_mass * s.motor_velocity ** 2 + p.load_mass * s.load_velocity ** 2
+                      + p.wire_stiffness * stretch ** 2)
