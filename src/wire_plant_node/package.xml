@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>wire_plant_node</name>
+  <version>0.1.0</version>
+  <description>ROS 2 node simulating the wire-driven linear DC motor actuator and its potentiometers.</description>
+  <maintainer email="maintainers@users.noreply.wiredrivenactuator.example">maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>wire_core</exec_depend>
+  <exec_depend>wire_graph</exec_depend>
+  <exec_depend>wire_interfaces</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
