@@ -167,7 +167,13 @@ def wire_force_in_mode(x, wire: int, params: PlantParameters) -> float:
 
 def wire_mode(x, params: PlantParameters) -> int:
     """Wire mode of state x: +1 if delta > b/2 and the taut force is > 0, -1 if delta < -b/2 and
-    it is < 0, else 0 (inside the gap, or the damper would push on a wire that can only pull)."""
+    it is < 0, else 0 (inside the gap, or the damper would push on a wire that can only pull).
+
+    Without backlash (b = 0) the loop is taut in both directions: always +1, F_w = k_j delta +
+    d_j (v_m - v_p), the linear wire of eq. (1).
+    """
+    if params.backlash == 0.0:
+        return 1
     delta, half = x[0] - x[2], 0.5 * params.backlash
     if delta > half and wire_force_in_mode(x, 1, params) > 0.0:
         return 1

@@ -1,0 +1,313 @@
+"""Tests of the plant model, each against a reference that does not use the plant's own integrator."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+from scipy.signal import ss2tf
+
+from wire_core.plant import (PAPER_DENOMINATOR, PAPER_NUMERATOR, PlantParameters, PlantState,
+                             WirePlant)
+
+TICK = 200e-6
+PARAMS = PlantParameters.identified()
+LINEAR = PARAMS.replace(backlash=0.0, coulomb_friction=0.0)
+
+
+# --- identification ------------------------------------------------------------------------
+
+def test_identified_parameters_reproduce_eq2():
+    paper_num = np.array([5608.0, 7852444.0])
+    paper_den = np.array([1.0, 364.0, 320733.0, 43960000.0, 0.0])
+    num, den = LINEAR.transfer_function()
+    np.testing.assert_allclose(num, paper_num, rtol=1e-9)
+    np.testing.assert_allclose(den, paper_den, rtol=1e-9, atol=0.0)
+    # the state-space realization gives the same polynomials (scipy's own conversion)
+    ss_num, ss_den = ss2tf(*LINEAR.linear_state_space())
+    np.testing.assert_allclose(ss_num[0, -2:], paper_num, rtol=1e-9)
+    np.testing.assert_allclose(ss_num[0, :-2], 0.0, atol=1e-6)
+    np.testing.assert_allclose(ss_den[:-1], paper_den[:-1], rtol=1e-9)
+    assert abs(ss_den[-1]) < 1e-6
+
+
+def test_identified_values_are_physical():
+    assert PARAMS.motor_mass == pytest.approx(0.6048, rel=1e-3)
+    assert PARAMS.load_mass == pytest.approx(0.02161, rel=1e-3)
+    assert PARAMS.motor_damping == pytest.approx(95.17, rel=1e-3)
+    assert PARAMS.wire_stiffness == pytest.approx(6038, rel=1e-3)
+    assert PARAMS.wire_damping == pytest.approx(4.312, rel=1e-3)
+    resonance = math.sqrt(PARAMS.wire_stiffness * (1 / PARAMS.motor_mass + 1 / PARAMS.load_mass))
+    assert resonance == pytest.approx(537.9, rel=1e-3)
+    assert PARAMS.k_t == 200.0
+    assert PARAMS.force_constant == PARAMS.max_force == 17.0
+
+
+def test_eq17_numerator_has_no_physical_solution():
+    with pytest.raises(ValueError, match="load mass"):
+        PlantParameters.identified(numerator=(5608.0, 785244.0))
+
+
+def test_identification_overrides_and_scale():
+    p = PlantParameters.identified(backlash=0.0, coulomb_friction=1.0)
+    assert (p.backlash, p.coulomb_friction) == (0.0, 1.0)
+    # k_f only scales the physical parameters: the transfer function is unchanged
+    doubled = PlantParameters.identified(force_constant=34.0)
+    assert doubled.motor_mass == pytest.approx(2 * PARAMS.motor_mass, rel=1e-12)
+    np.testing.assert_allclose(doubled.transfer_function()[0], PAPER_NUMERATOR, rtol=1e-9)
+    np.testing.assert_allclose(doubled.transfer_function()[1], PAPER_DENOMINATOR, rtol=1e-9)
+
+
+# --- linear response against the exact matrix exponential ------------------------------------
+
+def test_linear_step_response_matches_matrix_exponential():
+    u, ticks = 0.2, 1000
+    A, B, _, _ = LINEAR.linear_state_space()
+    augmented = np.zeros((5, 5))
+    augmented[:4, :4], augmented[:4, 4] = A, B[:, 0] * u
+    transition = expm(augmented * TICK)
+    exact = np.zeros((ticks + 1, 5))
+    exact[0, 4] = 1.0
+    for k in range(ticks):
+        exact[k + 1] = transition @ exact[k]
+
+    plant = WirePlant(LINEAR, tick=TICK)
+    simulated = np.array([plant.state.as_array()] + [plant.step(u).as_array() for _ in range(ticks)])
+
+    span = np.ptp(exact[:, :4], axis=0)
+    assert np.all(np.abs(simulated - exact[:, :4]) <= 1e-6 * span)
+    assert plant.time == ticks * TICK and plant.ticks == ticks
+    assert plant.output_angle() == PARAMS.k_t * plant.state.load_position
+
+
+# --- hybrid response against solve_ivp with its own event handling ------------------------
+
+def reference_hybrid(p, edges, levels, t_end):
+    """The hybrid model integrated by DOP853 with terminal events, mode logic written from the spec.
+
+    The command is levels[i] from edges[i] on. Returns a function of time giving the state.
+    """
+    M, L, k_a, k_j, d_j, F_c, half = (p.motor_mass, p.load_mass, p.motor_damping, p.wire_stiffness,
+                                      p.wire_damping, p.coulomb_friction, p.backlash / 2)
+
+    def taut_force(y, sign):       # wire force while taut on side `sign`
+        return k_j * (y[0] - y[2] - sign * half) + d_j * (y[1] - y[3])
+
+    def wire_force(y, wire):
+        return 0.0 if wire == 0 else taut_force(y, wire)
+
+    def tension_guard(y):          # > 0 exactly where the wire pulls
+        return min(y[0] - y[2] - half, taut_force(y, 1))
+
+    def compression_guard(y):      # < 0 exactly where the wire pushes
+        return max(y[0] - y[2] + half, taut_force(y, -1))
+
+    def guards(friction, wire, force):
+        """Terminal events of the mode, each with the mode change it causes."""
+        found = {0: [(tension_guard, +1, ("wire", 1)), (compression_guard, -1, ("wire", -1))],
+                 1: [(tension_guard, -1, ("wire", 0))],
+                 -1: [(compression_guard, +1, ("wire", 0))]}[wire]
+        if friction == 0:
+            found.append((lambda y: abs(force - wire_force(y, wire)) - F_c, +1, ("break", None)))
+        else:
+            found.append((lambda y: y[1], -friction, ("stop", None)))
+        return found
+
+    def decide_friction(y, wire, force):
+        net = force - wire_force(y, wire)
+        return 0 if abs(net) <= F_c else int(np.sign(net))
+
+    segments = []
+    y, t, wire, friction = np.zeros(4), 0.0, 0, 0
+    for i, level in enumerate(levels):
+        force = float(np.clip(p.force_constant * level, -p.max_force, p.max_force))
+        t_stop = edges[i + 1] if i + 1 < len(edges) else t_end
+        if friction == 0:
+            friction = decide_friction(y, wire, force)
+        while t < t_stop:
+            events = guards(friction, wire, force)
+            functions = []
+            for guard, direction, _ in events:
+                function = (lambda g: lambda _t, yy: g(yy))(guard)
+                function.terminal, function.direction = True, direction
+                functions.append(function)
+
+            def rhs(_t, yy, friction=friction, wire=wire, force=force):
+                f_w = wire_force(yy, wire)
+                a_m = 0.0 if friction == 0 else (force - k_a * yy[1] - f_w - F_c * friction) / M
+                return [yy[1], a_m, yy[3], f_w / L]
+
+            sol = solve_ivp(rhs, (t, t_stop), y, method="DOP853", rtol=1e-10, atol=1e-12,
+                            events=functions, dense_output=True)
+            fired = [k for k, times in enumerate(sol.t_events) if len(times)]
+            segments.append((t, sol.t[-1], sol.sol))
+            t, y = sol.t[-1], sol.y[:, -1].copy()
+            if not fired:
+                break
+            kind, new_wire = events[fired[0]][2]
+            if kind == "wire":
+                wire = new_wire
+                if friction == 0:
+                    friction = decide_friction(y, wire, force)
+            elif kind == "break":
+                friction = int(np.sign(force - wire_force(y, wire)))
+            else:
+                y[1] = 0.0
+                friction = decide_friction(y, wire, force)
+            reference_hybrid.modes.add((friction, wire))
+
+    starts = np.array([s[0] for s in segments])
+
+    def state_at(time):
+        return segments[max(np.searchsorted(starts, time, side="right") - 1, 0)][2](time)
+    return state_at
+
+
+LEVELS = (0.6, -0.6, 0.6, -0.3, 0.6, -0.6)  # 0.1 s each; -0.3 (5.1 N) lets the motor stick
+
+
+@pytest.mark.parametrize("delay", [0.0, 15e-6])
+def test_hybrid_response_matches_solve_ivp(delay):
+    ticks_per_level, ticks = 500, 3000
+    reference_hybrid.modes = set()
+    # the plant starts with command 0, held for `delay` into every tick that changes the command
+    edges = [0.0] + [k * ticks_per_level * TICK + delay for k in range(len(LEVELS))]
+    reference = reference_hybrid(PARAMS, edges, (0.0,) + LEVELS, ticks * TICK)
+    assert {0, 1, -1} <= {m[0] for m in reference_hybrid.modes}  # stuck and both slip directions
+    assert {0, 1, -1} <= {m[1] for m in reference_hybrid.modes}  # slack, tension, compression
+
+    plant = WirePlant(PARAMS, tick=TICK)
+    simulated = []
+    for k in range(ticks):
+        simulated.append(plant.step(LEVELS[k // ticks_per_level], delay=delay).as_array())
+    simulated = np.array(simulated)
+    expected = np.array([reference((k + 1) * TICK) for k in range(ticks)])
+    span = np.ptp(expected, axis=0)
+    assert np.all(np.abs(simulated - expected) <= 1e-6 * span)
+
+
+def test_delay_holds_previous_command():
+    # a stuck motor, wire slack: only the force applied after the delay moves it
+    fast = PARAMS.replace(coulomb_friction=0.0, motor_damping=0.0)
+    plant = WirePlant(fast, tick=TICK)
+    plant.step(0.5, previous_command=0.0, delay=50e-6)
+    acceleration = 0.5 * fast.force_constant / fast.motor_mass
+    assert plant.state.motor_velocity == pytest.approx(acceleration * 150e-6, rel=1e-12)
+    assert plant.state.motor_position == pytest.approx(0.5 * acceleration * 150e-6 ** 2, rel=1e-12)
+
+
+# --- physics ---------------------------------------------------------------------------------
+
+def test_static_friction_holds_below_coulomb_level():
+    plant = WirePlant(PARAMS, tick=TICK)
+    for _ in range(500):
+        state = plant.step(5.9 / PARAMS.force_constant)
+        assert state.motor_velocity == 0.0 and state.motor_position == 0.0 and state.motor_stuck
+    assert plant.wire_force() == 0.0
+
+
+def test_break_away_above_coulomb_level_accelerates_analytically():
+    no_damping = PARAMS.replace(motor_damping=0.0)
+    plant = WirePlant(no_damping, tick=TICK)
+    for k in range(1, 51):
+        state = plant.step(6.1 / PARAMS.force_constant)
+        t = k * TICK
+        assert not state.motor_stuck
+        assert state.motor_velocity == pytest.approx((6.1 - 6.0) / PARAMS.motor_mass * t, rel=1e-9)
+    assert plant.wire_force() == 0.0  # still inside the gap: the load did not move
+    assert plant.state.load_position == 0.0
+
+    plant = WirePlant(PARAMS, tick=TICK)   # with motor damping: v = F/k_a (1 - exp(-k_a t / M))
+    for k in range(1, 51):
+        state = plant.step(6.1 / PARAMS.force_constant)
+    rate = PARAMS.motor_damping / PARAMS.motor_mass
+    exact = 0.1 / PARAMS.motor_damping * (1 - math.exp(-rate * 50 * TICK))
+    assert state.motor_velocity == pytest.approx(exact, rel=1e-9)
+
+
+def test_sliding_motor_stops_and_stays_stuck():
+    # slack wire: M dv/dt = -k_a v - F_c until v = 0, then stuck for good
+    v0 = 0.01
+    plant = WirePlant(PARAMS, tick=TICK, state=PlantState(motor_velocity=v0, motor_stuck=False))
+    states = [plant.step(0.0) for _ in range(2000)]
+    M, k_a, F_c = PARAMS.motor_mass, PARAMS.motor_damping, PARAMS.coulomb_friction
+    stop_time = M / k_a * math.log((v0 + F_c / k_a) / (F_c / k_a))
+    stop_position = M / k_a * v0 - F_c / k_a * stop_time
+    first_stuck = next(k for k, s in enumerate(states) if s.motor_stuck)
+    assert first_stuck == math.ceil(stop_time / TICK) - 1
+    assert all(s.motor_stuck and s.motor_velocity == 0.0 for s in states[first_stuck:])
+    assert all(s.motor_position == pytest.approx(stop_position, rel=1e-9) for s in states[first_stuck:])
+
+
+def test_no_chattering_at_rest_with_small_forces():
+    rng = np.random.default_rng(1)
+    plant = WirePlant(PARAMS, tick=TICK, state=PlantState(load_position=0.1e-3))
+    for command in rng.uniform(-5.9, 5.9, 1000) / PARAMS.force_constant:
+        state = plant.step(command, delay=rng.uniform(0, TICK))
+        assert state.motor_velocity == 0.0 and state.motor_position == 0.0 and state.motor_stuck
+    assert plant.state.load_position == 0.1e-3 and plant.state.load_velocity == 0.0
+
+
+def test_load_coasts_inside_the_gap():
+    plant = WirePlant(PARAMS, tick=TICK, state=PlantState(load_velocity=0.01))
+    for _ in range(70):  # 14 ms < (b/2) / (0.01 m/s) = 15 ms
+        state = plant.step(0.0)
+        assert plant.wire_force() == 0.0
+        assert state.load_velocity == 0.01 and state.motor_velocity == 0.0
+    assert plant.state.load_position == pytest.approx(0.01 * 70 * TICK, rel=1e-12)
+    for _ in range(10):
+        plant.step(0.0)
+    assert plant.state.load_velocity < 0.01   # the wire caught the load at delta = -b/2
+
+
+def test_energy_never_increases_without_command():
+    stretch = 2e-3  # wire force k_j (2 - 0.15) mm = 11 N breaks the motor free
+    plant = WirePlant(PARAMS, tick=TICK, state=PlantState(motor_position=stretch))
+    energies = [plant.energy()]
+    stuck = []
+    for _ in range(2000):
+        stuck.append(plant.step(0.0).motor_stuck)
+        energies.append(plant.energy())
+    energies = np.array(energies)
+    assert energies[0] == pytest.approx(0.5 * PARAMS.wire_stiffness * (stretch - 0.15e-3) ** 2)
+    assert np.all(np.diff(energies) <= 1e-14 * energies[0])
+    assert energies[-1] < 0.01 * energies[0]
+    assert not all(stuck) and any(stuck)
+
+
+def test_deterministic():
+    def run():
+        plant = WirePlant(PARAMS, tick=TICK)
+        return [plant.step(0.6 if k < 300 else -0.2, delay=7e-6).as_array() for k in range(600)]
+    assert np.array_equal(run(), run())
+
+
+# --- bad values ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("field, value, reason", [
+    ("motor_mass", -1.0, "motor_mass: must be > 0 (got -1.0)"),
+    ("load_mass", 0.0, "load_mass: must be > 0"),
+    ("wire_stiffness", 0.0, "wire_stiffness: must be > 0"),
+    ("wire_damping", float("nan"), "wire_damping: must be a finite number (got nan)"),
+    ("coulomb_friction", -0.1, "coulomb_friction: must be >= 0"),
+    ("backlash", float("inf"), "backlash: must be a finite number"),
+])
+def test_bad_parameters_raise(field, value, reason):
+    with pytest.raises(ValueError) as error:
+        PARAMS.replace(**{field: value})
+    assert str(error.value).startswith(reason)
+
+
+@pytest.mark.parametrize("tick", [0.0, -200e-6, float("nan")])
+def test_bad_tick_raises(tick):
+    with pytest.raises(ValueError, match="^tick:"):
+        WirePlant(PARAMS, tick=tick)
+
+
+def test_bad_step_arguments_raise():
+    plant = WirePlant(PARAMS, tick=TICK)
+    with pytest.raises(ValueError, match="^delay:"):
+        plant.step(0.1, delay=2 * TICK)
+    with pytest.raises(ValueError, match="^command:"):
+        plant.step(float("nan"))
