@@ -1,0 +1,82 @@
+"""dsp_bridge node: the DSP's quantized I/O between the plant and the controller.
+
+On a sample tick it converts the plant's true positions through the 14-bit ADC
+(dsp/adc: raw codes; dsp/measured_joint_states: the same in SI units, the controller's
+input), waits for the controller's answer, and writes it through the 12-bit DAC as
+PWM duty + SIGN (dsp/pwm) taking effect after the conversion delay. Between samples
+it holds the DAC.
+"""
+
+from sensor_msgs.msg import JointState
+from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
+
+from wire_core.dsp import Dsp, DspConfig
+from wire_core.simulation import JOINT_NAMES
+from wire_core.validation import positive
+from wire_graph import contract
+from wire_graph.parameters import declare_config
+from wire_graph.runtime import LockstepNode, run
+
+
+class DspBridgeNode(LockstepNode):
+    NODE_NAME = contract.NODE_NAMES["bridge"]
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        config = declare_config(self, DspConfig())
+        tick = positive("tick", self.declare_parameter("tick", 200e-6).value)
+        self.dsp = Dsp(config, tick)
+        self.tick_ns = round(tick * 1e9)
+        qos = contract.LOCKSTEP_QOS
+        self.adc_publisher = self.create_publisher(AdcSample, contract.ADC, qos)
+        self.measurement_publisher = self.create_publisher(JointState, contract.MEASURED_JOINT_STATES, qos)
+        self.pwm_publisher = self.create_publisher(PwmCommand, contract.PWM, qos)
+        self.command_subscription = self.create_subscription(ActuatorCommand, contract.COMMAND,
+                                                             self.on_command, qos)
+        self.state_subscription = None
+        self.adc_message = AdcSample()
+        self.measurement_message = JointState(name=list(JOINT_NAMES))
+        self.pwm_message = PwmCommand()
+        self.pending_ns = None  # sample instant awaiting the controller's answer
+
+    def required_peers(self):
+        return [(self.measurement_publisher, 1 + self.observers), (self.adc_publisher, self.observers),
+                (self.pwm_publisher, 1 + self.observers), (self.command_subscription, 1)]
+
+    def start(self):
+        self.state_subscription = self.create_subscription(JointState, contract.JOINT_STATES, self.on_state,
+                                                           contract.LOCKSTEP_QOS)
+
+    def on_state(self, message: JointState):
+        now_ns = contract.nanoseconds(message.header.stamp)
+        if not self.dsp.is_sample_tick(now_ns // self.tick_ns):
+            self.publish_pwm(self.dsp.hold(), now_ns, sampled=False)
+            return
+        reading = self.dsp.sample(message.position[0], message.position[1])
+        self.adc_message.header.stamp = message.header.stamp
+        self.adc_message.motor_counts, self.adc_message.load_counts = reading.motor_counts, reading.load_counts
+        self.adc_publisher.publish(self.adc_message)
+        self.measurement_message.header.stamp = message.header.stamp
+        self.measurement_message.position = [reading.motor_position, reading.load_angle]
+        self.pending_ns = now_ns
+        self.measurement_publisher.publish(self.measurement_message)
+
+    def on_command(self, message: ActuatorCommand):
+        now_ns = contract.nanoseconds(message.header.stamp)
+        if now_ns != self.pending_ns:
+            self.get_logger().warning("controller/command for another sample ignored")
+            return
+        self.pending_ns = None
+        self.publish_pwm(self.dsp.write(message.command), now_ns, sampled=True)
+
+    def publish_pwm(self, output, now_ns: int, sampled: bool):
+        message = self.pwm_message
+        message.header.stamp = contract.stamp(now_ns)
+        message.sampled = sampled
+        message.dac_counts, message.duty, message.sign, message.delay = (
+            output.dac_counts, output.duty, output.sign, output.delay)
+        self.pwm_publisher.publish(message)
+
+
+def main(argv=None):
+    run(DspBridgeNode, argv)

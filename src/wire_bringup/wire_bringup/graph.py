@@ -1,0 +1,183 @@
+"""Starting the three node processes on a private DDS domain, watching the run, stopping cleanly.
+
+What ``ros2 run PKG EXE`` does is done here directly: find PKG's prefix through the
+ament index and exec PREFIX/lib/PKG/EXE, one process per node, all on one
+ROS_DOMAIN_ID with discovery limited to localhost.
+"""
+
+from dataclasses import dataclass, field
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from ament_index_python.packages import get_package_prefix
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
+import yaml
+
+from wire_core.simulation import Trace, tick_row
+from wire_graph import contract
+from wire_interfaces.msg import ActuatorCommand, PwmCommand
+
+EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
+               "bridge": ("dsp_bridge_node", "dsp_bridge_node"),
+               "controller": ("wire_controller_node", "wire_controller_node")}
+STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
+
+
+class GraphError(RuntimeError):
+    """The graph could not run: a node refused its parameters, died, or the run timed out."""
+
+
+@dataclass
+class GraphRun:
+    """One lockstep run: node parameters per role (plant, bridge, controller) and a domain."""
+
+    parameters: dict
+    domain_id: int
+    duration: float
+    tick: float = 200e-6
+    timeout: float = 600.0        # wall-clock limit for the whole run
+    progress: bool = False
+    processes: dict = field(default_factory=dict)
+
+    def environment(self) -> dict:
+        env = dict(os.environ)
+        env["ROS_DOMAIN_ID"] = str(self.domain_id)
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        env["PYTHONUNBUFFERED"] = "1"
+        return env
+
+    def parameter_file(self, directory: Path) -> Path:
+        """One ROS parameters file for the graph, in the ``node: ros__parameters:`` form."""
+        document = {}
+        for role, values in self.parameters.items():
+            node_parameters = {"lockstep_observers": 1, "tick": self.tick, **values}
+            if role != "plant":
+                node_parameters["use_sim_time"] = True
+            document[contract.NODE_NAMES[role]] = {"ros__parameters": node_parameters}
+        path = directory / "graph_parameters.yaml"
+        path.write_text(yaml.safe_dump(document, sort_keys=True))
+        return path
+
+    def run(self) -> tuple[Trace, float]:
+        """Start the nodes, record every tick until the plant finishes; return (trace, wall seconds)."""
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=self.domain_id)
+        monitor = Monitor(context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(monitor.node)
+        try:
+            with tempfile.TemporaryDirectory(prefix="wire-sim-") as directory:
+                parameter_file = self.parameter_file(Path(directory))
+                for role in ("controller", "bridge", "plant"):
+                    self.start(role, parameter_file, Path(directory))
+                return self.watch(monitor, executor, Path(directory))
+        finally:
+            self.stop()
+            executor.shutdown()
+            monitor.node.destroy_node()
+            rclpy.try_shutdown(context=context)
+
+    def start(self, role: str, parameter_file: Path, directory: Path) -> None:
+        package, executable = EXECUTABLES[role]
+        path = Path(get_package_prefix(package)) / "lib" / package / executable
+        log = open(directory / f"{role}.log", "w")
+        self.processes[role] = subprocess.Popen(
+            [str(path), "--ros-args", "--params-file", str(parameter_file)],
+            env=self.environment(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+            start_new_session=True)
+
+    def watch(self, monitor: "Monitor", executor, directory: Path) -> tuple[Trace, float]:
+        expected = round(self.duration / self.tick)
+        deadline = time.monotonic() + self.timeout
+        next_report = 0.0
+        while not monitor.complete(expected):
+            executor.spin_once(timeout_sec=0.05)
+            for role, process in self.processes.items():
+                code = process.poll()
+                if code not in (None, 0):
+                    raise GraphError(failure_line(role, directory))
+            if time.monotonic() > deadline:
+                raise GraphError(f"run timed out after {self.timeout:g} s of wall time "
+                                 f"({len(monitor.states)} of {expected} ticks)")
+            if self.progress and monitor.states and time.monotonic() >= next_report:
+                simulated = len(monitor.states) * self.tick
+                print(f"\r  simulated {simulated:6.2f} / {self.duration:g} s", end="", file=sys.stderr,
+                      flush=True)
+                next_report = time.monotonic() + 0.25
+        if self.progress:
+            print(file=sys.stderr)
+        return monitor.trace(), monitor.wall_seconds()
+
+    def stop(self) -> None:
+        """SIGINT every node, SIGKILL what is still there after the grace period."""
+        for process in self.processes.values():
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGINT)
+        deadline = time.monotonic() + STOP_GRACE
+        for process in self.processes.values():
+            try:
+                process.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+
+
+def failure_line(role: str, directory: Path) -> str:
+    """The last line a failed node wrote (its one-line reason), named by role."""
+    lines = [line for line in (directory / f"{role}.log").read_text().splitlines() if line.strip()]
+    return lines[-1] if lines else f"{EXECUTABLES[role][1]} exited without a message"
+
+
+class Monitor:
+    """Observer of the lockstep loop: keeps every state and every command, by tick."""
+
+    def __init__(self, context):
+        self.node = rclpy.create_node("wire_sim_monitor", context=context)
+        self.states = []
+        self.commands = {}
+        self.pwm_ticks = 0
+        self.awaiting_command = set()  # stamps of samples whose command has not arrived yet
+        self.first_wall = self.last_wall = None
+        self.node.create_subscription(JointState, contract.JOINT_STATES, self.on_state, contract.LOCKSTEP_QOS)
+        self.node.create_subscription(ActuatorCommand, contract.COMMAND, self.on_command, contract.LOCKSTEP_QOS)
+        self.node.create_subscription(PwmCommand, contract.PWM, self.on_pwm, contract.LOCKSTEP_QOS)
+
+    def on_state(self, message: JointState):
+        now = time.monotonic()
+        self.first_wall = self.first_wall or now
+        self.last_wall = now
+        self.states.append((contract.nanoseconds(message.header.stamp), tuple(message.position),
+                            tuple(message.velocity), tuple(message.effort)))
+
+    def on_command(self, message: ActuatorCommand):
+        stamp = contract.nanoseconds(message.header.stamp)
+        self.commands[stamp] = (message.reference, message.command)
+        self.awaiting_command.discard(stamp)
+
+    def on_pwm(self, message: PwmCommand):
+        self.pwm_ticks += 1
+        stamp = contract.nanoseconds(message.header.stamp)
+        if message.sampled and stamp not in self.commands:
+            self.awaiting_command.add(stamp)
+
+    def complete(self, ticks: int) -> bool:
+        """Every state, every DSP output and the command of every sample of ``ticks`` ticks arrived."""
+        return (len(self.states) >= ticks and self.pwm_ticks >= ticks
+                and not self.awaiting_command)
+
+    def trace(self) -> Trace:
+        rows, held = [], (0.0, 0.0)
+        for now_ns, positions, velocities, efforts in self.states:
+            held = self.commands.get(now_ns, held)
+            rows.append(tick_row(now_ns * 1e-9, (positions, velocities, efforts), *held))
+        return Trace.from_rows(rows)
+
+    def wall_seconds(self) -> float:
+        return (self.last_wall - self.first_wall) if self.first_wall else 0.0

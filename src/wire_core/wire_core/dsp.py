@@ -1,0 +1,149 @@
+"""Emulation of the paper's DSP I/O (section 5.1): 14-bit ADC, 12-bit DAC, PWM + SIGN.
+
+The TMS320C30 board samples the two position sensors with a 14-bit ADC, runs the
+control law, and writes a 12-bit DAC whose value the motor driver turns into a PWM
+duty cycle and a SIGN line. Each conversion takes 5 us, so a new output reaches the
+motor ``adc_conversion + compute_time + dac_conversion`` after the sample instant.
+"""
+
+from dataclasses import dataclass, field, replace
+import math
+
+from .validation import ConfigError, non_negative, positive, whole_multiple
+
+
+@dataclass(frozen=True)
+class AdcChannel:
+    """One sensor behind a bipolar ADC.
+
+    The sensor quantizes to ``resolution`` (mid-tread); the ADC maps
+    [-full_scale, full_scale) onto codes 0 .. 2**bits - 1 with zero at 2**(bits-1)
+    and clips outside that range.
+    """
+
+    name: str = field(metadata={"parameter": False})
+    full_scale: float
+    resolution: float
+    bits: int = 14
+
+    def __post_init__(self):
+        positive(f"{self.name}.full_scale", self.full_scale)
+        positive(f"{self.name}.resolution", self.resolution)
+        if not isinstance(self.bits, int) or not 1 <= self.bits <= 24:
+            raise ConfigError(f"{self.name}.bits: must be a whole number in 1..24 (got {self.bits!r})")
+
+    @property
+    def lsb(self) -> float:
+        """Size of one ADC code in SI units: full_scale / 2**(bits-1)."""
+        return self.full_scale / (1 << (self.bits - 1))
+
+    @property
+    def zero_code(self) -> int:
+        return 1 << (self.bits - 1)
+
+    def counts(self, value: float) -> int:
+        """ADC code of a physical value: round(round(value/resolution)*resolution / lsb) + zero, clipped."""
+        sensed = math.floor(value / self.resolution + 0.5) * self.resolution
+        code = math.floor(sensed / self.lsb + 0.5) + self.zero_code
+        return min(max(code, 0), (1 << self.bits) - 1)
+
+    def value(self, counts: int) -> float:
+        """Physical value of an ADC code, in SI units."""
+        return (counts - self.zero_code) * self.lsb
+
+
+@dataclass(frozen=True)
+class AdcReading:
+    """One sample of both channels: raw codes and their values in SI units (m, rad)."""
+
+    motor_counts: int
+    load_counts: int
+    motor_position: float
+    load_angle: float
+
+
+@dataclass(frozen=True)
+class PwmOutput:
+    """What the DSP drives into the motor driver for one tick.
+
+    ``delay`` is the time after the tick's start at which this output takes effect.
+    """
+
+    dac_counts: int
+    duty: float
+    sign: bool
+    delay: float
+
+    @property
+    def command(self) -> float:
+        """Normalized command the motor driver applies: +duty if SIGN else -duty."""
+        return self.duty if self.sign else -self.duty
+
+
+@dataclass(frozen=True)
+class DspConfig:
+    """DSP parameters; defaults are the paper's (section 5.1)."""
+
+    sample_period: float = 200e-6
+    adc_conversion: float = 5e-6
+    dac_conversion: float = 5e-6
+    compute_time: float = 0.0
+    dac_bits: int = 12
+    motor_sensor: AdcChannel = field(
+        default_factory=lambda: AdcChannel("motor_sensor", full_scale=0.1, resolution=0.5e-3))
+    load_sensor: AdcChannel = field(
+        default_factory=lambda: AdcChannel("load_sensor", full_scale=12.288, resolution=0.0015))
+
+    def __post_init__(self):
+        positive("sample_period", self.sample_period)
+        non_negative("adc_conversion", self.adc_conversion)
+        non_negative("dac_conversion", self.dac_conversion)
+        non_negative("compute_time", self.compute_time)
+        if not isinstance(self.dac_bits, int) or not 2 <= self.dac_bits <= 24:
+            raise ConfigError(f"dac_bits: must be a whole number in 2..24 (got {self.dac_bits!r})")
+        if self.output_delay >= self.sample_period:
+            raise ConfigError(
+                f"compute_time: ADC + compute + DAC time ({self.output_delay:g} s) must be shorter "
+                f"than sample_period ({self.sample_period:g} s)")
+
+    @property
+    def output_delay(self) -> float:
+        """Time from the sample instant to the new output: ADC + compute + DAC conversion."""
+        return self.adc_conversion + self.compute_time + self.dac_conversion
+
+    def replace(self, **changes) -> "DspConfig":
+        return replace(self, **changes)
+
+
+class Dsp:
+    """The DSP's I/O on the plant tick: samples every ``sample_period``, holds the DAC between."""
+
+    def __init__(self, config: DspConfig, tick: float):
+        self.config = config
+        self.ticks_per_sample = whole_multiple("sample_period", config.sample_period, tick)
+        self._dac_zero = 1 << (config.dac_bits - 1)
+        self.held = self._pwm(self._dac_zero, delay=0.0)
+
+    def is_sample_tick(self, tick_index: int) -> bool:
+        return tick_index % self.ticks_per_sample == 0
+
+    def sample(self, motor_position: float, load_angle: float) -> AdcReading:
+        """Convert the true sensor values (m, rad) to ADC codes and back to SI."""
+        motor, load = self.config.motor_sensor, self.config.load_sensor
+        motor_counts, load_counts = motor.counts(motor_position), load.counts(load_angle)
+        return AdcReading(motor_counts, load_counts, motor.value(motor_counts), load.value(load_counts))
+
+    def write(self, command: float) -> PwmOutput:
+        """DAC code of a command in [-1, 1] (offset binary), then PWM duty + SIGN; held until the next write."""
+        top = (1 << self.config.dac_bits) - 1
+        code = min(max(math.floor(command * self._dac_zero + 0.5) + self._dac_zero, 0), top)
+        self.held = self._pwm(code, delay=self.config.output_delay)
+        return self.held
+
+    def hold(self) -> PwmOutput:
+        """The output between samples: the last DAC code, already in effect from the tick's start."""
+        return replace(self.held, delay=0.0)
+
+    def _pwm(self, code: int, delay: float) -> PwmOutput:
+        offset = code - self._dac_zero
+        return PwmOutput(code, min(abs(offset) / self._dac_zero, 1.0), offset >= 0, delay)

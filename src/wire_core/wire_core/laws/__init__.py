@@ -1,0 +1,59 @@
+"""Control laws and their YAML coefficient files.
+
+A coefficient file::
+
+    law: pd                 # a name in LAWS
+    sample_period: 0.0002   # s, the period the coefficients were discretized for
+    coefficients: {...}     # the law's schema (see each law's ``schema``)
+    provenance: {...}       # optional: how the coefficients were obtained
+"""
+
+from pathlib import Path
+
+import yaml
+
+from ..validation import ConfigError, positive
+from .base import Coefficient, ControlLaw, Measurement
+from .pd import PdLaw
+
+LAWS = {law.name: law for law in (PdLaw,)}
+FILE_KEYS = {"law", "sample_period", "coefficients", "provenance", "description"}
+
+
+def build_law(document, source: str = "<memory>") -> ControlLaw:
+    """A configured law from a parsed coefficient document; errors name the source and key."""
+    try:
+        if not isinstance(document, dict):
+            raise ConfigError("top level: must be a mapping with keys law, sample_period, coefficients")
+        unknown = sorted(set(document) - FILE_KEYS)
+        if unknown:
+            raise ConfigError(f"{unknown[0]}: unknown key (expected {', '.join(sorted(FILE_KEYS))})")
+        for key in ("law", "sample_period", "coefficients"):
+            if key not in document:
+                raise ConfigError(f"{key}: missing")
+        name = document["law"]
+        if name not in LAWS:
+            raise ConfigError(f"law: unknown law {name!r} (known: {', '.join(sorted(LAWS))})")
+        if not isinstance(document["coefficients"], dict):
+            raise ConfigError("coefficients: must be a mapping")
+        period = positive("sample_period", document["sample_period"])
+        return LAWS[name](document["coefficients"], period)
+    except ConfigError as error:
+        raise ConfigError(f"{source}: {error}") from None
+
+
+def load_law_file(path) -> ControlLaw:
+    """Read and validate one coefficient file (yaml.safe_load: nothing is evaluated as code)."""
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text())
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise ConfigError(f"{path}: malformed YAML{where}") from None
+    return build_law(document, str(path))
+
+
+__all__ = ["Coefficient", "ControlLaw", "LAWS", "Measurement", "build_law", "load_law_file"]

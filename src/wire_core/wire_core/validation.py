@@ -1,0 +1,52 @@
+"""Checks shared by every configuration object: one line naming the field and the reason."""
+
+import math
+
+
+class ConfigError(ValueError):
+    """A configuration value is out of range; the message names the field and the reason."""
+
+
+def finite(name: str, value) -> float:
+    """Return value as float, or raise ConfigError if it is not a finite number."""
+    if isinstance(value, bool):
+        raise ConfigError(f"{name}: must be a number (got {value!r})")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}: must be a number (got {value!r})") from None
+    if not math.isfinite(number):
+        raise ConfigError(f"{name}: must be finite (got {value!r})")
+    return number
+
+
+def positive(name: str, value) -> float:
+    """Return value as float, or raise ConfigError unless it is finite and > 0."""
+    number = finite(name, value)
+    if number <= 0.0:
+        raise ConfigError(f"{name}: must be > 0 (got {value!r})")
+    return number
+
+
+def non_negative(name: str, value) -> float:
+    """Return value as float, or raise ConfigError unless it is finite and >= 0."""
+    number = finite(name, value)
+    if number < 0.0:
+        raise ConfigError(f"{name}: must be >= 0 (got {value!r})")
+    return number
+
+
+def one_of(name: str, value, choices) -> str:
+    """Return value, or raise ConfigError unless it is one of choices."""
+    if value not in choices:
+        raise ConfigError(f"{name}: must be one of {', '.join(sorted(choices))} (got {value!r})")
+    return value
+
+
+def whole_multiple(name: str, period: float, tick: float) -> int:
+    """Return period / tick as an int, or raise ConfigError unless it is a whole number >= 1."""
+    ratio = positive(name, period) / positive("tick", tick)
+    count = round(ratio)
+    if count < 1 or abs(ratio - count) > 1e-9 * max(1.0, ratio):
+        raise ConfigError(f"{name}: must be a whole multiple of the {tick:g} s plant tick (got {period!r})")
+    return count

@@ -1,0 +1,65 @@
+"""Running a lockstep node: refuse bad parameters in one line, start once peers match, stop cleanly.
+
+Start-up rule that makes the first tick safe: a node subscribes to its inputs only once
+its outputs have matched their subscribers. The controller is then ready before the
+bridge listens, the bridge before the plant publishes tick 0, and no message is lost.
+"""
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from wire_core.validation import ConfigError
+
+from .parameters import refuse
+
+
+class LockstepNode(Node):
+    """A node of the lockstep loop. Subclasses list the peers they need and what ``start`` does."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.finished = False
+        self.observers = self.declare_parameter("lockstep_observers", 0).value
+
+    def required_peers(self) -> list:
+        """[(publisher or subscription, matched peers needed)] before ``start``."""
+        raise NotImplementedError
+
+    def start(self) -> None:
+        raise NotImplementedError
+
+    def peers_matched(self) -> bool:
+        for endpoint, needed in self.required_peers():
+            matched = (endpoint.get_subscription_count() if hasattr(endpoint, "get_subscription_count")
+                       else endpoint.get_publisher_count())
+            if matched < needed:
+                return False
+        return True
+
+
+def run(node_class, argv=None) -> None:
+    """Construct, wait for peers, start, spin until finished or signalled (SIGINT/SIGTERM)."""
+    rclpy.init(args=sys.argv if argv is None else argv)
+    node = None
+    try:
+        try:
+            node = node_class()
+        except ConfigError as error:
+            refuse(node_class.NODE_NAME, error)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not node.peers_matched():
+            executor.spin_once(timeout_sec=0.01)
+        node.get_logger().info("peers matched, starting")
+        node.start()
+        while rclpy.ok() and not node.finished:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

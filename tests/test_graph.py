@@ -1,0 +1,99 @@
+"""The three nodes as real processes over DDS: the lockstep loop, determinism, bad parameters."""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from wire_core.controller import Controller
+from wire_core.dsp import Dsp, DspConfig
+from wire_core.laws import load_law_file
+from wire_core.plant import PlantParameters, WirePlant
+from wire_core.reference import Reference
+from wire_core.simulation import simulate
+
+from conftest import REPO, ros_environment
+
+TICK = 200e-6
+
+
+def wire_sim(env, *args, timeout=300):
+    return subprocess.run(["wire-sim", *args], env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def read_trace(path):
+    return np.genfromtxt(path, delimiter=",", names=True)
+
+
+@pytest.fixture(scope="module")
+def square_runs(tmp_path_factory):
+    """Two identical 2.2 s runs of the default loop (PD, square), each on its own domain."""
+    runs = []
+    for _ in range(2):
+        env = ros_environment()
+        trace = tmp_path_factory.mktemp("run") / "trace.csv"
+        result = wire_sim(env, "run", "--duration", "2.2", "--json", "--trace", str(trace))
+        assert result.returncode == 0, result.stderr
+        runs.append((json.loads(result.stdout), read_trace(trace)))
+    return runs
+
+
+def test_tick_count_is_duration_over_tick(square_runs):
+    summary, trace = square_runs[0]
+    assert summary["ticks"] == round(2.2 / TICK) == len(trace)
+    assert np.allclose(np.diff(trace["time"]), TICK, rtol=0, atol=1e-12)
+
+
+def test_output_follows_the_square_wave(square_runs):
+    _, trace = square_runs[0]
+    reference = Reference()
+    plateaus = reference.plateaus(2.2)
+    for start, end, level in plateaus[:2]:
+        late = (trace["time"] >= end - 0.2) & (trace["time"] < end)
+        # PD without integral action: Coulomb friction leaves an error of at most F_c/(k_f k_p) rad
+        assert np.all(np.abs(trace["load_angle"][late] - level) < 6.0 / 17.0 / 6.0 + 0.01)
+    assert np.array_equal(trace["reference"], [reference(t) for t in trace["time"]])
+
+
+def test_two_identical_runs_give_identical_samples(square_runs):
+    (_, first), (_, second) = square_runs
+    for name in first.dtype.names:
+        assert np.array_equal(first[name], second[name]), name
+
+
+def test_graph_adds_transport_and_nothing_else(square_runs):
+    """The graph's samples equal the offline loop built from the same core pieces."""
+    _, trace = square_runs[0]
+    offline = simulate(WirePlant(PlantParameters.identified(), tick=TICK), Dsp(DspConfig(), TICK),
+                       Controller(load_law_file(REPO / "config/controllers/pd.yaml"), Reference()),
+                       ticks=len(trace))
+    for name in trace.dtype.names:
+        assert np.array_equal(trace[name], getattr(offline, name)), name
+
+
+def test_no_node_left_after_runs(square_runs, ros_env):
+    """ros_env's teardown asserts that no node process of this workspace is alive."""
+    assert square_runs
+
+
+@pytest.mark.parametrize("package, argument, parameter", [
+    ("wire_plant_node", "motor_mass:=-1.0", "motor_mass"),
+    ("wire_plant_node", "tick:=0.0", "tick"),
+    ("dsp_bridge_node", "load_sensor.resolution:=0.0", "load_sensor.resolution"),
+    ("wire_controller_node", "reference.shape:=triangle", "reference.shape"),
+])
+def test_bad_parameter_is_refused_with_one_line(ros_env, package, argument, parameter):
+    from ament_index_python.packages import get_package_prefix
+    executable = f"{get_package_prefix(package)}/lib/{package}/{package}"
+    result = subprocess.run([executable, "--ros-args", "-p", argument], env=ros_env, capture_output=True,
+                            text=True, timeout=30)
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.returncode == 2
+    assert len(lines) == 1 and parameter in lines[0], result.stderr
+
+
+def test_cli_refuses_unknown_reference_shape(ros_env):
+    result = wire_sim(ros_env, "run", "--reference", "triangle", timeout=30)
+    assert result.returncode == 2
+    assert result.stderr.strip().count("\n") == 0 and "reference.shape" in result.stderr
