@@ -49,6 +49,11 @@ VENV_ENV = env -u PYTHONPATH -u COLCON_PREFIX_PATH -u CMAKE_PREFIX_PATH -u PYTHO
   LD_LIBRARY_PATH=$(subst $(space),:,$(strip $(VENV)/lib $(wildcard $(VENV)/lib/python3.*/site-packages/ros_*.libs)))$${LD_LIBRARY_PATH:+:$$LD_LIBRARY_PATH} \
   _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
 
+# colcon's AMENT_PREFIX_PATH underlay lookup only warns that the venv prefix has no
+# local_setup.* files (it is not a colcon workspace); CMake finds the wheels' packages
+# through AMENT_PREFIX_PATH/PATH regardless, so that extension is switched off.
+COLCON_ENV = COLCON_EXTENSION_BLOCKLIST=colcon_core.prefix_path.ament
+
 COLCON_ARGS ?= --symlink-install --base-paths src --event-handlers desktop_notification- \
   --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE=$(VPY)
 
@@ -82,7 +87,7 @@ $(PATCH_STAMP): $(PIP_STAMP) $(ROOT)/tools/patch_wheel_cmake.py
 
 $(BUILD_STAMP): $(PATCH_STAMP) $(SRC_LIST) $(addprefix $(ROOT)/,$(SRC_FILES))
 	@echo "setup: building workspace…"
-	@cd $(ROOT) && $(VENV_ENV) colcon build $(COLCON_ARGS)
+	@cd $(ROOT) && $(VENV_ENV) $(COLCON_ENV) colcon build $(COLCON_ARGS)
 	@touch $@
 
 run: setup
