@@ -1,0 +1,80 @@
+"""Control laws: discretization against scipy, coefficient-file validation, saturation."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.signal
+import yaml
+
+from wire_core.controller import Controller
+from wire_core.laws import Measurement, build_law, load_law_file
+from wire_core.reference import Reference
+from wire_core.validation import ConfigError
+
+from conftest import REPO
+
+PD = {"law": "pd", "sample_period": 0.0002,
+      "coefficients": {"kp": 6.0, "kd": 0.01, "derivative_time_constant": 0.003}}
+
+
+def test_pd_matches_the_bilinear_discretization_from_scipy():
+    """u = kp (r - y) - kd s/(tau s + 1) y, discretized by scipy's bilinear transform."""
+    law = build_law(PD)
+    kp, kd, tau, period = 6.0, 0.01, 0.003, 0.0002
+    numerator, denominator, _ = scipy.signal.cont2discrete(([kd, 0.0], [tau, 1.0]), period, method="bilinear")
+    angles = 0.3 * np.sin(np.arange(400) * 0.05) + 0.01 * np.cos(np.arange(400) * 1.3)
+    derivative = scipy.signal.lfilter(np.ravel(numerator), denominator, angles - angles[0])
+    law.reset(Measurement(0.0, angles[0]), 0.0, 0.0)
+    commands = [law.update(Measurement(0.0, y), 0.2) for y in angles]
+    assert np.allclose(commands, kp * (0.2 - angles) - derivative, rtol=0, atol=1e-12)
+
+
+def test_controller_saturates_and_reports_it():
+    small = Controller(build_law(PD), Reference("step", amplitude=0.025, offset=0.025))
+    output = small.sample(0.0, Measurement(0.0, 0.0))
+    assert output.command == pytest.approx(6.0 * 0.05, rel=1e-12) and not output.saturated
+    for offset, limit in ((0.5, 1.0), (-1.0, -1.0)):
+        large = Controller(build_law(PD), Reference("step", amplitude=0.5, offset=offset))
+        output = large.sample(0.0, Measurement(0.0, 0.0))  # 6x full force asked for
+        assert output.command == limit and output.saturated
+
+
+def test_shipped_pd_file_loads():
+    law = load_law_file(REPO / "config/controllers/pd.yaml")
+    assert law.name == "pd" and law.sample_period == 0.0002
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d.update(law="fuzzy"), "law: unknown law 'fuzzy'"),
+    (lambda d: d["coefficients"].update(kq=1.0), "coefficients.kq: unknown coefficient"),
+    (lambda d: d["coefficients"].pop("kd"), "coefficients.kd: missing"),
+    (lambda d: d["coefficients"].update(kp=math.nan), "coefficients.kp: must be finite"),
+    (lambda d: d["coefficients"].update(kp=[1.0, 2.0]), "coefficients.kp: must have shape ()"),
+    (lambda d: d["coefficients"].update(derivative_time_constant=0.0), "derivative_time_constant: must be > 0"),
+    (lambda d: d.update(sample_period=-1), "sample_period: must be > 0"),
+    (lambda d: d.update(gains=1), "gains: unknown key"),
+])
+def test_bad_coefficient_files_are_refused_naming_file_and_key(tmp_path, change, message):
+    document = yaml.safe_load(yaml.safe_dump(PD))
+    change(document)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(document))
+    with pytest.raises(ConfigError) as error:
+        load_law_file(path)
+    assert str(error.value).startswith(f"{path}: ") and message in str(error.value)
+    assert "\n" not in str(error.value)
+
+
+def test_malformed_yaml_names_the_file_and_line(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("law: pd\ncoefficients: {kp: [1, 2\n")
+    with pytest.raises(ConfigError, match=r"broken.yaml: malformed YAML at line \d"):
+        load_law_file(path)
+
+
+def test_yaml_is_loaded_safely(tmp_path):
+    path = tmp_path / "code.yaml"
+    path.write_text("law: !!python/object/apply:os.system ['true']\nsample_period: 0.0002\ncoefficients: {}\n")
+    with pytest.raises(ConfigError, match="malformed YAML"):
+        load_law_file(path)
