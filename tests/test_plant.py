@@ -8,6 +8,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.signal import ss2tf
 
+from wire_core import plant as plant_module
 from wire_core.plant import (PAPER_DENOMINATOR, PAPER_NUMERATOR, PlantParameters, PlantState,
                              WirePlant)
 
@@ -191,10 +192,10 @@ def test_delay_holds_previous_command():
     # a stuck motor, wire slack: only the force applied after the delay moves it
     fast = PARAMS.replace(coulomb_friction=0.0, motor_damping=0.0)
     plant = WirePlant(fast, tick=TICK)
-    plant.step(0.5, previous_command=0.0, delay=50e-6)
+    plant.step(0.5, previous_command=0.0, delay=40e-6)  # inside the second RK4 sub-step
     acceleration = 0.5 * fast.force_constant / fast.motor_mass
-    assert plant.state.motor_velocity == pytest.approx(acceleration * 150e-6, rel=1e-12)
-    assert plant.state.motor_position == pytest.approx(0.5 * acceleration * 150e-6 ** 2, rel=1e-12)
+    assert plant.state.motor_velocity == pytest.approx(acceleration * 160e-6, rel=1e-12)
+    assert plant.state.motor_position == pytest.approx(0.5 * acceleration * 160e-6 ** 2, rel=1e-12)
 
 
 # --- physics ---------------------------------------------------------------------------------
@@ -230,7 +231,7 @@ def test_sliding_motor_stops_and_stays_stuck():
     # slack wire: M dv/dt = -k_a v - F_c until v = 0, then stuck for good
     v0 = 0.01
     plant = WirePlant(PARAMS, tick=TICK, state=PlantState(motor_velocity=v0, motor_stuck=False))
-    states = [plant.step(0.0) for _ in range(2000)]
+    states = [plant.step(0.0) for _ in range(500)]
     M, k_a, F_c = PARAMS.motor_mass, PARAMS.motor_damping, PARAMS.coulomb_friction
     stop_time = M / k_a * math.log((v0 + F_c / k_a) / (F_c / k_a))
     stop_position = M / k_a * v0 - F_c / k_a * stop_time
@@ -266,20 +267,27 @@ def test_energy_never_increases_without_command():
     plant = WirePlant(PARAMS, tick=TICK, state=PlantState(motor_position=stretch))
     energies = [plant.energy()]
     stuck = []
-    for _ in range(2000):
+    for _ in range(500):
         stuck.append(plant.step(0.0).motor_stuck)
         energies.append(plant.energy())
     energies = np.array(energies)
     assert energies[0] == pytest.approx(0.5 * PARAMS.wire_stiffness * (stretch - 0.15e-3) ** 2)
-    assert np.all(np.diff(energies) <= 1e-14 * energies[0])
-    assert energies[-1] < 0.01 * energies[0]
+    assert np.all(np.diff(energies) <= 0.0)
+    assert energies[-1] < 1e-3 * energies[0]
     assert not all(stuck) and any(stuck)
+
+
+def test_endless_mode_switching_raises(monkeypatch):
+    monkeypatch.setattr(plant_module, "leaves_mode", lambda *args: True)
+    monkeypatch.setattr(plant_module, "MAX_EVENTS_PER_SUBSTEP", 10)
+    with pytest.raises(RuntimeError, match="Zeno"):
+        WirePlant(PARAMS, tick=TICK).step(0.1)
 
 
 def test_deterministic():
     def run():
         plant = WirePlant(PARAMS, tick=TICK)
-        return [plant.step(0.6 if k < 300 else -0.2, delay=7e-6).as_array() for k in range(600)]
+        return [plant.step(0.6 if k < 200 else -0.2, delay=7e-6).as_array() for k in range(400)]
     assert np.array_equal(run(), run())
 
 

@@ -16,6 +16,7 @@ PAPER_NUMERATOR = (5608.0, 7852444.0)  # eq. (2)
 PAPER_DENOMINATOR = (1.0, 364.0, 320733.0, 43960000.0, 0.0)  # s (s^3 + 364 s^2 + ...), eq. (2)
 
 EVENT_TIME_TOLERANCE = 1e-12  # s, width of the bracket an event time is located to
+MAX_EVENTS_PER_SUBSTEP = 1000  # more means Zeno-like mode switching: raise instead of hanging
 
 _POSITIVE = ("motor_mass", "load_mass", "wire_stiffness", "force_constant", "max_force",
              "load_pulley_radius")
@@ -238,7 +239,7 @@ def flow(x, force: float, duration: float, params: PlantParameters) -> np.ndarra
     EVENT_TIME_TOLERANCE, the state is advanced exactly to just past it, the mode is decided
     again (at a velocity zero crossing with v_m set to 0) and the rest of the sub-step follows.
     """
-    elapsed = 0.0
+    elapsed, events = 0.0, 0
     while elapsed < duration:
         h = duration - elapsed
         wire = wire_mode(x, params)
@@ -246,6 +247,10 @@ def flow(x, force: float, duration: float, params: PlantParameters) -> np.ndarra
         x_end = rk4_step(x, friction, wire, force, h, params)
         if not leaves_mode(x_end, friction, wire, force, params):
             return x_end
+        events += 1
+        if events > MAX_EVENTS_PER_SUBSTEP:
+            raise RuntimeError(f"plant: more than {MAX_EVENTS_PER_SUBSTEP} mode changes in one "
+                               f"{duration:g} s sub-step at x = {x} (Zeno-like switching)")
         inside, outside = 0.0, h
         while outside - inside > EVENT_TIME_TOLERANCE:
             middle = 0.5 * (inside + outside)
