@@ -1,4 +1,4 @@
-"""Tests of the plant model, each against a reference that does not use the plant's own integrator."""
+"""Plant model tests, each against a reference independent of the plant's own integrator."""
 
 import math
 
@@ -74,7 +74,8 @@ def test_linear_step_response_matches_matrix_exponential():
         exact[k + 1] = transition @ exact[k]
 
     plant = WirePlant(LINEAR, tick=TICK)
-    simulated = np.array([plant.state.as_array()] + [plant.step(u).as_array() for _ in range(ticks)])
+    simulated = np.array([plant.state.as_array()]
+                         + [plant.step(u).as_array() for _ in range(ticks)])
 
     span = np.ptp(exact[:, :4], axis=0)
     assert np.all(np.abs(simulated - exact[:, :4]) <= 1e-6 * span)
@@ -87,7 +88,8 @@ def test_linear_step_response_matches_matrix_exponential():
 def reference_hybrid(p, edges, levels, t_end):
     """The hybrid model integrated by DOP853 with terminal events, mode logic written from the spec.
 
-    The command is levels[i] from edges[i] on. Returns a function of time giving the state.
+    The command is levels[i] from edges[i] on. Returns (state as a function of time, set of the
+    (friction, wire) modes entered).
     """
     M, L, k_a, k_j, d_j, F_c, half = (p.motor_mass, p.load_mass, p.motor_damping, p.wire_stiffness,
                                       p.wire_damping, p.coulomb_friction, p.backlash / 2)
@@ -119,7 +121,7 @@ def reference_hybrid(p, edges, levels, t_end):
         net = force - wire_force(y, wire)
         return 0 if abs(net) <= F_c else int(np.sign(net))
 
-    segments = []
+    segments, modes = [], set()
     y, t, wire, friction = np.zeros(4), 0.0, 0, 0
     for i, level in enumerate(levels):
         force = float(np.clip(p.force_constant * level, -p.max_force, p.max_force))
@@ -156,13 +158,13 @@ def reference_hybrid(p, edges, levels, t_end):
             else:
                 y[1] = 0.0
                 friction = decide_friction(y, wire, force)
-            reference_hybrid.modes.add((friction, wire))
+            modes.add((friction, wire))
 
     starts = np.array([s[0] for s in segments])
 
     def state_at(time):
         return segments[max(np.searchsorted(starts, time, side="right") - 1, 0)][2](time)
-    return state_at
+    return state_at, modes
 
 
 LEVELS = (0.6, -0.6, 0.6, -0.3, 0.6, -0.6)  # 0.1 s each; -0.3 (5.1 N) lets the motor stick
@@ -171,12 +173,11 @@ LEVELS = (0.6, -0.6, 0.6, -0.3, 0.6, -0.6)  # 0.1 s each; -0.3 (5.1 N) lets the 
 @pytest.mark.parametrize("delay", [0.0, 15e-6])
 def test_hybrid_response_matches_solve_ivp(delay):
     ticks_per_level, ticks = 500, 3000
-    reference_hybrid.modes = set()
     # the plant starts with command 0, held for `delay` into every tick that changes the command
     edges = [0.0] + [k * ticks_per_level * TICK + delay for k in range(len(LEVELS))]
-    reference = reference_hybrid(PARAMS, edges, (0.0,) + LEVELS, ticks * TICK)
-    assert {0, 1, -1} <= {m[0] for m in reference_hybrid.modes}  # stuck and both slip directions
-    assert {0, 1, -1} <= {m[1] for m in reference_hybrid.modes}  # slack, tension, compression
+    reference, modes = reference_hybrid(PARAMS, edges, (0.0,) + LEVELS, ticks * TICK)
+    assert {0, 1, -1} <= {friction for friction, _ in modes}  # stuck, slipping both ways
+    assert {0, 1, -1} <= {wire for _, wire in modes}          # slack, tension, compression
 
     plant = WirePlant(PARAMS, tick=TICK)
     simulated = []
@@ -238,7 +239,8 @@ def test_sliding_motor_stops_and_stays_stuck():
     first_stuck = next(k for k, s in enumerate(states) if s.motor_stuck)
     assert first_stuck == math.ceil(stop_time / TICK) - 1
     assert all(s.motor_stuck and s.motor_velocity == 0.0 for s in states[first_stuck:])
-    assert all(s.motor_position == pytest.approx(stop_position, rel=1e-9) for s in states[first_stuck:])
+    assert all(s.motor_position == pytest.approx(stop_position, rel=1e-9)
+               for s in states[first_stuck:])
 
 
 def test_no_chattering_at_rest_with_small_forces():

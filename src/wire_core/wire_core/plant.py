@@ -66,7 +66,7 @@ class PlantParameters:
         p = (a2 - damping_sum) / k_a           # a2 = d_j (p + q) + k_a p
         if p <= 0.0:
             raise ValueError("identification: no physical 2-mass system: motor mass "
-                             f"M = 1/{p:.4g} kg is not positive")
+                             f"M = 1/({p:.4g} 1/kg) is not positive")
         motor_mass = 1.0 / p
         load_mass = damping_sum / damping_pq - motor_mass    # (p + q) / (p q) = M + L
         if load_mass <= 0.0:
@@ -104,14 +104,15 @@ class PlantParameters:
     def transfer_function(self) -> tuple[np.ndarray, np.ndarray]:
         """(num, den) of eq. (1), u -> y_p, highest power first."""
         M, L = self.motor_mass, self.load_mass
-        k_a, k_j, d_j, k_f = self.motor_damping, self.wire_stiffness, self.wire_damping, self.force_constant
+        k_a, k_j, d_j = self.motor_damping, self.wire_stiffness, self.wire_damping
+        k_f = self.force_constant
         num = np.array([k_f * d_j, k_f * k_j]) / (L * M)
         den = np.array([1.0, d_j / M + d_j / L + k_a / M, k_j / M + k_j / L + k_a * d_j / (L * M),
                         k_a * k_j / (L * M), 0.0])
         return num, den
 
     def linear_state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(A, B, C, D) of the linear part of the model (no backlash, friction or saturation), y = y_p."""
+        """(A, B, C, D) of eq. (1): no backlash, friction or saturation; x as the plant, y = y_p."""
         M, L = self.motor_mass, self.load_mass
         k_a, k_j, d_j = self.motor_damping, self.wire_stiffness, self.wire_damping
         A = np.array([[0.0, 1.0, 0.0, 0.0],
@@ -189,8 +190,8 @@ def wire_force(x, params: PlantParameters) -> float:
 
 
 def friction_mode(x, force: float, params: PlantParameters) -> int:
-    """Friction mode at x: sign(v_m) while moving; at v_m = 0 stuck (0) while |F_motor - F_w| <= F_c,
-    else slipping in the direction of the net force."""
+    """Friction mode at x: sign(v_m) while moving; at v_m = 0 stuck (0) while
+    |F_motor - F_w| <= F_c, else slipping in the direction of the net force."""
     if x[1] != 0.0:
         return 1 if x[1] > 0.0 else -1
     net = force - wire_force(x, params)
@@ -214,7 +215,8 @@ def plant_rhs(x, friction: int, wire: int, force: float, params: PlantParameters
     return np.array([x[1], motor_acceleration, x[3], f_w / params.load_mass])
 
 
-def rk4_step(x, friction: int, wire: int, force: float, h: float, params: PlantParameters) -> np.ndarray:
+def rk4_step(x, friction: int, wire: int, force: float, h: float,
+             params: PlantParameters) -> np.ndarray:
     """One classical Runge-Kutta step of length h in a fixed mode."""
     k1 = plant_rhs(x, friction, wire, force, params)
     k2 = plant_rhs(x + 0.5 * h * k1, friction, wire, force, params)
@@ -254,7 +256,8 @@ def flow(x, force: float, duration: float, params: PlantParameters) -> np.ndarra
         inside, outside = 0.0, h
         while outside - inside > EVENT_TIME_TOLERANCE:
             middle = 0.5 * (inside + outside)
-            if leaves_mode(rk4_step(x, friction, wire, force, middle, params), friction, wire, force, params):
+            x_middle = rk4_step(x, friction, wire, force, middle, params)
+            if leaves_mode(x_middle, friction, wire, force, params):
                 outside = middle
             else:
                 inside = middle
@@ -283,17 +286,19 @@ class WirePlant:
         x = state.as_array()
         if not np.all(np.isfinite(x)):
             raise ValueError(f"state: must be finite (got {state})")
-        self.state = PlantState.from_array(x, friction_mode(x, self.motor_force(), self.params) == 0)
+        stuck = friction_mode(x, self.motor_force(), self.params) == 0
+        self.state = PlantState.from_array(x, stuck)
 
     @property
     def time(self) -> float:
         """Simulated time [s], ticks * tick."""
         return self.ticks * self.tick
 
-    def step(self, command: float, previous_command: float | None = None, delay: float = 0.0) -> PlantState:
-        """Advance one tick. The actuator holds previous_command for the first `delay` seconds of the tick
-        (the DSP's ADC + compute + DAC conversion time) and applies `command` for the rest.
-        previous_command=None means the last command applied."""
+    def step(self, command: float, previous_command: float | None = None,
+             delay: float = 0.0) -> PlantState:
+        """Advance one tick. The actuator holds previous_command for the first `delay` seconds of
+        the tick (the DSP's ADC + compute + DAC conversion time) and applies `command` for the
+        rest. previous_command=None means the last command applied."""
         previous = self.command if previous_command is None else previous_command
         if not (math.isfinite(command) and math.isfinite(previous)):
             raise ValueError(f"command: must be finite (got {command}, previous {previous})")
