@@ -299,9 +299,9 @@ def test_deterministic():
     ("motor_mass", -1.0, "motor_mass: must be > 0 (got -1.0)"),
     ("load_mass", 0.0, "load_mass: must be > 0"),
     ("wire_stiffness", 0.0, "wire_stiffness: must be > 0"),
-    ("wire_damping", float("nan"), "wire_damping: must be a finite number (got nan)"),
+    ("wire_damping", float("nan"), "wire_damping: must be finite (got nan)"),
     ("coulomb_friction", -0.1, "coulomb_friction: must be >= 0"),
-    ("backlash", float("inf"), "backlash: must be a finite number"),
+    ("backlash", float("inf"), "backlash: must be finite"),
 ])
 def test_bad_parameters_raise(field, value, reason):
     with pytest.raises(ValueError) as error:

@@ -8,6 +8,7 @@ from dataclasses import fields
 import json
 import os
 from pathlib import Path
+import signal
 import sys
 
 import numpy as np
@@ -103,8 +104,13 @@ def format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def interrupt(signum, _frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, interrupt)  # SIGTERM stops the nodes like Ctrl-C does
     try:
         return run_command(args)
     except (ConfigError, GraphError) as error:

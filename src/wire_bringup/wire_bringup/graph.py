@@ -6,6 +6,7 @@ ROS_DOMAIN_ID with discovery limited to localhost.
 """
 
 from dataclasses import dataclass, field
+from functools import partial
 import os
 from pathlib import Path
 import signal
@@ -16,13 +17,15 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 import yaml
 
 from wire_core.simulation import Trace, tick_row
 from wire_graph import contract
-from wire_interfaces.msg import ActuatorCommand, PwmCommand
+from wire_graph.pump import SubscriptionPump
+from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
 EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
                "bridge": ("dsp_bridge_node", "dsp_bridge_node"),
@@ -68,19 +71,18 @@ class GraphRun:
     def run(self) -> tuple[Trace, float]:
         """Start the nodes, record every tick until the plant finishes; return (trace, wall seconds)."""
         context = rclpy.Context()
-        rclpy.init(context=context, domain_id=self.domain_id)
+        # Signals stay Python's (KeyboardInterrupt), so that stop() always runs.
+        rclpy.init(context=context, domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
         monitor = Monitor(context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(monitor.node)
+        pump = SubscriptionPump(context, monitor.node.subscriptions)
         try:
             with tempfile.TemporaryDirectory(prefix="wire-sim-") as directory:
                 parameter_file = self.parameter_file(Path(directory))
                 for role in ("controller", "bridge", "plant"):
                     self.start(role, parameter_file, Path(directory))
-                return self.watch(monitor, executor, Path(directory))
+                return self.watch(monitor, pump, Path(directory))
         finally:
             self.stop()
-            executor.shutdown()
             monitor.node.destroy_node()
             rclpy.try_shutdown(context=context)
 
@@ -93,12 +95,12 @@ class GraphRun:
             env=self.environment(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
             start_new_session=True)
 
-    def watch(self, monitor: "Monitor", executor, directory: Path) -> tuple[Trace, float]:
+    def watch(self, monitor: "Monitor", pump: SubscriptionPump, directory: Path) -> tuple[Trace, float]:
         expected = round(self.duration / self.tick)
         deadline = time.monotonic() + self.timeout
         next_report = 0.0
         while not monitor.complete(expected):
-            executor.spin_once(timeout_sec=0.05)
+            pump.pump(timeout_sec=0.05)
             for role, process in self.processes.items():
                 code = process.poll()
                 if code not in (None, 0):
@@ -148,6 +150,14 @@ class Monitor:
         self.node.create_subscription(JointState, contract.JOINT_STATES, self.on_state, contract.LOCKSTEP_QOS)
         self.node.create_subscription(ActuatorCommand, contract.COMMAND, self.on_command, contract.LOCKSTEP_QOS)
         self.node.create_subscription(PwmCommand, contract.PWM, self.on_pwm, contract.LOCKSTEP_QOS)
+        # A lockstep observer subscribes to every lockstep topic: the nodes wait for it on each.
+        self.counts = {contract.CLOCK: 0, contract.ADC: 0, contract.MEASURED_JOINT_STATES: 0}
+        for topic, message_type in ((contract.CLOCK, Clock), (contract.ADC, AdcSample),
+                                    (contract.MEASURED_JOINT_STATES, JointState)):
+            self.node.create_subscription(message_type, topic, partial(self.count, topic), contract.LOCKSTEP_QOS)
+
+    def count(self, topic, _message):
+        self.counts[topic] += 1
 
     def on_state(self, message: JointState):
         now = time.monotonic()

@@ -7,10 +7,11 @@ pushing it back). Inside one mode the right-hand side is smooth; mode changes ar
 """
 
 import math
-import numbers
 from dataclasses import dataclass, fields, replace as dataclass_replace
 
 import numpy as np
+
+from .validation import ConfigError, non_negative, positive
 
 PAPER_NUMERATOR = (5608.0, 7852444.0)  # eq. (2)
 PAPER_DENOMINATOR = (1.0, 364.0, 320733.0, 43960000.0, 0.0)  # s (s^3 + 364 s^2 + ...), eq. (2)
@@ -50,12 +51,12 @@ class PlantParameters:
         """
         num, den = np.asarray(numerator, dtype=float), np.asarray(denominator, dtype=float)
         if num.shape != (2,) or den.shape != (5,) or den[4] != 0.0:
-            raise ValueError("identification: need numerator (b1, b0) and denominator "
+            raise ConfigError("identification: need numerator (b1, b0) and denominator "
                              f"(1, a2, a1, a0, 0) (got {tuple(num)}, {tuple(den)})")
         b1, b0 = (float(c) for c in num / den[0])
         a2, a1, a0 = (float(c) for c in den[1:4] / den[0])
         if not all(math.isfinite(c) and c > 0.0 for c in (b1, b0, a2, a1, a0, force_constant)):
-            raise ValueError("identification: coefficients and force_constant must be finite "
+            raise ConfigError("identification: coefficients and force_constant must be finite "
                              f"and > 0 (got b1={b1}, b0={b0}, a2={a2}, a1={a1}, a0={a0}, "
                              f"force_constant={force_constant})")
         k_f = force_constant
@@ -65,12 +66,12 @@ class PlantParameters:
         damping_sum = (a1 - k_a * b1 / k_f) / stiffness_per_damping   # d_j (p + q)
         p = (a2 - damping_sum) / k_a           # a2 = d_j (p + q) + k_a p
         if p <= 0.0:
-            raise ValueError("identification: no physical 2-mass system: motor mass "
+            raise ConfigError("identification: no physical 2-mass system: motor mass "
                              f"M = 1/({p:.4g} 1/kg) is not positive")
         motor_mass = 1.0 / p
         load_mass = damping_sum / damping_pq - motor_mass    # (p + q) / (p q) = M + L
         if load_mass <= 0.0:
-            raise ValueError("identification: no physical 2-mass system: load mass "
+            raise ConfigError("identification: no physical 2-mass system: load mass "
                              f"L = {load_mass:.4g} kg is not positive")
         wire_damping = damping_pq * motor_mass * load_mass
         values = dict(motor_mass=motor_mass, load_mass=load_mass, motor_damping=k_a,
@@ -80,16 +81,10 @@ class PlantParameters:
         return cls(**values)
 
     def validated(self) -> "PlantParameters":
-        """Return self, or raise ValueError("<field>: <reason> (got <value>)")."""
+        """Return self, or raise ConfigError("<field>: <reason> (got <value>)")."""
         for field in fields(self):
-            value = getattr(self, field.name)
-            if (not isinstance(value, numbers.Real) or isinstance(value, bool)
-                    or not math.isfinite(value)):
-                raise ValueError(f"{field.name}: must be a finite number (got {value})")
-            if field.name in _POSITIVE and not value > 0:
-                raise ValueError(f"{field.name}: must be > 0 (got {value})")
-            if value < 0:
-                raise ValueError(f"{field.name}: must be >= 0 (got {value})")
+            check = positive if field.name in _POSITIVE else non_negative
+            check(field.name, getattr(self, field.name))
         return self
 
     def replace(self, **changes) -> "PlantParameters":
@@ -273,10 +268,9 @@ class WirePlant:
 
     def __init__(self, params: PlantParameters, tick: float = 200e-6, substeps: int = 8,
                  state: PlantState | None = None):
-        if not (isinstance(tick, numbers.Real) and math.isfinite(tick) and tick > 0):
-            raise ValueError(f"tick: must be a finite number > 0 (got {tick})")
+        positive("tick", tick)
         if not (isinstance(substeps, int) and substeps >= 1):
-            raise ValueError(f"substeps: must be a whole number >= 1 (got {substeps})")
+            raise ConfigError(f"substeps: must be a whole number >= 1 (got {substeps})")
         self.params = params.validated()
         self.tick = float(tick)
         self.substeps = substeps
@@ -285,7 +279,7 @@ class WirePlant:
         state = PlantState() if state is None else state
         x = state.as_array()
         if not np.all(np.isfinite(x)):
-            raise ValueError(f"state: must be finite (got {state})")
+            raise ConfigError(f"state: must be finite (got {state})")
         stuck = friction_mode(x, self.motor_force(), self.params) == 0
         self.state = PlantState.from_array(x, stuck)
 
@@ -301,9 +295,9 @@ class WirePlant:
         rest. previous_command=None means the last command applied."""
         previous = self.command if previous_command is None else previous_command
         if not (math.isfinite(command) and math.isfinite(previous)):
-            raise ValueError(f"command: must be finite (got {command}, previous {previous})")
+            raise ConfigError(f"command: must be finite (got {command}, previous {previous})")
         if not 0.0 <= delay <= self.tick:
-            raise ValueError(f"delay: must be in [0, tick={self.tick}] (got {delay})")
+            raise ConfigError(f"delay: must be in [0, tick={self.tick}] (got {delay})")
         force = actuator_force(command, self.params)
         previous_force = actuator_force(previous, self.params)
         x = self.state.as_array()

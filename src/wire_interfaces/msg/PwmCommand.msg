@@ -10,3 +10,5 @@ float64 duty
 bool sign
 # Seconds after header.stamp at which this output takes effect (ADC + compute + DAC conversion).
 float64 delay
+# true on a sample tick (a new DAC value written), false while the DAC holds between samples.
+bool sampled
