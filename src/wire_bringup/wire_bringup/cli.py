@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 import signal
 import sys
+import time
 
 import numpy as np
 
@@ -47,11 +48,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the run (default: own)")
     run.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit, s (default 600)")
     run.add_argument("--trace", type=Path, help="write every tick to this CSV file")
+    run.add_argument("--log-dir", type=Path, default=None,
+                     help="keep the nodes' logs and parameter file here (default log/wire-sim/<time>-<pid>)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     return parser
 
 
 def run_command(args) -> int:
+    if args.log_dir is None:
+        args.log_dir = Path("log", "wire-sim", time.strftime("%Y%m%d-%H%M%S-") + str(os.getpid()))
     reference = Reference(args.reference, args.frequency, args.amplitude, args.offset)
     duration = positive("duration", args.duration)
     controllers = config_dir() / "controllers"
@@ -64,13 +69,14 @@ def run_command(args) -> int:
                            "reference.amplitude": reference.amplitude, "reference.offset": reference.offset},
         },
         domain_id=default_domain_id() if args.domain_id is None else args.domain_id,
-        duration=duration, tick=TICK, timeout=args.timeout,
+        duration=duration, tick=TICK, timeout=args.timeout, log_dir=args.log_dir,
         progress=sys.stderr.isatty() and not args.json)
     trace, wall = graph.run()
     summary = {"law": args.law, "reference": reference.shape, "frequency": reference.frequency,
                "duration": duration, "ticks": len(trace),
                **tracking_metrics(trace.time, trace.reference, trace.load_angle, reference),
                "wall_seconds": wall, "sim_seconds_per_wall_second": (len(trace) * TICK / wall) if wall else None}
+    summary["logs"] = str(args.log_dir)
     if args.trace:
         write_trace(trace, args.trace)
         summary["trace"] = str(args.trace)
@@ -101,6 +107,7 @@ def format_summary(summary: dict) -> str:
              f"({summary['ticks'] / summary['wall_seconds']:.0f} ticks/s)" if speed else "  speed  n/a"]
     if "trace" in summary:
         lines.append(f"  trace                {summary['trace']}")
+    lines.append(f"  node logs            {summary['logs']}")
     return "\n".join(lines)
 
 

@@ -46,6 +46,7 @@ class GraphRun:
     duration: float
     tick: float = 200e-6
     timeout: float = 600.0        # wall-clock limit for the whole run
+    log_dir: Path | None = None   # where the nodes' logs and the parameter file go (default: a temp dir)
     progress: bool = False
     processes: dict = field(default_factory=dict)
 
@@ -76,11 +77,13 @@ class GraphRun:
         monitor = Monitor(context)
         pump = SubscriptionPump(context, monitor.node.subscriptions)
         try:
-            with tempfile.TemporaryDirectory(prefix="wire-sim-") as directory:
-                parameter_file = self.parameter_file(Path(directory))
+            with tempfile.TemporaryDirectory(prefix="wire-sim-") as scratch:
+                directory = Path(self.log_dir or scratch)
+                directory.mkdir(parents=True, exist_ok=True)
+                parameter_file = self.parameter_file(directory)
                 for role in ("controller", "bridge", "plant"):
-                    self.start(role, parameter_file, Path(directory))
-                return self.watch(monitor, pump, Path(directory))
+                    self.start(role, parameter_file, directory)
+                return self.watch(monitor, pump, directory)
         finally:
             self.stop()
             monitor.node.destroy_node()

@@ -6,6 +6,7 @@ bridge listens, the bridge before the plant publishes tick 0, and no message is 
 """
 
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -14,6 +15,9 @@ from rclpy.node import Node
 from wire_core.validation import ConfigError
 
 from .parameters import refuse
+from .pump import SubscriptionPump
+
+SERVICE_PERIOD = 0.05  # s of wall time between executor passes for services and timers
 
 
 class LockstepNode(Node):
@@ -55,8 +59,15 @@ def run(node_class, argv=None) -> None:
             executor.spin_once(timeout_sec=0.01)
         node.get_logger().info("peers matched, starting")
         node.start()
+        # Lockstep messages go through the lean pump; services and timers (parameters) through
+        # the executor every SERVICE_PERIOD of wall time.
+        pump = SubscriptionPump(node.context, node.subscriptions)
+        next_service = 0.0
         while rclpy.ok() and not node.finished:
-            executor.spin_once(timeout_sec=0.1)
+            pump.pump(timeout_sec=SERVICE_PERIOD)
+            if time.monotonic() >= next_service:
+                executor.spin_once(timeout_sec=0.0)
+                next_service = time.monotonic() + SERVICE_PERIOD
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

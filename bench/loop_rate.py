@@ -1,0 +1,91 @@
+"""Lockstep loop rate of the three-node graph against raw rclpy ping-pong, measured in one run.
+
+    python bench/loop_rate.py [--duration 1.0] [--round-trips 3000]
+
+Prints the plain rclpy round trips/s between two processes (SingleThreadedExecutor,
+std_msgs/Float64, the lockstep QoS), the graph's lockstep ticks/s (plant + bridge +
+controller over DDS, 4 hops a tick, plus the run monitor), and their ratio.
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import Float64
+
+from wire_bringup.graph import GraphRun
+from wire_graph.contract import LOCKSTEP_QOS
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+
+
+def ping_pong_rate(round_trips: int, domain_id: int) -> float:
+    """Round trips per second between this process and an echo process."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    echo = subprocess.Popen([sys.executable, str(HERE / "pingpong_echo.py")], env=env, start_new_session=True)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node = rclpy.create_node("bench_ping", context=context)
+        received = []
+        ping = node.create_publisher(Float64, "ping", LOCKSTEP_QOS)
+        pong = node.create_subscription(Float64, "pong", received.append, LOCKSTEP_QOS)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        while ping.get_subscription_count() < 1 or pong.get_publisher_count() < 1:
+            executor.spin_once(timeout_sec=0.05)
+        message = Float64()
+        start = time.perf_counter()
+        for index in range(round_trips):
+            message.data = float(index)
+            ping.publish(message)
+            while len(received) <= index:
+                executor.spin_once(timeout_sec=1.0)
+        return round_trips / (time.perf_counter() - start)
+    finally:
+        os.killpg(echo.pid, signal.SIGINT)
+        echo.wait(timeout=10)
+        rclpy.try_shutdown(context=context)
+
+
+def lockstep_rate(duration: float, domain_id: int) -> float:
+    """Plant ticks per wall second of a default run (PD law, square reference)."""
+    graph = GraphRun(parameters={"plant": {"duration": duration}, "bridge": {},
+                                 "controller": {"controllers_dir": str(REPO / "config" / "controllers")}},
+                     domain_id=domain_id, duration=duration)
+    trace, wall = graph.run()
+    return len(trace) / wall
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds of the graph run")
+    parser.add_argument("--round-trips", type=int, default=3000)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    base = 1 + os.getpid() % 90
+    print("measuring raw rclpy ping-pong...", file=sys.stderr)
+    round_trips = ping_pong_rate(args.round_trips, base)
+    print("measuring the lockstep graph...", file=sys.stderr)
+    ticks = lockstep_rate(args.duration, base + 1)
+    results = {"pingpong_round_trips_per_s": round_trips, "lockstep_ticks_per_s": ticks,
+               "lockstep_real_time_factor": ticks * 200e-6, "lockstep_over_pingpong": ticks / round_trips}
+    if args.json:
+        print(json.dumps(results))
+    else:
+        print(f"raw rclpy ping-pong     {round_trips:8.0f} round trips/s")
+        print(f"lockstep graph          {ticks:8.0f} ticks/s  ({ticks * 200e-6:.3f}x real time at 5 kHz)")
+        print(f"ratio lockstep/pingpong {ticks / round_trips:8.3f}")
+    return results
+
+
+if __name__ == "__main__":
+    main()

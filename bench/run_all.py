@@ -1,0 +1,18 @@
+"""Run every benchmark, print its figures and write them all to bench/results.json."""
+
+import json
+from pathlib import Path
+
+import loop_rate
+
+RESULTS = Path(__file__).resolve().parent / "results.json"
+
+
+def main():
+    results = {"loop_rate": loop_rate.main([])}
+    RESULTS.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    print(f"written {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
