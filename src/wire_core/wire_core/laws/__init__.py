@@ -8,15 +8,17 @@ A coefficient file::
     provenance: {...}       # optional: how the coefficients were obtained
 """
 
+import importlib
 from pathlib import Path
+import pkgutil
 
 import yaml
 
 from ..validation import ConfigError, positive
-from .base import Coefficient, ControlLaw, Measurement
-from .pd import PdLaw
+from .base import LAWS, Coefficient, ControlLaw, Measurement
 
-LAWS = {law.name: law for law in (PdLaw,)}
+for _module in pkgutil.iter_modules(__path__):  # every module of this package may define laws
+    importlib.import_module(f"{__name__}.{_module.name}")
 FILE_KEYS = {"law", "sample_period", "coefficients", "provenance", "description"}
 
 

@@ -47,11 +47,22 @@ class Coefficient:
         return array
 
 
+LAWS: dict = {}  # law name -> class; filled by ControlLaw subclasses that set ``name``
+
+
 class ControlLaw:
-    """Base of every law: a discrete system run at ``sample_period``."""
+    """Base of every law: a discrete system run at ``sample_period``.
+
+    A subclass that sets ``name`` registers itself in LAWS, so a new law is one new module.
+    """
 
     name: ClassVar[str]
     schema: ClassVar[Mapping[str, Coefficient]]
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "name" in cls.__dict__:
+            LAWS[cls.name] = cls
 
     def __init__(self, coefficients: Mapping, sample_period: float):
         self.sample_period = float(sample_period)
@@ -76,6 +87,11 @@ class ControlLaw:
 
     def update(self, measurement: Measurement, reference: float) -> float:
         """One sample: the command before saturation."""
+        raise NotImplementedError
+
+    def linear_model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C, D) of the law in its linear region, discrete at ``sample_period``:
+        x+ = A x + B [r, y_m, y],  u = C x + D [r, y_m, y] (reference rad, motor position m, angle rad)."""
         raise NotImplementedError
 
     def track(self, applied: float) -> None:

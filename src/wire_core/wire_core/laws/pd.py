@@ -4,6 +4,8 @@ u = k_p (r - y) - k_d * s/(tau s + 1) y   (derivative on the measurement: no kic
 reference step), discretized by the bilinear transform at the sample period.
 """
 
+import numpy as np
+
 from .base import Coefficient, ControlLaw, Measurement
 
 
@@ -34,3 +36,12 @@ class PdLaw(ControlLaw):
         self._rate = self._a * self._rate + self._b * (angle - self._previous_angle)
         self._previous_angle = angle
         return self.kp * (reference - angle) - self.kd * self._rate
+
+    def linear_model(self):
+        """State x_k = (d_{k-1}, y_{k-1}): d_k = a d + b (y - y_prev), u = kp (r - y) - kd d_k."""
+        a, b, kp, kd = self._a, self._b, self.kp, self.kd
+        A = np.array([[a, -b], [0.0, 0.0]])
+        B = np.array([[0.0, 0.0, b], [0.0, 0.0, 1.0]])
+        C = np.array([[-kd * a, kd * b]])
+        D = np.array([[kp, 0.0, -kp - kd * b]])
+        return A, B, C, D
