@@ -78,3 +78,25 @@ def test_yaml_is_loaded_safely(tmp_path):
     path.write_text("law: !!python/object/apply:os.system ['true']\nsample_period: 0.0002\ncoefficients: {}\n")
     with pytest.raises(ConfigError, match="malformed YAML"):
         load_law_file(path)
+
+
+SHIPPED = sorted((REPO / "config/controllers").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_linear_model_reproduces_update_in_the_linear_region(path):
+    """Every shipped law: small random inputs (no saturation) through update() and through linear_model()."""
+    law = load_law_file(path)
+    a, b, c, d = (np.atleast_2d(m) for m in law.linear_model())
+    rng = np.random.default_rng(7)
+    start = Measurement(0.0, 0.0)
+    law.reset(start, 0.0, 0.0)
+    state = np.zeros(a.shape[0])
+    worst = 0.0
+    for _ in range(300):
+        r, y_m, y = 1e-4 * rng.normal(size=3)
+        inputs = np.array([r, y_m, y])
+        expected = float((c @ state + d @ inputs)[0]) if a.size else float((d @ inputs)[0])
+        worst = max(worst, abs(law.update(Measurement(y_m, y), r) - expected))
+        state = a @ state + b @ inputs if a.size else state
+    assert worst < 1e-9

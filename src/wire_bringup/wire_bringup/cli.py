@@ -18,6 +18,7 @@ from wire_core.metrics import tracking_metrics
 from wire_core.reference import Reference
 from wire_core.validation import ConfigError, positive
 
+from . import compare
 from .graph import GraphError, GraphRun
 
 TICK = 200e-6
@@ -51,6 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--log-dir", type=Path, default=None,
                      help="keep the nodes' logs and parameter file here (default log/wire-sim/<time>-<pid>)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    run.set_defaults(func=run_command)
+    compare.add_parser(commands, config_dir)
     return parser
 
 
@@ -119,7 +122,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     signal.signal(signal.SIGTERM, interrupt)  # SIGTERM stops the nodes like Ctrl-C does
     try:
-        return run_command(args)
+        return args.func(args)
     except (ConfigError, GraphError) as error:
         print(f"wire-sim: {error}", file=sys.stderr)
         return 2

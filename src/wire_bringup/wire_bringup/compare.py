@@ -1,0 +1,39 @@
+"""wire-sim compare: every law on the paper's references, offline; writes docs/results.md and a plot."""
+
+from pathlib import Path
+import sys
+
+from wire_core.report import compare, figure, markdown
+from wire_core.validation import ConfigError
+
+DEFAULT_LAWS = "pd,observer,smc,hinf,hinf_paper"
+
+
+def add_parser(commands, config_dir) -> None:
+    parser = commands.add_parser("compare", help="compare the laws offline (docs/results.md + PNG grid)")
+    parser.add_argument("--laws", default=DEFAULT_LAWS, help=f"comma-separated (default {DEFAULT_LAWS})")
+    parser.add_argument("--reference", default="square,sine", help="comma-separated shapes (default square,sine)")
+    parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run (default 4)")
+    parser.add_argument("--out", type=Path, default=None, help="markdown file (default docs/results.md)")
+    parser.set_defaults(func=lambda args: run(args, config_dir()))
+
+
+def run(args, config: Path) -> int:
+    laws = [name for name in args.laws.split(",") if name]
+    files = {name: config / "controllers" / f"{name}.yaml" for name in laws}
+    for name, path in files.items():
+        if not path.is_file():
+            raise ConfigError(f"--laws: no coefficient file {path} for law {name!r}")
+    out = args.out or config.parent / "docs" / "results.md"
+    shapes = [shape for shape in args.reference.split(",") if shape]
+
+    def progress(done, total, result):
+        state = "" if result.stable else "  (unstable on the plant)"
+        print(f"compare: [{done}/{total}] {result.law} on {result.reference}{state}", file=sys.stderr, flush=True)
+
+    results = compare(files, shapes, args.duration, progress=progress)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(markdown(results, args.duration))
+    figure(results, out.with_suffix(".png"))
+    print(f"wrote {out} and {out.with_suffix('.png')}")
+    return 0

@@ -1,0 +1,115 @@
+"""The paper's experiment offline: a law on the nonlinear plant, and its loop on the linear plant.
+
+``offline_run`` closes the loop exactly as the ROS graph does (``simulation.simulate``) with the
+DSP sampling at the law's own period. ``linear_loop`` analyses the same loop with backlash,
+friction, saturation and quantization removed: the plant of eq. (1) discretized exactly for the
+DSP's timing (zero-order hold at the law's period, the new output taking effect ``delay`` after
+each sample), closed by the law's ``linear_model``.
+"""
+
+from dataclasses import dataclass
+import math
+
+import control
+import numpy as np
+import scipy.linalg
+
+from .controller import Controller
+from .dsp import Dsp, DspConfig
+from .laws import ControlLaw
+from .plant import PlantParameters, WirePlant
+from .reference import Reference
+from .simulation import Trace, simulate
+
+TICK = 200e-6
+HIGH_FREQUENCY = 100.0   # Hz: command power above this is the paper's "noisy sound"
+DIVERGED = 20.0          # rad: an output beyond this means the loop is unstable on the plant
+
+
+def offline_run(law: ControlLaw, reference: Reference, duration: float,
+                params: PlantParameters | None = None, dsp: DspConfig | None = None,
+                tick: float = TICK) -> Trace:
+    """The closed loop on the nonlinear plant for ``duration`` s, the DSP sampling at the law's period."""
+    params = params or PlantParameters.identified()
+    dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
+    return simulate(WirePlant(params, tick=tick), Dsp(dsp, tick), Controller(law, reference),
+                    round(duration / tick))
+
+
+def diverged(trace: Trace) -> bool:
+    return bool(not np.all(np.isfinite(trace.load_angle)) or np.max(np.abs(trace.load_angle)) > DIVERGED)
+
+
+def high_frequency_command_rms(trace: Trace, cutoff: float = HIGH_FREQUENCY) -> float:
+    """RMS of the command's spectral content above ``cutoff`` Hz (normalized command units).
+
+    Parseval on the one-sided spectrum of the command sampled every tick:
+    P = (2 / N^2) sum_{f > cutoff} |U(f)|^2.
+    """
+    command = trace.command - np.mean(trace.command)
+    spectrum = np.fft.rfft(command)
+    frequencies = np.fft.rfftfreq(len(command), d=float(trace.time[1] - trace.time[0]))
+    power = 2.0 * np.sum(np.abs(spectrum[frequencies > cutoff]) ** 2) / len(command) ** 2
+    return math.sqrt(power)
+
+
+@dataclass(frozen=True)
+class LoopAnalysis:
+    """The discrete loop on the linear plant, broken at the actuator input."""
+
+    pole_radius: float          # largest |z| of the closed loop
+    gain_margin_db: float       # inf when the phase never crosses -180 deg
+    phase_margin_deg: float
+    crossover: float            # rad/s, gain crossover (nan when |L| never crosses 1)
+
+    @property
+    def stable(self) -> bool:
+        return self.pole_radius < 1.0
+
+
+def discrete_plant(params: PlantParameters, period: float, delay: float):
+    """Plant of eq. (1) sampled at ``period`` with the output changing ``delay`` after each sample.
+
+    x+ = Phi x + G0 u_k + G1 u_{k-1} with G0 = int_0^{T-d} e^{As} ds B and
+    G1 = e^{A(T-d)} int_0^d e^{As} ds B; augmented with the state u_{k-1}.
+    Outputs: motor position y_m (m) and output angle y = k_t y_p (rad).
+    """
+    A, B, _, _ = params.linear_state_space()
+    n = A.shape[0]
+
+    def hold(duration):  # (e^{A t}, int_0^t e^{As} ds B) from one matrix exponential
+        block = np.zeros((n + 1, n + 1))
+        block[:n, :n], block[:n, n:] = A * duration, B * duration
+        exponential = scipy.linalg.expm(block)
+        return exponential[:n, :n], exponential[:n, n:]
+
+    late, integral_late = hold(period - delay)
+    early, integral_early = hold(delay)
+    phi = late @ early
+    g0, g1 = integral_late, late @ integral_early
+    a = np.block([[phi, g1], [np.zeros((1, n)), np.zeros((1, 1))]])
+    b = np.vstack([g0, np.ones((1, 1))])
+    c = np.zeros((2, n + 1))
+    c[0, 0], c[1, 2] = 1.0, params.k_t
+    return a, b, c
+
+
+def linear_loop(law: ControlLaw, params: PlantParameters | None = None,
+                dsp: DspConfig | None = None) -> LoopAnalysis:
+    """Closed-loop poles and margins of ``law`` on the linear plant (loop broken at u)."""
+    params = params or PlantParameters.identified()
+    dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
+    period = law.sample_period
+    pa, pb, pc = discrete_plant(params, period, dsp.output_delay)
+    ka, kb, kc, kd = (np.atleast_2d(m) for m in law.linear_model())
+    kb_y, kd_y = kb[:, 1:3], kd[:, 1:3]  # the law's response to the measurements (r = 0)
+    # closed loop, state (x_plant, x_law): u = kc x_law + kd_y pc x_plant
+    top = np.hstack([pa + pb @ kd_y @ pc, pb @ kc])
+    bottom = np.hstack([kb_y @ pc, ka])
+    pole_radius = float(np.max(np.abs(np.linalg.eigvals(np.vstack([top, bottom])))))
+    plant = control.ss(pa, pb, pc, np.zeros((2, 1)), period)
+    feedback = control.ss(ka, kb_y, kc, kd_y, period) if ka.size else control.ss([], [], [], kd_y, period)
+    loop = -feedback * plant  # negative-feedback convention: closed loop = L / (1 + L)
+    gain_margin, phase_margin, _, _, crossover, _ = control.stability_margins(loop, method="frd")
+    return LoopAnalysis(pole_radius, 20.0 * math.log10(gain_margin) if gain_margin > 0 else -math.inf,
+                        float(phase_margin), float(crossover))

@@ -1,0 +1,84 @@
+"""Offline experiment tools: exact plant sampling with the DSP delay, loop margins, HF activity."""
+
+import math
+import subprocess
+
+import control
+import numpy as np
+import pytest
+import yaml
+
+from wire_core.experiment import (discrete_plant, high_frequency_command_rms, linear_loop, offline_run)
+from wire_core.laws import build_law, load_law_file
+from wire_core.plant import PlantParameters
+from wire_core.reference import Reference
+from wire_core.simulation import Trace
+
+from conftest import REPO
+
+
+def test_sampled_plant_with_delay_splits_the_zero_order_hold():
+    """G0 = ZOH input matrix over T - d; G0 + G1 = ZOH input matrix over T (python-control c2d)."""
+    params = PlantParameters.identified()
+    plant = control.ss(*params.linear_state_space())
+    period, delay = 200e-6, 10e-6
+    a, b, c = discrete_plant(params, period, delay)
+    full, late = control.c2d(plant, period, "zoh"), control.c2d(plant, period - delay, "zoh")
+    assert np.allclose(a[:4, :4], full.A, rtol=1e-12, atol=1e-15)
+    assert np.allclose(b[:4], late.B, rtol=1e-12, atol=1e-18)
+    assert np.allclose(b[:4] + a[:4, 4:], full.B, rtol=1e-12, atol=1e-18)
+    assert np.array_equal(c @ np.array([1.0, 0, 2.0, 0, 0]), [1.0, 2.0 * params.k_t])
+
+
+def test_pd_margins_agree_with_the_continuous_loop():
+    """Discrete loop at 200 us vs the continuous PD * eq. (2) loop: same crossover, GM within 0.2 dB."""
+    law = load_law_file(REPO / "config/controllers/pd.yaml")
+    loop = linear_loop(law)
+    s = control.tf("s")
+    kp, kd, tau = (law.coefficients[k] for k in ("kp", "kd", "derivative_time_constant"))
+    plant = control.tf([5608, 7852444], [1, 364, 320733, 43960000, 0]) * 200
+    gm, pm, _, wc = control.margin((float(kp) + float(kd) * s / (float(tau) * s + 1)) * plant)
+    assert loop.stable
+    assert loop.gain_margin_db == pytest.approx(20 * math.log10(gm), abs=0.2)
+    assert loop.crossover == pytest.approx(wc, rel=0.01)
+    # sampling and the 10 us delay cost phase: about wc * (T/2 + d) rad
+    assert pm - loop.phase_margin_deg == pytest.approx(math.degrees(wc * (100e-6 + 10e-6)), abs=0.5)
+
+
+def test_an_unstable_gain_is_reported_unstable():
+    law = build_law({"law": "pd", "sample_period": 2e-4,
+                     "coefficients": {"kp": 40.0, "kd": 0.0, "derivative_time_constant": 0.003}})
+    loop = linear_loop(law)
+    assert not loop.stable and loop.gain_margin_db < 0
+
+
+def test_high_frequency_activity_is_the_rms_above_100_hz():
+    t = np.arange(20000) * 200e-6
+    zeros = np.zeros_like(t)
+    trace = Trace(t, *([zeros] * 6), zeros, 0.3 * np.sin(2 * np.pi * 200 * t) + 0.5 * np.sin(2 * np.pi * 20 * t))
+    assert high_frequency_command_rms(trace) == pytest.approx(0.3 / math.sqrt(2), rel=1e-9)
+
+
+def test_offline_run_samples_at_the_law_period(tmp_path):
+    document = yaml.safe_load((REPO / "config/controllers/pd.yaml").read_text())
+    document["sample_period"] = 1e-3
+    trace = offline_run(build_law(document), Reference(), 0.02)
+    changes = np.nonzero(np.diff(trace.command))[0] + 1
+    assert len(trace) == 100 and np.all(changes % 5 == 0)
+
+
+def test_compare_writes_the_table_and_the_figure(tmp_path, ros_env):
+    out = tmp_path / "results.md"
+    result = subprocess.run(["wire-sim", "compare", "--laws", "pd", "--duration", "0.5", "--out", str(out)],
+                            env=ros_env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    text = out.read_text()
+    assert "## Square wave" in text and "## Sine wave" in text and "| pd |" in text
+    assert out.with_suffix(".png").stat().st_size > 10000
+    assert "[2/2]" in result.stderr  # progress
+
+
+def test_compare_refuses_an_unknown_law(tmp_path, ros_env):
+    result = subprocess.run(["wire-sim", "compare", "--laws", "fuzzy", "--out", str(tmp_path / "r.md")],
+                            env=ros_env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "fuzzy" in result.stderr and result.stderr.count("\n") == 1
