@@ -97,3 +97,20 @@ def test_cli_refuses_unknown_reference_shape(ros_env):
     result = wire_sim(ros_env, "run", "--reference", "triangle", timeout=30)
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0 and "reference.shape" in result.stderr
+
+
+def test_ctrl_c_stops_every_node(ros_env):
+    """SIGINT to wire-sim mid-run: it stops the three nodes and exits 130; ros_env checks none is left."""
+    import signal
+    import time
+    from conftest import running_nodes
+    process = subprocess.Popen(["wire-sim", "run", "--duration", "60"], env=ros_env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while len(running_nodes()) < 3 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert len(running_nodes()) == 3
+    time.sleep(2.0)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 130 and "interrupted" in stderr
