@@ -44,9 +44,14 @@ def test_output_takes_effect_after_adc_compute_and_dac_conversion():
     assert held.delay == 0.0 and held.dac_counts == dsp.write(0.3).dac_counts
 
 
-def test_sample_period_in_ticks():
+def test_samples_follow_the_period_of_each_write():
     dsp = Dsp(DspConfig(sample_period=1e-3), TICK)
-    assert [k for k in range(12) if dsp.is_sample_tick(k)] == [0, 5, 10]
+    samples = []
+    for k in range(20):
+        if dsp.is_sample_tick(k):
+            samples.append(k)
+            dsp.write(0.1, sample_period=None if k < 10 else 4e-4)  # a law switch to 400 us at tick 10
+    assert samples == [0, 5, 10, 12, 14, 16, 18]
 
 
 @pytest.mark.parametrize("build, field", [

@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AdcSample.msg"
   "msg/PwmCommand.msg"
   "msg/ActuatorCommand.msg"
+  "msg/ControllerStatus.msg"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

@@ -11,6 +11,8 @@
   <exec_depend>wire_core</exec_depend>
   <exec_depend>wire_graph</exec_depend>
   <exec_depend>wire_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
 

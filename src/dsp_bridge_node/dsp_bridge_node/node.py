@@ -7,13 +7,14 @@ PWM duty + SIGN (dsp/pwm) taking effect after the conversion delay. Between samp
 it holds the DAC.
 """
 
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
 from wire_core.dsp import Dsp, DspConfig
 from wire_core.simulation import JOINT_NAMES
 from wire_core.validation import positive
-from wire_graph import contract
+from wire_graph import contract, diagnostics
 from wire_graph.parameters import declare_config
 from wire_graph.runtime import LockstepNode, run
 
@@ -38,6 +39,9 @@ class DspBridgeNode(LockstepNode):
         self.measurement_message = JointState(name=list(JOINT_NAMES))
         self.pwm_message = PwmCommand()
         self.pending_ns = None  # sample instant awaiting the controller's answer
+        self.samples = 0
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
+        self.ticks_per_report = max(1, round(diagnostics.PERIOD / tick))
 
     def required_peers(self):
         return [(self.measurement_publisher, 1 + self.observers), (self.adc_publisher, self.observers),
@@ -49,7 +53,10 @@ class DspBridgeNode(LockstepNode):
 
     def on_state(self, message: JointState):
         now_ns = contract.nanoseconds(message.header.stamp)
-        if not self.dsp.is_sample_tick(now_ns // self.tick_ns):
+        tick_index = now_ns // self.tick_ns
+        if tick_index % self.ticks_per_report == 0:
+            self.report(message.header.stamp)
+        if not self.dsp.is_sample_tick(tick_index):
             self.publish_pwm(self.dsp.hold(), now_ns, sampled=False)
             return
         reading = self.dsp.sample(message.position[0], message.position[1])
@@ -67,7 +74,15 @@ class DspBridgeNode(LockstepNode):
             self.get_logger().warning("controller/command for another sample ignored")
             return
         self.pending_ns = None
-        self.publish_pwm(self.dsp.write(message.command), now_ns, sampled=True)
+        self.samples += 1
+        self.publish_pwm(self.dsp.write(message.command, message.sample_period), now_ns, sampled=True)
+
+    def report(self, stamp):
+        held = self.dsp.held
+        self.diagnostics_publisher.publish(diagnostics.report(
+            stamp, self.NODE_NAME, diagnostics.OK, "sampling",
+            {"samples": self.samples, "next_sample_tick": self.dsp.next_sample, "dac_counts": held.dac_counts,
+             "duty": held.duty, "sign": held.sign, "output_delay_s": self.dsp.config.output_delay}))
 
     def publish_pwm(self, output, now_ns: int, sampled: bool):
         message = self.pwm_message

@@ -1,9 +1,14 @@
 """wire-sim: run the wire actuator testbed.
 
-    wire-sim run [--law pd] [--reference square|sine|step] [--duration S] [--json]
+    wire-sim run [--law pd] [--reference square|sine|step] [--duration S] [--switch T:LAW,...]
+                 [--params FILE] [--json] [--trace FILE.csv]
+    wire-sim switch LAW            switch the running graph's law (SetParameters service)
+    wire-sim param NODE NAME VALUE set any parameter of a running node
+    wire-sim compare | design | tune  (offline tools)
 """
 
 import argparse
+from collections import Counter
 from dataclasses import fields
 import json
 import os
@@ -13,15 +18,20 @@ import sys
 import time
 
 import numpy as np
+import yaml
 
+from wire_core.controller import parse_schedule
 from wire_core.metrics import tracking_metrics
 from wire_core.reference import Reference
 from wire_core.validation import ConfigError, positive
+from wire_graph import contract
 
 from . import compare
 from .graph import GraphError, GraphRun
+from .parameters_client import set_parameter
 
 TICK = 200e-6
+ROLES = {name: role for role, name in contract.NODE_NAMES.items()}
 
 
 def config_dir() -> Path:
@@ -38,13 +48,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="wire-sim", description="Wire-driven actuator testbed.")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run the three nodes in lockstep and print tracking metrics")
-    run.add_argument("--law", default="pd", help="control law: a file config/controllers/LAW.yaml (default pd)")
-    run.add_argument("--reference", default="square", help="square, sine or step (default square)")
-    run.add_argument("--frequency", type=float, default=0.5, help="reference frequency, Hz (default 0.5)")
-    run.add_argument("--amplitude", type=float, default=0.5, help="half the peak-to-peak width, rad (default 0.5)")
-    run.add_argument("--offset", type=float, default=0.5, help="centre of the wave, rad (default 0.5)")
-    run.add_argument("--duration", type=float, default=4.0, help="simulated seconds (default 4)")
-    run.add_argument("--real-time-factor", type=float, default=0.0,
+    run.add_argument("--law", help="control law: a file config/controllers/LAW.yaml (default pd)")
+    run.add_argument("--reference", help="square, sine or step (default square)")
+    run.add_argument("--frequency", type=float, help="reference frequency, Hz (default 0.5)")
+    run.add_argument("--amplitude", type=float, help="half the peak-to-peak width, rad (default 0.5)")
+    run.add_argument("--offset", type=float, help="centre of the wave, rad (default 0.5)")
+    run.add_argument("--duration", type=float, help="simulated seconds (default 4)")
+    run.add_argument("--switch", help="scheduled law switches at simulated times, e.g. 1.0:hinf,2.0:smc")
+    run.add_argument("--params", type=Path, help="ROS parameters file for the graph (node: ros__parameters:)")
+    run.add_argument("--real-time-factor", type=float,
                      help="pace the loop to the wall clock (1 = real time; default 0: as fast as possible)")
     run.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the run (default: own)")
     run.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit, s (default 600)")
@@ -53,37 +65,124 @@ def build_parser() -> argparse.ArgumentParser:
                      help="keep the nodes' logs and parameter file here (default log/wire-sim/<time>-<pid>)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     run.set_defaults(func=run_command)
+    switch = commands.add_parser("switch", help="switch the law of a running graph")
+    switch.add_argument("law")
+    switch.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph")
+    switch.set_defaults(func=lambda args: parameter_command(args.domain_id, "controller", "law", args.law))
+    param = commands.add_parser("param", help="set a parameter of a running node")
+    param.add_argument("node", choices=sorted(contract.NODE_NAMES.values()))
+    param.add_argument("name")
+    param.add_argument("value", help="a YAML value: 0.5, true, hinf, ...")
+    param.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph")
+    param.set_defaults(func=lambda args: parameter_command(args.domain_id, ROLES[args.node], args.name,
+                                                           yaml.safe_load(args.value)))
     compare.add_parser(commands, config_dir)
     return parser
 
 
+def read_parameter_file(path: Path) -> dict:
+    """{role: {name: value}} from a ROS parameters file; one-line errors name the file."""
+    try:
+        document = yaml.safe_load(path.read_text())
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        raise ConfigError(f"{path}: malformed YAML{f' at line {mark.line + 1}' if mark else ''}") from None
+    if not isinstance(document, dict):
+        raise ConfigError(f"{path}: expected node names at the top level")
+    parameters = {}
+    for node, body in document.items():
+        if node not in ROLES:
+            raise ConfigError(f"{path}: {node}: unknown node (expected {', '.join(sorted(ROLES))})")
+        if not isinstance(body, dict) or set(body) != {"ros__parameters"} or not isinstance(
+                body["ros__parameters"], dict):
+            raise ConfigError(f"{path}: {node}: expected one key ros__parameters with a mapping")
+        parameters[ROLES[node]] = flatten(body["ros__parameters"])
+    return parameters
+
+
+def flatten(mapping: dict, prefix: str = "") -> dict:
+    """ROS nested parameter names: {a: {b: 1}} -> {'a.b': 1}."""
+    flat = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{prefix}{key}."))
+        else:
+            flat[prefix + key] = value
+    return flat
+
+
+def graph_parameters(args) -> dict:
+    """The file's parameters (if any), then what the command line gives explicitly."""
+    parameters = {"plant": {}, "bridge": {}, "controller": {}}
+    if args.params:
+        for role, values in read_parameter_file(args.params).items():
+            parameters[role].update(values)
+    plant, controller = parameters["plant"], parameters["controller"]
+    controller.setdefault("controllers_dir", str(config_dir() / "controllers"))
+    given = {"law": args.law, "switch_schedule": args.switch, "reference.shape": args.reference,
+             "reference.frequency": args.frequency, "reference.amplitude": args.amplitude,
+             "reference.offset": args.offset}
+    controller.update({key: value for key, value in given.items() if value is not None})
+    if args.duration is not None:
+        plant["duration"] = positive("duration", args.duration)
+    if args.real_time_factor is not None:
+        plant["real_time_factor"] = args.real_time_factor
+    plant.setdefault("duration", 4.0)
+    return parameters
+
+
 def run_command(args) -> int:
+    parameters = graph_parameters(args)
+    controller = parameters["controller"]
+    defaults = Reference()
+    reference = Reference(*(controller.get(f"reference.{f.name}", getattr(defaults, f.name))
+                            for f in fields(Reference)))
+    parse_schedule(controller.get("switch_schedule", ""))
+    duration = positive("duration", parameters["plant"]["duration"])
     if args.log_dir is None:
         args.log_dir = Path("log", "wire-sim", time.strftime("%Y%m%d-%H%M%S-") + str(os.getpid()))
-    reference = Reference(args.reference, args.frequency, args.amplitude, args.offset)
-    duration = positive("duration", args.duration)
-    controllers = config_dir() / "controllers"
-    graph = GraphRun(
-        parameters={
-            "plant": {"duration": duration, "real_time_factor": args.real_time_factor},
-            "bridge": {},
-            "controller": {"law": args.law, "controllers_dir": str(controllers),
-                           "reference.shape": reference.shape, "reference.frequency": reference.frequency,
-                           "reference.amplitude": reference.amplitude, "reference.offset": reference.offset},
-        },
-        domain_id=default_domain_id() if args.domain_id is None else args.domain_id,
-        duration=duration, tick=TICK, timeout=args.timeout, log_dir=args.log_dir,
-        progress=sys.stderr.isatty() and not args.json)
-    trace, wall = graph.run()
-    summary = {"law": args.law, "reference": reference.shape, "frequency": reference.frequency,
+    graph = GraphRun(parameters=parameters,
+                     domain_id=default_domain_id() if args.domain_id is None else args.domain_id,
+                     duration=duration, tick=TICK, timeout=args.timeout, log_dir=args.log_dir,
+                     progress=sys.stderr.isatty() and not args.json)
+    monitor = graph.run()
+    trace, wall = monitor.trace(), monitor.wall_seconds()
+    summary = {"law": controller.get("law", "pd"), "reference": reference.shape, "frequency": reference.frequency,
                "duration": duration, "ticks": len(trace),
                **tracking_metrics(trace.time, trace.reference, trace.load_angle, reference),
-               "wall_seconds": wall, "sim_seconds_per_wall_second": (len(trace) * TICK / wall) if wall else None}
-    summary["logs"] = str(args.log_dir)
+               "laws": law_summary(monitor), "wall_seconds": wall,
+               "sim_seconds_per_wall_second": (len(trace) * TICK / wall) if wall else None,
+               "logs": str(args.log_dir)}
     if args.trace:
         write_trace(trace, args.trace)
         summary["trace"] = str(args.trace)
     print(json.dumps(summary) if args.json else format_summary(summary))
+    return 0
+
+
+def law_summary(monitor) -> dict:
+    """Per law used: its share of the ticks, and its compute time per sample (controller/status)."""
+    laws = monitor.law_per_tick()
+    shares = Counter(laws)
+    status = monitor.status
+    timing = {}
+    if status is not None:
+        timing = {name: (mean, peak) for name, mean, peak in
+                  zip(status.laws, status.law_compute_time_mean, status.law_compute_time_max)}
+    return {name: {"tick_share": count / len(laws), "first_tick": laws.index(name),
+                   "compute_time_mean": timing.get(name, (None, None))[0],
+                   "compute_time_max": timing.get(name, (None, None))[1]}
+            for name, count in shares.items()}
+
+
+def parameter_command(domain_id, role: str, name: str, value) -> int:
+    domain = default_domain_id() if domain_id is None else domain_id
+    reason = set_parameter(domain, contract.NODE_NAMES[role], name, value)
+    if reason is not None:
+        raise ConfigError(f"{contract.NODE_NAMES[role]} refused {name}={value!r}: {reason}")
+    print(f"{contract.NODE_NAMES[role]}: {name} = {value!r}")
     return 0
 
 
@@ -108,6 +207,10 @@ def format_summary(summary: dict) -> str:
              f"  ticks                {summary['ticks']}",
              f"  speed                {number(speed, 'x real time', 3)} "
              f"({summary['ticks'] / summary['wall_seconds']:.0f} ticks/s)" if speed else "  speed  n/a"]
+    for name, law in summary["laws"].items():
+        compute = law["compute_time_mean"]
+        lines.append(f"  law {name:<16} {100 * law['tick_share']:5.1f} % of ticks"
+                     + (f", {1e6 * compute:.1f} us per update" if compute is not None else ""))
     if "trace" in summary:
         lines.append(f"  trace                {summary['trace']}")
     lines.append(f"  node logs            {summary['logs']}")

@@ -25,7 +25,7 @@ import yaml
 from wire_core.simulation import Trace, tick_row
 from wire_graph import contract
 from wire_graph.pump import SubscriptionPump
-from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
+from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
 EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
                "bridge": ("dsp_bridge_node", "dsp_bridge_node"),
@@ -61,7 +61,9 @@ class GraphRun:
         """One ROS parameters file for the graph, in the ``node: ros__parameters:`` form."""
         document = {}
         for role, values in self.parameters.items():
-            node_parameters = {"lockstep_observers": 1, "tick": self.tick, **values}
+            node_parameters = {"lockstep_observers": 1, **values}
+            if role in ("plant", "bridge"):
+                node_parameters["tick"] = self.tick
             if role != "plant":
                 node_parameters["use_sim_time"] = True
             document[contract.NODE_NAMES[role]] = {"ros__parameters": node_parameters}
@@ -69,8 +71,8 @@ class GraphRun:
         path.write_text(yaml.safe_dump(document, sort_keys=True))
         return path
 
-    def run(self) -> tuple[Trace, float]:
-        """Start the nodes, record every tick until the plant finishes; return (trace, wall seconds)."""
+    def run(self) -> "Monitor":
+        """Start the nodes, record every tick until the plant finishes; return the monitor."""
         context = rclpy.Context()
         # Signals stay Python's (KeyboardInterrupt), so that stop() always runs.
         rclpy.init(context=context, domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
@@ -98,7 +100,7 @@ class GraphRun:
             env=self.environment(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
             start_new_session=True)
 
-    def watch(self, monitor: "Monitor", pump: SubscriptionPump, directory: Path) -> tuple[Trace, float]:
+    def watch(self, monitor: "Monitor", pump: SubscriptionPump, directory: Path) -> "Monitor":
         expected = round(self.duration / self.tick)
         deadline = time.monotonic() + self.timeout
         next_report = 0.0
@@ -118,7 +120,10 @@ class GraphRun:
                 next_report = time.monotonic() + 0.25
         if self.progress:
             print(file=sys.stderr)
-        return monitor.trace(), monitor.wall_seconds()
+        status_deadline = time.monotonic() + 1.0
+        while monitor.status is None and time.monotonic() < status_deadline:
+            pump.pump(timeout_sec=0.05)
+        return monitor
 
     def stop(self) -> None:
         """SIGINT every node, SIGKILL what is still there after the grace period."""
@@ -148,6 +153,9 @@ class Monitor:
         self.states = []
         self.commands = {}
         self.pwm_ticks = 0
+        self.laws = {}     # sample stamp -> law that answered it
+        self.status = None  # the last controller/status
+        self.node.create_subscription(ControllerStatus, "controller/status", self.on_status, 10)
         self.awaiting_command = set()  # stamps of samples whose command has not arrived yet
         self.first_wall = self.last_wall = None
         self.node.create_subscription(JointState, contract.JOINT_STATES, self.on_state, contract.LOCKSTEP_QOS)
@@ -172,7 +180,19 @@ class Monitor:
     def on_command(self, message: ActuatorCommand):
         stamp = contract.nanoseconds(message.header.stamp)
         self.commands[stamp] = (message.reference, message.command)
+        self.laws[stamp] = message.law
         self.awaiting_command.discard(stamp)
+
+    def on_status(self, message: ControllerStatus):
+        self.status = message
+
+    def law_per_tick(self) -> list[str]:
+        """The law in charge at each tick (the one that answered the last sample)."""
+        laws, current = [], ""
+        for now_ns, *_ in self.states:
+            current = self.laws.get(now_ns, current)
+            laws.append(current)
+        return laws
 
     def on_pwm(self, message: PwmCommand):
         self.pwm_ticks += 1

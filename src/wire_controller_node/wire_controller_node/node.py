@@ -1,22 +1,30 @@
-"""wire_controller node: runs the active control law on each DSP sample.
+"""wire_controller node: hosts the control laws and runs the active one on each DSP sample.
 
-Subscribes to the DSP's measurement (dsp/measured_joint_states, SI units), evaluates the
-reference at the sample instant, runs the law loaded from ``<controllers_dir>/<law>.yaml``
-and publishes the saturated command (controller/command) stamped with the same instant.
+Loads every coefficient file ``<controllers_dir>/*.yaml`` (a law is named by its file's stem),
+subscribes to the DSP's measurement (dsp/measured_joint_states), evaluates the reference at the
+sample instant and publishes the saturated command (controller/command) stamped with the same
+instant. Parameter ``law`` switches laws at run time (on the next sample, bumpless);
+``reload`` re-reads one file; ``reference.*`` change the reference. A bad value is refused
+(SetParametersResult.successful = false, with the reason) and the running law stays.
 """
 
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
-from wire_interfaces.msg import ActuatorCommand
+from wire_interfaces.msg import ActuatorCommand, ControllerStatus
 
-from wire_core.controller import Controller
+from wire_core.controller import Controller, parse_schedule
 from wire_core.laws import Measurement, load_law_file
 from wire_core.reference import Reference
-from wire_core.validation import ConfigError
-from wire_graph import contract
-from wire_graph.parameters import declare_config
+from wire_core.validation import ConfigError, non_negative
+from wire_graph import contract, diagnostics
+from wire_graph.parameters import config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
+
+STATUS = "controller/status"
+DSP_BUDGET = 200e-6  # s: the paper's sample time, the compute budget of one update
 
 
 class WireControllerNode(LockstepNode):
@@ -25,15 +33,68 @@ class WireControllerNode(LockstepNode):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         law_name = self.declare_parameter("law", "pd").value
-        directory = Path(self.declare_parameter("controllers_dir", "config/controllers").value)
+        self.directory = Path(self.declare_parameter("controllers_dir", "config/controllers").value)
+        self.declare_parameter("reload", "")
+        schedule = parse_schedule(self.declare_parameter("switch_schedule", "").value)
+        bumpless = non_negative("bumpless_time_constant",
+                                self.declare_parameter("bumpless_time_constant", 0.02).value)
         reference = declare_config(self, Reference(), "reference.")
-        path = directory / f"{law_name}.yaml"
-        if not path.is_file():
-            raise ConfigError(f"law: no coefficient file {path} for law {law_name!r}")
-        self.controller = Controller(load_law_file(path), reference)
-        self.command_publisher = self.create_publisher(ActuatorCommand, contract.COMMAND, contract.LOCKSTEP_QOS)
+        laws = self.load_directory()
+        if law_name not in laws:
+            raise ConfigError(f"law: no valid coefficient file {self.directory / (law_name + '.yaml')} "
+                              f"(loaded: {', '.join(sorted(laws)) or 'none'})")
+        self.controller = Controller(laws, reference, active=law_name, schedule=schedule,
+                                     bumpless_time_constant=bumpless)
+        qos = contract.LOCKSTEP_QOS
+        self.command_publisher = self.create_publisher(ActuatorCommand, contract.COMMAND, qos)
+        self.status_publisher = self.create_publisher(ControllerStatus, STATUS, 10)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.measurement_subscription = None
         self.command_message = ActuatorCommand()
+        self.period_stats = {"saturated": 0, "compute_sum": 0.0, "compute_max": 0.0, "count": 0}
+        self.saturated_samples = 0
+        self.per_law = {}  # law -> [samples, compute time sum, compute time max], since start
+        self.next_report = 0.0
+        self.add_on_set_parameters_callback(self.on_parameters)
+
+    def load_directory(self) -> dict:
+        """Every valid coefficient file of the directory; an invalid one is logged in one line and skipped."""
+        laws = {}
+        for path in sorted(self.directory.glob("*.yaml")):
+            try:
+                laws[path.stem] = load_law_file(path)
+            except ConfigError as error:
+                self.get_logger().warning(f"skipped {error}")
+        return laws
+
+    def on_parameters(self, parameters) -> SetParametersResult:
+        """Validate the whole change first; apply it only if every part is good."""
+        changes = {p.name: p.value for p in parameters}
+        try:
+            if "controllers_dir" in changes or "switch_schedule" in changes:
+                name = "controllers_dir" if "controllers_dir" in changes else "switch_schedule"
+                raise ConfigError(f"{name}: fixed at start-up")
+            reloaded = None
+            if changes.get("reload"):
+                name = changes["reload"]
+                reloaded = (name, load_law_file(self.directory / f"{name}.yaml"))
+            if "law" in changes:
+                name = changes["law"]
+                if name not in self.controller.laws and not (reloaded and reloaded[0] == name):
+                    raise ConfigError(f"law: unknown law {name!r} (loaded: {', '.join(sorted(self.controller.laws))})")
+            reference_changes = {k.removeprefix("reference."): v for k, v in changes.items()
+                                 if k.startswith("reference.")}
+            reference = config_with(self.controller.reference, reference_changes, "reference.")
+        except ConfigError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        if reloaded:
+            self.controller.replace(reloaded[1], reloaded[0])
+        if "law" in changes:
+            self.controller.request(changes["law"])
+        self.controller.reference = reference
+        if changes:
+            self.get_logger().info(f"parameters changed: {changes}")
+        return SetParametersResult(successful=True)
 
     def required_peers(self):
         return [(self.command_publisher, 1 + self.observers)]
@@ -47,8 +108,44 @@ class WireControllerNode(LockstepNode):
         output = self.controller.sample(now, Measurement(message.position[0], message.position[1]))
         reply = self.command_message
         reply.header.stamp = message.header.stamp
-        reply.command, reply.reference = output.command, output.reference
+        reply.command, reply.reference, reply.law = output.command, output.reference, output.law
+        reply.sample_period, reply.saturated = output.sample_period, output.saturated
         self.command_publisher.publish(reply)
+        stats = self.period_stats
+        stats["count"] += 1
+        stats["saturated"] += output.saturated
+        stats["compute_sum"] += output.compute_time
+        stats["compute_max"] = max(stats["compute_max"], output.compute_time)
+        law = self.per_law.setdefault(output.law, [0, 0.0, 0.0])
+        law[0] += 1
+        law[1] += output.compute_time
+        law[2] = max(law[2], output.compute_time)
+        if now >= self.next_report:
+            self.report(message.header.stamp)
+            self.next_report = now + diagnostics.PERIOD
+
+    def report(self, stamp):
+        """controller/status and /diagnostics for the period that just ended."""
+        stats = self.period_stats
+        self.saturated_samples += stats["saturated"]
+        mean = stats["compute_sum"] / max(stats["count"], 1)
+        status = ControllerStatus(law=self.controller.active, samples=self.controller.samples,
+                                  saturated_samples=self.saturated_samples, compute_time_mean=mean,
+                                  compute_time_max=stats["compute_max"], laws=list(self.per_law),
+                                  law_samples=[v[0] for v in self.per_law.values()],
+                                  law_compute_time_mean=[v[1] / v[0] for v in self.per_law.values()],
+                                  law_compute_time_max=[v[2] for v in self.per_law.values()])
+        status.header.stamp = stamp
+        self.status_publisher.publish(status)
+        over_budget = stats["compute_max"] > DSP_BUDGET
+        level = diagnostics.WARN if over_budget else diagnostics.OK
+        message = "law update over the 200 us DSP budget" if over_budget else f"running {self.controller.active}"
+        self.diagnostics_publisher.publish(diagnostics.report(
+            stamp, self.NODE_NAME, level, message,
+            {"law": self.controller.active, "samples": self.controller.samples,
+             "saturated_in_period": stats["saturated"], "compute_time_mean_s": mean,
+             "compute_time_max_s": stats["compute_max"]}))
+        self.period_stats = {"saturated": 0, "compute_sum": 0.0, "compute_max": 0.0, "count": 0}
 
 
 def main(argv=None):

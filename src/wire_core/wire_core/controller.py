@@ -1,38 +1,109 @@
-"""The controller core: runs the active law on its samples, saturates, feeds back the applied command."""
+"""The controller core: hosts the laws, switches between them on sample boundaries, saturates.
+
+Life cycle of a law, as in ros2_control: *configured* (built and validated from its coefficient
+file), *activated* at a sample boundary by ``reset`` from the current measurement, reference and
+the last applied command, then *updated* once per sample. A switch requested between samples
+(``request``, or a scheduled switch) takes effect at the next sample.
+
+Bumpless transfer: the new law is reset from the last command; whatever step remains between
+the last command and the new law's first output (a law without state to absorb it, such as PD)
+is carried as an offset that decays as exp(-t / bumpless_time_constant).
+"""
 
 from dataclasses import dataclass
+import math
+import time as wall
 
 from .laws import ControlLaw, Measurement
 from .reference import Reference
+from .validation import ConfigError, non_negative
 
 
 @dataclass(frozen=True)
 class ControllerOutput:
-    command: float      # applied command, in [-limit, limit]
-    reference: float    # rad
+    command: float        # applied command, in [-limit, limit]
+    reference: float      # rad
     saturated: bool
+    law: str              # name of the law that produced the command
+    sample_period: float  # s until the next sample (the active law's period)
+    compute_time: float   # s of wall time the law's update took (not part of the simulation)
+
+
+def parse_schedule(text: str) -> list[tuple[float, str]]:
+    """'1.0:hinf,2.0:smc' -> [(1.0, 'hinf'), (2.0, 'smc')], sorted by time."""
+    schedule = []
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        when, _, name = item.partition(":")
+        try:
+            moment = non_negative("switch", float(when))
+        except ValueError:
+            raise ConfigError(f"switch: expected TIME:LAW items separated by commas (got {item!r})") from None
+        if not name:
+            raise ConfigError(f"switch: expected TIME:LAW items separated by commas (got {item!r})")
+        schedule.append((moment, name))
+    return sorted(schedule, key=lambda entry: entry[0])
 
 
 class Controller:
-    """Life cycle per law: activated with ``reset`` at its first sample, then ``update`` each sample."""
-
-    def __init__(self, law: ControlLaw, reference: Reference, limit: float = 1.0):
-        self.law = law
+    def __init__(self, laws: ControlLaw | dict, reference: Reference, active: str | None = None,
+                 schedule: list[tuple[float, str]] = (), limit: float = 1.0,
+                 bumpless_time_constant: float = 0.02):
+        self.laws = dict(laws) if isinstance(laws, dict) else {laws.name: laws}
+        self.active = active or next(iter(self.laws))
+        for name in [self.active] + [name for _, name in schedule]:
+            self._known(name)
         self.reference = reference
+        self.schedule = list(schedule)
         self.limit = limit
+        self.bumpless_time_constant = bumpless_time_constant
         self.last_command = 0.0
         self.samples = 0
-        self._active = False
+        self._pending = self.active   # activated at the first sample
+        self._offset = 0.0
+        self._offset_decay = 0.0
+
+    @property
+    def law(self) -> ControlLaw:
+        return self.laws[self.active]
+
+    def _known(self, name: str) -> None:
+        if name not in self.laws:
+            raise ConfigError(f"law: unknown law {name!r} (loaded: {', '.join(sorted(self.laws))})")
+
+    def request(self, name: str) -> None:
+        """Switch to ``name`` at the next sample; raises ConfigError (and changes nothing) if unknown."""
+        self._known(name)
+        self._pending = name
+
+    def replace(self, law: ControlLaw, name: str | None = None) -> None:
+        """Install a reloaded law under ``name``; if it is the active one it is re-activated at the next sample."""
+        name = name or law.name
+        self.laws[name] = law
+        if name == self.active:
+            self._pending = name
 
     def sample(self, time: float, measurement: Measurement) -> ControllerOutput:
-        """One sample at ``time`` (s): u = sat(law(r(t), measurement)); the law learns the saturated u."""
+        """One sample at ``time`` (s): u = sat(law(r(t), measurement) + bumpless offset)."""
+        while self.schedule and self.schedule[0][0] <= time:
+            self._pending = self.schedule.pop(0)[1]
         target = self.reference(time)
-        if not self._active:
+        started = wall.perf_counter()
+        switched = self._pending is not None
+        if switched:
+            self.active, self._pending = self._pending, None
             self.law.reset(measurement, target, self.last_command)
-            self._active = True
         raw = self.law.update(measurement, target)
-        command = min(max(raw, -self.limit), self.limit)
-        self.law.track(command)
+        compute_time = wall.perf_counter() - started
+        if switched:
+            self._offset = self.last_command - raw if self.samples else 0.0
+            self._offset_decay = (math.exp(-self.law.sample_period / self.bumpless_time_constant)
+                                  if self.bumpless_time_constant > 0 else 0.0)
+        else:
+            self._offset *= self._offset_decay
+        wanted = raw + self._offset
+        command = min(max(wanted, -self.limit), self.limit)
+        self.law.track(command - self._offset)
         self.last_command = command
         self.samples += 1
-        return ControllerOutput(command, target, command != raw)
+        return ControllerOutput(command, target, command != wanted, self.active, self.law.sample_period,
+                                compute_time)

@@ -116,16 +116,22 @@ class DspConfig:
 
 
 class Dsp:
-    """The DSP's I/O on the plant tick: samples every ``sample_period``, holds the DAC between."""
+    """The DSP's I/O on the plant tick: samples, then holds the DAC until the next sample.
+
+    The next sample comes one sample period after the last (the active law's period, so a
+    law switch changes the sampling on the sample boundary).
+    """
 
     def __init__(self, config: DspConfig, tick: float):
         self.config = config
-        self.ticks_per_sample = whole_multiple("sample_period", config.sample_period, tick)
+        self.tick = tick
+        whole_multiple("sample_period", config.sample_period, tick)
+        self.next_sample = 0  # tick index of the next sample
         self._dac_zero = 1 << (config.dac_bits - 1)
         self.held = self._pwm(self._dac_zero, delay=0.0)
 
     def is_sample_tick(self, tick_index: int) -> bool:
-        return tick_index % self.ticks_per_sample == 0
+        return tick_index >= self.next_sample
 
     def sample(self, motor_position: float, load_angle: float) -> AdcReading:
         """Convert the true sensor values (m, rad) to ADC codes and back to SI."""
@@ -133,8 +139,11 @@ class Dsp:
         motor_counts, load_counts = motor.counts(motor_position), load.counts(load_angle)
         return AdcReading(motor_counts, load_counts, motor.value(motor_counts), load.value(load_counts))
 
-    def write(self, command: float) -> PwmOutput:
-        """DAC code of a command in [-1, 1] (offset binary), then PWM duty + SIGN; held until the next write."""
+    def write(self, command: float, sample_period: float | None = None) -> PwmOutput:
+        """DAC code of a command in [-1, 1] (offset binary), then PWM duty + SIGN, held until the
+        next sample, ``sample_period`` (default the configured one) after this one."""
+        period = self.config.sample_period if sample_period is None else sample_period
+        self.next_sample += whole_multiple("sample_period", period, self.tick)
         top = (1 << self.config.dac_bits) - 1
         code = min(max(math.floor(command * self._dac_zero + 0.5) + self._dac_zero, 0), top)
         self.held = self._pwm(code, delay=self.config.output_delay)

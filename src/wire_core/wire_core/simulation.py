@@ -72,7 +72,7 @@ def simulate(plant: WirePlant, dsp: Dsp, controller: Controller, ticks: int) -> 
             reading = dsp.sample(joints[0][0], joints[0][1])
             output = controller.sample(time, Measurement(reading.motor_position, reading.load_angle))
             reference, command = output.reference, output.command
-            pwm: PwmOutput = dsp.write(command)
+            pwm: PwmOutput = dsp.write(command, output.sample_period)
         else:
             pwm = dsp.hold()
         rows.append(tick_row(time, joints, reference, command))

@@ -3,30 +3,60 @@
 from dataclasses import fields, is_dataclass, replace
 import sys
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterValueException
 
 from wire_core.validation import ConfigError
 
 
-def declare_config(node, defaults, prefix: str = ""):
+def declare_config(node, defaults, prefix: str = "", ranges: dict | None = None):
     """Declare one parameter per field of ``defaults`` (nested dataclasses as ``prefix.field``)
     and return a new instance built from their values; the dataclass validates it.
 
-    A field with ``metadata={"parameter": False}`` is not exposed.
+    ``ranges`` maps parameter names to (low, high): a FloatingPointRange in the descriptor,
+    which the parameter services enforce on every later set. A field with
+    ``metadata={"parameter": False}`` is not exposed.
     """
+    ranges = ranges or {}
     changes = {}
     for spec in fields(defaults):
         if not spec.metadata.get("parameter", True):
             continue
         name, default = prefix + spec.name, getattr(defaults, spec.name)
         if is_dataclass(default):
-            changes[spec.name] = declare_config(node, default, name + ".")
+            changes[spec.name] = declare_config(node, default, name + ".", ranges)
             continue
         descriptor = ParameterDescriptor(description=spec.metadata.get("doc", ""), dynamic_typing=True)
-        value = node.declare_parameter(name, default, descriptor).value
+        if name in ranges:
+            low, high = ranges[name]
+            descriptor.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+        try:
+            value = node.declare_parameter(name, default, descriptor).value
+        except InvalidParameterValueException:
+            low, high = ranges[name]
+            given = node._parameter_overrides[name].value
+            raise ConfigError(f"{name}: must be in [{low:g}, {high:g}] (got {given!r})") from None
         changes[spec.name] = _coerce(name, value, default)
     try:
         return replace(defaults, **changes)
+    except ConfigError as error:
+        message = str(error)
+        raise ConfigError(message if message.startswith(prefix) else prefix + message) from None
+
+
+def config_with(config, changes: dict, prefix: str = ""):
+    """A copy of ``config`` with parameters ``{name: value}`` applied (nested names ``a.b``); validated."""
+    direct, nested = {}, {}
+    for name, value in changes.items():
+        head, _, rest = name.partition(".")
+        if rest:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            direct[head] = _coerce(prefix + head, value, getattr(config, head))
+    for head, inner in nested.items():
+        direct[head] = config_with(getattr(config, head), inner, f"{prefix}{head}.")
+    try:
+        return replace(config, **direct)
     except ConfigError as error:
         message = str(error)
         raise ConfigError(message if message.startswith(prefix) else prefix + message) from None

@@ -35,6 +35,12 @@ class LockstepNode(Node):
     def start(self) -> None:
         raise NotImplementedError
 
+    def refuse_unknown_overrides(self) -> None:
+        """A parameter given to this node that it does not declare is a mistake: refuse it."""
+        unknown = sorted(set(self._parameter_overrides) - set(self._parameters))
+        if unknown:
+            raise ConfigError(f"{unknown[0]}: unknown parameter of {self.get_name()}")
+
     def peers_matched(self) -> bool:
         for endpoint, needed in self.required_peers():
             matched = (endpoint.get_subscription_count() if hasattr(endpoint, "get_subscription_count")
@@ -51,6 +57,7 @@ def run(node_class, argv=None) -> None:
     try:
         try:
             node = node_class()
+            node.refuse_unknown_overrides()
         except ConfigError as error:
             refuse(node_class.NODE_NAME, error)
         executor = SingleThreadedExecutor()

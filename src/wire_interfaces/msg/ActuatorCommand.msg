@@ -6,3 +6,9 @@ std_msgs/Header header
 float64 command
 # Reference output angle, rad.
 float64 reference
+# Name of the control law that produced this command (its coefficient file's stem).
+string law
+# Seconds until the next sample: the sample period of that law.
+float64 sample_period
+# true when the law asked for more than full force and the command was clipped to -1..1.
+bool saturated

@@ -8,6 +8,8 @@ the loop to the wall clock for a person watching.
 
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -15,10 +17,16 @@ from wire_interfaces.msg import PwmCommand
 
 from wire_core.plant import PlantParameters, WirePlant
 from wire_core.simulation import JOINT_NAMES, joint_state
-from wire_core.validation import non_negative, positive
-from wire_graph import contract
-from wire_graph.parameters import declare_config
+from wire_core.validation import ConfigError, non_negative, positive
+from wire_graph import contract, diagnostics
+from wire_graph.parameters import config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
+
+# Ranges of the plant parameters, enforced by the parameter services at run time (SI units).
+RANGES = {"motor_mass": (1e-3, 100.0), "load_mass": (1e-4, 10.0), "motor_damping": (0.0, 1e4),
+          "wire_stiffness": (1.0, 1e7), "wire_damping": (0.0, 1e3), "force_constant": (1e-3, 1e3),
+          "max_force": (1e-3, 1e3), "coulomb_friction": (0.0, 100.0), "backlash": (0.0, 0.01),
+          "load_pulley_radius": (1e-4, 1.0)}
 
 
 class WirePlantNode(LockstepNode):
@@ -26,7 +34,7 @@ class WirePlantNode(LockstepNode):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        params = declare_config(self, PlantParameters.identified())
+        params = declare_config(self, PlantParameters.identified(), ranges=RANGES)
         tick = positive("tick", self.declare_parameter("tick", 200e-6).value)
         duration = non_negative("duration", self.declare_parameter("duration", 4.0).value)
         self.real_time_factor = non_negative("real_time_factor",
@@ -41,6 +49,24 @@ class WirePlantNode(LockstepNode):
         self.clock_message = Clock()
         self.state_message = JointState(name=list(JOINT_NAMES))
         self.wall_start = None
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
+        self.ticks_per_report = max(1, round(diagnostics.PERIOD / tick))
+        self.add_on_set_parameters_callback(self.on_parameters)
+
+    def on_parameters(self, parameters) -> SetParametersResult:
+        """Plant parameters change between two ticks; a bad value is refused and changes nothing."""
+        changes = {p.name: p.value for p in parameters if p.name in RANGES}
+        fixed = [p.name for p in parameters if p.name in ("tick", "duration")]
+        if fixed and self.wall_start is not None:
+            return SetParametersResult(successful=False, reason=f"{fixed[0]}: fixed once the run has started")
+        try:
+            params = config_with(self.plant.params, changes)
+        except ConfigError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        if changes:
+            self.plant.params = params
+            self.get_logger().info(f"plant parameters changed: {changes}")
+        return SetParametersResult(successful=True)
 
     def required_peers(self):
         return [(self.state_publisher, 1 + self.observers), (self.clock_publisher, self.observers),
@@ -64,6 +90,13 @@ class WirePlantNode(LockstepNode):
         message.header.stamp = stamp
         message.position, message.velocity, message.effort = (list(v) for v in joint_state(self.plant))
         self.state_publisher.publish(message)
+        if self.plant.ticks % self.ticks_per_report == 0:
+            p = self.plant.params
+            self.diagnostics_publisher.publish(diagnostics.report(
+                stamp, self.NODE_NAME, diagnostics.OK, "integrating",
+                {"ticks": self.plant.ticks, "wire_force_N": self.plant.wire_force(),
+                 "coulomb_friction_N": p.coulomb_friction, "backlash_m": p.backlash,
+                 "wire_stiffness_N_per_m": p.wire_stiffness}))
 
     def on_pwm(self, message: PwmCommand):
         if contract.nanoseconds(message.header.stamp) != self.plant.ticks * self.tick_ns:
