@@ -95,9 +95,9 @@ class Controller:
         raw = self.law.update(measurement, target)
         compute_time = wall.perf_counter() - started
         if switched:
-            self._offset = self.last_command - raw if self.samples else 0.0
-            self._offset_decay = (math.exp(-self.law.sample_period / self.bumpless_time_constant)
-                                  if self.bumpless_time_constant > 0 else 0.0)
+            bumpless = self.samples > 0 and self.bumpless_time_constant > 0
+            self._offset = self.last_command - raw if bumpless else 0.0
+            self._offset_decay = math.exp(-self.law.sample_period / self.bumpless_time_constant) if bumpless else 0.0
         else:
             self._offset *= self._offset_decay
         wanted = raw + self._offset

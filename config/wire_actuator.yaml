@@ -1,0 +1,47 @@
+# ROS parameters of the whole graph, in the standard form (node name: ros__parameters:).
+#   wire-sim run --params config/wire_actuator.yaml
+#   ros2 run wire_plant_node wire_plant_node --ros-args --params-file config/wire_actuator.yaml
+# Values here are the defaults; see docs/contract.md for units and meaning.
+wire_plant:
+  ros__parameters:
+    tick: 0.0002               # s
+    duration: 4.0              # s of simulated time; 0 = until stopped
+    real_time_factor: 0.0      # 0 = as fast as possible, 1 = paced to the wall clock
+    # plant (identified from eq. (2) with k_f = 17 N; docs/plant-model.md)
+    motor_mass: 0.6047833063948099          # kg
+    load_mass: 0.02161346455593216         # kg
+    motor_damping: 95.17036988738792        # N s/m
+    wire_stiffness: 6037.819277955335       # N/m
+    wire_damping: 4.312044824614288         # N s/m
+    force_constant: 17.0       # N per unit command
+    max_force: 17.0            # N
+    coulomb_friction: 6.0      # N
+    backlash: 0.0003           # m, total dead zone
+    load_pulley_radius: 0.005  # m
+dsp_bridge:
+  ros__parameters:
+    tick: 0.0002
+    sample_period: 0.0002      # s; the controller's command overrides it with the active law's
+    adc_conversion: 5.0e-06    # s
+    dac_conversion: 5.0e-06    # s
+    compute_time: 0.0          # s, modelled compute time of the law inside the tick
+    dac_bits: 12
+    motor_sensor:
+      full_scale: 0.1          # m
+      resolution: 0.0005       # m
+      bits: 14
+    load_sensor:
+      full_scale: 12.288       # rad
+      resolution: 0.0015       # rad
+      bits: 14
+wire_controller:
+  ros__parameters:
+    law: pd
+    controllers_dir: config/controllers
+    switch_schedule: ""        # e.g. "1.0:hinf,2.0:smc"
+    bumpless_time_constant: 0.02   # s
+    reference:
+      shape: square
+      frequency: 0.5           # Hz
+      amplitude: 0.5           # rad
+      offset: 0.5              # rad

@@ -1,0 +1,71 @@
+"""Controller core: law switching on sample boundaries, bumpless transfer, schedule, reload."""
+
+import math
+
+import pytest
+
+from wire_core.controller import Controller, parse_schedule
+from wire_core.laws import Measurement, build_law
+from wire_core.reference import Reference
+from wire_core.validation import ConfigError
+
+
+def pd(kp, kd=0.0, period=2e-4):
+    return build_law({"law": "pd", "sample_period": period,
+                      "coefficients": {"kp": kp, "kd": kd, "derivative_time_constant": 0.003}})
+
+
+def run(controller, times, angle=0.45):
+    return [controller.sample(t, Measurement(0.0, angle)) for t in times]
+
+
+def test_scheduled_switch_takes_effect_at_the_first_sample_at_or_after_its_time():
+    controller = Controller({"soft": pd(0.5), "stiff": pd(1.5)}, Reference("step"), active="soft",
+                            schedule=parse_schedule("0.001:stiff"), bumpless_time_constant=0.0)
+    times = [k * 2e-4 for k in range(10)]
+    outputs = run(controller, times)
+    assert [o.law for o in outputs] == ["soft"] * 5 + ["stiff"] * 5
+    # without bumpless transfer the command jumps by (1.5 - 0.5) * error at the switch
+    assert outputs[5].command - outputs[4].command == pytest.approx(1.0 * 0.55, rel=1e-12)
+
+
+def test_bumpless_switch_continues_from_the_last_command_and_the_offset_decays():
+    tau = 0.02
+    controller = Controller({"soft": pd(0.5), "stiff": pd(1.5)}, Reference("step"), active="soft",
+                            schedule=[(0.001, "stiff")], bumpless_time_constant=tau)
+    times = [k * 2e-4 for k in range(2000)]
+    outputs = run(controller, times)
+    before, after = outputs[4].command, outputs[5].command
+    assert after == pytest.approx(before, abs=1e-15)
+    # offset = before - stiff law output, decaying as exp(-(t - t_switch) / tau)
+    stiff = 1.5 * 0.55
+    for k in (50, 500, 1999):
+        expected = stiff + (before - stiff) * math.exp(-(times[k] - times[5]) / tau)
+        assert outputs[k].command == pytest.approx(expected, rel=1e-9)
+
+
+def test_unknown_law_is_refused_and_changes_nothing():
+    controller = Controller({"pd": pd(0.5)}, Reference("step"))
+    with pytest.raises(ConfigError, match="law: unknown law 'fuzzy'"):
+        controller.request("fuzzy")
+    assert run(controller, [0.0])[0].law == "pd"
+
+
+def test_reloaded_law_replaces_the_running_one_at_the_next_sample():
+    controller = Controller({"pd": pd(0.5)}, Reference("step"), bumpless_time_constant=0.0)
+    first = run(controller, [0.0])[0]
+    controller.replace(pd(1.0), "pd")
+    second = run(controller, [2e-4])[0]
+    assert first.command == pytest.approx(0.5 * 0.55) and second.command == pytest.approx(1.0 * 0.55)
+
+
+def test_the_output_carries_the_active_law_period():
+    controller = Controller({"fast": pd(0.5), "slow": pd(0.5, period=1e-3)}, Reference("step"), active="fast",
+                            schedule=[(0.0004, "slow")])
+    assert [o.sample_period for o in run(controller, [0.0, 2e-4, 4e-4])] == [2e-4, 2e-4, 1e-3]
+
+
+@pytest.mark.parametrize("text", ["1.0", "x:pd", "-1:pd", "1.0:"])
+def test_bad_schedule_is_refused(text):
+    with pytest.raises(ConfigError, match="^switch:"):
+        parse_schedule(text)
