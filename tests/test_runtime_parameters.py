@@ -1,0 +1,98 @@
+"""A running graph over DDS: switching, reloading and plant parameters through the parameter services."""
+
+import json
+import shutil
+import subprocess
+import time
+
+import yaml
+
+from conftest import REPO
+
+
+def graph_files(tmp_path):
+    """A controllers directory with two PD laws, and a parameter file pointing the graph at it."""
+    laws = tmp_path / "controllers"
+    laws.mkdir()
+    shutil.copy(REPO / "config/controllers/pd.yaml", laws / "pd.yaml")
+    soft = yaml.safe_load((laws / "pd.yaml").read_text())
+    soft["coefficients"]["kp"] = 3.0
+    (laws / "pd_soft.yaml").write_text(yaml.safe_dump(soft))
+    params = tmp_path / "graph.yaml"
+    params.write_text(yaml.safe_dump({"wire_controller": {"ros__parameters": {"controllers_dir": str(laws)}}}))
+    return laws, params
+
+
+def read(path):
+    return path.read_text() if path.exists() else ""
+
+
+def call(env, *args):
+    return subprocess.run(["wire-sim", *args, "--domain-id", env["ROS_DOMAIN_ID"]], env=env,
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
+    laws, params = graph_files(tmp_path)
+    logs = tmp_path / "logs"
+    run = subprocess.Popen(["wire-sim", "run", "--params", str(params), "--duration", "8", "--json",
+                            "--log-dir", str(logs), "--domain-id", ros_env["ROS_DOMAIN_ID"]], env=ros_env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and "starting" not in read(logs / "plant.log"):
+            time.sleep(0.2)
+        time.sleep(1.0)  # the loop is ticking: the switch lands mid-run
+        switched = call(ros_env, "switch", "pd_soft")
+        assert switched.returncode == 0, switched.stderr
+        unknown = call(ros_env, "switch", "fuzzy")
+        assert unknown.returncode == 2 and "unknown law 'fuzzy'" in unknown.stderr
+        assert unknown.stderr.count("\n") == 1
+        (laws / "pd_soft.yaml").write_text("law: pd\ncoefficients: {kp: [1, 2\n")
+        reload = call(ros_env, "param", "wire_controller", "reload", "pd_soft")
+        assert reload.returncode == 2 and "pd_soft.yaml: malformed YAML" in reload.stderr
+        out_of_range = call(ros_env, "param", "wire_plant", "coulomb_friction", "-1.0")
+        assert out_of_range.returncode == 2 and "coulomb_friction" in out_of_range.stderr
+        friction = call(ros_env, "param", "wire_plant", "coulomb_friction", "3.0")
+        assert friction.returncode == 0, friction.stderr
+        shape = call(ros_env, "param", "wire_controller", "reference.shape", "triangle")
+        assert shape.returncode == 2 and "reference.shape" in shape.stderr
+        stdout, stderr = run.communicate(timeout=300)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode == 0, stderr
+    summary = json.loads(stdout)
+    assert summary["ticks"] == 40000
+    assert set(summary["laws"]) == {"pd", "pd_soft"}          # the refused switch changed nothing
+    assert summary["laws"]["pd_soft"]["first_tick"] > 0
+
+
+def test_bad_parameter_file_is_refused_with_one_line(tmp_path, ros_env):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"wire_plant": {"ros__parameters": {"frictoin": 1.0}}}))
+    result = call(ros_env, "run", "--params", str(bad), "--duration", "0.1")
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and "frictoin" in result.stderr
+    bad.write_text("wire_plant:\n  ros__parameters: [1, 2\n")
+    result = call(ros_env, "run", "--params", str(bad), "--duration", "0.1")
+    assert result.returncode == 2 and "malformed YAML" in result.stderr and result.stderr.count("\n") == 1
+
+
+def test_graph_parameter_file_matches_the_node_defaults():
+    """config/wire_actuator.yaml lists each node's defaults, so a run with it equals a run without it."""
+    from dataclasses import asdict
+    from wire_core.dsp import DspConfig
+    from wire_core.plant import PlantParameters
+    from wire_core.reference import Reference
+    document = yaml.safe_load((REPO / "config/wire_actuator.yaml").read_text())
+    plant = document["wire_plant"]["ros__parameters"]
+    for name, value in asdict(PlantParameters.identified()).items():
+        assert plant[name] == value, name
+    bridge = document["dsp_bridge"]["ros__parameters"]
+    defaults = DspConfig()
+    for name in ("sample_period", "adc_conversion", "dac_conversion", "compute_time", "dac_bits"):
+        assert bridge[name] == getattr(defaults, name), name
+    for sensor in ("motor_sensor", "load_sensor"):
+        for name in ("full_scale", "resolution", "bits"):
+            assert bridge[sensor][name] == getattr(getattr(defaults, sensor), name), (sensor, name)
+    assert document["wire_controller"]["ros__parameters"]["reference"] == asdict(Reference())
