@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             'wire-sim = wire_bringup.cli:main',
+            'wire_recorder = wire_bringup.recorder:main',
         ],
     },
 )

@@ -9,7 +9,7 @@
 
 import argparse
 from collections import Counter
-from dataclasses import fields
+from dataclasses import asdict, fields
 import json
 import os
 from pathlib import Path
@@ -27,6 +27,7 @@ from wire_core.validation import ConfigError, positive
 from wire_graph import contract
 
 from . import compare
+from .bagfile import BagError, bag_paths, recorder_counts
 from .graph import GraphError, GraphRun
 from .parameters_client import set_parameter
 
@@ -61,6 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the run (default: own)")
     run.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit, s (default 600)")
     run.add_argument("--trace", type=Path, help="write every tick to this CSV file")
+    run.add_argument("--bag", type=Path, help="record every topic to this bag (rosbag2 layout, MCAP): "
+                                              "bags/NAME or bags/NAME.mcap -> bags/NAME/NAME_0.mcap")
     run.add_argument("--log-dir", type=Path, default=None,
                      help="keep the nodes' logs and parameter file here (default log/wire-sim/<time>-<pid>)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -146,7 +149,10 @@ def run_command(args) -> int:
     graph = GraphRun(parameters=parameters,
                      domain_id=default_domain_id() if args.domain_id is None else args.domain_id,
                      duration=duration, tick=TICK, timeout=args.timeout, log_dir=args.log_dir,
-                     progress=sys.stderr.isatty() and not args.json)
+                     progress=sys.stderr.isatty() and not args.json, bag=args.bag,
+                     description={"law": controller.get("law", "pd"), "duration": duration,
+                                  "reference": json.dumps(asdict(reference)),
+                                  "parameters": json.dumps(parameters, sort_keys=True)})
     monitor = graph.run()
     trace, wall = monitor.trace(), monitor.wall_seconds()
     summary = {"law": controller.get("law", "pd"), "reference": reference.shape, "frequency": reference.frequency,
@@ -155,6 +161,11 @@ def run_command(args) -> int:
                "laws": law_summary(monitor), "wall_seconds": wall,
                "sim_seconds_per_wall_second": (len(trace) * TICK / wall) if wall else None,
                "logs": str(args.log_dir)}
+    if args.bag:
+        counts = recorder_counts(args.bag)
+        summary["bag"] = str(bag_paths(args.bag)[0])
+        summary["recorded_messages"] = sum(counts["received"].values())
+        summary["lost_messages"] = sum(counts["lost"].values())
     if args.trace:
         write_trace(trace, args.trace)
         summary["trace"] = str(args.trace)
@@ -213,6 +224,9 @@ def format_summary(summary: dict) -> str:
                      + (f", {1e6 * compute:.1f} us per update" if compute is not None else ""))
     if "trace" in summary:
         lines.append(f"  trace                {summary['trace']}")
+    if "bag" in summary:
+        lines.append(f"  bag                  {summary['bag']} ({summary['recorded_messages']} messages, "
+                     f"{summary['lost_messages']} lost)")
     lines.append(f"  node logs            {summary['logs']}")
     return "\n".join(lines)
 
@@ -226,7 +240,7 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, interrupt)  # SIGTERM stops the nodes like Ctrl-C does
     try:
         return args.func(args)
-    except (ConfigError, GraphError) as error:
+    except (ConfigError, GraphError, BagError) as error:
         print(f"wire-sim: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

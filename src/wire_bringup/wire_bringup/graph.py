@@ -7,6 +7,7 @@ ROS_DOMAIN_ID with discovery limited to localhost.
 
 from dataclasses import dataclass, field
 from functools import partial
+import json
 import os
 from pathlib import Path
 import signal
@@ -25,11 +26,14 @@ import yaml
 from wire_core.simulation import Trace, tick_row
 from wire_graph import contract
 from wire_graph.pump import SubscriptionPump
+from wire_graph.tally import LockstepTally
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
 EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
                "bridge": ("dsp_bridge_node", "dsp_bridge_node"),
-               "controller": ("wire_controller_node", "wire_controller_node")}
+               "controller": ("wire_controller_node", "wire_controller_node"),
+               "recorder": ("wire_bringup", "wire_recorder")}
+RECORDER_DRAIN = 120.0  # s of wall time the recorder may take to write its last messages
 STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
 
 
@@ -47,6 +51,8 @@ class GraphRun:
     tick: float = 200e-6
     timeout: float = 600.0        # wall-clock limit for the whole run
     log_dir: Path | None = None   # where the nodes' logs and the parameter file go (default: a temp dir)
+    bag: Path | None = None       # record every topic to this bag (a fourth process)
+    description: dict = field(default_factory=dict)  # what the run was, stored in the bag
     progress: bool = False
     processes: dict = field(default_factory=dict)
 
@@ -60,13 +66,18 @@ class GraphRun:
     def parameter_file(self, directory: Path) -> Path:
         """One ROS parameters file for the graph, in the ``node: ros__parameters:`` form."""
         document = {}
+        observers = 2 if self.bag else 1
         for role, values in self.parameters.items():
-            node_parameters = {"lockstep_observers": 1, **values}
+            node_parameters = {"lockstep_observers": observers, **values}
             if role in ("plant", "bridge"):
                 node_parameters["tick"] = self.tick
             if role != "plant":
                 node_parameters["use_sim_time"] = True
             document[contract.NODE_NAMES[role]] = {"ros__parameters": node_parameters}
+        if self.bag:
+            document["wire_recorder"] = {"ros__parameters": {
+                "bag": str(self.bag), "expected_ticks": round(self.duration / self.tick),
+                "run_description": json.dumps(self.description, sort_keys=True)}}
         path = directory / "graph_parameters.yaml"
         path.write_text(yaml.safe_dump(document, sort_keys=True))
         return path
@@ -83,9 +94,12 @@ class GraphRun:
                 directory = Path(self.log_dir or scratch)
                 directory.mkdir(parents=True, exist_ok=True)
                 parameter_file = self.parameter_file(directory)
-                for role in ("controller", "bridge", "plant"):
+                for role in (["recorder"] if self.bag else []) + ["controller", "bridge", "plant"]:
                     self.start(role, parameter_file, directory)
-                return self.watch(monitor, pump, directory)
+                self.watch(monitor, pump, directory)
+                if self.bag:
+                    self.wait_for_recorder(directory)
+                return monitor
         finally:
             self.stop()
             monitor.node.destroy_node()
@@ -104,7 +118,7 @@ class GraphRun:
         expected = round(self.duration / self.tick)
         deadline = time.monotonic() + self.timeout
         next_report = 0.0
-        while not monitor.complete(expected):
+        while not monitor.tally.complete(expected):
             pump.pump(timeout_sec=0.05)
             for role, process in self.processes.items():
                 code = process.poll()
@@ -124,6 +138,15 @@ class GraphRun:
         while monitor.status is None and time.monotonic() < status_deadline:
             pump.pump(timeout_sec=0.05)
         return monitor
+
+    def wait_for_recorder(self, directory: Path) -> None:
+        """The recorder stops by itself once it has every message; a failure is the run's failure."""
+        try:
+            code = self.processes["recorder"].wait(timeout=RECORDER_DRAIN)
+        except subprocess.TimeoutExpired:
+            raise GraphError(f"recorder did not finish within {RECORDER_DRAIN:g} s") from None
+        if code != 0:
+            raise GraphError(failure_line("recorder", directory))
 
     def stop(self) -> None:
         """SIGINT every node, SIGKILL what is still there after the grace period."""
@@ -152,11 +175,10 @@ class Monitor:
         self.node = rclpy.create_node("wire_sim_monitor", context=context)
         self.states = []
         self.commands = {}
-        self.pwm_ticks = 0
+        self.tally = LockstepTally()
         self.laws = {}     # sample stamp -> law that answered it
         self.status = None  # the last controller/status
         self.node.create_subscription(ControllerStatus, "controller/status", self.on_status, 10)
-        self.awaiting_command = set()  # stamps of samples whose command has not arrived yet
         self.first_wall = self.last_wall = None
         self.node.create_subscription(JointState, contract.JOINT_STATES, self.on_state, contract.LOCKSTEP_QOS)
         self.node.create_subscription(ActuatorCommand, contract.COMMAND, self.on_command, contract.LOCKSTEP_QOS)
@@ -176,12 +198,13 @@ class Monitor:
         self.last_wall = now
         self.states.append((contract.nanoseconds(message.header.stamp), tuple(message.position),
                             tuple(message.velocity), tuple(message.effort)))
+        self.tally.state()
 
     def on_command(self, message: ActuatorCommand):
         stamp = contract.nanoseconds(message.header.stamp)
         self.commands[stamp] = (message.reference, message.command)
         self.laws[stamp] = message.law
-        self.awaiting_command.discard(stamp)
+        self.tally.command(stamp)
 
     def on_status(self, message: ControllerStatus):
         self.status = message
@@ -195,15 +218,7 @@ class Monitor:
         return laws
 
     def on_pwm(self, message: PwmCommand):
-        self.pwm_ticks += 1
-        stamp = contract.nanoseconds(message.header.stamp)
-        if message.sampled and stamp not in self.commands:
-            self.awaiting_command.add(stamp)
-
-    def complete(self, ticks: int) -> bool:
-        """Every state, every DSP output and the command of every sample of ``ticks`` ticks arrived."""
-        return (len(self.states) >= ticks and self.pwm_ticks >= ticks
-                and not self.awaiting_command)
+        self.tally.pwm(contract.nanoseconds(message.header.stamp), message.sampled)
 
     def trace(self) -> Trace:
         rows, held = [], (0.0, 0.0)

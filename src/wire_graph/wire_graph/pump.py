@@ -12,8 +12,10 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 
 class SubscriptionPump:
-    def __init__(self, context, subscriptions):
+    def __init__(self, context, subscriptions, with_info: bool = False):
+        """``with_info``: callbacks get (message, message info) — sequence numbers, timestamps."""
         self.context = context
+        self.with_info = with_info
         self.subscriptions = list(subscriptions)
         self.wait_set = _rclpy.WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, context.handle)
 
@@ -37,6 +39,9 @@ class SubscriptionPump:
                     taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
                 if taken is None:
                     break
-                subscription.callback(taken[0])
+                if self.with_info:
+                    subscription.callback(*taken)
+                else:
+                    subscription.callback(taken[0])
                 handled += 1
         return handled

@@ -1,0 +1,217 @@
+"""Bags in the rosbag2 layout: a directory with ``<name>_0.mcap`` and ``metadata.yaml``.
+
+The MCAP file has profile ``ros2``, ``ros2msg`` schemas with their dependencies, ``cdr``
+messages, channel metadata ``offered_qos_profiles``, zstd chunks, message indexes and a
+summary, as ``ros2 bag record -s mcap`` writes them; log and publish times are simulated time.
+Messages are stored as received (serialized CDR), so nothing is re-encoded on the way.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+import re
+import struct
+
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+import yaml
+
+CHUNK_SIZE = 256 * 1024  # bytes: after a SIGKILL at most one chunk (~0.1 s of a run) is lost
+SEPARATOR = "=" * 80 + "\n"
+PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+              "uint32", "int64", "uint64", "string", "wstring"}
+
+
+class BagError(RuntimeError):
+    """A bag cannot be read: the message names the file and the reason in one line."""
+
+
+def bag_paths(path) -> tuple[Path, Path]:
+    """(bag directory, its .mcap file) for a bag directory, a .mcap file, or a new name."""
+    path = Path(path)
+    if path.suffix == ".mcap":
+        return (path.parent, path) if path.is_file() else (path.with_suffix(""), path.with_suffix("") / f"{path.stem}_0.mcap")
+    if path.is_dir():
+        files = sorted(path.glob("*.mcap"))
+        if not files:
+            raise BagError(f"{path}: no .mcap file in this bag directory")
+        return path, files[0]
+    return path, path / f"{path.name}_0.mcap"
+
+
+def message_definition(type_name: str) -> str:
+    """The ros2msg schema text of ``pkg/msg/Type``: its .msg file, then every dependency once."""
+    seen, parts, pending = set(), [], [type_name]
+    while pending:
+        name = pending.pop(0)
+        if name in seen:
+            continue
+        seen.add(name)
+        package, _, message = name.partition("/msg/")
+        try:
+            text = (Path(get_package_share_directory(package)) / "msg" / f"{message}.msg").read_text()
+        except (PackageNotFoundError, OSError):
+            raise BagError(f"{name}: message definition not found") from None
+        parts.append(text if not parts else f"{SEPARATOR}MSG: {package}/{message}\n{text}")
+        for field_type in re.findall(r"^\s*([A-Za-z_][\w/]*)(?:\[[^\]]*\])?\s+\w", text, re.MULTILINE):
+            if field_type in PRIMITIVES or field_type.startswith("string<") or "=" in field_type:
+                continue
+            if "/" not in field_type:
+                field_type = f"{package}/{field_type}"
+            if field_type == "Header":
+                field_type = "std_msgs/Header"
+            dependency_package, _, dependency = field_type.partition("/")
+            pending.append(f"{dependency_package}/msg/{dependency.split('/')[-1]}")
+    return "".join(parts)
+
+
+def stamp_ns(data: bytes) -> int:
+    """Simulated time of a serialized message whose first field is a Time (every type recorded here):
+    bytes 4..12 after the CDR encapsulation header."""
+    little = data[1] == 1
+    sec, nanosec = struct.unpack("<iI" if little else ">iI", data[4:12])
+    return sec * 1_000_000_000 + nanosec
+
+
+class _PlainDumper(yaml.SafeDumper):
+    """YAML without anchors and aliases (rosbag2 writes each QoS field out)."""
+
+    def ignore_aliases(self, data):
+        return True
+
+
+def qos_yaml(profile) -> str:
+    """offered_qos_profiles as rosbag2 writes it (one profile, Jazzy's field names)."""
+    def policy(value):
+        return int(value.value if hasattr(value, "value") else value)
+    infinite = {"sec": 2147483647, "nsec": 4294967295}
+    return yaml.safe_dump([{
+        "history": policy(profile.history), "depth": int(profile.depth),
+        "reliability": policy(profile.reliability), "durability": policy(profile.durability),
+        "deadline": infinite, "lifespan": infinite, "liveliness": policy(profile.liveliness),
+        "liveliness_lease_duration": infinite, "avoid_ros_namespace_conventions": False}],
+        Dumper=_PlainDumper, sort_keys=False)
+
+
+class BagWriter:
+    """Writes one bag; ``close`` completes the MCAP summary and writes metadata.yaml."""
+
+    def __init__(self, path, metadata: dict | None = None):
+        self.directory, self.file = bag_paths(path)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self.stream = open(self.file, "wb")
+        self.writer = Writer(self.stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        self.writer.start(profile="ros2", library="wire_bringup")
+        if metadata:
+            self.writer.add_metadata("wire_sim", {key: str(value) for key, value in metadata.items()})
+        self.topics = {}  # topic -> [channel id, type, qos yaml, count, sequence]
+        self.first = self.last = None
+
+    def add_topic(self, topic: str, type_name: str, qos) -> None:
+        schema = self.writer.register_schema(type_name, "ros2msg", message_definition(type_name).encode())
+        offered = qos_yaml(qos)
+        channel = self.writer.register_channel(topic, "cdr", schema, {"offered_qos_profiles": offered})
+        self.topics[topic] = [channel, type_name, offered, 0]
+
+    def write(self, topic: str, data: bytes) -> None:
+        entry = self.topics[topic]
+        time = stamp_ns(data)
+        entry[3] += 1
+        self.writer.add_message(entry[0], log_time=time, data=data, publish_time=time, sequence=entry[3])
+        self.first = time if self.first is None else min(self.first, time)
+        self.last = time if self.last is None else max(self.last, time)
+
+    def close(self, custom_data: dict | None = None) -> None:
+        self.writer.finish()
+        self.stream.close()
+        start, end = self.first or 0, self.last or 0
+        total = sum(entry[3] for entry in self.topics.values())
+        info = {"rosbag2_bagfile_information": {
+            "version": 9, "storage_identifier": "mcap", "duration": {"nanoseconds": end - start},
+            "starting_time": {"nanoseconds_since_epoch": start}, "message_count": total,
+            "topics_with_message_count": [
+                {"topic_metadata": {"name": topic, "type": entry[1], "serialization_format": "cdr",
+                                    "offered_qos_profiles": entry[2], "type_description_hash": ""},
+                 "message_count": entry[3]} for topic, entry in self.topics.items()],
+            "compression_format": "", "compression_mode": "",
+            "relative_file_paths": [self.file.name],
+            "files": [{"path": self.file.name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": end - start}, "message_count": total}],
+            "custom_data": {key: str(value) for key, value in (custom_data or {}).items()},
+            "ros_distro": "jazzy"}}
+        (self.directory / "metadata.yaml").write_text(yaml.safe_dump(info, sort_keys=False))
+
+
+@dataclass
+class TopicInfo:
+    topic: str
+    type: str
+    count: int
+
+
+def _reader(stream, path):
+    try:
+        return make_reader(stream)
+    except (McapError, ValueError, EOFError, struct.error) as error:
+        raise BagError(f"{path}: not a readable MCAP file ({error})") from None
+
+
+def bag_info(path) -> dict:
+    """Topics with types and counts, start, duration and size of a bag (from the MCAP summary)."""
+    _, file = bag_paths(path)
+    if not file.is_file():
+        raise BagError(f"{file}: no such file")
+    with open(file, "rb") as stream:
+        try:
+            summary = _reader(stream, file).get_summary()
+        except (McapError, ValueError, EOFError, struct.error) as error:
+            raise BagError(f"{file}: not a complete MCAP file ({error})") from None
+        if summary is None or summary.statistics is None:
+            raise BagError(f"{file}: no summary (truncated, or not written to the end)")
+        counts = summary.statistics.channel_message_counts
+        topics = [TopicInfo(channel.topic, summary.schemas[channel.schema_id].name, counts.get(channel_id, 0))
+                  for channel_id, channel in sorted(summary.channels.items())]
+        start, end = summary.statistics.message_start_time, summary.statistics.message_end_time
+    return {"file": str(file), "size_bytes": file.stat().st_size, "start_ns": start, "duration_ns": end - start,
+            "message_count": summary.statistics.message_count, "topics": topics}
+
+
+def read_messages(path, topics=None):
+    """(topic, type, log time ns, serialized data) in log-time order; a truncated file yields every
+    message of its complete chunks and then raises BagError."""
+    _, file = bag_paths(path)
+    if not file.is_file():
+        raise BagError(f"{file}: no such file")
+    with open(file, "rb") as stream:
+        reader = _reader(stream, file)
+        try:
+            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+                yield channel.topic, schema.name, message.log_time, message.data
+        except (McapError, ValueError, EOFError, struct.error) as error:
+            raise BagError(f"{file}: truncated or corrupt after the last complete chunk ({error})") from None
+
+
+def read_metadata(path) -> dict:
+    """The run description wire-sim stores in the bag (MCAP metadata record ``wire_sim``)."""
+    _, file = bag_paths(path)
+    with open(file, "rb") as stream:
+        reader = _reader(stream, file)
+        try:
+            for record in reader.iter_metadata():
+                if record.name == "wire_sim":
+                    return dict(record.metadata)
+        except (McapError, ValueError, EOFError, struct.error) as error:
+            raise BagError(f"{file}: cannot read metadata ({error})") from None
+    return {}
+
+
+def recorder_counts(path) -> dict:
+    """What the recorder wrote in metadata.yaml: messages received and lost per topic."""
+    directory, _ = bag_paths(path)
+    try:
+        info = yaml.safe_load((directory / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        custom = info.get("custom_data") or {}
+        return {"received": yaml.safe_load(custom.get("received", "{}")), "lost": yaml.safe_load(custom.get("lost", "{}"))}
+    except (OSError, KeyError, TypeError, yaml.YAMLError) as error:
+        raise BagError(f"{directory / 'metadata.yaml'}: unreadable ({error})") from None
