@@ -1,0 +1,109 @@
+"""wire-sim design: run the H-infinity design pipeline and write the lti coefficient file.
+
+    wire-sim design hinf [--weights config/design/hinf.yaml] [--out config/controllers/hinf.yaml]
+    wire-sim design hinf_paper [--out config/controllers/hinf_paper.yaml]
+
+``hinf`` runs wire_core.hinf.design on the design inputs; ``hinf_paper`` writes the paper's own
+controller, eq. (21), bilinear-discretized, with the finding of where it is stable. Relative
+paths are resolved against the repository root: $WIRE_SIM_CONFIG/.. (as cli.config_dir()).
+"""
+
+import os
+from pathlib import Path
+import sys
+
+DEFAULT_WEIGHTS = "config/design/hinf.yaml"
+DEFAULT_OUT = {"hinf": "config/controllers/hinf.yaml", "hinf_paper": "config/controllers/hinf_paper.yaml"}
+
+
+def repo_root() -> Path:
+    """The folder holding config/: $WIRE_SIM_CONFIG/.. (set by setup.bash), else the working directory."""
+    return Path(os.environ.get("WIRE_SIM_CONFIG", "config")).resolve().parent
+
+
+def resolve(path) -> Path:
+    path = Path(path)
+    return path if path.is_absolute() else repo_root() / path
+
+
+def label(path: Path) -> str:
+    """The path relative to the repository root when it is inside it (what the provenance records)."""
+    try:
+        return path.resolve().relative_to(repo_root()).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def add_parser(commands) -> None:
+    """Add ``design`` to wire-sim's subcommands (argparse subparsers object)."""
+    design = commands.add_parser("design", help="run a controller design and write its coefficient file")
+    design.add_argument("target", choices=sorted(DEFAULT_OUT),
+                        help="hinf: the H-infinity pipeline; hinf_paper: the paper's eq. (21)")
+    design.add_argument("--weights", default=DEFAULT_WEIGHTS,
+                        help=f"design inputs (default {DEFAULT_WEIGHTS}; relative to the repository root)")
+    design.add_argument("--out", default=None,
+                        help="coefficient file to write (default config/controllers/TARGET.yaml)")
+    design.set_defaults(func=run)
+
+
+def _number(value, unit="", digits=4) -> str:
+    return "n/a" if value is None else f"{value:.{digits}g}{(' ' + unit) if unit else ''}"
+
+
+def _margin_line(m: dict) -> str:
+    gm = (f"GM {_number(m['gain_margin_db'], 'dB')} at {_number(m['gain_margin_frequency_rad_s'], 'rad/s')}"
+          if m["gain_margin_db"] is not None else "GM n/a")
+    return f"{gm}, PM {_number(m['phase_margin_deg'], 'deg')} at crossover {_number(m['crossover_rad_s'], 'rad/s')}"
+
+
+def _write(hinf, document, out: Path, header: str) -> bool:
+    try:
+        hinf.write_document(document, out, header)
+    except OSError as error:
+        print(f"{out}: cannot write ({error.strerror})", file=sys.stderr)
+        return False
+    return True
+
+
+def run(args) -> int:
+    from wire_core import hinf
+    from wire_core.validation import ConfigError
+
+    out = resolve(args.out or DEFAULT_OUT[args.target])
+    if args.target == "hinf_paper":
+        document = hinf.paper_document()
+        if not _write(hinf, document, out, hinf.PAPER_HEADER):
+            return 2
+        finding = document["provenance"]["finding"]
+        print("wire-sim design hinf_paper: the paper's eq. (21), bilinear at 200 us")
+        for key, name in (("eq2", "eq. (2) plant, 5608 s + 7852444"), ("eq17", "eq. (17) plant, 5608 s + 785244")):
+            data = finding[key]
+            state = "stable" if data["closed_loop_stable"] else "UNSTABLE"
+            print(f"  on the {name}: closed loop {state} "
+                  f"(max Re = {data['closed_loop_max_real_part']:.4g} 1/s); {_margin_line(data['continuous'])}")
+        print(f"  written               {out}")
+        return 0
+    weights = resolve(args.weights)
+    try:
+        inputs = hinf.load_design(weights)
+    except ConfigError as error:
+        print(f"{error}", file=sys.stderr)   # already "<file>: <key>: <reason>"
+        return 2
+    result = hinf.design(inputs)
+    document = hinf.controller_document(result, label(weights))
+    if not _write(hinf, document, out, hinf.HEADER.format(source=label(weights))):
+        return 2
+    analysis, reduction = result.analysis, result.reduction
+    error = analysis["gain_error"]
+    print(f"wire-sim design hinf: {label(weights)}")
+    print(f"  gamma                 {result.gamma:.4g} (control.hinfsyn; control weight {inputs.control_weight:g})")
+    print(f"  orders                {result.full.nstates} (hinfsyn) -> {reduction.intermediate_order} "
+          f"(residualized |p| > {inputs.fast_mode_limit:g} rad/s) -> {result.reduced.nstates} (balanced truncation)")
+    print(f"  reduction gain error  {error['at_crossover_db']:+.3g} dB at crossover "
+          f"{analysis['full_order_continuous']['crossover_rad_s']:.4g} rad/s "
+          f"(worst {error['worst_in_band_db']:+.3g} dB within ±half a decade)")
+    print(f"  margins, continuous   {_margin_line(analysis['continuous'])}")
+    print(f"  margins, sampled      {_margin_line(analysis['discrete'])} (ZOH plant, {inputs.sample_period:g} s)")
+    print(f"  closed loop, sampled  max |z| = {analysis['closed_loop_discrete_max_modulus']:.6f}")
+    print(f"  written               {out}")
+    return 0
