@@ -14,6 +14,8 @@ import struct
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 import yaml
 
@@ -86,7 +88,7 @@ def qos_yaml(profile) -> str:
     def policy(value):
         return int(value.value if hasattr(value, "value") else value)
     infinite = {"sec": 2147483647, "nsec": 4294967295}
-    return yaml.safe_dump([{
+    return yaml.dump([{
         "history": policy(profile.history), "depth": int(profile.depth),
         "reliability": policy(profile.reliability), "durability": policy(profile.durability),
         "deadline": infinite, "lifespan": infinite, "liveliness": policy(profile.liveliness),
@@ -114,9 +116,10 @@ class BagWriter:
         channel = self.writer.register_channel(topic, "cdr", schema, {"offered_qos_profiles": offered})
         self.topics[topic] = [channel, type_name, offered, 0]
 
-    def write(self, topic: str, data: bytes) -> None:
+    def write(self, topic: str, data: bytes, log_time: int | None = None) -> None:
+        """Store one serialized message; its log and publish time is its stamp unless ``log_time`` is given."""
         entry = self.topics[topic]
-        time = stamp_ns(data)
+        time = stamp_ns(data) if log_time is None else log_time
         entry[3] += 1
         self.writer.add_message(entry[0], log_time=time, data=data, publish_time=time, sequence=entry[3])
         self.first = time if self.first is None else min(self.first, time)
@@ -150,25 +153,40 @@ class TopicInfo:
     count: int
 
 
-def _reader(stream, path):
-    try:
-        return make_reader(stream)
-    except (McapError, ValueError, EOFError, struct.error) as error:
-        raise BagError(f"{path}: not a readable MCAP file ({error})") from None
+def _mcap_file(path) -> Path:
+    _, file = bag_paths(path)
+    if not file.is_file():
+        raise BagError(f"{file}: no such file")
+    if file.stat().st_size == 0:
+        raise BagError(f"{file}: empty file, not an MCAP bag")
+    return file
+
+
+def _records(file: Path):
+    """Every record of the file in order, streaming (works on a file cut short by a crash);
+    returns (records, error text or None)."""
+    records = []
+    with open(file, "rb") as stream:
+        try:
+            for record in StreamReader(stream, skip_magic=False).records:
+                records.append(record)
+        except (McapError, ValueError, EOFError, struct.error) as error:
+            return records, str(error) or type(error).__name__
+    return records, None
 
 
 def bag_info(path) -> dict:
     """Topics with types and counts, start, duration and size of a bag (from the MCAP summary)."""
-    _, file = bag_paths(path)
-    if not file.is_file():
-        raise BagError(f"{file}: no such file")
+    file = _mcap_file(path)
     with open(file, "rb") as stream:
         try:
-            summary = _reader(stream, file).get_summary()
+            summary = make_reader(stream).get_summary()
         except (McapError, ValueError, EOFError, struct.error) as error:
-            raise BagError(f"{file}: not a complete MCAP file ({error})") from None
+            summary, reason = None, str(error)
         if summary is None or summary.statistics is None:
-            raise BagError(f"{file}: no summary (truncated, or not written to the end)")
+            messages, reason = read_messages_list(file)
+            raise BagError(f"{file}: not a complete MCAP bag (no summary: truncated, or not MCAP); "
+                           f"{len(messages)} messages readable from its complete chunks")
         counts = summary.statistics.channel_message_counts
         topics = [TopicInfo(channel.topic, summary.schemas[channel.schema_id].name, counts.get(channel_id, 0))
                   for channel_id, channel in sorted(summary.channels.items())]
@@ -177,32 +195,44 @@ def bag_info(path) -> dict:
             "message_count": summary.statistics.message_count, "topics": topics}
 
 
+def read_messages_list(path, topics=None):
+    """([(topic, type, log time ns, serialized data)] in log-time order, error or None): every message
+    of the complete chunks, also of a file cut short by a crash."""
+    file = _mcap_file(path)
+    records, error = _records(file)
+    if not records:
+        raise BagError(f"{file}: not an MCAP file ({error})")
+    schemas, channels, messages = {}, {}, []
+    for record in records:
+        if isinstance(record, Schema):
+            schemas[record.id] = record.name
+        elif isinstance(record, Channel):
+            channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
+        elif isinstance(record, Message) and record.channel_id in channels:
+            topic, type_name = channels[record.channel_id]
+            if topics is None or topic in topics:
+                messages.append((topic, type_name, record.log_time, record.data))
+    messages.sort(key=lambda entry: entry[2])  # stable: arrival order within a tick is kept
+    return messages, error
+
+
 def read_messages(path, topics=None):
-    """(topic, type, log time ns, serialized data) in log-time order; a truncated file yields every
-    message of its complete chunks and then raises BagError."""
-    _, file = bag_paths(path)
-    if not file.is_file():
-        raise BagError(f"{file}: no such file")
-    with open(file, "rb") as stream:
-        reader = _reader(stream, file)
-        try:
-            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
-                yield channel.topic, schema.name, message.log_time, message.data
-        except (McapError, ValueError, EOFError, struct.error) as error:
-            raise BagError(f"{file}: truncated or corrupt after the last complete chunk ({error})") from None
+    """Messages in log-time order; after those of a truncated file, BagError says it was cut short."""
+    messages, error = read_messages_list(path, topics)
+    yield from messages
+    if error:
+        raise BagError(f"{_mcap_file(path)}: cut short after {len(messages)} messages ({error})")
 
 
 def read_metadata(path) -> dict:
     """The run description wire-sim stores in the bag (MCAP metadata record ``wire_sim``)."""
-    _, file = bag_paths(path)
-    with open(file, "rb") as stream:
-        reader = _reader(stream, file)
-        try:
-            for record in reader.iter_metadata():
-                if record.name == "wire_sim":
-                    return dict(record.metadata)
-        except (McapError, ValueError, EOFError, struct.error) as error:
-            raise BagError(f"{file}: cannot read metadata ({error})") from None
+    file = _mcap_file(path)
+    records, error = _records(file)
+    for record in records:
+        if isinstance(record, Metadata) and record.name == "wire_sim":
+            return dict(record.metadata)
+    if not records:
+        raise BagError(f"{file}: not an MCAP file ({error})")
     return {}
 
 

@@ -26,9 +26,9 @@ from wire_core.reference import Reference
 from wire_core.validation import ConfigError, positive
 from wire_graph import contract
 
-from . import compare
+from . import bag_commands, compare
 from .bagfile import BagError, bag_paths, recorder_counts
-from .graph import GraphError, GraphRun
+from .graph import GraphError, GraphRun, default_domain_id
 from .parameters_client import set_parameter
 
 TICK = 200e-6
@@ -38,11 +38,6 @@ ROLES = {name: role for role, name in contract.NODE_NAMES.items()}
 def config_dir() -> Path:
     """The project's config/ folder: $WIRE_SIM_CONFIG (set by setup.bash) or ./config."""
     return Path(os.environ.get("WIRE_SIM_CONFIG", "config")).resolve()
-
-
-def default_domain_id() -> int:
-    """A DDS domain of this run's own (1..100), unless ROS_DOMAIN_ID or --domain-id says otherwise."""
-    return int(os.environ.get("ROS_DOMAIN_ID", 1 + os.getpid() % 100))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -80,6 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     param.set_defaults(func=lambda args: parameter_command(args.domain_id, ROLES[args.node], args.name,
                                                            yaml.safe_load(args.value)))
     compare.add_parser(commands, config_dir)
+    bag_commands.add_parser(commands, config_dir)
     return parser
 
 

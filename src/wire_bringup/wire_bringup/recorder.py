@@ -58,6 +58,7 @@ class Recorder(Node):
         description = json.loads(self.declare_parameter("run_description", "{}").value or "{}")
         self.bag = BagWriter(path, description)
         self.tally = LockstepTally()
+        self.clock_ns = 0
         self.received, self.lost, self.next_sequence = {}, {}, {}
         for topic, message_type, qos in TOPICS:
             resolved = self.resolve_topic_name(topic)
@@ -67,9 +68,15 @@ class Recorder(Node):
 
     def recorder_for(self, topic: str, message_type):
         single_publisher = topic not in (diagnostics.TOPIC, "/parameter_events")
+        # parameter events carry their node's clock (the plant's is the wall clock): log them at
+        # the simulated time of the last /clock instead
+        on_sim_clock = topic != "/parameter_events"
 
         def record(data: bytes, info: dict):
-            self.bag.write(topic, data)
+            time = stamp_ns(data) if on_sim_clock else self.clock_ns
+            if topic == "/clock":
+                self.clock_ns = time
+            self.bag.write(topic, data, time)
             self.received[topic] += 1
             sequence = info.get("publication_sequence_number")
             if single_publisher and sequence:

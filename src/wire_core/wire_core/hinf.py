@@ -20,8 +20,12 @@ Pipeline (``design``):
 No ROS import here.
 """
 
+import contextlib
+import ctypes
 from dataclasses import dataclass, field
+import glob
 import math
+import os
 from pathlib import Path
 import time
 
@@ -396,7 +400,7 @@ def _crossings(function, grid, values):
     return roots
 
 
-def margins(response, w_min: float, w_max: float, points: int = 20000) -> dict:
+def margins(response, w_min: float, w_max: float, points: int = 6000) -> dict:
     """Gain and phase margins of a loop L(jω) given as ``response(w) -> complex`` (vectorized in w).
 
     Gain crossovers: |L| = 1; phase crossovers: Im L = 0 with Re L < 0. Phase margin: the
@@ -516,13 +520,39 @@ def analyse(controller_c, controller_d, parts: Blocks, period: float) -> dict:
             "closed_loop_discrete_max_modulus": float(np.max(np.abs(poles_d)))}
 
 
+@contextlib.contextmanager
+def single_threaded_slycot():
+    """Run SLICOT with one OpenBLAS thread (best effort; no-op when the library is not found).
+
+    slycot's wheel bundles its own OpenBLAS. On a busy 2-core machine its worker threads make
+    the small SB10AD problem take 2 to 7 s instead of 0.2 s (measured), so synthesis runs
+    single-threaded; the previous thread count is restored afterwards.
+    """
+    libraries = []
+    try:
+        import slycot
+        folder = os.path.join(os.path.dirname(os.path.dirname(slycot.__file__)), "slycot.libs")
+        for path in sorted(glob.glob(os.path.join(folder, "libscipy_openblas*.so"))):
+            library = ctypes.CDLL(path)
+            libraries.append((library, library.scipy_openblas_get_num_threads()))
+            library.scipy_openblas_set_num_threads(1)
+    except (ImportError, OSError, AttributeError):
+        pass
+    try:
+        yield
+    finally:
+        for library, threads in libraries:
+            library.scipy_openblas_set_num_threads(threads)
+
+
 def design(inputs: DesignInputs) -> DesignResult:
     """Run the whole pipeline; timings (s) of synthesis, reduction and discretization included."""
     parts = blocks(inputs)
     G = generalized_plant(parts)
-    started = time.perf_counter()
-    K, _, gamma, _ = ct.hinfsyn(G, 1, 1)
-    synthesis = time.perf_counter() - started
+    with single_threaded_slycot():
+        started = time.perf_counter()
+        K, _, gamma, _ = ct.hinfsyn(G, 1, 1)
+        synthesis = time.perf_counter() - started
     started = time.perf_counter()
     reduction = reduce_controller(K, inputs.reduced_order, inputs.slow_mode_limit, inputs.fast_mode_limit)
     reducing = time.perf_counter() - started

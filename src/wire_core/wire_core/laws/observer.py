@@ -1,0 +1,120 @@
+"""Observer-based robust control (paper section 3.1, Figure 4): a disturbance observer on the
+output angle with the nominal model P_M = k_n / s^2, inside the PD position loop.
+
+    k_n   = k_f k_t / M_n                          (rad/s^2 per unit command; M_n = M + L)
+    d_hat = Q(s) [ s^2 y / k_n - u ]               (disturbance, in units of the command)
+    u     = u_pd - d_hat,   u_pd = k_p (r - y) - k_d s/(tau s + 1) y
+    Q(s)  = w_q^n / (s + w_q)^n,  n >= 2           (makes Q s^2 / k_n proper)
+
+Below the filter cutoff w_q the loop from u_pd to y behaves like the nominal double
+integrator, whatever the friction, damping and wire do there: a constant disturbance
+(Coulomb friction) is estimated and cancelled, so the steady-state error goes to zero.
+
+Discretization at ``sample_period``: the observer filter, one state space with inputs
+(y, u) and n states, by the exact zero-order hold (exact for the held command u; for the
+sampled angle y it is the zero-order-hold approximation); the PD part as in ``pd.py``
+(bilinear derivative). The filter is driven by the command actually applied (``track``),
+which is the observer's anti-windup: during saturation d_hat stays the disturbance estimate.
+"""
+
+import numpy as np
+import scipy.signal
+
+from ..validation import ConfigError
+from .base import Coefficient, ControlLaw, Measurement
+from .pd import PdLaw
+
+MAX_FILTER_ORDER = 4
+
+
+def observer_filter(order: int, cutoff: float, nominal_gain: float):
+    """Continuous (A, B, C, D) of d_hat = Q(s) [s^2 / k_n, -1] [y, u], Q = w^n / (s + w)^n.
+
+    Observable canonical form: both inputs share the denominator (s + w)^n, so they share A and
+    C; each input's column of B and D is that of its own transfer function.
+    """
+    denominator = np.poly(np.full(order, -cutoff))
+    gain = cutoff ** order
+    columns = []
+    for numerator in ([gain / nominal_gain, 0.0, 0.0], [-gain]):
+        a, b, c, d = scipy.signal.tf2ss(numerator, denominator)  # controllable canonical form
+        columns.append((a.T, c.T, b.T, d))                        # its transpose: observable form
+    a = columns[0][0]
+    b = np.hstack([columns[0][1], columns[1][1]])
+    c = columns[0][2]
+    d = np.hstack([columns[0][3], columns[1][3]])
+    return a, b, c, d
+
+
+class ObserverLaw(ControlLaw):
+    name = "observer"
+    schema = {
+        "kp": Coefficient(minimum=0.0, doc="PD proportional gain (1/rad)"),
+        "kd": Coefficient(minimum=0.0, doc="PD derivative gain (s/rad)"),
+        "derivative_time_constant": Coefficient(minimum=0.0, strict=True,
+                                                doc="low-pass time constant of the PD derivative (s)"),
+        "filter_order": Coefficient(minimum=2.0, doc="order n of Q(s) = w^n/(s + w)^n, a whole number 2..4"),
+        "filter_cutoff": Coefficient(minimum=0.0, strict=True, doc="cutoff w of Q, the observer gain (rad/s)"),
+        "nominal_mass": Coefficient(minimum=0.0, strict=True, doc="M_n of the nominal model (kg)"),
+        "force_constant": Coefficient(minimum=0.0, strict=True, doc="k_f, force of a unit command (N)"),
+        "angle_per_metre": Coefficient(minimum=0.0, strict=True, doc="k_t, output angle per wire metre (rad/m)"),
+    }
+
+    def configure(self, kp, kd, derivative_time_constant, filter_order, filter_cutoff, nominal_mass,
+                  force_constant, angle_per_metre):
+        if filter_order != round(filter_order) or not 2 <= filter_order <= MAX_FILTER_ORDER:
+            raise ConfigError(f"coefficients.filter_order: must be a whole number 2..{MAX_FILTER_ORDER} "
+                              f"(got {filter_order!r})")
+        if filter_cutoff * self.sample_period >= np.pi:
+            raise ConfigError(f"coefficients.filter_cutoff: must be below the Nyquist frequency "
+                              f"{np.pi / self.sample_period:.6g} rad/s (got {filter_cutoff!r})")
+        self.order = int(filter_order)
+        self.nominal_gain = force_constant * angle_per_metre / nominal_mass
+        self.pd = PdLaw({"kp": kp, "kd": kd, "derivative_time_constant": derivative_time_constant},
+                        self.sample_period)
+        continuous = observer_filter(self.order, filter_cutoff, self.nominal_gain)
+        a, b, c, d, _ = scipy.signal.cont2discrete(continuous, self.sample_period, method="zoh")
+        self._a, self._by, self._bu = a, b[:, 0], b[:, 1]
+        self._c, self._dy = c[0], float(d[0, 0])   # d[0, 1] = 0: the zero-order hold of a strictly proper path
+        self._state = np.zeros(self.order)
+        self._command = 0.0
+
+    def reset(self, measurement: Measurement, reference: float, command: float) -> None:
+        """Bumpless: the filter starts at its equilibrium for the present angle and the constant
+        command that makes d_hat = u_pd - command, so the first output is ``command``."""
+        self.pd.reset(measurement, reference, 0.0)
+        angle = measurement.load_angle
+        u_pd = self.pd.kp * (reference - angle)       # the PD's first output: its rate starts at 0
+        held = command - u_pd                          # equilibrium d_hat = -held
+        self._state = np.linalg.solve(np.eye(self.order) - self._a, self._by * angle + self._bu * held)
+        self._command = command
+
+    def update(self, measurement: Measurement, reference: float) -> float:
+        angle = measurement.load_angle
+        disturbance = float(self._c @ self._state) + self._dy * angle
+        command = self.pd.update(measurement, reference) - disturbance
+        self._state = self._a @ self._state + self._by * angle + self._bu * command
+        self._command = command
+        return command
+
+    def track(self, applied: float) -> None:
+        """Anti-windup: the observer is advanced with the command actually applied, not the raw one."""
+        self._state = self._state + self._bu * (applied - self._command)
+        self._command = applied
+
+    def linear_model(self):
+        """States (PD: d_{k-1}, y_{k-1}; observer filter: n states); the filter sees u itself."""
+        a_pd, b_pd, c_pd, d_pd = self.pd.linear_model()
+        n_pd, n_f = a_pd.shape[0], self.order
+        pick_y = np.array([[0.0, 0.0, 1.0]])
+        # u = c_pd x_pd - c x_f + (d_pd - dy pick_y) w
+        c_u = np.hstack([c_pd, -self._c[None, :]])
+        d_u = d_pd - self._dy * pick_y
+        a = np.zeros((n_pd + n_f, n_pd + n_f))
+        a[:n_pd, :n_pd] = a_pd
+        a[n_pd:, n_pd:] = self._a
+        b = np.vstack([b_pd, self._by[:, None] @ pick_y])
+        # x_f+ = ... + bu u
+        a[n_pd:, :] += self._bu[:, None] @ c_u
+        b[n_pd:, :] += self._bu[:, None] @ d_u
+        return a, b, c_u, d_u

@@ -1,0 +1,127 @@
+"""Sliding-mode control with an LQG-designed switching hyperplane (paper section 3.2, Figure 5).
+
+On the nominal discrete model x+ = A x + B u, measurements z = C x = [y_m (m), y (rad)],
+with x = [y_m, v_m, y_p, v_p] (m, m/s):
+
+    Kalman estimate   x_hat = x_pred + M (z - C x_pred)          (steady-state filter gain M)
+    error state       e = x_hat - x_r r                           (x_r: the rest state at r rad)
+    sliding variable  s = S e                                     (the switching hyperplane S)
+    equivalent control u_eq = -(S B)^-1 S (A - I) e               (keeps s constant: s+ = s)
+    reaching law      u = u_eq - eta sat(s / phi)                 (boundary layer of width phi)
+    prediction        x_pred+ = A x_hat + B u_applied
+
+Inside the boundary layer s+ = (1 - S B eta / phi) s; on s = 0 the motion is that of the LQ
+design of the hyperplane (see ``wire_core.tuning``). The law has no integral action: a constant
+disturbance (Coulomb friction) is balanced at s = -phi d / eta, a steady-state error.
+
+The coefficients are discrete matrices made for one period, ``design_period``; a file whose
+``sample_period`` differs is refused. Anti-windup: the prediction uses the command actually
+applied (``track``). Bumpless reset: the estimate starts at the measured positions, and its
+(unmeasured) velocities are chosen so that the first output equals the given command.
+"""
+
+import math
+
+import numpy as np
+
+from ..validation import ConfigError
+from .base import Coefficient, ControlLaw, Measurement
+
+STATES = 4
+
+
+def saturation(value: float) -> float:
+    return min(max(value, -1.0), 1.0)
+
+
+class SlidingModeLaw(ControlLaw):
+    name = "smc"
+    schema = {
+        "design_period": Coefficient(minimum=0.0, strict=True, doc="period the matrices were made for (s)"),
+        "model_a": Coefficient(shape=(STATES, STATES), doc="nominal model A (ZOH at design_period)"),
+        "model_b": Coefficient(shape=(STATES,), doc="nominal model B"),
+        "model_c": Coefficient(shape=(2, STATES), doc="measurements [y_m (m), y (rad)] = C x"),
+        "kalman_gain": Coefficient(shape=(STATES, 2), doc="steady-state Kalman filter gain M"),
+        "hyperplane": Coefficient(shape=(STATES,), doc="switching hyperplane S (s in rad)"),
+        "reference_state": Coefficient(shape=(STATES,), doc="rest state x_r per rad of reference"),
+        "switching_gain": Coefficient(minimum=0.0, doc="eta, reaching-law gain (command units)"),
+        "boundary_layer": Coefficient(minimum=0.0, strict=True, doc="phi, boundary-layer width (rad)"),
+    }
+
+    def configure(self, design_period, model_a, model_b, model_c, kalman_gain, hyperplane, reference_state,
+                  switching_gain, boundary_layer):
+        if not math.isclose(design_period, self.sample_period, rel_tol=1e-9, abs_tol=0.0):
+            raise ConfigError(f"coefficients.design_period: the matrices were made for {design_period!r} s, "
+                              f"not for sample_period {self.sample_period!r} s")
+        self.a, self.b, self.c = model_a, model_b, model_c
+        self.m, self.s, self.x_r = kalman_gain, hyperplane, reference_state
+        self.eta, self.phi = switching_gain, boundary_layer
+        sb = float(self.s @ self.b)
+        if not sb > 0.0:
+            raise ConfigError(f"coefficients.hyperplane: S B must be > 0 so that u drives s (got {sb!r})")
+        self.equivalent = self.s @ (self.a - np.eye(STATES)) / sb   # u_eq = -equivalent @ e
+        self.reaching = 1.0 - sb * self.eta / self.phi              # s+ = reaching * s in the layer
+        self._prediction = np.zeros(STATES)
+        self._command = 0.0
+
+    def _estimate(self, measurement: Measurement) -> np.ndarray:
+        z = np.array([measurement.motor_position, measurement.load_angle])
+        return self._prediction + self.m @ (z - self.c @ self._prediction)
+
+    def _control(self, error: np.ndarray) -> float:
+        return -float(self.equivalent @ error) - self.eta * saturation(float(self.s @ error) / self.phi)
+
+    def reset(self, measurement: Measurement, reference: float, command: float) -> None:
+        """Positions from the measurement (zero innovation); the velocity estimate along
+        d = (0, 1, 0, 1) (both masses moving together) solves u(x0 + delta d) = command."""
+        k_t = self.c[1, 2]
+        start = np.array([measurement.motor_position, 0.0, measurement.load_angle / k_t, 0.0])
+        error = start - self.x_r * reference
+        direction = np.array([0.0, 1.0, 0.0, 1.0])
+        u0 = self._control(error)
+        slope_eq, slope_s, s0 = float(self.equivalent @ direction), float(self.s @ direction), float(self.s @ error)
+        # u(delta) = u0 - delta slope_eq - eta (sat((s0 + delta slope_s)/phi) - sat(s0/phi)): piecewise linear
+        candidates = []
+        for piece in (-1.0, 0.0, 1.0):
+            if piece == 0.0:
+                gain = slope_eq + self.eta * slope_s / self.phi
+                offset = u0 - self.eta * (s0 / self.phi - saturation(s0 / self.phi))
+            else:
+                gain = slope_eq
+                offset = u0 - self.eta * (piece - saturation(s0 / self.phi))
+            if gain != 0.0:
+                delta = (offset - command) / gain
+                layer = (s0 + delta * slope_s) / self.phi
+                if (piece == 0.0 and abs(layer) <= 1.0) or piece * layer >= 1.0:
+                    candidates.append(delta)
+        delta = min(candidates, key=abs) if candidates else 0.0
+        self._prediction = start + delta * direction
+        self._command = command
+
+    def update(self, measurement: Measurement, reference: float) -> float:
+        estimate = self._estimate(measurement)
+        command = self._control(estimate - self.x_r * reference)
+        self._prediction = self.a @ estimate + self.b * command
+        self._command = command
+        return command
+
+    def track(self, applied: float) -> None:
+        """Anti-windup: the prediction is made with the command actually applied."""
+        self._prediction = self._prediction + self.b * (applied - self._command)
+        self._command = applied
+
+    def sliding_variable(self, measurement: Measurement, reference: float) -> float:
+        """s = S (x_hat - x_r r) that the next update would see (diagnostics; no state change)."""
+        return float(self.s @ (self._estimate(measurement) - self.x_r * reference))
+
+    def linear_model(self):
+        """Inside the boundary layer u = -F e, F = (S B)^-1 S (A - I) + (eta/phi) S; state x_pred."""
+        feedback = self.equivalent + (self.eta / self.phi) * self.s
+        a, b, c, m = self.a, self.b[:, None], self.c, self.m
+        correct = np.eye(STATES) - m @ c
+        closed = a - b @ feedback[None, :]
+        A = closed @ correct
+        B = np.hstack([b * float(feedback @ self.x_r), closed @ m])
+        C = -(feedback @ correct)[None, :]
+        D = np.hstack([[[float(feedback @ self.x_r)]], -(feedback @ m)[None, :]])
+        return A, B, C, D

@@ -1,0 +1,186 @@
+"""Recording to MCAP and replaying bags, checked with independent readers (rosbags, rerun)."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+import rclpy
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+import yaml
+from rosbags.highlevel import AnyReader
+
+from wire_bringup.bagfile import BagWriter, read_messages_list
+from wire_bringup.replay import LOCKSTEP_TOPICS, message_class
+from wire_graph.contract import LOCKSTEP_QOS
+
+from conftest import ros_environment
+
+TICKS = 2500  # 0.5 s
+
+
+def wire_sim(env, *args, timeout=300):
+    return subprocess.run(["wire-sim", *args], env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    bag = tmp_path_factory.mktemp("bags") / "square"
+    result = wire_sim(ros_environment(), "run", "--duration", "0.5", "--bag", str(bag), "--json")
+    assert result.returncode == 0, result.stderr
+    return bag, json.loads(result.stdout)
+
+
+def test_independent_reader_decodes_every_message_with_its_type(recorded):
+    bag, summary = recorded
+    counts, types = {}, {}
+    with AnyReader([bag / "square_0.mcap"]) as reader:
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            types[connection.topic] = connection.msgtype
+    for topic in LOCKSTEP_TOPICS:  # PD samples every tick
+        assert counts[topic] == TICKS, topic
+    assert types["/wire/joint_states"] == "sensor_msgs/msg/JointState"
+    assert types["/dsp/pwm"] == "wire_interfaces/msg/PwmCommand"
+    assert counts["/diagnostics"] >= 3 and counts["/parameter_events"] >= 1
+    assert summary["lost_messages"] == 0 and summary["recorded_messages"] == sum(counts.values())
+
+
+def test_rerun_accepts_the_bag(recorded):
+    bag, _ = recorded
+    result = subprocess.run(["rerun", "mcap", "check", str(bag / "square_0.mcap")], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_metadata_is_in_the_rosbag2_layout(recorded):
+    bag, _ = recorded
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["storage_identifier"] == "mcap" and info["relative_file_paths"] == ["square_0.mcap"]
+    by_topic = {entry["topic_metadata"]["name"]: entry for entry in info["topics_with_message_count"]}
+    assert by_topic["/clock"]["message_count"] == TICKS
+    qos = yaml.safe_load(by_topic["/dsp/pwm"]["topic_metadata"]["offered_qos_profiles"])
+    assert qos[0]["reliability"] == 1 and qos[0]["history"] == 2  # reliable, keep all
+    assert info["duration"]["nanoseconds"] == (TICKS - 1) * 200_000
+
+
+def test_bag_info_lists_topics_counts_and_duration(recorded, ros_env):
+    bag, _ = recorded
+    result = wire_sim(ros_env, "bag", "info", str(bag), "--json")
+    info = json.loads(result.stdout)
+    counts = {topic["topic"]: topic["count"] for topic in info["topics"]}
+    assert counts["/dsp/adc"] == TICKS and info["duration_ns"] == (TICKS - 1) * 200_000
+
+
+def test_replay_republishes_exactly_the_recorded_messages_in_order(recorded, ros_env):
+    bag, _ = recorded
+    expected = {}
+    for topic, _, _, data in read_messages_list(bag, topics=list(LOCKSTEP_TOPICS))[0]:
+        expected.setdefault(topic, []).append(bytes(data))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = rclpy.create_node("replay_check", context=context)
+        received = {topic: [] for topic in expected}
+        types = {"/clock": "rosgraph_msgs/msg/Clock", "/wire/joint_states": "sensor_msgs/msg/JointState",
+                 "/dsp/adc": "wire_interfaces/msg/AdcSample", "/dsp/measured_joint_states": "sensor_msgs/msg/JointState",
+                 "/controller/command": "wire_interfaces/msg/ActuatorCommand", "/dsp/pwm": "wire_interfaces/msg/PwmCommand"}
+        for topic in expected:
+            node.create_subscription(message_class(types[topic]), topic, received[topic].append, LOCKSTEP_QOS, raw=True)
+        from rclpy.executors import SingleThreadedExecutor
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        replay = subprocess.Popen(["wire-sim", "replay", str(bag), "--rate", "20", "--topics", *expected,
+                                   "--domain-id", ros_env["ROS_DOMAIN_ID"]], env=ros_env, stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and any(len(received[t]) < len(expected[t]) for t in expected):
+            executor.spin_once(timeout_sec=0.05)
+        replay.communicate(timeout=60)
+        assert replay.returncode == 0
+        for topic in expected:
+            assert [bytes(m) for m in received[topic]] == expected[topic], topic
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_replay_through_the_same_law_reproduces_the_recorded_run(recorded, ros_env):
+    bag, _ = recorded
+    result = wire_sim(ros_env, "replay", str(bag), "--law", "pd", "--json")
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads(result.stdout)
+    recorded_run, rerun = metrics["metrics"]["pd (recorded)"], metrics["metrics"]["pd (re-run)"]
+    assert recorded_run == rerun
+    assert os.path.getsize(metrics["plot"]) > 10000
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"", "empty file"), (b"not an mcap file at all", "not an MCAP file")])
+def test_bad_files_give_one_line(tmp_path, ros_env, content, message):
+    path = tmp_path / "bad.mcap"
+    path.write_bytes(content)
+    for args in (("bag", "info", str(path)), ("replay", str(path), "--law", "pd")):
+        result = wire_sim(ros_env, *args)
+        assert result.returncode == 2 and message in result.stderr and result.stderr.count("\n") == 1
+        assert "Traceback" not in result.stderr
+
+
+def test_truncated_bag_gives_one_line_and_its_complete_chunks(recorded, tmp_path, ros_env):
+    bag, _ = recorded
+    data = (bag / "square_0.mcap").read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    result = wire_sim(ros_env, "bag", "info", str(cut))
+    assert result.returncode == 2 and "not a complete MCAP bag" in result.stderr and result.stderr.count("\n") == 1
+    messages, error = read_messages_list(cut)
+    assert error and 0 < len(messages) < TICKS * 6
+
+
+def test_bag_without_the_expected_topics_gives_one_line(tmp_path, ros_env):
+    writer = BagWriter(tmp_path / "clock_only")
+    writer.add_topic("/clock", "rosgraph_msgs/msg/Clock", QoSProfile(depth=10))
+    writer.write("/clock", b"\x00\x01\x00\x00" + bytes(8))
+    writer.close()
+    result = wire_sim(ros_env, "replay", str(tmp_path / "clock_only"), "--law", "pd")
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and "no run description" in result.stderr
+
+
+def start_long_run(tmp_path, env, bag):
+    """A 60 s run with a bag, returned once its loop is ticking."""
+    logs = tmp_path / "logs"
+    process = subprocess.Popen(["wire-sim", "run", "--duration", "60", "--bag", str(bag), "--log-dir", str(logs)],
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    plant_log = logs / "plant.log"
+    while time.monotonic() < deadline and not (plant_log.exists() and "starting" in plant_log.read_text()):
+        time.sleep(0.2)
+    return process
+
+
+def test_sigint_leaves_a_complete_bag(tmp_path, ros_env):
+    bag = tmp_path / "stopped"
+    process = start_long_run(tmp_path, ros_env, bag)
+    time.sleep(3.0)
+    process.send_signal(signal.SIGINT)
+    process.communicate(timeout=60)
+    info = json.loads(wire_sim(ros_env, "bag", "info", str(bag), "--json").stdout)
+    counts = {topic["topic"]: topic["count"] for topic in info["topics"]}
+    assert counts["/wire/joint_states"] > 100
+
+
+def test_sigkill_of_the_recorder_leaves_its_complete_chunks_readable(tmp_path, ros_env):
+    bag = tmp_path / "killed"
+    process = start_long_run(tmp_path, ros_env, bag)
+    time.sleep(6.0)
+    recorder = [line.split()[0] for line in subprocess.run(["pgrep", "-af", "wire_recorder"], capture_output=True,
+                                                          text=True).stdout.splitlines() if str(tmp_path) in line]
+    assert recorder
+    os.kill(int(recorder[0]), signal.SIGKILL)
+    process.send_signal(signal.SIGINT)
+    process.communicate(timeout=60)
+    messages, error = read_messages_list(bag)
+    assert error and len(messages) > 1000
