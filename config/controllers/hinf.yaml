@@ -57,10 +57,10 @@ provenance:
     order: 4
     hankel_singular_values: [116.67667817650992, 31.054291897271042, 25.45435983086989, 0.0, 0.0]
     gain_error:
-      at_crossover_db: -0.003344761610287985
-      phase_at_crossover_deg: 0.10887992847303025
-      worst_in_band_db: 0.004828723641699744
-      worst_frequency_rad_s: 225.7900816041818
+      at_crossover_db: -0.0033447616102793027
+      phase_at_crossover_deg: 0.10887992847195747
+      worst_in_band_db: 0.004828723641852023
+      worst_frequency_rad_s: 225.79008160417212
     continuous_poles:
       - [-0.020000000000003126, 0.0]
       - [-234.71872595914246, 0.0]
@@ -78,20 +78,20 @@ provenance:
     plant: "linear nominal plant, eq. (2)"
     continuous:
       gain_margin_db: 15.957467270147463
-      gain_margin_frequency_rad_s: 443.2593218934691
+      gain_margin_frequency_rad_s: 443.25932189346906
       lower_gain_margin_db: null
       phase_margin_deg: 53.28304297169353
       crossover_rad_s: 71.37748767461285
       gain_crossovers_rad_s: [71.37748767461285]
-      phase_crossovers_rad_s: [443.2593218934691]
+      phase_crossovers_rad_s: [443.25932189346906]
     discrete_zoh_plant:
       gain_margin_db: 15.93149592286888
-      gain_margin_frequency_rad_s: 434.8501238988042
+      gain_margin_frequency_rad_s: 434.85012389880416
       lower_gain_margin_db: null
       phase_margin_deg: 52.87448046846029
-      crossover_rad_s: 71.37694612744215
-      gain_crossovers_rad_s: [71.37694612744215]
-      phase_crossovers_rad_s: [434.8501238988042]
+      crossover_rad_s: 71.37694612744221
+      gain_crossovers_rad_s: [71.37694612744221]
+      phase_crossovers_rad_s: [434.85012389880416]
     closed_loop_discrete_max_modulus: 0.9906577662577388
     closed_loop_continuous_max_real_part: -46.3972331884798
   tools:

@@ -35,21 +35,21 @@ provenance:
       sampled_loop_stable: false
       closed_loop_discrete_max_modulus: 1.0050865619778966
       continuous:
-        gain_margin_db: 9.399116443768074
-        gain_margin_frequency_rad_s: 540.2814369449677
+        gain_margin_db: 9.39911644376808
+        gain_margin_frequency_rad_s: 540.2814369449673
         lower_gain_margin_db: -82.04608050919717
         phase_margin_deg: -26.473099406343863
         crossover_rad_s: 147.71380994226038
         gain_crossovers_rad_s: [147.71380994226038]
-        phase_crossovers_rad_s: [1.8140025265774373, 224.7173753919473, 540.2814369449677]
+        phase_crossovers_rad_s: [1.814002526577437, 224.71737539194731, 540.2814369449673]
       discrete_zoh_plant:
-        gain_margin_db: 9.451700339418654
-        gain_margin_frequency_rad_s: 534.5308397939095
-        lower_gain_margin_db: -82.18785829293189
-        phase_margin_deg: -27.3167676619978
-        crossover_rad_s: 147.70604812011433
-        gain_crossovers_rad_s: [147.70604812011433]
-        phase_crossovers_rad_s: [1.7992588859746264, 227.6435870558692, 534.5308397939095]
+        gain_margin_db: 9.451700339418704
+        gain_margin_frequency_rad_s: 534.5308397939092
+        lower_gain_margin_db: -82.18785829293182
+        phase_margin_deg: -27.316767661997687
+        crossover_rad_s: 147.70604812011513
+        gain_crossovers_rad_s: [147.70604812011513]
+        phase_crossovers_rad_s: [1.7992588859746343, 227.643587055869, 534.5308397939092]
     eq17:
       numerator: [5608.0, 785244.0]
       closed_loop_stable: true
@@ -61,17 +61,17 @@ provenance:
         gain_margin_frequency_rad_s: 638.1904258828696
         lower_gain_margin_db: null
         phase_margin_deg: 1.839245959151043
-        crossover_rad_s: 62.925612957936906
-        gain_crossovers_rad_s: [62.925612957936906]
+        crossover_rad_s: 62.92561295793707
+        gain_crossovers_rad_s: [62.92561295793707]
         phase_crossovers_rad_s: [638.1904258828696]
       discrete_zoh_plant:
-        gain_margin_db: 19.20756881041171
-        gain_margin_frequency_rad_s: 630.0570060758482
+        gain_margin_db: 19.20756881041139
+        gain_margin_frequency_rad_s: 630.0570060758415
         lower_gain_margin_db: null
         phase_margin_deg: 1.4787416071141877
-        crossover_rad_s: 62.92496075322788
-        gain_crossovers_rad_s: [62.92496075322788]
-        phase_crossovers_rad_s: [630.0570060758482]
+        crossover_rad_s: 62.92496075322795
+        gain_crossovers_rad_s: [62.92496075322795]
+        phase_crossovers_rad_s: [630.0570060758415]
   tools:
     python-control: "0.10.2"
     slycot: "0.7.1"
