@@ -91,7 +91,7 @@ $(BUILD_STAMP): $(PATCH_STAMP) $(SRC_LIST) $(addprefix $(ROOT)/,$(SRC_FILES))
 	@touch $@
 
 run: setup
-	@cd $(ROOT) && . ./setup.bash && wire-sim run
+	@cd $(ROOT) && . ./setup.bash && wire-sim run --bag bags/run-$$(date +%Y%m%d-%H%M%S)
 
 # pytest's exit code 5 (no test collected) is a failure here.
 test: setup

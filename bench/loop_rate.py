@@ -4,7 +4,8 @@
 
 Prints the plain rclpy round trips/s between two processes (SingleThreadedExecutor,
 std_msgs/Float64, the lockstep QoS), the graph's lockstep ticks/s (plant + bridge +
-controller over DDS, 4 hops a tick, plus the run monitor), and their ratio.
+controller over DDS, 4 hops a tick, plus the run monitor) without and with the bag
+recorder, and their ratios.
 """
 
 import argparse
@@ -14,6 +15,7 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import rclpy
@@ -56,13 +58,13 @@ def ping_pong_rate(round_trips: int, domain_id: int) -> float:
         rclpy.try_shutdown(context=context)
 
 
-def lockstep_rate(duration: float, domain_id: int) -> float:
-    """Plant ticks per wall second of a default run (PD law, square reference)."""
+def lockstep_rate(duration: float, domain_id: int, bag: Path | None = None) -> float:
+    """Plant ticks per wall second of a default run (PD law, square reference), optionally recording."""
     graph = GraphRun(parameters={"plant": {"duration": duration}, "bridge": {},
                                  "controller": {"controllers_dir": str(REPO / "config" / "controllers")}},
-                     domain_id=domain_id, duration=duration)
-    trace, wall = graph.run()
-    return len(trace) / wall
+                     domain_id=domain_id, duration=duration, bag=bag)
+    monitor = graph.run()
+    return len(monitor.states) / monitor.wall_seconds()
 
 
 def main(argv=None) -> dict:
@@ -76,14 +78,21 @@ def main(argv=None) -> dict:
     round_trips = ping_pong_rate(args.round_trips, base)
     print("measuring the lockstep graph...", file=sys.stderr)
     ticks = lockstep_rate(args.duration, base + 1)
+    print("measuring the lockstep graph while recording a bag...", file=sys.stderr)
+    with tempfile.TemporaryDirectory() as directory:
+        recording = lockstep_rate(args.duration, base + 2, Path(directory) / "bench")
     results = {"pingpong_round_trips_per_s": round_trips, "lockstep_ticks_per_s": ticks,
-               "lockstep_real_time_factor": ticks * 200e-6, "lockstep_over_pingpong": ticks / round_trips}
+               "lockstep_recording_ticks_per_s": recording,
+               "lockstep_real_time_factor": ticks * 200e-6, "lockstep_over_pingpong": ticks / round_trips,
+               "recording_over_plain": recording / ticks}
     if args.json:
         print(json.dumps(results))
     else:
         print(f"raw rclpy ping-pong     {round_trips:8.0f} round trips/s")
         print(f"lockstep graph          {ticks:8.0f} ticks/s  ({ticks * 200e-6:.3f}x real time at 5 kHz)")
+        print(f"lockstep + recording    {recording:8.0f} ticks/s  ({recording * 200e-6:.3f}x real time)")
         print(f"ratio lockstep/pingpong {ticks / round_trips:8.3f}")
+        print(f"ratio recording/plain   {recording / ticks:8.3f}")
     return results
 
 
