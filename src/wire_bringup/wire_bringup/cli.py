@@ -26,7 +26,7 @@ from wire_core.reference import Reference
 from wire_core.validation import ConfigError, positive
 from wire_graph import contract
 
-from . import bag_commands, compare
+from . import bag_commands, compare, design
 from .bagfile import BagError, bag_paths, recorder_counts
 from .graph import GraphError, GraphRun, default_domain_id
 from .parameters_client import set_parameter
@@ -76,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                            yaml.safe_load(args.value)))
     compare.add_parser(commands, config_dir)
     bag_commands.add_parser(commands, config_dir)
+    design.add_parser(commands)
     return parser
 
 
