@@ -772,3 +772,59 @@ def write_document(document: dict, path, header: str = "") -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(dump_yaml(document, header))
     return path
+
+
+# -------------------------------------------------------------------------------------------
+# Figures (matplotlib, Agg backend; imported only when asked for)
+
+
+def plot_design(result: DesignResult, folder) -> list:
+    """Two PNGs like the paper's Figures 8 and 9: |S|, |T| against 1/|W_S|, 1/|W_T|,
+    and the Bode diagram of the full-order and the reduced controller. Returns the paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    w = np.logspace(-3, 5, 2000)
+    s = 1j * w
+    parts = result.parts
+    K = frequency_function(result.full)(s)
+    P = frequency_function(parts.P)(s)
+    S = 1.0 / (1.0 + K * P)
+    T = 1.0 - S
+    Ws, WT = frequency_function(parts.Ws)(s), frequency_function(parts.WT)(s)
+    db = lambda x: 20.0 * np.log10(np.abs(x))
+    figure, axis = plt.subplots(figsize=(7.5, 4.8))
+    axis.semilogx(w, db(1.0 / Ws), "C0--", label="1/|W_S|")
+    axis.semilogx(w, db(1.0 / WT), "C1--", label="1/|W_T| (proper)")
+    axis.semilogx(w, db(S), "C0", label="|S|")
+    axis.semilogx(w, db(T), "C1", label="|T|")
+    axis.set(xlabel="frequency (rad/s)", ylabel="gain (dB)", ylim=(-200, 120),
+             title=f"Mixed sensitivity, full-order controller (γ = {result.gamma:.3f})")
+    axis.grid(True, which="both", alpha=0.3)
+    axis.legend(loc="lower left", fontsize=8)
+    first = folder / "hinf-sensitivity.png"
+    figure.tight_layout()
+    figure.savefig(first, dpi=100)
+    plt.close(figure)
+
+    reduced = frequency_function(result.reduced)(s)
+    figure, (gain, phase) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 6.0))
+    for values, style, name in ((K, "C1--", f"{result.full.nstates} states (hinfsyn)"),
+                                (reduced, "C0", f"{result.reduced.nstates} states (reduced)")):
+        gain.semilogx(w, db(values), style, label=name)
+        phase.semilogx(w, np.degrees(np.unwrap(np.angle(values))), style, label=name)
+    wc = result.analysis["full_order_continuous"]["crossover_rad_s"]
+    for axis in (gain, phase):
+        axis.axvline(wc, color="grey", lw=0.8, ls=":")
+        axis.grid(True, which="both", alpha=0.3)
+    gain.set(ylabel="gain (dB, u per m)", title="H∞ controller, e_m (m) -> u")
+    phase.set(xlabel="frequency (rad/s)", ylabel="phase (deg)")
+    gain.legend(fontsize=8)
+    second = folder / "hinf-controller.png"
+    figure.tight_layout()
+    figure.savefig(second, dpi=100)
+    plt.close(figure)
+    return [first, second]
