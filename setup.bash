@@ -54,6 +54,9 @@ else
     _wire_rc=1
   fi
 
+  # wire-sim finds the project's config/ (coefficient files, design inputs) from anywhere.
+  export WIRE_SIM_CONFIG="${WIRE_SIM_CONFIG:-$_wire_root/config}"
+
   # Keep DDS discovery on this machine unless the user chose otherwise.
   export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
   hash -r 2>/dev/null

@@ -8,7 +8,7 @@ import time
 import numpy as np
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from wire_interfaces.msg import ActuatorCommand
+from wire_interfaces.msg import ActuatorCommand, ControllerStatus, PwmCommand
 
 from wire_core.experiment import offline_run
 from wire_core.laws import load_law_file
@@ -19,6 +19,7 @@ from wire_core.simulation import Trace, tick_row
 from wire_core.validation import ConfigError
 
 from .bagfile import BagError, bag_info, bag_paths, read_messages, read_metadata
+from .dashboard import Dashboard, open_stream, ticks_from_messages
 from .graph import default_domain_id
 from .replay import replay_bag
 
@@ -30,6 +31,10 @@ def add_parser(commands, config_dir) -> None:
     info.add_argument("bag", type=Path)
     info.add_argument("--json", action="store_true")
     info.set_defaults(func=info_command)
+    rrd = commands.add_parser("rrd", help="convert a bag into a Rerun recording with the dashboard layout")
+    rrd.add_argument("bag", type=Path)
+    rrd.add_argument("-o", "--out", type=Path, help="output .rrd (default: BAG/<name>.rrd)")
+    rrd.set_defaults(func=rrd_command)
     replay = commands.add_parser("replay", help="republish a bag with its timing, or re-run it through another law")
     replay.add_argument("bag", type=Path)
     replay.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1: original timing)")
@@ -69,6 +74,35 @@ def replay_command(args, config: Path) -> int:
     count = replay_bag(args.bag, {topic: available[topic] for topic in topics},
                        default_domain_id() if args.domain_id is None else args.domain_id, args.rate, args.loop)
     print(f"replayed {count} messages from {bag_paths(args.bag)[1]}")
+    return 0
+
+
+def rrd_command(args) -> int:
+    """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file."""
+    directory, file = bag_paths(args.bag)
+    out = args.out or directory / f"{directory.name}.rrd"
+    states, commands, pwm, compute = [], {}, {}, []
+    wanted = ["/wire/joint_states", "/controller/command", "/dsp/pwm", "/controller/status"]
+    for topic, _, log_time, data in read_messages(args.bag, topics=wanted):
+        if topic == "/wire/joint_states":
+            message = deserialize_message(data, JointState)
+            states.append((log_time, tuple(message.position), tuple(message.velocity), tuple(message.effort)))
+        elif topic == "/controller/command":
+            message = deserialize_message(data, ActuatorCommand)
+            commands[log_time] = (message.reference, message.command, message.law)
+        elif topic == "/dsp/pwm":
+            message = deserialize_message(data, PwmCommand)
+            pwm[log_time] = (message.duty, message.sign)
+        else:
+            compute.append((log_time * 1e-9, deserialize_message(data, ControllerStatus).compute_time_mean))
+    if not states:
+        raise BagError(f"{file}: no /wire/joint_states messages")
+    stream, _ = open_stream(save=out)
+    dashboard = Dashboard(stream)
+    dashboard.send(ticks_from_messages(sorted(states), commands, pwm))
+    dashboard.compute_time(*zip(*compute) if compute else ((), ()))
+    stream.flush()
+    print(f"wrote {out} ({len(states)} ticks)")
     return 0
 
 

@@ -28,6 +28,7 @@ from wire_graph import contract
 
 from . import bag_commands, compare, design
 from .bagfile import BagError, bag_paths, recorder_counts
+from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream
 from .graph import GraphError, GraphRun, default_domain_id
 from .parameters_client import set_parameter
 
@@ -61,6 +62,12 @@ def build_parser() -> argparse.ArgumentParser:
                                               "bags/NAME or bags/NAME.mcap -> bags/NAME/NAME_0.mcap")
     run.add_argument("--log-dir", type=Path, default=None,
                      help="keep the nodes' logs and parameter file here (default log/wire-sim/<time>-<pid>)")
+    run.add_argument("--rerun", action="store_true", help="live dashboard in a spawned Rerun viewer")
+    run.add_argument("--rerun-connect", metavar="URL", help="live dashboard to a Rerun viewer at URL "
+                                                           "(e.g. rerun+http://127.0.0.1:9876/proxy)")
+    run.add_argument("--rerun-serve", action="store_true",
+                     help="live dashboard in a web viewer served on 127.0.0.1 (headless boxes)")
+    run.add_argument("--rrd", type=Path, help="save the dashboard recording to this .rrd file")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     run.set_defaults(func=run_command)
     switch = commands.add_parser("switch", help="switch the law of a running graph")
@@ -143,14 +150,25 @@ def run_command(args) -> int:
     duration = positive("duration", parameters["plant"]["duration"])
     if args.log_dir is None:
         args.log_dir = Path("log", "wire-sim", time.strftime("%Y%m%d-%H%M%S-") + str(os.getpid()))
+    dashboard = served = None
+    if args.rerun or args.rerun_connect or args.rerun_serve or args.rrd:
+        stream, served = open_stream(spawn=args.rerun, connect=args.rerun_connect, serve=args.rerun_serve,
+                                     save=args.rrd)
+        dashboard = Dashboard(stream)
+        if served:
+            print(f"wire-sim: web viewer on http://127.0.0.1:{WEB_VIEWER_PORT} "
+                  f"(?url=rerun%2Bhttp://127.0.0.1:{GRPC_PORT}/proxy)", file=sys.stderr)
     graph = GraphRun(parameters=parameters,
                      domain_id=default_domain_id() if args.domain_id is None else args.domain_id,
                      duration=duration, tick=TICK, timeout=args.timeout, log_dir=args.log_dir,
                      progress=sys.stderr.isatty() and not args.json, bag=args.bag,
                      description={"law": controller.get("law", "pd"), "duration": duration,
                                   "reference": json.dumps(asdict(reference)),
-                                  "parameters": json.dumps(parameters, sort_keys=True)})
+                                  "parameters": json.dumps(parameters, sort_keys=True)},
+                     dashboard=dashboard)
     monitor = graph.run()
+    if dashboard is not None:
+        dashboard.stream.flush()
     trace, wall = monitor.trace(), monitor.wall_seconds()
     summary = {"law": controller.get("law", "pd"), "reference": reference.shape, "frequency": reference.frequency,
                "duration": duration, "ticks": len(trace),
@@ -158,6 +176,8 @@ def run_command(args) -> int:
                "laws": law_summary(monitor), "wall_seconds": wall,
                "sim_seconds_per_wall_second": (len(trace) * TICK / wall) if wall else None,
                "logs": str(args.log_dir)}
+    if args.rrd:
+        summary["rrd"] = str(args.rrd)
     if args.bag:
         counts = recorder_counts(args.bag)
         summary["bag"] = str(bag_paths(args.bag)[0])
@@ -166,7 +186,13 @@ def run_command(args) -> int:
     if args.trace:
         write_trace(trace, args.trace)
         summary["trace"] = str(args.trace)
-    print(json.dumps(summary) if args.json else format_summary(summary))
+    print(json.dumps(summary) if args.json else format_summary(summary), flush=True)
+    if served:
+        print("wire-sim: run complete; the web viewer keeps serving until Ctrl-C", file=sys.stderr)
+        try:
+            served.wait()
+        finally:
+            served.terminate()
     return 0
 
 

@@ -29,10 +29,13 @@ from wire_graph.pump import SubscriptionPump
 from wire_graph.tally import LockstepTally
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
+from .dashboard import ticks_from_messages
+
 EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
                "bridge": ("dsp_bridge_node", "dsp_bridge_node"),
                "controller": ("wire_controller_node", "wire_controller_node"),
                "recorder": ("wire_bringup", "wire_recorder")}
+DASHBOARD_BATCH = 500   # ticks (0.1 s simulated) per live dashboard update
 RECORDER_DRAIN = 120.0  # s of wall time the recorder may take to write its last messages
 STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
 
@@ -58,6 +61,7 @@ class GraphRun:
     log_dir: Path | None = None   # where the nodes' logs and the parameter file go (default: a temp dir)
     bag: Path | None = None       # record every topic to this bag (a fourth process)
     description: dict = field(default_factory=dict)  # what the run was, stored in the bag
+    dashboard: object = None      # a dashboard.Dashboard fed live, a batch of ticks at a time
     progress: bool = False
     processes: dict = field(default_factory=dict)
 
@@ -132,6 +136,8 @@ class GraphRun:
             if time.monotonic() > deadline:
                 raise GraphError(f"run timed out after {self.timeout:g} s of wall time "
                                  f"({len(monitor.states)} of {expected} ticks)")
+            if self.dashboard is not None and len(monitor.states) - monitor.shown >= DASHBOARD_BATCH:
+                monitor.show(self.dashboard)
             if self.progress and monitor.states and time.monotonic() >= next_report:
                 simulated = len(monitor.states) * self.tick
                 print(f"\r  simulated {simulated:6.2f} / {self.duration:g} s", end="", file=sys.stderr,
@@ -142,6 +148,8 @@ class GraphRun:
         status_deadline = time.monotonic() + 1.0
         while monitor.status is None and time.monotonic() < status_deadline:
             pump.pump(timeout_sec=0.05)
+        if self.dashboard is not None:
+            monitor.show(self.dashboard)
         return monitor
 
     def wait_for_recorder(self, directory: Path) -> None:
@@ -181,7 +189,9 @@ class Monitor:
         self.states = []
         self.commands = {}
         self.tally = LockstepTally()
-        self.laws = {}     # sample stamp -> law that answered it
+        self.pwm = {}                 # stamp -> (duty, sign)
+        self.compute_times = []       # (time, compute time) not yet shown
+        self.shown = 0                # ticks already sent to a dashboard
         self.status = None  # the last controller/status
         self.node.create_subscription(ControllerStatus, "controller/status", self.on_status, 10)
         self.first_wall = self.last_wall = None
@@ -207,29 +217,48 @@ class Monitor:
 
     def on_command(self, message: ActuatorCommand):
         stamp = contract.nanoseconds(message.header.stamp)
-        self.commands[stamp] = (message.reference, message.command)
-        self.laws[stamp] = message.law
+        self.commands[stamp] = (message.reference, message.command, message.law)
         self.tally.command(stamp)
 
     def on_status(self, message: ControllerStatus):
         self.status = message
+        self.compute_times.append((contract.nanoseconds(message.header.stamp) * 1e-9, message.compute_time_mean))
+
+    def show(self, dashboard) -> None:
+        """Send the ticks not shown yet (and the compute times) to the dashboard."""
+        new = self.states[self.shown:]
+        if new:
+            before = self.states[self.shown - 1][0] if self.shown else None
+            held = self.held_command(before)
+            ticks = ticks_from_messages(new, self.commands, self.pwm, last_law=held[2], last=held[:2])
+            dashboard.send(ticks)
+            self.shown = len(self.states)
+        dashboard.compute_time(*zip(*self.compute_times) if self.compute_times else ((), ()))
+        self.compute_times = []
+
+    def held_command(self, stamp) -> tuple:
+        """(reference, command, law) in effect at tick ``stamp``: that of the last sample up to it."""
+        latest = max((s for s in self.commands if stamp is not None and s <= stamp), default=None)
+        return self.commands[latest] if latest is not None else (0.0, 0.0, "")
 
     def law_per_tick(self) -> list[str]:
         """The law in charge at each tick (the one that answered the last sample)."""
         laws, current = [], ""
         for now_ns, *_ in self.states:
-            current = self.laws.get(now_ns, current)
+            current = self.commands.get(now_ns, (0, 0, current))[2]
             laws.append(current)
         return laws
 
     def on_pwm(self, message: PwmCommand):
-        self.tally.pwm(contract.nanoseconds(message.header.stamp), message.sampled)
+        stamp = contract.nanoseconds(message.header.stamp)
+        self.pwm[stamp] = (message.duty, message.sign)
+        self.tally.pwm(stamp, message.sampled)
 
     def trace(self) -> Trace:
-        rows, held = [], (0.0, 0.0)
+        rows, held = [], (0.0, 0.0, "")
         for now_ns, positions, velocities, efforts in self.states:
             held = self.commands.get(now_ns, held)
-            rows.append(tick_row(now_ns * 1e-9, (positions, velocities, efforts), *held))
+            rows.append(tick_row(now_ns * 1e-9, (positions, velocities, efforts), *held[:2]))
         return Trace.from_rows(rows)
 
     def wall_seconds(self) -> float:

@@ -5,7 +5,8 @@ file), *activated* at a sample boundary by ``reset`` from the current measuremen
 the last applied command, then *updated* once per sample. A switch requested between samples
 (``request``, or a scheduled switch) takes effect at the next sample.
 
-Bumpless transfer: the new law is reset from the last command; whatever step remains between
+Bumpless transfer: the new law is reset from the last command (the first law of a run starts
+from its configured rest state); whatever step remains between
 the last command and the new law's first output (a law without state to absorb it, such as PD)
 is carried as an offset that decays as exp(-t / bumpless_time_constant).
 """
@@ -91,7 +92,8 @@ class Controller:
         switched = self._pending is not None
         if switched:
             self.active, self._pending = self._pending, None
-            self.law.reset(measurement, target, self.last_command)
+            if self.samples:  # the first law starts from its configured (rest) state
+                self.law.reset(measurement, target, self.last_command)
         raw = self.law.update(measurement, target)
         compute_time = wall.perf_counter() - started
         if switched:
