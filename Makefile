@@ -93,8 +93,15 @@ $(BUILD_STAMP): $(PATCH_STAMP) $(SRC_LIST) $(addprefix $(ROOT)/,$(SRC_FILES))
 run: setup
 	@cd $(ROOT) && . ./setup.bash && wire-sim run --bag bags/run-$$(date +%Y%m%d-%H%M%S)
 
+# The web-viewer test screenshots the Rerun web viewer with Debian's Chromium.
+BROWSER_STAMP := $(STAMPS)/chromium
+$(BROWSER_STAMP):
+	@command -v chromium >/dev/null || { echo "setup: installing Debian's chromium (for the web-viewer test)…"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
+	@mkdir -p $(STAMPS) && touch $@
+
 # pytest's exit code 5 (no test collected) is a failure here.
-test: setup
+test: setup $(BROWSER_STAMP)
 	@cd $(ROOT) && . ./setup.bash && { python -m pytest tests -q $(PYTEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	  exit $$rc; }

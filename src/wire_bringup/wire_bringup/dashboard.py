@@ -42,8 +42,12 @@ def blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.TimeSeriesView(origin="/tracking", name="Tracking (rad)"),
-            rrb.TimeSeriesView(origin="/actuator", name="Actuator (m, N)"),
-            rrb.TimeSeriesView(origin="/dsp", name="DSP I/O"),
+            rrb.Horizontal(
+                rrb.TimeSeriesView(origin="/actuator", name="Motor, load and backlash gap (m)",
+                                   contents=["/actuator/motor_position", "/actuator/load_position",
+                                             "/actuator/backlash_gap"]),
+                rrb.TimeSeriesView(origin="/actuator", name="Wire force (N)", contents=["/actuator/wire_force"])),
+            rrb.TimeSeriesView(origin="/dsp", name="DSP I/O: command, PWM duty, SIGN"),
             rrb.Horizontal(rrb.TimeSeriesView(origin="/diagnostics", name="Controller compute time (s)"),
                            rrb.TextLogView(origin="/events", name="Law switches")),
         ),
@@ -144,3 +148,17 @@ def open_stream(spawn: bool = False, connect: str | None = None, serve: bool = F
     if sinks:
         stream.set_sinks(*sinks, default_blueprint=blueprint())
     return stream, served
+
+
+def log_design(stream: rr.RecordingStream, curves: dict) -> None:
+    """Bode magnitudes as line plots: x = log10(frequency in rad/s), y = gain in dB; one 2D view for
+    the mixed-sensitivity curves (Figure 8) and one for the controllers (Figure 9)."""
+    colors = [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75]]
+    for index, (name, (w, values)) in enumerate(curves.items()):
+        group = "design/controller" if name.startswith("controller") else "design/sensitivity"
+        points = np.column_stack([np.log10(w), 20.0 * np.log10(np.abs(values))])
+        stream.log(f"{group}/{name.replace('/', '_').replace(' ', '_')}",
+                   rr.LineStrips2D([points], colors=[colors[index % len(colors)]], labels=[name]), static=True)
+    stream.send_blueprint(rrb.Blueprint(rrb.Vertical(
+        rrb.Spatial2DView(origin="/design/sensitivity", name="S, T, 1/W_S, 1/W_T (dB over log10 rad/s)"),
+        rrb.Spatial2DView(origin="/design/controller", name="Controller gain (dB over log10 rad/s)"))))

@@ -43,6 +43,9 @@ def add_parser(commands) -> None:
                         help=f"design inputs (default {DEFAULT_WEIGHTS}; relative to the repository root)")
     design.add_argument("--out", default=None,
                         help="coefficient file to write (default config/controllers/TARGET.yaml)")
+    design.add_argument("--figures", default="docs",
+                        help="folder for the Figure 8/9-like PNGs (default docs; relative to the repository root)")
+    design.add_argument("--rrd", default=None, help="also save the Bode plots as a Rerun recording")
     design.set_defaults(func=run)
 
 
@@ -106,4 +109,12 @@ def run(args) -> int:
     print(f"  margins, sampled      {_margin_line(analysis['discrete'])} (ZOH plant, {inputs.sample_period:g} s)")
     print(f"  closed loop, sampled  max |z| = {analysis['closed_loop_discrete_max_modulus']:.6f}")
     print(f"  written               {out}")
+    for figure in hinf.plot_design(result, resolve(args.figures)):
+        print(f"  figure                {figure}")
+    if args.rrd:
+        from .dashboard import log_design, open_stream
+        stream, _ = open_stream(save=resolve(args.rrd))
+        log_design(stream, hinf.design_curves(result))
+        stream.flush()
+        print(f"  recording             {resolve(args.rrd)}")
     return 0

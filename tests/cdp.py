@@ -1,0 +1,61 @@
+"""Headless Chromium driven over the DevTools protocol: open a page, wait, take a screenshot."""
+
+import base64
+import json
+import socket
+import subprocess
+import tempfile
+import time
+import urllib.request
+
+import websocket
+
+CHROMIUM = "chromium"
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def screenshot(url: str, path, wait: float = 25.0, size=(1400, 1000)) -> None:
+    """Load ``url`` in headless Chromium (WebGL on SwiftShader), wait ``wait`` s, save a PNG."""
+    port = free_port()
+    with tempfile.TemporaryDirectory() as profile:
+        browser = subprocess.Popen([CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu-sandbox",
+                                    "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                                    f"--remote-debugging-port={port}", "--remote-debugging-address=127.0.0.1",
+                                    f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
+                                    "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            target = None
+            deadline = time.monotonic() + 30
+            while target is None and time.monotonic() < deadline:
+                try:
+                    pages = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json", timeout=2))
+                    target = next(p["webSocketDebuggerUrl"] for p in pages if p.get("type") == "page")
+                except (OSError, StopIteration, ValueError):
+                    time.sleep(0.3)
+            connection = websocket.create_connection(target, timeout=60)
+            ids = iter(range(1, 1000))
+
+            def call(method, **params):
+                number = next(ids)
+                connection.send(json.dumps({"id": number, "method": method, "params": params}))
+                while True:
+                    reply = json.loads(connection.recv())
+                    if reply.get("id") == number:
+                        return reply.get("result", {})
+
+            call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1], deviceScaleFactor=1,
+                 mobile=False)
+            call("Page.navigate", url=url)
+            time.sleep(wait)
+            data = call("Page.captureScreenshot", format="png")["data"]
+            with open(path, "wb") as out:
+                out.write(base64.b64decode(data))
+            connection.close()
+        finally:
+            browser.terminate()
+            browser.wait(timeout=30)
