@@ -6,9 +6,11 @@ output angle with the nominal model P_M = k_n / s^2, inside the PD position loop
     u     = u_pd - d_hat,   u_pd = k_p (r - y) - k_d s/(tau s + 1) y
     Q(s)  = w_q^n / (s + w_q)^n,  n >= 2           (makes Q s^2 / k_n proper)
 
-Below the filter cutoff w_q the loop from u_pd to y behaves like the nominal double
-integrator, whatever the friction, damping and wire do there: a constant disturbance
-(Coulomb friction) is estimated and cancelled, so the steady-state error goes to zero.
+Since 1 - Q ~ n s / w_q at low frequency, u = (u_pd - Q s^2 y / k_n) / (1 - Q) integrates
+u_pd: a constant disturbance (Coulomb friction) is estimated and cancelled, and leaves no
+steady-state error. Below the cutoff the loop from u_pd to y is a double integrator k P_M; k is
+1 only where |Q P / P_M| >> |1 - Q| (for this damping-dominated plant k ~ 0.18, docs/laws.md).
+The output angle is the observer's coordinate: its sensor is 67 times finer than the motor's.
 
 Discretization at ``sample_period``: the observer filter, one state space with inputs
 (y, u) and n states, by the exact zero-order hold (exact for the held command u; for the
@@ -54,7 +56,7 @@ class ObserverLaw(ControlLaw):
         "derivative_time_constant": Coefficient(minimum=0.0, strict=True,
                                                 doc="low-pass time constant of the PD derivative (s)"),
         "filter_order": Coefficient(minimum=2.0, doc="order n of Q(s) = w^n/(s + w)^n, a whole number 2..4"),
-        "filter_cutoff": Coefficient(minimum=0.0, strict=True, doc="cutoff w of Q, the observer gain (rad/s)"),
+        "filter_cutoff": Coefficient(minimum=0.0, strict=True, doc="cutoff w_q of Q, the observer bandwidth (rad/s)"),
         "nominal_mass": Coefficient(minimum=0.0, strict=True, doc="M_n of the nominal model (kg)"),
         "force_constant": Coefficient(minimum=0.0, strict=True, doc="k_f, force of a unit command (N)"),
         "angle_per_metre": Coefficient(minimum=0.0, strict=True, doc="k_t, output angle per wire metre (rad/m)"),
