@@ -22,6 +22,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float64
 
+from wire_bringup.dashboard import Dashboard, open_stream
 from wire_bringup.graph import GraphRun
 from wire_graph.contract import LOCKSTEP_QOS
 
@@ -58,11 +59,13 @@ def ping_pong_rate(round_trips: int, domain_id: int) -> float:
         rclpy.try_shutdown(context=context)
 
 
-def lockstep_rate(duration: float, domain_id: int, bag: Path | None = None) -> float:
-    """Plant ticks per wall second of a default run (PD law, square reference), optionally recording."""
+def lockstep_rate(duration: float, domain_id: int, bag: Path | None = None, rrd: Path | None = None) -> float:
+    """Plant ticks per wall second of a default run (PD law, square reference), optionally recording
+    a bag and/or feeding the Rerun dashboard (saved to ``rrd``: the same batched logging as live)."""
+    dashboard = Dashboard(open_stream(save=rrd)[0]) if rrd else None
     graph = GraphRun(parameters={"plant": {"duration": duration}, "bridge": {},
                                  "controller": {"controllers_dir": str(REPO / "config" / "controllers")}},
-                     domain_id=domain_id, duration=duration, bag=bag)
+                     domain_id=domain_id, duration=duration, bag=bag, dashboard=dashboard)
     monitor = graph.run()
     return len(monitor.states) / monitor.wall_seconds()
 
@@ -81,10 +84,13 @@ def main(argv=None) -> dict:
     print("measuring the lockstep graph while recording a bag...", file=sys.stderr)
     with tempfile.TemporaryDirectory() as directory:
         recording = lockstep_rate(args.duration, base + 2, Path(directory) / "bench")
+        print("measuring the lockstep graph with the Rerun dashboard...", file=sys.stderr)
+        dashboard = lockstep_rate(args.duration, base + 3, rrd=Path(directory) / "bench.rrd")
     results = {"pingpong_round_trips_per_s": round_trips, "lockstep_ticks_per_s": ticks,
                "lockstep_recording_ticks_per_s": recording,
                "lockstep_real_time_factor": ticks * 200e-6, "lockstep_over_pingpong": ticks / round_trips,
-               "recording_over_plain": recording / ticks}
+               "lockstep_dashboard_ticks_per_s": dashboard,
+               "recording_over_plain": recording / ticks, "dashboard_over_plain": dashboard / ticks}
     if args.json:
         print(json.dumps(results))
     else:
@@ -92,7 +98,9 @@ def main(argv=None) -> dict:
         print(f"lockstep graph          {ticks:8.0f} ticks/s  ({ticks * 200e-6:.3f}x real time at 5 kHz)")
         print(f"lockstep + recording    {recording:8.0f} ticks/s  ({recording * 200e-6:.3f}x real time)")
         print(f"ratio lockstep/pingpong {ticks / round_trips:8.3f}")
+        print(f"lockstep + dashboard    {dashboard:8.0f} ticks/s  ({dashboard * 200e-6:.3f}x real time)")
         print(f"ratio recording/plain   {recording / ticks:8.3f}")
+        print(f"ratio dashboard/plain   {dashboard / ticks:8.3f}  (target: >= 0.9)")
     return results
 
 

@@ -3,13 +3,14 @@
 import json
 from pathlib import Path
 
+import design_time
 import loop_rate
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
 
 
 def main():
-    results = {"loop_rate": loop_rate.main([])}
+    results = {"loop_rate": loop_rate.main([]), "design_time": design_time.main([])}
     RESULTS.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
     print(f"written {RESULTS}")
 

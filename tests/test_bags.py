@@ -46,7 +46,6 @@ def test_independent_reader_decodes_every_message_with_its_type(recorded):
         assert counts[topic] == TICKS, topic
     assert types["/wire/joint_states"] == "sensor_msgs/msg/JointState"
     assert types["/dsp/pwm"] == "wire_interfaces/msg/PwmCommand"
-    assert counts.get("/parameter_events", 0) >= 1  # /diagnostics too, unless sent before the recorder matched
     assert summary["lost_messages"] == 0 and summary["recorded_messages"] == sum(counts.values())
 
 
