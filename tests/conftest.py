@@ -8,7 +8,7 @@ import subprocess
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-NODE_PATTERN = "wire_plant_node|dsp_bridge_node|wire_controller_node"
+NODE_PATTERN = "wire_plant_node|dsp_bridge_node|wire_controller_node|wire_recorder|rerun"
 _domains = itertools.count(10 + (os.getpid() % 8) * 10)
 
 

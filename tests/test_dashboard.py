@@ -1,6 +1,8 @@
 """Rerun dashboards: saved recordings, live streaming to a gRPC sink on 127.0.0.1, bag conversion."""
 
+import os
 import re
+import signal
 import socket
 import subprocess
 import time
@@ -66,7 +68,8 @@ def test_live_dashboard_streams_to_a_grpc_sink_on_localhost(tmp_path, ros_env):
     port = free_port()
     received = tmp_path / "received.rrd"
     sink = subprocess.Popen(["rerun", "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port), "--save",
-                             str(received)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             str(received)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
     try:
         time.sleep(1.5)
         result = subprocess.run(["wire-sim", "run", "--duration", "0.3", "--rerun-connect",
@@ -75,7 +78,7 @@ def test_live_dashboard_streams_to_a_grpc_sink_on_localhost(tmp_path, ros_env):
         assert result.returncode == 0, result.stderr
         time.sleep(1.0)
     finally:
-        sink.send_signal(2)
+        os.killpg(sink.pid, signal.SIGINT)
         sink.wait(timeout=30)
     rows = scalar_rows(received)  # the sink's own file (the Rerun CLI's, cut at Ctrl-C: no footer to verify)
     assert {entity: rows.get(entity) for entity in TRACKED} == {entity: TICKS for entity in TRACKED}

@@ -28,7 +28,7 @@ from wire_graph import contract
 
 from . import bag_commands, compare, design, tune
 from .bagfile import BagError, bag_paths, recorder_counts
-from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream
+from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, stop_served
 from .graph import GraphError, GraphRun, default_domain_id
 from .parameters_client import set_parameter
 
@@ -193,7 +193,7 @@ def run_command(args) -> int:
         try:
             served.wait()
         finally:
-            served.terminate()
+            stop_served(served)
     return 0
 
 

@@ -12,7 +12,9 @@ Data go in columns (``send_columns``), a batch of ticks at a time, not one call 
 """
 
 from dataclasses import dataclass
+import os
 from pathlib import Path
+import signal
 import subprocess
 
 import numpy as np
@@ -124,6 +126,18 @@ class Dashboard:
                                      columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
 
 
+def stop_served(process) -> None:
+    """Stop a served viewer and everything it started (the `rerun` launcher execs a child)."""
+    try:
+        os.killpg(process.pid, signal.SIGTERM)
+        process.wait(timeout=10)
+    except ProcessLookupError:
+        pass
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+
+
 def open_stream(spawn: bool = False, connect: str | None = None, serve: bool = False,
                 save: Path | None = None, serve_ports: tuple[int, int] = (GRPC_PORT, WEB_VIEWER_PORT)):
     """A recording stream to a spawned viewer, a viewer at ``connect``, a web viewer served on
@@ -135,7 +149,8 @@ def open_stream(spawn: bool = False, connect: str | None = None, serve: bool = F
         grpc_port, web_port = serve_ports
         served = subprocess.Popen(["rerun", "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc_port),
                                    "--web-viewer-port", str(web_port), "--expect-data-soon"],
-                                  stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                  stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  start_new_session=True)
         connect = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
     if spawn:
         stream.spawn(default_blueprint=blueprint(), connect=False)
