@@ -23,7 +23,7 @@ import yaml
 from wire_core.controller import parse_schedule
 from wire_core.metrics import tracking_metrics
 from wire_core.reference import Reference
-from wire_core.validation import ConfigError, positive
+from wire_core.validation import ConfigError, positive, read_yaml
 from wire_graph import contract
 
 from . import bag_commands, compare, design, tune
@@ -90,13 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def read_parameter_file(path: Path) -> dict:
     """{role: {name: value}} from a ROS parameters file; one-line errors name the file."""
-    try:
-        document = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        raise ConfigError(f"{path}: malformed YAML{f' at line {mark.line + 1}' if mark else ''}") from None
+    document = read_yaml(path)
     if not isinstance(document, dict):
         raise ConfigError(f"{path}: expected node names at the top level")
     parameters = {}

@@ -34,11 +34,10 @@ import scipy
 import scipy.linalg
 import scipy.optimize
 import scipy.signal
-import yaml
 
 import control as ct
 
-from .validation import ConfigError, positive
+from .validation import ConfigError, positive, read_yaml
 
 # -------------------------------------------------------------------------------------------
 # Design inputs
@@ -173,13 +172,7 @@ def parse_design(document) -> DesignInputs:
 def load_design(path) -> DesignInputs:
     """Read and validate a design file; every error is one line starting with the file name."""
     path = Path(path)
-    try:
-        document = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        raise ConfigError(f"{path}: malformed YAML{f' at line {mark.line + 1}' if mark else ''}") from None
+    document = read_yaml(path)
     try:
         return parse_design(document)
     except ConfigError as error:

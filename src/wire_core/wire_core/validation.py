@@ -1,6 +1,9 @@
 """Checks shared by every configuration object: one line naming the field and the reason."""
 
 import math
+from pathlib import Path
+
+import yaml
 
 
 class ConfigError(ValueError):
@@ -50,3 +53,16 @@ def whole_multiple(name: str, period: float, tick: float) -> int:
     if count < 1 or abs(ratio - count) > 1e-9 * max(1.0, ratio):
         raise ConfigError(f"{name}: must be a whole multiple of the {tick:g} s plant tick (got {period!r})")
     return count
+
+
+def read_yaml(path):
+    """The document of a YAML file, loaded safely (nothing is evaluated as code); a file that
+    cannot be read or parsed raises ConfigError naming the file (and the line)."""
+    path = Path(path)
+    try:
+        return yaml.safe_load(path.read_text())
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        raise ConfigError(f"{path}: malformed YAML{f' at line {mark.line + 1}' if mark else ''}") from None

@@ -9,12 +9,9 @@ A coefficient file::
 """
 
 import importlib
-from pathlib import Path
 import pkgutil
 
-import yaml
-
-from ..validation import ConfigError, positive
+from ..validation import ConfigError, positive, read_yaml
 from .base import LAWS, Coefficient, ControlLaw, Measurement
 
 for _module in pkgutil.iter_modules(__path__):  # every module of this package may define laws
@@ -46,16 +43,7 @@ def build_law(document, source: str = "<memory>") -> ControlLaw:
 
 def load_law_file(path) -> ControlLaw:
     """Read and validate one coefficient file (yaml.safe_load: nothing is evaluated as code)."""
-    path = Path(path)
-    try:
-        document = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark else ""
-        raise ConfigError(f"{path}: malformed YAML{where}") from None
-    return build_law(document, str(path))
+    return build_law(read_yaml(path), str(path))
 
 
 __all__ = ["Coefficient", "ControlLaw", "LAWS", "Measurement", "build_law", "load_law_file"]
