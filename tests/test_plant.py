@@ -15,6 +15,7 @@ from wire_core.plant import (PAPER_DENOMINATOR, PAPER_NUMERATOR, PlantParameters
 TICK = 200e-6
 PARAMS = PlantParameters.identified()
 LINEAR = PARAMS.replace(backlash=0.0, coulomb_friction=0.0)
+LOAD_FRICTION = 0.3  # N, F_cL of the load-friction tests
 
 
 # --- identification ------------------------------------------------------------------------
@@ -89,10 +90,12 @@ def reference_hybrid(p, edges, levels, t_end):
     """The hybrid model integrated by DOP853 with terminal events, mode logic written from the spec.
 
     The command is levels[i] from edges[i] on. Returns (state as a function of time, set of the
-    (friction, wire) modes entered).
+    (friction, wire) modes entered, set of the load friction modes entered). Without load friction
+    (F_cL = 0) the load is free (mode None): L dv_p/dt = F_w, no load events.
     """
     M, L, k_a, k_j, d_j, F_c, half = (p.motor_mass, p.load_mass, p.motor_damping, p.wire_stiffness,
                                       p.wire_damping, p.coulomb_friction, p.backlash / 2)
+    F_cL = p.load_coulomb_friction
 
     def taut_force(y, sign):       # wire force while taut on side `sign`
         return k_j * (y[0] - y[2] - sign * half) + d_j * (y[1] - y[3])
@@ -106,7 +109,7 @@ def reference_hybrid(p, edges, levels, t_end):
     def compression_guard(y):      # < 0 exactly where the wire pushes
         return max(y[0] - y[2] + half, taut_force(y, -1))
 
-    def guards(friction, wire, force):
+    def guards(friction, load, wire, force):
         """Terminal events of the mode, each with the mode change it causes."""
         found = {0: [(tension_guard, +1, ("wire", 1)), (compression_guard, -1, ("wire", -1))],
                  1: [(tension_guard, -1, ("wire", 0))],
@@ -115,31 +118,43 @@ def reference_hybrid(p, edges, levels, t_end):
             found.append((lambda y: abs(force - wire_force(y, wire)) - F_c, +1, ("break", None)))
         else:
             found.append((lambda y: y[1], -friction, ("stop", None)))
+        if load == 0:
+            found.append((lambda y: abs(wire_force(y, wire)) - F_cL, +1, ("load break", None)))
+        elif load is not None:
+            found.append((lambda y: y[3], -load, ("load stop", None)))
         return found
 
     def decide_friction(y, wire, force):
         net = force - wire_force(y, wire)
         return 0 if abs(net) <= F_c else int(np.sign(net))
 
-    segments, modes = [], set()
+    def decide_load(y, wire):
+        if F_cL == 0.0:
+            return None
+        f_w = wire_force(y, wire)
+        return 0 if abs(f_w) <= F_cL else int(np.sign(f_w))
+
+    segments, modes, load_modes = [], set(), set()
     y, t, wire, friction = np.zeros(4), 0.0, 0, 0
+    load = decide_load(y, wire)
     for i, level in enumerate(levels):
         force = float(np.clip(p.force_constant * level, -p.max_force, p.max_force))
         t_stop = edges[i + 1] if i + 1 < len(edges) else t_end
         if friction == 0:
             friction = decide_friction(y, wire, force)
         while t < t_stop:
-            events = guards(friction, wire, force)
+            events = guards(friction, load, wire, force)
             functions = []
             for guard, direction, _ in events:
                 function = (lambda g: lambda _t, yy: g(yy))(guard)
                 function.terminal, function.direction = True, direction
                 functions.append(function)
 
-            def rhs(_t, yy, friction=friction, wire=wire, force=force):
+            def rhs(_t, yy, friction=friction, load=load, wire=wire, force=force):
                 f_w = wire_force(yy, wire)
                 a_m = 0.0 if friction == 0 else (force - k_a * yy[1] - f_w - F_c * friction) / M
-                return [yy[1], a_m, yy[3], f_w / L]
+                a_p = f_w / L if load is None else 0.0 if load == 0 else (f_w - F_cL * load) / L
+                return [yy[1], a_m, yy[3], a_p]
 
             sol = solve_ivp(rhs, (t, t_stop), y, method="DOP853", rtol=1e-10, atol=1e-12,
                             events=functions, dense_output=True)
@@ -153,38 +168,63 @@ def reference_hybrid(p, edges, levels, t_end):
                 wire = new_wire
                 if friction == 0:
                     friction = decide_friction(y, wire, force)
+                if load == 0:
+                    load = decide_load(y, wire)
             elif kind == "break":
                 friction = int(np.sign(force - wire_force(y, wire)))
-            else:
+            elif kind == "stop":
                 y[1] = 0.0
                 friction = decide_friction(y, wire, force)
+            elif kind == "load break":
+                load = int(np.sign(wire_force(y, wire)))
+            else:
+                y[3] = 0.0
+                load = decide_load(y, wire)
             modes.add((friction, wire))
+            load_modes.add(load)
 
     starts = np.array([s[0] for s in segments])
 
     def state_at(time):
         return segments[max(np.searchsorted(starts, time, side="right") - 1, 0)][2](time)
-    return state_at, modes
+    return state_at, modes, load_modes
 
 
 LEVELS = (0.6, -0.6, 0.6, -0.3, 0.6, -0.6)  # 0.1 s each; -0.3 (5.1 N) lets the motor stick
 
 
-@pytest.mark.parametrize("delay", [0.0, 15e-6])
-def test_hybrid_response_matches_solve_ivp(delay):
+def square_wave_against_reference(params, delay):
+    """The LEVELS square command on the plant and on the solve_ivp reference: (simulated states,
+    reference states, (friction, wire) modes and load modes the reference entered)."""
     ticks_per_level, ticks = 500, 3000
     # the plant starts with command 0, held for `delay` into every tick that changes the command
     edges = [0.0] + [k * ticks_per_level * TICK + delay for k in range(len(LEVELS))]
-    reference, modes = reference_hybrid(PARAMS, edges, (0.0,) + LEVELS, ticks * TICK)
-    assert {0, 1, -1} <= {friction for friction, _ in modes}  # stuck, slipping both ways
-    assert {0, 1, -1} <= {wire for _, wire in modes}          # slack, tension, compression
-
-    plant = WirePlant(PARAMS, tick=TICK)
+    reference, modes, load_modes = reference_hybrid(params, edges, (0.0,) + LEVELS, ticks * TICK)
+    plant = WirePlant(params, tick=TICK)
     simulated = []
     for k in range(ticks):
         simulated.append(plant.step(LEVELS[k // ticks_per_level], delay=delay).as_array())
-    simulated = np.array(simulated)
     expected = np.array([reference((k + 1) * TICK) for k in range(ticks)])
+    return np.array(simulated), expected, modes, load_modes
+
+
+@pytest.mark.parametrize("delay", [0.0, 15e-6])
+def test_hybrid_response_matches_solve_ivp(delay):
+    simulated, expected, modes, load_modes = square_wave_against_reference(PARAMS, delay)
+    assert {0, 1, -1} <= {friction for friction, _ in modes}  # stuck, slipping both ways
+    assert {0, 1, -1} <= {wire for _, wire in modes}          # slack, tension, compression
+    assert load_modes <= {None}                               # no load friction: always free
+    span = np.ptp(expected, axis=0)
+    assert np.all(np.abs(simulated - expected) <= 1e-6 * span)
+
+
+@pytest.mark.parametrize("delay", [0.0, 15e-6])
+def test_hybrid_response_with_load_friction_matches_solve_ivp(delay):
+    params = PARAMS.replace(load_coulomb_friction=LOAD_FRICTION)
+    simulated, expected, modes, load_modes = square_wave_against_reference(params, delay)
+    assert {0, 1, -1} <= {friction for friction, _ in modes}  # motor stuck, slipping both ways
+    assert {0, 1, -1} <= {wire for _, wire in modes}          # slack, tension, compression
+    assert {0, 1, -1} <= load_modes                           # load stuck, slipping both ways
     span = np.ptp(expected, axis=0)
     assert np.all(np.abs(simulated - expected) <= 1e-6 * span)
 
@@ -279,6 +319,119 @@ def test_energy_never_increases_without_command():
     assert not all(stuck) and any(stuck)
 
 
+# --- load friction (pulley bearing) ------------------------------------------------------------
+
+LOADED = PARAMS.replace(load_coulomb_friction=LOAD_FRICTION)
+
+
+def taut_load_state(wire_force):
+    """Motor at 0, load at rest behind it: the wire pulls the load forward with `wire_force`."""
+    return PlantState(load_position=-(0.5 * PARAMS.backlash + wire_force / PARAMS.wire_stiffness))
+
+
+def test_stuck_load_holds_below_load_friction():
+    # 0.25 N < F_cL pulls the load; the motor is held by its own friction under random commands
+    rng = np.random.default_rng(2)
+    start = taut_load_state(0.25)
+    plant = WirePlant(LOADED, tick=TICK, state=start)
+    assert plant.state.load_stuck and plant.wire_force() == pytest.approx(0.25, rel=1e-12)
+    for command in rng.uniform(-5.7, 5.7, 500) / PARAMS.force_constant:
+        state = plant.step(command, delay=rng.uniform(0, TICK))
+        assert state.load_position == start.load_position and state.load_velocity == 0.0
+        assert state.load_stuck and state.motor_stuck and state.motor_position == 0.0
+
+
+def test_load_breaks_away_above_load_friction_and_sticks_again():
+    # 0.35 N > F_cL: the load slips forward against the wire spring, the motor stays stuck:
+    # L e'' + d_j e' + k_j e = 0 about y_eq = -(b/2 + F_cL/k_j), from rest at
+    # e0 = (F_cL - F_w0)/k_j.
+    # v_p returns to 0 at pi/w_d, where |F_w| < F_cL: the load sticks there for good.
+    start = taut_load_state(0.35)
+    plant = WirePlant(LOADED, tick=TICK, state=start)
+    assert not plant.state.load_stuck
+    states = [plant.step(0.0) for _ in range(100)]
+    L, k_j, d_j = PARAMS.load_mass, PARAMS.wire_stiffness, PARAMS.wire_damping
+    omega, zeta = math.sqrt(k_j / L), d_j / (2 * math.sqrt(k_j * L))
+    omega_d = omega * math.sqrt(1 - zeta ** 2)
+    equilibrium = -(0.5 * PARAMS.backlash + LOAD_FRICTION / k_j)
+    e0 = start.load_position - equilibrium
+    stop_time = math.pi / omega_d
+    stop_position = equilibrium - e0 * math.exp(-zeta * omega * stop_time)
+    first_stuck = next(k for k, s in enumerate(states) if s.load_stuck)
+    assert first_stuck == math.ceil(stop_time / TICK) - 1
+    for k, state in enumerate(states[:first_stuck]):
+        t, decay = (k + 1) * TICK, math.exp(-zeta * omega * (k + 1) * TICK)
+        position = equilibrium + e0 * decay * (math.cos(omega_d * t)
+                                               + zeta * omega / omega_d * math.sin(omega_d * t))
+        velocity = -e0 * omega ** 2 / omega_d * decay * math.sin(omega_d * t)
+        assert state.load_velocity > 0.0 and not state.load_stuck
+        assert abs(state.load_position - position) <= 1e-8 * abs(e0)
+        assert abs(state.load_velocity - velocity) <= 1e-8 * abs(e0) * omega
+    assert abs(states[first_stuck].load_position - stop_position) <= 1e-8 * abs(e0)
+    assert all(s.load_stuck and s.load_velocity == 0.0 and s.load_position ==
+               states[first_stuck].load_position for s in states[first_stuck:])
+    assert all(s.motor_stuck and s.motor_position == 0.0 for s in states)
+    assert 0.0 < plant.wire_force() < LOAD_FRICTION
+
+
+def test_load_sliding_in_the_gap_stops_at_the_analytic_point():
+    # slack wire: L dv_p/dt = -F_cL, stop after v0 L / F_cL at v0^2 L / (2 F_cL), then stuck
+    v0, L = 0.04, PARAMS.load_mass
+    plant = WirePlant(LOADED, tick=TICK, state=PlantState(load_velocity=v0))
+    states = [plant.step(0.0) for _ in range(100)]
+    deceleration = LOAD_FRICTION / L
+    stop_time, stop_position = v0 / deceleration, v0 ** 2 * L / (2 * LOAD_FRICTION)
+    assert stop_position < 0.5 * PARAMS.backlash   # the load stops inside the gap
+    first_stuck = next(k for k, s in enumerate(states) if s.load_stuck)
+    assert first_stuck == math.ceil(stop_time / TICK) - 1
+    for k, state in enumerate(states[:first_stuck]):
+        t = (k + 1) * TICK
+        assert state.load_velocity == pytest.approx(v0 - deceleration * t, rel=1e-12)
+        assert state.load_position == pytest.approx(v0 * t - 0.5 * deceleration * t ** 2, rel=1e-12)
+    assert all(s.load_stuck and s.load_velocity == 0.0 for s in states[first_stuck:])
+    assert all(s.load_position == pytest.approx(stop_position, rel=1e-9) and
+               s.load_position == states[first_stuck].load_position for s in states[first_stuck:])
+    assert all(s.motor_stuck and s.motor_position == 0.0 for s in states)
+    assert plant.wire_force() == 0.0
+
+
+def test_load_friction_stops_the_floating_load():
+    # zero command after a 2 mm stretch: energy never increases. Without load friction the load
+    # still bounces in the gap after 1 s; with it, both masses are exactly at rest, wire slack.
+    def run(params):
+        plant = WirePlant(params, tick=TICK, state=PlantState(motor_position=2e-3))
+        energies, states = [plant.energy()], []
+        for _ in range(5000):
+            states.append(plant.step(0.0))
+            energies.append(plant.energy())
+        return np.array(energies), states, plant
+
+    floating_energies, floating, _ = run(PARAMS)
+    assert np.all(np.diff(floating_energies) <= 0.0)
+    assert floating[-1].load_velocity != 0.0 and not floating[-1].load_stuck
+
+    energies, states, plant = run(LOADED)
+    assert np.all(np.diff(energies) <= 0.0)
+    assert any(not s.load_stuck for s in states) and any(not s.motor_stuck for s in states)
+    rest = next(k for k, s in enumerate(states) if all(r.load_stuck and r.motor_stuck
+                                                        for r in states[k:]))
+    assert rest < 500
+    assert all(np.array_equal(s.as_array(), states[rest].as_array()) for s in states[rest:])
+    assert energies[-1] == 0.0 and plant.wire_force() == 0.0
+
+
+def test_load_friction_state_flags_and_determinism():
+    assert PlantState().load_stuck and PlantState.from_array(np.zeros(4), True).load_stuck
+    assert not PlantState.from_array(np.zeros(4), True, False).load_stuck
+    assert not WirePlant(PARAMS, tick=TICK).state.load_stuck   # no load friction: always free
+    assert WirePlant(LOADED, tick=TICK).state.load_stuck
+
+    def run():
+        plant = WirePlant(LOADED, tick=TICK)
+        return [plant.step(0.6 if k < 200 else -0.2, delay=7e-6).as_array() for k in range(400)]
+    assert np.array_equal(run(), run())
+
+
 def test_endless_mode_switching_raises(monkeypatch):
     monkeypatch.setattr(plant_module, "leaves_mode", lambda *args: True)
     monkeypatch.setattr(plant_module, "MAX_EVENTS_PER_SUBSTEP", 10)
@@ -301,6 +454,8 @@ def test_deterministic():
     ("wire_stiffness", 0.0, "wire_stiffness: must be > 0"),
     ("wire_damping", float("nan"), "wire_damping: must be finite (got nan)"),
     ("coulomb_friction", -0.1, "coulomb_friction: must be >= 0"),
+    ("load_coulomb_friction", -0.1, "load_coulomb_friction: must be >= 0 (got -0.1)"),
+    ("load_coulomb_friction", float("nan"), "load_coulomb_friction: must be finite"),
     ("backlash", float("inf"), "backlash: must be finite"),
 ])
 def test_bad_parameters_raise(field, value, reason):

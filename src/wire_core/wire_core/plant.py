@@ -2,8 +2,10 @@
 
 State x = [y_m, v_m, y_p, v_p]: motor position and velocity, wire (load) position and velocity,
 in m and m/s. The model is hybrid: the friction mode is 0 (motor stuck) or +1/-1 (slipping in
-that direction); the wire mode is 0 (slack), +1 (taut, pulling the load forward) or -1 (taut,
-pushing it back). Inside one mode the right-hand side is smooth; mode changes are located events.
+that direction); the load friction mode is the same for the load mass, or FREE when the load has
+no friction (F_cL = 0, the default); the wire mode is 0 (slack), +1 (taut, pulling the load
+forward) or -1 (taut, pushing it back). Inside one mode the right-hand side is smooth; mode
+changes are located events.
 """
 
 import math
@@ -18,6 +20,7 @@ PAPER_DENOMINATOR = (1.0, 364.0, 320733.0, 43960000.0, 0.0)  # s (s^3 + 364 s^2 
 
 EVENT_TIME_TOLERANCE = 1e-12  # s, width of the bracket an event time is located to
 MAX_EVENTS_PER_SUBSTEP = 1000  # more means Zeno-like mode switching: raise instead of hanging
+FREE = 2  # load friction mode without load friction (F_cL = 0): L dv_p/dt = F_w, no load events
 
 _POSITIVE = ("motor_mass", "load_mass", "wire_stiffness", "force_constant", "max_force",
              "load_pulley_radius")
@@ -35,6 +38,7 @@ class PlantParameters:
     force_constant: float = 17.0      # k_f [N per unit command]
     max_force: float = 17.0           # F_max [N], actuator saturation
     coulomb_friction: float = 6.0     # F_c [N], on the motor (static level = Coulomb level)
+    load_coulomb_friction: float = 0.0  # F_cL [N], on the load (pulley bearing); 0: none
     backlash: float = 0.3e-3          # b [m], total dead-zone width of the wire
     load_pulley_radius: float = 5e-3  # r [m]; k_t = 1 / r
 
@@ -129,14 +133,15 @@ class PlantState:
     load_position: float = 0.0    # y_p [m]
     load_velocity: float = 0.0    # v_p [m/s]
     motor_stuck: bool = True      # friction mode: stuck (v_m = 0 held by static friction)
+    load_stuck: bool = True       # load friction mode: stuck (v_p = 0 held by F_cL > 0)
 
     def as_array(self) -> np.ndarray:
         return np.array([self.motor_position, self.motor_velocity, self.load_position,
                          self.load_velocity])
 
     @classmethod
-    def from_array(cls, x, motor_stuck: bool) -> "PlantState":
-        return cls(float(x[0]), float(x[1]), float(x[2]), float(x[3]), motor_stuck)
+    def from_array(cls, x, motor_stuck: bool, load_stuck: bool = True) -> "PlantState":
+        return cls(float(x[0]), float(x[1]), float(x[2]), float(x[3]), motor_stuck, load_stuck)
 
 
 def actuator_force(command: float, params: PlantParameters) -> float:
@@ -195,11 +200,25 @@ def friction_mode(x, force: float, params: PlantParameters) -> int:
     return 1 if net > 0.0 else -1
 
 
-def plant_rhs(x, friction: int, wire: int, force: float, params: PlantParameters) -> np.ndarray:
+def load_friction_mode(x, params: PlantParameters) -> int:
+    """Load friction mode at x: FREE without load friction (F_cL = 0); else sign(v_p) while
+    moving, and at v_p = 0 stuck (0) while |F_w| <= F_cL, else slipping in the direction of F_w."""
+    if params.load_coulomb_friction == 0.0:
+        return FREE
+    if x[3] != 0.0:
+        return 1 if x[3] > 0.0 else -1
+    f_w = wire_force(x, params)
+    if abs(f_w) <= params.load_coulomb_friction:
+        return 0
+    return 1 if f_w > 0.0 else -1
+
+
+def plant_rhs(x, friction: int, load: int, wire: int, force: float,
+              params: PlantParameters) -> np.ndarray:
     """dx/dt of the 2-mass model (eq. 1 plus friction and backlash) in a fixed mode.
 
     M dv_m/dt = F_motor - k_a v_m - F_w - F_c sign(v_m) while slipping, 0 while stuck;
-    L dv_p/dt = F_w.
+    L dv_p/dt = F_w - F_cL sign(v_p) while slipping, 0 while stuck, F_w when FREE.
     """
     f_w = wire_force_in_mode(x, wire, params)
     if friction == 0:
@@ -207,26 +226,41 @@ def plant_rhs(x, friction: int, wire: int, force: float, params: PlantParameters
     else:
         motor_acceleration = (force - params.motor_damping * x[1] - f_w
                               - params.coulomb_friction * friction) / params.motor_mass
-    return np.array([x[1], motor_acceleration, x[3], f_w / params.load_mass])
+    if load == FREE:
+        load_acceleration = f_w / params.load_mass
+    elif load == 0:
+        load_acceleration = 0.0
+    else:
+        load_acceleration = (f_w - params.load_coulomb_friction * load) / params.load_mass
+    return np.array([x[1], motor_acceleration, x[3], load_acceleration])
 
 
-def rk4_step(x, friction: int, wire: int, force: float, h: float,
+def rk4_step(x, friction: int, load: int, wire: int, force: float, h: float,
              params: PlantParameters) -> np.ndarray:
     """One classical Runge-Kutta step of length h in a fixed mode."""
-    k1 = plant_rhs(x, friction, wire, force, params)
-    k2 = plant_rhs(x + 0.5 * h * k1, friction, wire, force, params)
-    k3 = plant_rhs(x + 0.5 * h * k2, friction, wire, force, params)
-    k4 = plant_rhs(x + h * k3, friction, wire, force, params)
+    k1 = plant_rhs(x, friction, load, wire, force, params)
+    k2 = plant_rhs(x + 0.5 * h * k1, friction, load, wire, force, params)
+    k3 = plant_rhs(x + 0.5 * h * k2, friction, load, wire, force, params)
+    k4 = plant_rhs(x + h * k3, friction, load, wire, force, params)
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-def leaves_mode(x, friction: int, wire: int, force: float, params: PlantParameters) -> bool:
-    """Event guards: the wire mode changed, a stuck motor broke away, or v_m crossed zero."""
+def leaves_mode(x, friction: int, load: int, wire: int, force: float,
+                params: PlantParameters) -> bool:
+    """Event guards: the wire mode changed, a stuck motor (load) broke away, or v_m (v_p)
+    crossed zero. A FREE load has no guard."""
     if wire_mode(x, params) != wire:
         return True
     if friction == 0:
-        return abs(force - wire_force_in_mode(x, wire, params)) > params.coulomb_friction
-    return friction * x[1] < 0.0
+        if abs(force - wire_force_in_mode(x, wire, params)) > params.coulomb_friction:
+            return True
+    elif friction * x[1] < 0.0:
+        return True
+    if load == FREE:
+        return False
+    if load == 0:
+        return abs(wire_force_in_mode(x, wire, params)) > params.load_coulomb_friction
+    return load * x[3] < 0.0
 
 
 def flow(x, force: float, duration: float, params: PlantParameters) -> np.ndarray:
@@ -234,15 +268,17 @@ def flow(x, force: float, duration: float, params: PlantParameters) -> np.ndarra
 
     If the RK4 step ends outside its mode, the step length to the first event is bisected to
     EVENT_TIME_TOLERANCE, the state is advanced exactly to just past it, the mode is decided
-    again (at a velocity zero crossing with v_m set to 0) and the rest of the sub-step follows.
+    again (at a velocity zero crossing with v_m or v_p set to 0) and the rest of the sub-step
+    follows.
     """
     elapsed, events = 0.0, 0
     while elapsed < duration:
         h = duration - elapsed
         wire = wire_mode(x, params)
         friction = friction_mode(x, force, params)
-        x_end = rk4_step(x, friction, wire, force, h, params)
-        if not leaves_mode(x_end, friction, wire, force, params):
+        load = load_friction_mode(x, params)
+        x_end = rk4_step(x, friction, load, wire, force, h, params)
+        if not leaves_mode(x_end, friction, load, wire, force, params):
             return x_end
         events += 1
         if events > MAX_EVENTS_PER_SUBSTEP:
@@ -251,14 +287,16 @@ def flow(x, force: float, duration: float, params: PlantParameters) -> np.ndarra
         inside, outside = 0.0, h
         while outside - inside > EVENT_TIME_TOLERANCE:
             middle = 0.5 * (inside + outside)
-            x_middle = rk4_step(x, friction, wire, force, middle, params)
-            if leaves_mode(x_middle, friction, wire, force, params):
+            x_middle = rk4_step(x, friction, load, wire, force, middle, params)
+            if leaves_mode(x_middle, friction, load, wire, force, params):
                 outside = middle
             else:
                 inside = middle
-        x = rk4_step(x, friction, wire, force, outside, params)
+        x = rk4_step(x, friction, load, wire, force, outside, params)
         if friction * x[1] < 0.0:
             x[1] = 0.0
+        if load != FREE and load * x[3] < 0.0:
+            x[3] = 0.0
         elapsed += outside
     return x
 
@@ -281,7 +319,7 @@ class WirePlant:
         if not np.all(np.isfinite(x)):
             raise ConfigError(f"state: must be finite (got {state})")
         stuck = friction_mode(x, self.motor_force(), self.params) == 0
-        self.state = PlantState.from_array(x, stuck)
+        self.state = PlantState.from_array(x, stuck, load_friction_mode(x, self.params) == 0)
 
     @property
     def time(self) -> float:
@@ -309,7 +347,8 @@ class WirePlant:
             x = flow(x, previous_force if end <= delay else force, end - start, self.params)
         self.command = float(command)
         self.ticks += 1
-        self.state = PlantState.from_array(x, friction_mode(x, force, self.params) == 0)
+        self.state = PlantState.from_array(x, friction_mode(x, force, self.params) == 0,
+                                           load_friction_mode(x, self.params) == 0)
         return self.state
 
     def motor_force(self) -> float:
