@@ -15,7 +15,8 @@ wire_plant:
     wire_damping: 4.312044824614288         # N s/m
     force_constant: 17.0       # N per unit command
     max_force: 17.0            # N
-    coulomb_friction: 6.0      # N
+    coulomb_friction: 6.0      # N, on the motor
+    load_coulomb_friction: 0.1 # N, on the load (output pulley bearing)
     backlash: 0.0003           # m, total dead zone
     load_pulley_radius: 0.005  # m
 dsp_bridge:

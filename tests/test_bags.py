@@ -169,6 +169,13 @@ def test_sigint_leaves_a_complete_bag(tmp_path, ros_env):
     info = json.loads(wire_sim(ros_env, "bag", "info", str(bag), "--json").stdout)
     counts = {topic["topic"]: topic["count"] for topic in info["topics"]}
     assert counts["/wire/joint_states"] > 100
+    # every node reports on /diagnostics, and the controller its status
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+    reporters = {status.name for _, _, _, data in read_messages_list(bag, topics=["/diagnostics"])[0]
+                 for status in deserialize_message(data, DiagnosticArray).status}
+    assert reporters == {"wire_plant", "dsp_bridge", "wire_controller"}
+    assert counts["/controller/status"] >= 1
 
 
 def test_sigkill_of_the_recorder_leaves_its_complete_chunks_readable(tmp_path, ros_env):

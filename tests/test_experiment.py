@@ -82,3 +82,38 @@ def test_compare_refuses_an_unknown_law(tmp_path, ros_env):
     result = subprocess.run(["wire-sim", "compare", "--laws", "fuzzy", "--out", str(tmp_path / "r.md")],
                             env=ros_env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and "fuzzy" in result.stderr and result.stderr.count("\n") == 1
+
+
+@pytest.fixture(scope="module")
+def paper_comparison():
+    """The laws on the paper's 0.5 Hz, 1 rad square and sine, offline on the default nonlinear plant."""
+    from wire_core.report import compare
+    files = {law: REPO / f"config/controllers/{law}.yaml" for law in ("hinf", "observer", "smc")}
+    return {(result.law, result.reference): result for result in compare(files, ["square", "sine"], 4.0)}
+
+
+def test_hinf_tracks_the_square_wave_with_no_steady_state_error(paper_comparison):
+    """Paper 5.2: "There is no steady state error" (H-infinity); within one 0.0015 rad sensor step."""
+    assert paper_comparison["hinf", "square"].metrics["steady_state_error"] < 0.0015
+
+
+@pytest.mark.parametrize("shape", ["square", "sine"])
+def test_hinf_is_quieter_than_the_observer_law(paper_comparison, shape):
+    """Paper 5.2: the observer law makes "noisy sound", the H-infinity law does not: less command above 100 Hz."""
+    hinf, observer = paper_comparison["hinf", shape], paper_comparison["observer", shape]
+    assert hinf.metrics["hf_command_rms"] < observer.metrics["hf_command_rms"]
+
+
+def test_sliding_mode_shows_a_steady_state_error(paper_comparison):
+    """Paper 5.2: "there is a steady state error" (sliding mode): more than ten sensor steps."""
+    result = paper_comparison["smc", "square"]
+    assert result.stable and result.metrics["steady_state_error"] > 10 * 0.0015
+
+
+@pytest.mark.parametrize("law", ["pd", "observer", "smc", "hinf"])
+def test_every_shipped_law_is_stable_on_the_nominal_linear_plant(law):
+    """Discrete closed-loop eigenvalues inside the unit circle; margins reported. (hinf_paper, eq. (21),
+    is unstable on eq. (2): tests/test_hinf.py and docs/hinf-design.md.)"""
+    loop = linear_loop(load_law_file(REPO / f"config/controllers/{law}.yaml"))
+    assert loop.pole_radius < 1.0
+    assert loop.gain_margin_db > 3.0 and loop.phase_margin_deg > 30.0 and loop.crossover > 0

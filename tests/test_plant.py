@@ -13,7 +13,7 @@ from wire_core.plant import (PAPER_DENOMINATOR, PAPER_NUMERATOR, PlantParameters
                              WirePlant)
 
 TICK = 200e-6
-PARAMS = PlantParameters.identified()
+PARAMS = PlantParameters.identified(load_coulomb_friction=0.0)  # the paper's model; load friction tested apart
 LINEAR = PARAMS.replace(backlash=0.0, coulomb_friction=0.0)
 LOAD_FRICTION = 0.3  # N, F_cL of the load-friction tests
 
@@ -52,7 +52,7 @@ def test_eq17_numerator_has_no_physical_solution():
 
 
 def test_identification_overrides_and_scale():
-    p = PlantParameters.identified(backlash=0.0, coulomb_friction=1.0)
+    p = PlantParameters.identified(backlash=0.0, coulomb_friction=1.0, load_coulomb_friction=0.0)
     assert (p.backlash, p.coulomb_friction) == (0.0, 1.0)
     # k_f only scales the physical parameters: the transfer function is unchanged
     doubled = PlantParameters.identified(force_constant=34.0)

@@ -7,6 +7,8 @@ import time
 
 import yaml
 
+from wire_bringup.parameters_client import set_parameter
+
 from conftest import REPO
 
 
@@ -35,7 +37,7 @@ def call(env, *args):
 def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
     laws, params = graph_files(tmp_path)
     logs = tmp_path / "logs"
-    run = subprocess.Popen(["wire-sim", "run", "--params", str(params), "--duration", "8", "--json",
+    run = subprocess.Popen(["wire-sim", "run", "--params", str(params), "--duration", "10", "--json",
                             "--log-dir", str(logs), "--domain-id", ros_env["ROS_DOMAIN_ID"]], env=ros_env,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -48,22 +50,20 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
         unknown = call(ros_env, "switch", "fuzzy")
         assert unknown.returncode == 2 and "unknown law 'fuzzy'" in unknown.stderr
         assert unknown.stderr.count("\n") == 1
+        # the rest through the same SetParameters client in this process (no start-up per call)
+        domain = int(ros_env["ROS_DOMAIN_ID"])
         (laws / "pd_soft.yaml").write_text("law: pd\ncoefficients: {kp: [1, 2\n")
-        reload = call(ros_env, "param", "wire_controller", "reload", "pd_soft")
-        assert reload.returncode == 2 and "pd_soft.yaml: malformed YAML" in reload.stderr
-        out_of_range = call(ros_env, "param", "wire_plant", "coulomb_friction", "-1.0")
-        assert out_of_range.returncode == 2 and "coulomb_friction" in out_of_range.stderr
-        friction = call(ros_env, "param", "wire_plant", "coulomb_friction", "3.0")
-        assert friction.returncode == 0, friction.stderr
-        shape = call(ros_env, "param", "wire_controller", "reference.shape", "triangle")
-        assert shape.returncode == 2 and "reference.shape" in shape.stderr
+        assert "pd_soft.yaml: malformed YAML" in set_parameter(domain, "wire_controller", "reload", "pd_soft")
+        assert "coulomb_friction" in set_parameter(domain, "wire_plant", "coulomb_friction", -1.0)
+        assert set_parameter(domain, "wire_plant", "coulomb_friction", 3.0) is None
+        assert "reference.shape" in set_parameter(domain, "wire_controller", "reference.shape", "triangle")
         stdout, stderr = run.communicate(timeout=300)
     finally:
         if run.poll() is None:
             run.kill()
     assert run.returncode == 0, stderr
     summary = json.loads(stdout)
-    assert summary["ticks"] == 40000
+    assert summary["ticks"] == 50000
     assert set(summary["laws"]) == {"pd", "pd_soft"}          # the refused switch changed nothing
     assert summary["laws"]["pd_soft"]["first_tick"] > 0
 

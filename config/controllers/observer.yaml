@@ -51,11 +51,11 @@ provenance:
       filter_cutoff: 100.0
       kp: 6.0
       kd: 0.005
-    friction_only_steady_state_error: 0.000490299
+    friction_only_steady_state_error: 0.000606339
     passed: true
-    full_plant_steady_state_error: 0.0215407
-    full_plant_overshoot_percent: 17.7536
-    full_plant_rms_error: 0.154433
+    full_plant_steady_state_error: 0.0197217
+    full_plant_overshoot_percent: 18.7827
+    full_plant_rms_error: 0.156584
   chosen:
     rank: 1
     pole_radius: 0.991226

@@ -49,6 +49,6 @@ provenance:
   confirmation:
     duration: 2.0
     late_error_limit: 0.3
-    steady_state_error: 0.0952194
+    steady_state_error: 0.155282
     overshoot_percent: 0.0
-    rms_error: 0.201729
+    rms_error: 0.229618

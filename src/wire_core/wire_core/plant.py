@@ -38,7 +38,7 @@ class PlantParameters:
     force_constant: float = 17.0      # k_f [N per unit command]
     max_force: float = 17.0           # F_max [N], actuator saturation
     coulomb_friction: float = 6.0     # F_c [N], on the motor (static level = Coulomb level)
-    load_coulomb_friction: float = 0.0  # F_cL [N], on the load (pulley bearing); 0: none
+    load_coulomb_friction: float = 0.1  # F_cL [N], on the load (pulley bearing); 0: none (docs/plant-model.md)
     backlash: float = 0.3e-3          # b [m], total dead-zone width of the wire
     load_pulley_radius: float = 5e-3  # r [m]; k_t = 1 / r
 

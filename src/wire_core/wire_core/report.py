@@ -3,6 +3,7 @@
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 import math
+from multiprocessing import get_context
 import os
 from pathlib import Path
 
@@ -42,7 +43,8 @@ def compare(law_files: dict, shapes: list, duration: float, progress=None, worke
     """Every law on every reference, in parallel; ``progress(done, total, result)`` after each."""
     cases = [(name, shape) for name in law_files for shape in shapes]
     results = {}
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+    # spawn, not fork: a forked child of a process that runs DDS threads (tests, tools) can hang or die
+    with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=get_context("spawn")) as pool:
         futures = {pool.submit(run_case, str(law_files[name]), shape, duration): (name, shape)
                    for name, shape in cases}
         for done, future in enumerate(as_completed(futures), start=1):

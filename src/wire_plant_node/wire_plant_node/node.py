@@ -25,7 +25,8 @@ from wire_graph.runtime import LockstepNode, run
 # Ranges of the plant parameters, enforced by the parameter services at run time (SI units).
 RANGES = {"motor_mass": (1e-3, 100.0), "load_mass": (1e-4, 10.0), "motor_damping": (0.0, 1e4),
           "wire_stiffness": (1.0, 1e7), "wire_damping": (0.0, 1e3), "force_constant": (1e-3, 1e3),
-          "max_force": (1e-3, 1e3), "coulomb_friction": (0.0, 100.0), "backlash": (0.0, 0.01),
+          "max_force": (1e-3, 1e3), "coulomb_friction": (0.0, 100.0), "load_coulomb_friction": (0.0, 10.0),
+          "backlash": (0.0, 0.01),
           "load_pulley_radius": (1e-4, 1.0)}
 
 
