@@ -5,12 +5,14 @@ from pathlib import Path
 
 import design_time
 import loop_rate
+import offline_speed
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
 
 
 def main():
-    results = {"loop_rate": loop_rate.main([]), "design_time": design_time.main([])}
+    results = {"loop_rate": loop_rate.main([]), "design_time": design_time.main([]),
+               "offline_speed": offline_speed.main([])}
     RESULTS.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
     print(f"written {RESULTS}")
 
