@@ -4,7 +4,7 @@
   <name>dsp_bridge_node</name>
   <version>0.1.0</version>
   <description>ROS 2 node emulating the DSP board: ADC quantization, compute delay, DAC/PWM output.</description>
-  <maintainer email="maintainers@users.noreply.wiredrivenactuator.example">maintainers</maintainer>
+  <maintainer email="maintainers@wire-actuator-testbed.invalid">maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>

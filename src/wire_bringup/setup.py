@@ -13,7 +13,7 @@ setup(
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='maintainers',
-    maintainer_email='maintainers@users.noreply.wiredrivenactuator.example',
+    maintainer_email='maintainers@wire-actuator-testbed.invalid',
     description='Starts and supervises the three testbed nodes (wire-sim CLI).',
     license='Apache-2.0',
     entry_points={

@@ -13,7 +13,7 @@ setup(
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='maintainers',
-    maintainer_email='maintainers@users.noreply.wiredrivenactuator.example',
+    maintainer_email='maintainers@wire-actuator-testbed.invalid',
     description='ROS 2 node running the actuator control law on ADC samples.',
     license='Apache-2.0',
     entry_points={

@@ -4,7 +4,7 @@
   <name>wire_core</name>
   <version>0.1.0</version>
   <description>Pure physics and control core of the wire actuator testbed (plant model, discretization, control laws); no ROS dependency.</description>
-  <maintainer email="maintainers@users.noreply.wiredrivenactuator.example">maintainers</maintainer>
+  <maintainer email="maintainers@wire-actuator-testbed.invalid">maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>

@@ -13,7 +13,7 @@ setup(
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='maintainers',
-    maintainer_email='maintainers@users.noreply.wiredrivenactuator.example',
+    maintainer_email='maintainers@wire-actuator-testbed.invalid',
     description='Pure physics and control core of the wire actuator testbed (plant model, discretization, control laws); no ROS dependency.',
     license='Apache-2.0',
 )

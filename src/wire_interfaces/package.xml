@@ -4,7 +4,7 @@
   <name>wire_interfaces</name>
   <version>0.1.0</version>
   <description>Messages of the wire-driven linear DC motor actuator testbed: ADC samples, PWM/DAC outputs and actuator commands.</description>
-  <maintainer email="maintainers@users.noreply.wiredrivenactuator.example">maintainers</maintainer>
+  <maintainer email="maintainers@wire-actuator-testbed.invalid">maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
