@@ -7,7 +7,6 @@ discretization and the law), and the nonlinear plant in closed loop.
 """
 
 import math
-from pathlib import Path
 import sys
 
 import control as ct

@@ -2,8 +2,6 @@
 
 import json
 from pathlib import Path
-import sys
-import time
 
 import numpy as np
 from rclpy.serialization import deserialize_message

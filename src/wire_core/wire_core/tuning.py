@@ -174,8 +174,7 @@ def step_response(law, plant: NominalPlant, horizon: float = STEP_HORIZON) -> np
     A, B_r, _, _, _ = closed_loop(law, plant)
     count = round(horizon / plant.period)
     states = np.zeros((A.shape[0], 1))            # x_0 = 0
-    power, last = A, B_r                          # A^m and x_m for m = 1
-    states = np.hstack([states, last])
+    states = np.hstack([states, B_r])             # x_1 = b
     while states.shape[1] < count:
         m = states.shape[1] - 1
         power_m = np.linalg.matrix_power(A, m)
