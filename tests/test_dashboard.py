@@ -3,12 +3,12 @@
 import os
 import re
 import signal
-import socket
 import subprocess
 import time
 
 import pytest
 
+from cdp import free_port
 from conftest import ros_environment
 
 TICKS = 1500  # 0.3 s
@@ -29,12 +29,6 @@ def scalar_rows(rrd) -> dict:
 def verify(rrd):
     result = subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stdout + result.stderr
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 @pytest.fixture(scope="module")

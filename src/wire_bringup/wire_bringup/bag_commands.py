@@ -13,7 +13,7 @@ from wire_core.laws import load_law_file
 from wire_core.metrics import tracking_metrics
 from wire_core.plant import PlantParameters
 from wire_core.reference import Reference
-from wire_core.simulation import Trace, tick_row
+from wire_core.simulation import Trace
 from wire_core.validation import ConfigError
 
 from .bagfile import BagError, bag_info, bag_paths, read_messages, read_metadata
@@ -75,52 +75,49 @@ def replay_command(args, config: Path) -> int:
     return 0
 
 
-def rrd_command(args) -> int:
-    """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file."""
-    directory, file = bag_paths(args.bag)
-    out = args.out or directory / f"{directory.name}.rrd"
-    states, commands, pwm, compute = [], {}, {}, []
-    wanted = ["/wire/joint_states", "/controller/command", "/dsp/pwm", "/controller/status"]
-    for topic, _, log_time, data in read_messages(args.bag, topics=wanted):
+def read_run(bag, with_dsp: bool = False) -> dict:
+    """A recorded run, decoded: states [(stamp, positions, velocities, efforts)] in tick order,
+    commands {stamp: (reference, command, law)}, and with ``with_dsp`` also pwm {stamp: (duty, sign)}
+    and compute [(time s, compute time s)] from controller/status."""
+    run = {"states": [], "commands": {}, "pwm": {}, "compute": []}
+    wanted = ["/wire/joint_states", "/controller/command"] + (["/dsp/pwm", "/controller/status"] if with_dsp else [])
+    for topic, _, log_time, data in read_messages(bag, topics=wanted):
         if topic == "/wire/joint_states":
             message = deserialize_message(data, JointState)
-            states.append((log_time, tuple(message.position), tuple(message.velocity), tuple(message.effort)))
+            run["states"].append((log_time, tuple(message.position), tuple(message.velocity),
+                                  tuple(message.effort)))
         elif topic == "/controller/command":
             message = deserialize_message(data, ActuatorCommand)
-            commands[log_time] = (message.reference, message.command, message.law)
+            run["commands"][log_time] = (message.reference, message.command, message.law)
         elif topic == "/dsp/pwm":
             message = deserialize_message(data, PwmCommand)
-            pwm[log_time] = (message.duty, message.sign)
+            run["pwm"][log_time] = (message.duty, message.sign)
         else:
-            compute.append((log_time * 1e-9, deserialize_message(data, ControllerStatus).compute_time_mean))
-    if not states:
-        raise BagError(f"{file}: no /wire/joint_states messages")
+            run["compute"].append((log_time * 1e-9, deserialize_message(data, ControllerStatus).compute_time_mean))
+    if not run["states"]:
+        raise BagError(f"{bag_paths(bag)[1]}: no /wire/joint_states messages")
+    run["states"].sort()
+    return run
+
+
+def rrd_command(args) -> int:
+    """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file."""
+    directory, _ = bag_paths(args.bag)
+    out = args.out or directory / f"{directory.name}.rrd"
+    run = read_run(args.bag, with_dsp=True)
     stream, _ = open_stream(save=out)
     dashboard = Dashboard(stream)
-    dashboard.send(ticks_from_messages(sorted(states), commands, pwm))
-    dashboard.compute_time(*zip(*compute) if compute else ((), ()))
+    dashboard.send(ticks_from_messages(run["states"], run["commands"], run["pwm"]))
+    dashboard.compute_time(*zip(*run["compute"]) if run["compute"] else ((), ()))
     stream.flush()
-    print(f"wrote {out} ({len(states)} ticks)")
+    print(f"wrote {out} ({len(run['states'])} ticks)")
     return 0
 
 
 def recorded_trace(bag) -> Trace:
     """The recorded run as a Trace (true state per tick, reference and command held per sample)."""
-    states, commands = [], {}
-    for topic, _, log_time, data in read_messages(bag, topics=["/wire/joint_states", "/controller/command"]):
-        if topic == "/wire/joint_states":
-            message = deserialize_message(data, JointState)
-            states.append((log_time, tuple(message.position), tuple(message.velocity), tuple(message.effort)))
-        else:
-            message = deserialize_message(data, ActuatorCommand)
-            commands[log_time] = (message.reference, message.command)
-    if not states:
-        raise BagError(f"{bag_paths(bag)[1]}: no /wire/joint_states messages")
-    rows, held = [], (0.0, 0.0)
-    for stamp, positions, velocities, efforts in sorted(states):
-        held = commands.get(stamp, held)
-        rows.append(tick_row(stamp * 1e-9, (positions, velocities, efforts), *held))
-    return Trace.from_rows(rows)
+    run = read_run(bag)
+    return Trace.from_messages(run["states"], run["commands"])
 
 
 def rerun_with_law(args, config: Path) -> int:

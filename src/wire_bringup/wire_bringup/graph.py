@@ -23,7 +23,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 import yaml
 
-from wire_core.simulation import Trace, tick_row
+from wire_core.simulation import Trace
 from wire_graph import contract
 from wire_graph.pump import SubscriptionPump
 from wire_graph.tally import LockstepTally
@@ -192,6 +192,7 @@ class Monitor:
         self.pwm = {}                 # stamp -> (duty, sign)
         self.compute_times = []       # (time, compute time) not yet shown
         self.shown = 0                # ticks already sent to a dashboard
+        self.held = (0.0, 0.0, "")    # (reference, command, law) in effect at the last shown tick
         self.status = None  # the last controller/status
         self.node.create_subscription(ControllerStatus, "controller/status", self.on_status, 10)
         self.first_wall = self.last_wall = None
@@ -228,18 +229,13 @@ class Monitor:
         """Send the ticks not shown yet (and the compute times) to the dashboard."""
         new = self.states[self.shown:]
         if new:
-            before = self.states[self.shown - 1][0] if self.shown else None
-            held = self.held_command(before)
-            ticks = ticks_from_messages(new, self.commands, self.pwm, last_law=held[2], last=held[:2])
+            reference, command, law = self.held
+            ticks = ticks_from_messages(new, self.commands, self.pwm, last_law=law, last=(reference, command))
             dashboard.send(ticks)
+            self.held = (ticks.reference[-1], ticks.command[-1], ticks.laws[-1])
             self.shown = len(self.states)
         dashboard.compute_time(*zip(*self.compute_times) if self.compute_times else ((), ()))
         self.compute_times = []
-
-    def held_command(self, stamp) -> tuple:
-        """(reference, command, law) in effect at tick ``stamp``: that of the last sample up to it."""
-        latest = max((s for s in self.commands if stamp is not None and s <= stamp), default=None)
-        return self.commands[latest] if latest is not None else (0.0, 0.0, "")
 
     def law_per_tick(self) -> list[str]:
         """The law in charge at each tick (the one that answered the last sample)."""
@@ -255,11 +251,7 @@ class Monitor:
         self.tally.pwm(stamp, message.sampled)
 
     def trace(self) -> Trace:
-        rows, held = [], (0.0, 0.0, "")
-        for now_ns, positions, velocities, efforts in self.states:
-            held = self.commands.get(now_ns, held)
-            rows.append(tick_row(now_ns * 1e-9, (positions, velocities, efforts), *held[:2]))
-        return Trace.from_rows(rows)
+        return Trace.from_messages(self.states, self.commands)
 
     def wall_seconds(self) -> float:
         return (self.last_wall - self.first_wall) if self.first_wall else 0.0

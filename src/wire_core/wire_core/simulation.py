@@ -49,6 +49,16 @@ class Trace:
         columns = np.asarray(rows, dtype=float).reshape(-1, len(fields(cls)))
         return cls(*columns.T)
 
+    @classmethod
+    def from_messages(cls, states, commands: dict) -> "Trace":
+        """From recorded messages: ``states`` [(stamp ns, positions, velocities, efforts)] in tick
+        order and ``commands`` {stamp ns: (reference, command, ...)}, held between samples."""
+        rows, held = [], (0.0, 0.0)
+        for stamp, positions, velocities, efforts in states:
+            held = commands.get(stamp, held)
+            rows.append(tick_row(stamp * 1e-9, (positions, velocities, efforts), *held[:2]))
+        return cls.from_rows(rows)
+
     def __len__(self):
         return len(self.time)
 

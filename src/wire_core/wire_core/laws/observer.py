@@ -51,10 +51,7 @@ def observer_filter(order: int, cutoff: float, nominal_gain: float):
 class ObserverLaw(ControlLaw):
     name = "observer"
     schema = {
-        "kp": Coefficient(minimum=0.0, doc="PD proportional gain (1/rad)"),
-        "kd": Coefficient(minimum=0.0, doc="PD derivative gain (s/rad)"),
-        "derivative_time_constant": Coefficient(minimum=0.0, strict=True,
-                                                doc="low-pass time constant of the PD derivative (s)"),
+        **PdLaw.schema,  # the outer PD position loop
         "filter_order": Coefficient(minimum=2.0, doc="order n of Q(s) = w^n/(s + w)^n, a whole number 2..4"),
         "filter_cutoff": Coefficient(minimum=0.0, strict=True, doc="cutoff w_q of Q, the observer bandwidth (rad/s)"),
         "nominal_mass": Coefficient(minimum=0.0, strict=True, doc="M_n of the nominal model (kg)"),
