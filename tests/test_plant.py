@@ -433,10 +433,13 @@ def test_load_friction_state_flags_and_determinism():
 
 
 def test_endless_mode_switching_raises(monkeypatch):
-    monkeypatch.setattr(plant_module, "leaves_mode", lambda *args: True)
-    monkeypatch.setattr(plant_module, "MAX_EVENTS_PER_SUBSTEP", 10)
+    """The event budget per sub-step is enforced: with none allowed, the first event raises."""
+    monkeypatch.setattr(plant_module, "MAX_EVENTS_PER_SUBSTEP", 0)
+    plant = WirePlant(PARAMS, tick=TICK)
     with pytest.raises(RuntimeError, match="Zeno"):
-        WirePlant(PARAMS, tick=TICK).step(0.1)
+        for _ in range(100):   # the motor breaks away at once; the wire takes up its slack soon
+            plant.step(0.6)
+    assert 0 < plant.ticks < 100
 
 
 def test_deterministic():

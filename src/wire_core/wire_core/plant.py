@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, fields, replace as dataclass_replace
 
 import numpy as np
+from numba import njit
 
 from .validation import ConfigError, non_negative, positive
 
@@ -96,6 +97,13 @@ class PlantParameters:
         return dataclass_replace(self, **changes)
 
     @property
+    def vector(self) -> np.ndarray:
+        """The parameters the compiled kernels take: M, L, k_a, k_j, d_j, k_f, F_max, F_c, F_cL, b."""
+        return np.array([self.motor_mass, self.load_mass, self.motor_damping, self.wire_stiffness,
+                         self.wire_damping, self.force_constant, self.max_force, self.coulomb_friction,
+                         self.load_coulomb_friction, self.backlash])
+
+    @property
     def k_t(self) -> float:
         """Wire position to output angle [rad/m] (Table 1)."""
         return 1.0 / self.load_pulley_radius
@@ -144,12 +152,18 @@ class PlantState:
         return cls(float(x[0]), float(x[1]), float(x[2]), float(x[3]), motor_stuck, load_stuck)
 
 
-def actuator_force(command: float, params: PlantParameters) -> float:
+# Parameter vector of the compiled kernels (PlantParameters.vector), in this order.
+M, L, K_A, K_J, D_J, K_F, F_MAX, F_C, F_CL, B = range(10)
+
+
+@njit(cache=True)
+def actuator_force(command, p):
     """F_motor = clip(k_f u, -F_max, F_max)."""
-    return min(max(params.force_constant * command, -params.max_force), params.max_force)
+    return min(max(p[K_F] * command, -p[F_MAX]), p[F_MAX])
 
 
-def dead_zone(delta: float, backlash: float) -> float:
+@njit(cache=True)
+def dead_zone(delta, backlash):
     """Wire stretch beyond the backlash gap: 0 inside |delta| <= b/2."""
     half = 0.5 * backlash
     if delta > half:
@@ -159,112 +173,128 @@ def dead_zone(delta: float, backlash: float) -> float:
     return 0.0
 
 
-def wire_force_in_mode(x, wire: int, params: PlantParameters) -> float:
+@njit(cache=True)
+def wire_force_in_mode(x, wire, p):
     """F_w of wire mode `wire`: 0 when slack, k_j (delta -+ b/2) + d_j (v_m - v_p) when taut."""
     if wire == 0:
         return 0.0
-    stretch = x[0] - x[2] - wire * 0.5 * params.backlash
-    return params.wire_stiffness * stretch + params.wire_damping * (x[1] - x[3])
+    stretch = x[0] - x[2] - wire * 0.5 * p[B]
+    return p[K_J] * stretch + p[D_J] * (x[1] - x[3])
 
 
-def wire_mode(x, params: PlantParameters) -> int:
+@njit(cache=True)
+def wire_mode(x, p):
     """Wire mode of state x: +1 if delta > b/2 and the taut force is > 0, -1 if delta < -b/2 and
     it is < 0, else 0 (inside the gap, or the damper would push on a wire that can only pull).
 
     Without backlash (b = 0) the loop is taut in both directions: always +1, F_w = k_j delta +
     d_j (v_m - v_p), the linear wire of eq. (1).
     """
-    if params.backlash == 0.0:
+    if p[B] == 0.0:
         return 1
-    delta, half = x[0] - x[2], 0.5 * params.backlash
-    if delta > half and wire_force_in_mode(x, 1, params) > 0.0:
+    delta, half = x[0] - x[2], 0.5 * p[B]
+    if delta > half and wire_force_in_mode(x, 1, p) > 0.0:
         return 1
-    if delta < -half and wire_force_in_mode(x, -1, params) < 0.0:
+    if delta < -half and wire_force_in_mode(x, -1, p) < 0.0:
         return -1
     return 0
 
 
-def wire_force(x, params: PlantParameters) -> float:
+@njit(cache=True)
+def wire_force(x, p):
     """F_w with backlash and the tension-only clamp."""
-    return wire_force_in_mode(x, wire_mode(x, params), params)
+    return wire_force_in_mode(x, wire_mode(x, p), p)
 
 
-def friction_mode(x, force: float, params: PlantParameters) -> int:
+@njit(cache=True)
+def friction_mode(x, force, p):
     """Friction mode at x: sign(v_m) while moving; at v_m = 0 stuck (0) while
     |F_motor - F_w| <= F_c, else slipping in the direction of the net force."""
     if x[1] != 0.0:
         return 1 if x[1] > 0.0 else -1
-    net = force - wire_force(x, params)
-    if abs(net) <= params.coulomb_friction:
+    net = force - wire_force(x, p)
+    if abs(net) <= p[F_C]:
         return 0
     return 1 if net > 0.0 else -1
 
 
-def load_friction_mode(x, params: PlantParameters) -> int:
+@njit(cache=True)
+def load_friction_mode(x, p):
     """Load friction mode at x: FREE without load friction (F_cL = 0); else sign(v_p) while
     moving, and at v_p = 0 stuck (0) while |F_w| <= F_cL, else slipping in the direction of F_w."""
-    if params.load_coulomb_friction == 0.0:
+    if p[F_CL] == 0.0:
         return FREE
     if x[3] != 0.0:
         return 1 if x[3] > 0.0 else -1
-    f_w = wire_force(x, params)
-    if abs(f_w) <= params.load_coulomb_friction:
+    f_w = wire_force(x, p)
+    if abs(f_w) <= p[F_CL]:
         return 0
     return 1 if f_w > 0.0 else -1
 
 
-def plant_rhs(x, friction: int, load: int, wire: int, force: float,
-              params: PlantParameters) -> np.ndarray:
+@njit(cache=True)
+def plant_rhs(x, friction, load, wire, force, p):
     """dx/dt of the 2-mass model (eq. 1 plus friction and backlash) in a fixed mode.
 
     M dv_m/dt = F_motor - k_a v_m - F_w - F_c sign(v_m) while slipping, 0 while stuck;
     L dv_p/dt = F_w - F_cL sign(v_p) while slipping, 0 while stuck, F_w when FREE.
     """
-    f_w = wire_force_in_mode(x, wire, params)
+    f_w = wire_force_in_mode(x, wire, p)
     if friction == 0:
         motor_acceleration = 0.0
     else:
-        motor_acceleration = (force - params.motor_damping * x[1] - f_w
-                              - params.coulomb_friction * friction) / params.motor_mass
+        motor_acceleration = (force - p[K_A] * x[1] - f_w - p[F_C] * friction) / p[M]
     if load == FREE:
-        load_acceleration = f_w / params.load_mass
+        load_acceleration = f_w / p[L]
     elif load == 0:
         load_acceleration = 0.0
     else:
-        load_acceleration = (f_w - params.load_coulomb_friction * load) / params.load_mass
-    return np.array([x[1], motor_acceleration, x[3], load_acceleration])
+        load_acceleration = (f_w - p[F_CL] * load) / p[L]
+    return (x[1], motor_acceleration, x[3], load_acceleration)
 
 
-def rk4_step(x, friction: int, load: int, wire: int, force: float, h: float,
-             params: PlantParameters) -> np.ndarray:
+@njit(cache=True)
+def _axpy(x, a, k):
+    """x + a k on 4-tuples."""
+    return (x[0] + a * k[0], x[1] + a * k[1], x[2] + a * k[2], x[3] + a * k[3])
+
+
+@njit(cache=True)
+def rk4_step(x, friction, load, wire, force, h, p):
     """One classical Runge-Kutta step of length h in a fixed mode."""
-    k1 = plant_rhs(x, friction, load, wire, force, params)
-    k2 = plant_rhs(x + 0.5 * h * k1, friction, load, wire, force, params)
-    k3 = plant_rhs(x + 0.5 * h * k2, friction, load, wire, force, params)
-    k4 = plant_rhs(x + h * k3, friction, load, wire, force, params)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    k1 = plant_rhs(x, friction, load, wire, force, p)
+    k2 = plant_rhs(_axpy(x, 0.5 * h, k1), friction, load, wire, force, p)
+    k3 = plant_rhs(_axpy(x, 0.5 * h, k2), friction, load, wire, force, p)
+    k4 = plant_rhs(_axpy(x, h, k3), friction, load, wire, force, p)
+    w = h / 6.0
+    return (x[0] + w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+            x[1] + w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+            x[2] + w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+            x[3] + w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]))
 
 
-def leaves_mode(x, friction: int, load: int, wire: int, force: float,
-                params: PlantParameters) -> bool:
+@njit(cache=True)
+def leaves_mode(x, friction, load, wire, force, p):
     """Event guards: the wire mode changed, a stuck motor (load) broke away, or v_m (v_p)
     crossed zero. A FREE load has no guard."""
-    if wire_mode(x, params) != wire:
+    if wire_mode(x, p) != wire:
         return True
     if friction == 0:
-        if abs(force - wire_force_in_mode(x, wire, params)) > params.coulomb_friction:
+        if abs(force - wire_force_in_mode(x, wire, p)) > p[F_C]:
             return True
     elif friction * x[1] < 0.0:
         return True
     if load == FREE:
         return False
     if load == 0:
-        return abs(wire_force_in_mode(x, wire, params)) > params.load_coulomb_friction
+        return abs(wire_force_in_mode(x, wire, p)) > p[F_CL]
     return load * x[3] < 0.0
 
 
-def flow(x, force: float, duration: float, params: PlantParameters) -> np.ndarray:
-    """Integrate the hybrid model over `duration` (one RK4 sub-step) at constant actuator force.
+@njit(cache=True)
+def flow(x, force, duration, p, max_events):
+    """Integrate the hybrid model over `duration` (one RK4 sub-step) at constant actuator force;
+    returns (x, ok), ok False after more than max_events mode changes (Zeno-like switching).
 
     If the RK4 step ends outside its mode, the step length to the first event is bisected to
     EVENT_TIME_TOLERANCE, the state is advanced exactly to just past it, the mode is decided
@@ -274,31 +304,46 @@ def flow(x, force: float, duration: float, params: PlantParameters) -> np.ndarra
     elapsed, events = 0.0, 0
     while elapsed < duration:
         h = duration - elapsed
-        wire = wire_mode(x, params)
-        friction = friction_mode(x, force, params)
-        load = load_friction_mode(x, params)
-        x_end = rk4_step(x, friction, load, wire, force, h, params)
-        if not leaves_mode(x_end, friction, load, wire, force, params):
-            return x_end
+        wire = wire_mode(x, p)
+        friction = friction_mode(x, force, p)
+        load = load_friction_mode(x, p)
+        x_end = rk4_step(x, friction, load, wire, force, h, p)
+        if not leaves_mode(x_end, friction, load, wire, force, p):
+            return x_end, True
         events += 1
-        if events > MAX_EVENTS_PER_SUBSTEP:
-            raise RuntimeError(f"plant: more than {MAX_EVENTS_PER_SUBSTEP} mode changes in one "
-                               f"{duration:g} s sub-step at x = {x} (Zeno-like switching)")
+        if events > max_events:
+            return x, False
         inside, outside = 0.0, h
         while outside - inside > EVENT_TIME_TOLERANCE:
             middle = 0.5 * (inside + outside)
-            x_middle = rk4_step(x, friction, load, wire, force, middle, params)
-            if leaves_mode(x_middle, friction, load, wire, force, params):
+            x_middle = rk4_step(x, friction, load, wire, force, middle, p)
+            if leaves_mode(x_middle, friction, load, wire, force, p):
                 outside = middle
             else:
                 inside = middle
-        x = rk4_step(x, friction, load, wire, force, outside, params)
+        x = rk4_step(x, friction, load, wire, force, outside, p)
         if friction * x[1] < 0.0:
-            x[1] = 0.0
+            x = (x[0], 0.0, x[2], x[3])
         if load != FREE and load * x[3] < 0.0:
-            x[3] = 0.0
+            x = (x[0], x[1], x[2], 0.0)
         elapsed += outside
-    return x
+    return x, True
+
+
+@njit(cache=True)
+def plant_tick(x, force, previous_force, delay, tick, substeps, p, max_events):
+    """One tick of `substeps` RK4 sub-steps: previous_force for the first `delay` s, then force;
+    the sub-step containing the switch is split there. Returns (x, ok) as ``flow``."""
+    ok = True
+    for j in range(substeps):
+        start, end = tick * j / substeps, tick * (j + 1) / substeps
+        if start < delay < end:
+            x, fine = flow(x, previous_force, delay - start, p, max_events)
+            ok = ok and fine
+            start = delay
+        x, fine = flow(x, previous_force if end <= delay else force, end - start, p, max_events)
+        ok = ok and fine
+    return x, ok
 
 
 class WirePlant:
@@ -309,22 +354,35 @@ class WirePlant:
         positive("tick", tick)
         if not (isinstance(substeps, int) and substeps >= 1):
             raise ConfigError(f"substeps: must be a whole number >= 1 (got {substeps})")
-        self.params = params.validated()
+        self.params = params
         self.tick = float(tick)
         self.substeps = substeps
         self.ticks = 0
         self.command = 0.0
         state = PlantState() if state is None else state
-        x = state.as_array()
-        if not np.all(np.isfinite(x)):
+        x = tuple(state.as_array())
+        if not all(math.isfinite(v) for v in x):
             raise ConfigError(f"state: must be finite (got {state})")
-        stuck = friction_mode(x, self.motor_force(), self.params) == 0
-        self.state = PlantState.from_array(x, stuck, load_friction_mode(x, self.params) == 0)
+        self._set_state(x, self.motor_force())
+
+    @property
+    def params(self) -> PlantParameters:
+        return self._params
+
+    @params.setter
+    def params(self, params: PlantParameters) -> None:
+        self._params = params.validated()
+        self._vector = params.vector
 
     @property
     def time(self) -> float:
         """Simulated time [s], ticks * tick."""
         return self.ticks * self.tick
+
+    def _set_state(self, x: tuple, force: float) -> None:
+        self._x = x
+        self.state = PlantState(*x, friction_mode(x, force, self._vector) == 0,
+                                load_friction_mode(x, self._vector) == 0)
 
     def step(self, command: float, previous_command: float | None = None,
              delay: float = 0.0) -> PlantState:
@@ -336,28 +394,25 @@ class WirePlant:
             raise ConfigError(f"command: must be finite (got {command}, previous {previous})")
         if not 0.0 <= delay <= self.tick:
             raise ConfigError(f"delay: must be in [0, tick={self.tick}] (got {delay})")
-        force = actuator_force(command, self.params)
-        previous_force = actuator_force(previous, self.params)
-        x = self.state.as_array()
-        grid = [self.tick * j / self.substeps for j in range(self.substeps + 1)]
-        for start, end in zip(grid[:-1], grid[1:]):
-            if start < delay < end:
-                x = flow(x, previous_force, delay - start, self.params)
-                start = delay
-            x = flow(x, previous_force if end <= delay else force, end - start, self.params)
+        p = self._vector
+        force = actuator_force(command, p)
+        x, ok = plant_tick(self._x, force, actuator_force(previous, p), delay, self.tick,
+                           self.substeps, p, MAX_EVENTS_PER_SUBSTEP)
+        if not ok:
+            raise RuntimeError(f"plant: more than {MAX_EVENTS_PER_SUBSTEP} mode changes in one "
+                               f"{self.tick / self.substeps:g} s sub-step near x = {x} (Zeno-like switching)")
         self.command = float(command)
         self.ticks += 1
-        self.state = PlantState.from_array(x, friction_mode(x, force, self.params) == 0,
-                                           load_friction_mode(x, self.params) == 0)
+        self._set_state(x, force)
         return self.state
 
     def motor_force(self) -> float:
         """Actuator force now applied [N]: F_motor of the last command."""
-        return actuator_force(self.command, self.params)
+        return actuator_force(self.command, self._vector)
 
     def wire_force(self) -> float:
         """F_w at the current state [N]."""
-        return wire_force(self.state.as_array(), self.params)
+        return wire_force(self._x, self._vector)
 
     def output_angle(self) -> float:
         """y = k_t y_p [rad]."""
