@@ -5,10 +5,11 @@ Life cycle, as in ros2_control: a law is *configured* from a coefficient file
 measurement and the last applied command (bumpless), then *updated* once per sample.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar, Mapping
 
 import numpy as np
+from numba import njit
 
 from ..validation import ConfigError
 
@@ -47,6 +48,78 @@ class Coefficient:
         return array
 
 
+@dataclass
+class LawForm:
+    """The discrete form every law is written in, with w = (r, y_m, y) (rad, m, rad):
+
+        u   = C x + D w - eta sat((S x + T w) / phi)       (sat: clip to [-1, 1])
+        x+  = A x + B w + F u_a + G u                       (u_a: the command actually applied)
+
+    and, when ``hold_when_saturated``, x+ = x whenever u_a != u (conditional integration).
+    A linear law has eta = 0; the sliding-mode law puts its reaching term in eta, S, T.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    F: np.ndarray = None
+    G: np.ndarray = None
+    S: np.ndarray = None
+    T: np.ndarray = None
+    eta: float = 0.0
+    phi: float = 1.0
+    hold_when_saturated: bool = False
+    order: int = field(init=False)
+
+    def __post_init__(self):
+        self.order = n = self.A.shape[0]
+        self.A, self.B = np.ascontiguousarray(self.A, float), np.ascontiguousarray(self.B, float)
+        self.C, self.D = np.ascontiguousarray(self.C, float).ravel(), np.ascontiguousarray(self.D, float).ravel()
+        zeros = np.zeros(n)
+        self.F = zeros if self.F is None else np.ascontiguousarray(self.F, float).ravel()
+        self.G = zeros if self.G is None else np.ascontiguousarray(self.G, float).ravel()
+        self.S = zeros if self.S is None else np.ascontiguousarray(self.S, float).ravel()
+        self.T = np.zeros(3) if self.T is None else np.ascontiguousarray(self.T, float).ravel()
+        self.eta, self.phi = float(self.eta), float(self.phi)
+
+    def linear_model(self):
+        """(A, B, C, D) inside the boundary layer and without saturation (u_a = u):
+        u = (C - k S) x + (D - k T) w, x+ = (A + (F + G) C_l) x + (B + (F + G) D_l) w, k = eta / phi."""
+        k = self.eta / self.phi
+        c, d = self.C - k * self.S, self.D - k * self.T
+        fg = self.F + self.G
+        return self.A + np.outer(fg, c), self.B + np.outer(fg, d), c[None, :], d[None, :]
+
+
+@njit(cache=True)
+def law_output(C, D, S, T, eta, phi, x, w):
+    """u = C x + D w - eta sat((S x + T w) / phi)."""
+    u = D[0] * w[0] + D[1] * w[1] + D[2] * w[2]
+    for i in range(x.shape[0]):
+        u += C[i] * x[i]
+    if eta != 0.0:
+        s = T[0] * w[0] + T[1] * w[1] + T[2] * w[2]
+        for i in range(x.shape[0]):
+            s += S[i] * x[i]
+        u -= eta * min(max(s / phi, -1.0), 1.0)
+    return u
+
+
+@njit(cache=True)
+def law_advance(A, B, F, G, hold, x, w, u, applied, out):
+    """out = A x + B w + F u_a + G u, or x when ``hold`` and u_a != u."""
+    n = x.shape[0]
+    if hold and applied != u:
+        out[:] = x
+        return
+    for i in range(n):
+        value = B[i, 0] * w[0] + B[i, 1] * w[1] + B[i, 2] * w[2] + F[i] * applied + G[i] * u
+        for j in range(n):
+            value += A[i, j] * x[j]
+        out[i] = value
+
+
 LAWS: dict = {}  # law name -> class; filled by ControlLaw subclasses that set ``name``
 
 
@@ -78,21 +151,43 @@ class ControlLaw:
         self.configure(**{key: (float(v) if v.ndim == 0 else v) for key, v in self.coefficients.items()})
 
     def configure(self, **coefficients) -> None:
-        """Build the law's discrete-time realization from validated coefficients."""
+        """Build ``self.form`` (a LawForm) from validated coefficients; the state starts at rest (x = 0)."""
         raise NotImplementedError
 
+    @property
+    def form(self) -> LawForm:
+        return self._form
+
+    @form.setter
+    def form(self, form: LawForm) -> None:
+        self._form = form
+        self.x = np.zeros(form.order)
+        self._previous = self.x
+        self._w = np.zeros(3)
+        self._output = 0.0
+
     def reset(self, measurement: Measurement, reference: float, command: float) -> None:
-        """Set the internal state so that the next update continues from ``command`` (bumpless)."""
+        """Set the state x so that the next update continues from ``command`` (bumpless)."""
         raise NotImplementedError
 
     def update(self, measurement: Measurement, reference: float) -> float:
-        """One sample: the command before saturation."""
-        raise NotImplementedError
+        """One sample: the command u before saturation; x advances as if u were applied."""
+        f = self._form
+        w = np.array([reference, measurement.motor_position, measurement.load_angle])
+        u = law_output(f.C, f.D, f.S, f.T, f.eta, f.phi, self.x, w)
+        self._previous, self._w, self._output = self.x, w, u
+        self.x = np.empty(f.order)
+        law_advance(f.A, f.B, f.F, f.G, f.hold_when_saturated, self._previous, w, u, u, self.x)
+        return u
+
+    def track(self, applied: float) -> None:
+        """The command actually applied after saturation: the state update is redone with it."""
+        if applied != self._output:
+            f = self._form
+            law_advance(f.A, f.B, f.F, f.G, f.hold_when_saturated, self._previous, self._w,
+                        self._output, applied, self.x)
 
     def linear_model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of the law in its linear region, discrete at ``sample_period``:
         x+ = A x + B [r, y_m, y],  u = C x + D [r, y_m, y] (reference rad, motor position m, angle rad)."""
-        raise NotImplementedError
-
-    def track(self, applied: float) -> None:
-        """Anti-windup hook: the command actually applied after saturation. Default: nothing to do."""
+        return self._form.linear_model()

@@ -28,7 +28,7 @@ or the zero dynamics are not inside the unit circle it falls back to conditional
 import numpy as np
 
 from ..validation import ConfigError
-from .base import Coefficient, ControlLaw, Measurement
+from .base import Coefficient, ControlLaw, LawForm, Measurement
 
 UNIT_CIRCLE_TOLERANCE = 1e-9   # |z| up to 1 + this counts as on the circle (an integrator)
 PERIOD_TOLERANCE = 1e-9        # relative
@@ -77,15 +77,15 @@ class LtiLaw(ControlLaw):
         self.D = float(D[0, 0])
         self.error_scale = float(error_scale)
         self.order = n
-        self.x = np.zeros(n)
-        self._previous = self.x
-        self._error = 0.0
-        self._output = 0.0
         self.anti_windup = "freeze"
         if self.D != 0.0:
             zero_dynamics = A - np.outer(self.B, self.C) / self.D
             if np.max(np.abs(np.linalg.eigvals(zero_dynamics))) < 1.0:
                 self.anti_windup = "hanus"
+        gains = np.array([self.error_scale, 0.0, -self.error_scale])   # e = es (r - y) from w = (r, y_m, y)
+        realizable = self.B / self.D if self.anti_windup == "hanus" else np.zeros(n)
+        self.form = LawForm(A=A, B=np.outer(self.B, gains), C=self.C, D=self.D * gains,
+                            F=realizable, G=-realizable, hold_when_saturated=self.anti_windup == "freeze")
         self._direction = self._dc_direction()
 
     def _dc_direction(self) -> np.ndarray:
@@ -103,24 +103,3 @@ class LtiLaw(ControlLaw):
     def reset(self, measurement: Measurement, reference: float, command: float) -> None:
         error = self.error_scale * (reference - measurement.load_angle)
         self.x = self._direction * ((command - self.D * error) / (self.C @ self._direction))
-        self._previous = self.x
-
-    def update(self, measurement: Measurement, reference: float) -> float:
-        error = self.error_scale * (reference - measurement.load_angle)
-        output = float(self.C @ self.x) + self.D * error
-        self._previous, self._error, self._output = self.x, error, output
-        self.x = self.A @ self.x + self.B * error
-        return output
-
-    def track(self, applied: float) -> None:
-        if applied == self._output:
-            return
-        if self.anti_windup == "hanus":   # redo the update with the realizable error
-            self.x = self.x + self.B * ((applied - self._output) / self.D)
-        else:                             # conditional integration: hold the state
-            self.x = self._previous
-
-    def linear_model(self):
-        """x+ = A x + B es (r - y), u = C x + D es (r - y): inputs [r, y_m, y] weighted [es, 0, -es]."""
-        gains = np.array([[self.error_scale, 0.0, -self.error_scale]])
-        return (self.A.copy(), self.B.reshape(-1, 1) @ gains, self.C.reshape(1, -1).copy(), self.D * gains)

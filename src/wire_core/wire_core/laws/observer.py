@@ -23,7 +23,7 @@ import numpy as np
 import scipy.signal
 
 from ..validation import ConfigError
-from .base import Coefficient, ControlLaw, Measurement
+from .base import Coefficient, ControlLaw, LawForm, Measurement
 from .pd import PdLaw
 
 MAX_FILTER_ORDER = 4
@@ -75,8 +75,15 @@ class ObserverLaw(ControlLaw):
         a, b, c, d, _ = scipy.signal.cont2discrete(continuous, self.sample_period, method="zoh")
         self._a, self._by, self._bu = a, b[:, 0], b[:, 1]
         self._c, self._dy = c[0], float(d[0, 0])   # d[0, 1] = 0: the zero-order hold of a strictly proper path
-        self._state = np.zeros(self.order)
-        self._command = 0.0
+        # State (PD: d_{k-1}, y_{k-1}; filter: n states). u = u_pd - d_hat, d_hat = c x_f + dy y;
+        # x_f+ = a x_f + by y + bu u_a: the filter sees the command actually applied (anti-windup).
+        pd, n_pd, n = self.pd.form, self.pd.form.order, self.order
+        pick_y = np.array([0.0, 0.0, 1.0])
+        A = np.zeros((n_pd + n, n_pd + n))
+        A[:n_pd, :n_pd], A[n_pd:, n_pd:] = pd.A, a
+        self.form = LawForm(A=A, B=np.vstack([pd.B, np.outer(self._by, pick_y)]),
+                            C=np.concatenate([pd.C, -self._c]), D=pd.D - self._dy * pick_y,
+                            F=np.concatenate([np.zeros(n_pd), self._bu]))
 
     def reset(self, measurement: Measurement, reference: float, command: float) -> None:
         """Bumpless: the filter starts at its equilibrium for the present angle and the constant
@@ -85,35 +92,5 @@ class ObserverLaw(ControlLaw):
         angle = measurement.load_angle
         u_pd = self.pd.kp * (reference - angle)       # the PD's first output: its rate starts at 0
         held = command - u_pd                          # equilibrium d_hat = -held
-        self._state = np.linalg.solve(np.eye(self.order) - self._a, self._by * angle + self._bu * held)
-        self._command = command
-
-    def update(self, measurement: Measurement, reference: float) -> float:
-        angle = measurement.load_angle
-        disturbance = float(self._c @ self._state) + self._dy * angle
-        command = self.pd.update(measurement, reference) - disturbance
-        self._state = self._a @ self._state + self._by * angle + self._bu * command
-        self._command = command
-        return command
-
-    def track(self, applied: float) -> None:
-        """Anti-windup: the observer is advanced with the command actually applied, not the raw one."""
-        self._state = self._state + self._bu * (applied - self._command)
-        self._command = applied
-
-    def linear_model(self):
-        """States (PD: d_{k-1}, y_{k-1}; observer filter: n states); the filter sees u itself."""
-        a_pd, b_pd, c_pd, d_pd = self.pd.linear_model()
-        n_pd, n_f = a_pd.shape[0], self.order
-        pick_y = np.array([[0.0, 0.0, 1.0]])
-        # u = c_pd x_pd - c x_f + (d_pd - dy pick_y) w
-        c_u = np.hstack([c_pd, -self._c[None, :]])
-        d_u = d_pd - self._dy * pick_y
-        a = np.zeros((n_pd + n_f, n_pd + n_f))
-        a[:n_pd, :n_pd] = a_pd
-        a[n_pd:, n_pd:] = self._a
-        b = np.vstack([b_pd, self._by[:, None] @ pick_y])
-        # x_f+ = ... + bu u
-        a[n_pd:, :] += self._bu[:, None] @ c_u
-        b[n_pd:, :] += self._bu[:, None] @ d_u
-        return a, b, c_u, d_u
+        filter_state = np.linalg.solve(np.eye(self.order) - self._a, self._by * angle + self._bu * held)
+        self.x = np.concatenate([self.pd.x, filter_state])

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ..validation import ConfigError
-from .base import Coefficient, ControlLaw, Measurement
+from .base import Coefficient, ControlLaw, LawForm, Measurement
 
 STATES = 4
 
@@ -61,12 +61,13 @@ class SlidingModeLaw(ControlLaw):
             raise ConfigError(f"coefficients.hyperplane: S B must be > 0 so that u drives s (got {sb!r})")
         self.equivalent = self.s @ (self.a - np.eye(STATES)) / sb   # u_eq = -equivalent @ e
         self.reaching = 1.0 - sb * self.eta / self.phi              # s+ = reaching * s in the layer
-        self._prediction = np.zeros(STATES)
-        self._command = 0.0
-
-    def _estimate(self, measurement: Measurement) -> np.ndarray:
-        z = np.array([measurement.motor_position, measurement.load_angle])
-        return self._prediction + self.m @ (z - self.c @ self._prediction)
+        # State x = x_pred. x_hat = (I - M C) x + M z, z = (y_m, y) = w[1:]; e = x_hat - x_r r.
+        correct = np.eye(STATES) - self.m @ self.c
+        measure = np.hstack([np.zeros((STATES, 1)), self.m])           # M z as a map of w
+        error_w = measure - np.outer(self.x_r, [1.0, 0.0, 0.0])        # e = correct x + error_w w
+        self.form = LawForm(A=self.a @ correct, B=self.a @ measure, F=self.b,
+                            C=-self.equivalent @ correct, D=-self.equivalent @ error_w,
+                            S=self.s @ correct, T=self.s @ error_w, eta=self.eta, phi=self.phi)
 
     def _control(self, error: np.ndarray) -> float:
         return -float(self.equivalent @ error) - self.eta * saturation(float(self.s @ error) / self.phi)
@@ -95,33 +96,10 @@ class SlidingModeLaw(ControlLaw):
                 if (piece == 0.0 and abs(layer) <= 1.0) or piece * layer >= 1.0:
                     candidates.append(delta)
         delta = min(candidates, key=abs) if candidates else 0.0
-        self._prediction = start + delta * direction
-        self._command = command
-
-    def update(self, measurement: Measurement, reference: float) -> float:
-        estimate = self._estimate(measurement)
-        command = self._control(estimate - self.x_r * reference)
-        self._prediction = self.a @ estimate + self.b * command
-        self._command = command
-        return command
-
-    def track(self, applied: float) -> None:
-        """Anti-windup: the prediction is made with the command actually applied."""
-        self._prediction = self._prediction + self.b * (applied - self._command)
-        self._command = applied
+        self.x = start + delta * direction
 
     def sliding_variable(self, measurement: Measurement, reference: float) -> float:
         """s = S (x_hat - x_r r) that the next update would see (diagnostics; no state change)."""
-        return float(self.s @ (self._estimate(measurement) - self.x_r * reference))
-
-    def linear_model(self):
-        """Inside the boundary layer u = -F e, F = (S B)^-1 S (A - I) + (eta/phi) S; state x_pred."""
-        feedback = self.equivalent + (self.eta / self.phi) * self.s
-        a, b, c, m = self.a, self.b[:, None], self.c, self.m
-        correct = np.eye(STATES) - m @ c
-        closed = a - b @ feedback[None, :]
-        A = closed @ correct
-        B = np.hstack([b * float(feedback @ self.x_r), closed @ m])
-        C = -(feedback @ correct)[None, :]
-        D = np.hstack([[[float(feedback @ self.x_r)]], -(feedback @ m)[None, :]])
-        return A, B, C, D
+        f = self.form
+        w = np.array([reference, measurement.motor_position, measurement.load_angle])
+        return float(f.S @ self.x + f.T @ w)
