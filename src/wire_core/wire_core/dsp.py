@@ -9,7 +9,31 @@ motor ``adc_conversion + compute_time + dac_conversion`` after the sample instan
 from dataclasses import dataclass, field, replace
 import math
 
+from numba import njit
+
 from .validation import ConfigError, non_negative, positive, whole_multiple
+
+
+@njit(cache=True)
+def adc_counts(value, resolution, lsb, zero_code, top):
+    """ADC code of a physical value: round(round(value/resolution)*resolution / lsb) + zero, clipped."""
+    sensed = math.floor(value / resolution + 0.5) * resolution
+    code = math.floor(sensed / lsb + 0.5) + zero_code
+    return min(max(code, 0), top)
+
+
+@njit(cache=True)
+def dac_code(command, zero_code, top):
+    """Offset-binary DAC code of a command in [-1, 1]: round(u 2**(bits-1)) + 2**(bits-1), clipped."""
+    return min(max(math.floor(command * zero_code + 0.5) + zero_code, 0), top)
+
+
+@njit(cache=True)
+def pwm_command(code, zero_code):
+    """The normalized command the motor driver applies for a DAC code: +duty with SIGN, else -duty."""
+    offset = code - zero_code
+    duty = min(abs(offset) / zero_code, 1.0)
+    return duty if offset >= 0 else -duty
 
 
 @dataclass(frozen=True)
@@ -41,11 +65,13 @@ class AdcChannel:
     def zero_code(self) -> int:
         return 1 << (self.bits - 1)
 
+    @property
+    def top_code(self) -> int:
+        return (1 << self.bits) - 1
+
     def counts(self, value: float) -> int:
-        """ADC code of a physical value: round(round(value/resolution)*resolution / lsb) + zero, clipped."""
-        sensed = math.floor(value / self.resolution + 0.5) * self.resolution
-        code = math.floor(sensed / self.lsb + 0.5) + self.zero_code
-        return min(max(code, 0), (1 << self.bits) - 1)
+        """ADC code of a physical value (``adc_counts``)."""
+        return adc_counts(value, self.resolution, self.lsb, self.zero_code, self.top_code)
 
     def value(self, counts: int) -> float:
         """Physical value of an ADC code, in SI units."""
@@ -144,8 +170,7 @@ class Dsp:
         next sample, ``sample_period`` (default the configured one) after this one."""
         period = self.config.sample_period if sample_period is None else sample_period
         self.next_sample += whole_multiple("sample_period", period, self.tick)
-        top = (1 << self.config.dac_bits) - 1
-        code = min(max(math.floor(command * self._dac_zero + 0.5) + self._dac_zero, 0), top)
+        code = dac_code(command, self._dac_zero, (1 << self.config.dac_bits) - 1)
         self.held = self._pwm(code, delay=self.config.output_delay)
         return self.held
 
@@ -154,5 +179,5 @@ class Dsp:
         return replace(self.held, delay=0.0)
 
     def _pwm(self, code: int, delay: float) -> PwmOutput:
-        offset = code - self._dac_zero
-        return PwmOutput(code, min(abs(offset) / self._dac_zero, 1.0), offset >= 0, delay)
+        command = pwm_command(code, self._dac_zero)
+        return PwmOutput(code, abs(command), code >= self._dac_zero, delay)

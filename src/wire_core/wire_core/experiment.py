@@ -1,7 +1,7 @@
 """The paper's experiment offline: a law on the nonlinear plant, and its loop on the linear plant.
 
-``offline_run`` closes the loop exactly as the ROS graph does (``simulation.simulate``) with the
-DSP sampling at the law's own period. ``linear_loop`` analyses the same loop with backlash,
+``offline_run`` closes the loop exactly as the ROS graph does (``simulation.simulate``, compiled
+in one piece by ``closed_loop.run``) with the DSP sampling at the law's own period. ``linear_loop`` analyses the same loop with backlash,
 friction, saturation and quantization removed: the plant of eq. (1) discretized exactly for the
 DSP's timing (zero-order hold at the law's period, the new output taking effect ``delay`` after
 each sample), closed by the law's ``linear_model``.
@@ -14,12 +14,13 @@ import control
 import numpy as np
 import scipy.linalg
 
-from .controller import Controller
-from .dsp import Dsp, DspConfig
+from . import closed_loop
+from .closed_loop import LoopSetup
+from .dsp import DspConfig
 from .laws import ControlLaw
-from .plant import PlantParameters, WirePlant
+from .plant import PlantParameters
 from .reference import Reference
-from .simulation import Trace, simulate
+from .simulation import Trace
 
 TICK = 200e-6
 HIGH_FREQUENCY = 100.0   # Hz: command power above this is the paper's "noisy sound"
@@ -30,10 +31,8 @@ def offline_run(law: ControlLaw, reference: Reference, duration: float,
                 params: PlantParameters | None = None, dsp: DspConfig | None = None,
                 tick: float = TICK) -> Trace:
     """The closed loop on the nonlinear plant for ``duration`` s, the DSP sampling at the law's period."""
-    params = params or PlantParameters.identified()
-    dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
-    return simulate(WirePlant(params, tick=tick), Dsp(dsp, tick), Controller(law, reference),
-                    round(duration / tick))
+    return closed_loop.run(LoopSetup.of(law, reference, dsp, tick), params or PlantParameters.identified(),
+                           round(duration / tick))
 
 
 def diverged(trace: Trace) -> bool:

@@ -22,6 +22,8 @@ PAPER_DENOMINATOR = (1.0, 364.0, 320733.0, 43960000.0, 0.0)  # s (s^3 + 364 s^2 
 EVENT_TIME_TOLERANCE = 1e-12  # s, width of the bracket an event time is located to
 MAX_EVENTS_PER_SUBSTEP = 1000  # more means Zeno-like mode switching: raise instead of hanging
 FREE = 2  # load friction mode without load friction (F_cL = 0): L dv_p/dt = F_w, no load events
+MODES = 36  # (friction, load, wire) combinations: see mode_index
+AUGMENTED = 6  # z = (y_m, v_m, y_p, v_p, F_motor, 1)
 
 _POSITIVE = ("motor_mass", "load_mass", "wire_stiffness", "force_constant", "max_force",
              "load_pulley_radius")
@@ -97,11 +99,12 @@ class PlantParameters:
         return dataclass_replace(self, **changes)
 
     @property
-    def vector(self) -> np.ndarray:
+    def vector(self) -> tuple:
         """The parameters the compiled kernels take: M, L, k_a, k_j, d_j, k_f, F_max, F_c, F_cL, b."""
-        return np.array([self.motor_mass, self.load_mass, self.motor_damping, self.wire_stiffness,
-                         self.wire_damping, self.force_constant, self.max_force, self.coulomb_friction,
-                         self.load_coulomb_friction, self.backlash])
+        return tuple(float(v) for v in (self.motor_mass, self.load_mass, self.motor_damping,
+                                         self.wire_stiffness, self.wire_damping, self.force_constant,
+                                         self.max_force, self.coulomb_friction,
+                                         self.load_coulomb_friction, self.backlash))
 
     @property
     def k_t(self) -> float:
@@ -183,173 +186,305 @@ def wire_force_in_mode(x, wire, p):
 
 
 @njit(cache=True)
-def wire_mode(x, p):
-    """Wire mode of state x: +1 if delta > b/2 and the taut force is > 0, -1 if delta < -b/2 and
-    it is < 0, else 0 (inside the gap, or the damper would push on a wire that can only pull).
+def wire_state(x, p):
+    """(wire mode, F_w) of state x. Mode +1 if delta > b/2 and the taut force is > 0, -1 if
+    delta < -b/2 and it is < 0, else 0 (inside the gap, or the damper would push on a wire that
+    can only pull); F_w is the force in that mode (0 when slack), with the tension-only clamp.
 
     Without backlash (b = 0) the loop is taut in both directions: always +1, F_w = k_j delta +
     d_j (v_m - v_p), the linear wire of eq. (1).
     """
     if p[B] == 0.0:
-        return 1
+        return 1, wire_force_in_mode(x, 1, p)
     delta, half = x[0] - x[2], 0.5 * p[B]
-    if delta > half and wire_force_in_mode(x, 1, p) > 0.0:
-        return 1
-    if delta < -half and wire_force_in_mode(x, -1, p) < 0.0:
-        return -1
-    return 0
+    if delta > half:
+        pulling = wire_force_in_mode(x, 1, p)
+        if pulling > 0.0:
+            return 1, pulling
+    elif delta < -half:
+        pushing = wire_force_in_mode(x, -1, p)
+        if pushing < 0.0:
+            return -1, pushing
+    return 0, 0.0
 
 
 @njit(cache=True)
 def wire_force(x, p):
     """F_w with backlash and the tension-only clamp."""
-    return wire_force_in_mode(x, wire_mode(x, p), p)
+    return wire_state(x, p)[1]
 
 
 @njit(cache=True)
-def friction_mode(x, force, p):
-    """Friction mode at x: sign(v_m) while moving; at v_m = 0 stuck (0) while
+def friction_mode(x, force, f_w, p):
+    """Friction mode at x (F_w = f_w there): sign(v_m) while moving; at v_m = 0 stuck (0) while
     |F_motor - F_w| <= F_c, else slipping in the direction of the net force."""
     if x[1] != 0.0:
         return 1 if x[1] > 0.0 else -1
-    net = force - wire_force(x, p)
+    net = force - f_w
     if abs(net) <= p[F_C]:
         return 0
     return 1 if net > 0.0 else -1
 
 
 @njit(cache=True)
-def load_friction_mode(x, p):
-    """Load friction mode at x: FREE without load friction (F_cL = 0); else sign(v_p) while
-    moving, and at v_p = 0 stuck (0) while |F_w| <= F_cL, else slipping in the direction of F_w."""
+def load_friction_mode(x, f_w, p):
+    """Load friction mode at x (F_w = f_w there): FREE without load friction (F_cL = 0); else
+    sign(v_p) while moving, and at v_p = 0 stuck (0) while |F_w| <= F_cL, else slipping in the
+    direction of F_w."""
     if p[F_CL] == 0.0:
         return FREE
     if x[3] != 0.0:
         return 1 if x[3] > 0.0 else -1
-    f_w = wire_force(x, p)
     if abs(f_w) <= p[F_CL]:
         return 0
     return 1 if f_w > 0.0 else -1
 
 
 @njit(cache=True)
-def plant_rhs(x, friction, load, wire, force, p):
-    """dx/dt of the 2-mass model (eq. 1 plus friction and backlash) in a fixed mode.
-
-    M dv_m/dt = F_motor - k_a v_m - F_w - F_c sign(v_m) while slipping, 0 while stuck;
-    L dv_p/dt = F_w - F_cL sign(v_p) while slipping, 0 while stuck, F_w when FREE.
-    """
-    f_w = wire_force_in_mode(x, wire, p)
-    if friction == 0:
-        motor_acceleration = 0.0
-    else:
-        motor_acceleration = (force - p[K_A] * x[1] - f_w - p[F_C] * friction) / p[M]
-    if load == FREE:
-        load_acceleration = f_w / p[L]
-    elif load == 0:
-        load_acceleration = 0.0
-    else:
-        load_acceleration = (f_w - p[F_CL] * load) / p[L]
-    return (x[1], motor_acceleration, x[3], load_acceleration)
-
-
-@njit(cache=True)
-def _axpy(x, a, k):
-    """x + a k on 4-tuples."""
-    return (x[0] + a * k[0], x[1] + a * k[1], x[2] + a * k[2], x[3] + a * k[3])
-
-
-@njit(cache=True)
-def rk4_step(x, friction, load, wire, force, h, p):
-    """One classical Runge-Kutta step of length h in a fixed mode."""
-    k1 = plant_rhs(x, friction, load, wire, force, p)
-    k2 = plant_rhs(_axpy(x, 0.5 * h, k1), friction, load, wire, force, p)
-    k3 = plant_rhs(_axpy(x, 0.5 * h, k2), friction, load, wire, force, p)
-    k4 = plant_rhs(_axpy(x, h, k3), friction, load, wire, force, p)
-    w = h / 6.0
-    return (x[0] + w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-            x[1] + w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-            x[2] + w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-            x[3] + w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]))
-
-
-@njit(cache=True)
 def leaves_mode(x, friction, load, wire, force, p):
     """Event guards: the wire mode changed, a stuck motor (load) broke away, or v_m (v_p)
     crossed zero. A FREE load has no guard."""
-    if wire_mode(x, p) != wire:
+    mode, f_w = wire_state(x, p)
+    if mode != wire:
         return True
     if friction == 0:
-        if abs(force - wire_force_in_mode(x, wire, p)) > p[F_C]:
+        if abs(force - f_w) > p[F_C]:
             return True
     elif friction * x[1] < 0.0:
         return True
     if load == FREE:
         return False
     if load == 0:
-        return abs(wire_force_in_mode(x, wire, p)) > p[F_CL]
+        return abs(f_w) > p[F_CL]
     return load * x[3] < 0.0
 
 
 @njit(cache=True)
-def flow(x, force, duration, p, max_events):
-    """Integrate the hybrid model over `duration` (one RK4 sub-step) at constant actuator force;
-    returns (x, ok), ok False after more than max_events mode changes (Zeno-like switching).
+def mode_index(friction, load, wire):
+    """0..MODES-1 for (friction in -1..1, load in -1..1 or FREE, wire in -1..1)."""
+    return (wire + 1) * 12 + (friction + 1) * 4 + (load + 1)
 
-    If the RK4 step ends outside its mode, the step length to the first event is bisected to
-    EVENT_TIME_TOLERANCE, the state is advanced exactly to just past it, the mode is decided
-    again (at a velocity zero crossing with v_m or v_p set to 0) and the rest of the sub-step
-    follows.
+
+@njit(cache=True)
+def mode_generator(friction, load, wire, p):
+    """Z of the mode's affine flow on z = (y_m, v_m, y_p, v_p, F_motor, 1): dz/dt = Z z.
+
+    M dv_m/dt = F_motor - k_a v_m - F_w - F_c sign(v_m) while slipping, 0 while stuck;
+    L dv_p/dt = F_w - F_cL sign(v_p) while slipping, 0 while stuck, F_w when FREE;
+    F_w = k_j (y_m - y_p - wire b/2) + d_j (v_m - v_p) while taut (wire = +-1), 0 when slack.
     """
+    z = np.zeros((AUGMENTED, AUGMENTED))
+    z[0, 1] = 1.0
+    z[2, 3] = 1.0
+    wire_row = np.zeros(AUGMENTED)   # F_w as a row acting on z
+    if wire != 0:
+        wire_row[0], wire_row[2] = p[K_J], -p[K_J]
+        wire_row[1], wire_row[3] = p[D_J], -p[D_J]
+        wire_row[5] = -p[K_J] * wire * 0.5 * p[B]
+    if friction != 0:
+        z[1, :] = -wire_row / p[M]
+        z[1, 1] -= p[K_A] / p[M]
+        z[1, 4] += 1.0 / p[M]
+        z[1, 5] -= p[F_C] * friction / p[M]
+    if load != 0:
+        z[3, :] = wire_row / p[L]
+        if load != FREE:
+            z[3, 5] -= p[F_CL] * load / p[L]
+    return z
+
+
+@njit(cache=True)
+def _square_step(delta, out):
+    """out = 2 delta + delta delta: (Phi - I) of twice the duration, from Phi - I (6 x 6)."""
+    for i in range(AUGMENTED):
+        for j in range(AUGMENTED):
+            value = 2.0 * delta[i, j]
+            for k in range(AUGMENTED):
+                value += delta[i, k] * delta[k, j]
+            out[i, j] = value
+
+
+@njit(cache=True)
+def transition(generator, duration):
+    """Phi - I for Phi = exp(Z duration) (scaling and squaring of a Taylor series, kept as
+    Phi - I so that the squarings Phi^2 - I = 2 (Phi - I) + (Phi - I)^2 lose no accuracy)."""
+    norm = 0.0
+    for i in range(AUGMENTED):
+        row = 0.0
+        for j in range(AUGMENTED):
+            row += abs(generator[i, j] * duration)
+        norm = max(norm, row)
+    squarings = 0
+    while norm > 0.5:
+        norm *= 0.5
+        squarings += 1
+    scaled = generator * (duration / 2.0 ** squarings)
+    term, result, product = scaled.copy(), scaled.copy(), np.empty((AUGMENTED, AUGMENTED))
+    for order in range(2, 20):
+        largest_term = largest = 0.0
+        for i in range(AUGMENTED):
+            for j in range(AUGMENTED):
+                value = 0.0
+                for k in range(AUGMENTED):
+                    value += term[i, k] * scaled[k, j]
+                product[i, j] = value / order
+        for i in range(AUGMENTED):
+            for j in range(AUGMENTED):
+                term[i, j] = product[i, j]
+                result[i, j] += product[i, j]
+                largest_term = max(largest_term, abs(product[i, j]))
+                largest = max(largest, abs(result[i, j]))
+        if largest_term <= 1e-18 * largest:
+            break
+    for _ in range(squarings):
+        _square_step(result, product)
+        result, product = product, result
+    return result
+
+
+@njit(cache=True)
+def transition_table(p, duration):
+    """Phi - I of every mode for one interval length: (MODES, 6, 6), indexed by mode_index."""
+    table = np.zeros((MODES, AUGMENTED, AUGMENTED))
+    for wire in (-1, 0, 1):
+        for friction in (-1, 0, 1):
+            for load in (-1, 0, 1, FREE):
+                table[mode_index(friction, load, wire)] = transition(mode_generator(friction, load, wire, p), duration)
+    return table
+
+
+@njit(cache=True)
+def _row(delta, i, x, force):
+    """Row i of (Phi - I) z, z = (x, F_motor, 1)."""
+    return (delta[i, 0] * x[0] + delta[i, 1] * x[1] + delta[i, 2] * x[2] + delta[i, 3] * x[3]
+            + delta[i, 4] * force + delta[i, 5])
+
+
+@njit(cache=True)
+def propagate(delta, x, force):
+    """x + (Phi - I) z for z = (x, F_motor, 1): the exact flow of one mode; a row of zeros in
+    Phi - I (a stuck velocity) leaves that coordinate exactly unchanged."""
+    return (x[0] + _row(delta, 0, x, force), x[1] + _row(delta, 1, x, force),
+            x[2] + _row(delta, 2, x, force), x[3] + _row(delta, 3, x, force))
+
+
+@njit(cache=True)
+def _table_row(table, mode, i, x, force):
+    """Row i of (Phi - I) z from table[mode], read in place."""
+    return (table[mode, i, 0] * x[0] + table[mode, i, 1] * x[1] + table[mode, i, 2] * x[2]
+            + table[mode, i, 3] * x[3] + table[mode, i, 4] * force + table[mode, i, 5])
+
+
+@njit(cache=True)
+def locate_event(x, friction, load, wire, force, h, p):
+    """Bisect [0, h] for the first event: (time just past it, state there). The trial times are
+    dyadic fractions of h, so the transitions of h/2, h/4, ... come from one chain of squarings."""
+    generator = mode_generator(friction, load, wire, p)
+    levels = 1
+    while h / 2.0 ** levels > EVENT_TIME_TOLERANCE:
+        levels += 1
+    deltas = np.empty((levels + 1, AUGMENTED, AUGMENTED))
+    deltas[levels] = transition(generator, h / 2.0 ** levels)
+    for level in range(levels - 1, 0, -1):
+        _square_step(deltas[level + 1], deltas[level])
+    inside, width, x_inside = 0.0, h, x
+    for level in range(1, levels + 1):
+        width = 0.5 * width
+        x_middle = propagate(deltas[level], x_inside, force)
+        if not leaves_mode(x_middle, friction, load, wire, force, p):
+            inside, x_inside = inside + width, x_middle
+    return inside + width, propagate(deltas[levels], x_inside, force)
+
+
+@njit(cache=True)
+def flow(x, force, duration, table, p, max_events):
+    """Integrate the hybrid model over `duration` at constant actuator force; returns (x, ok),
+    ok False after more than max_events mode changes (Zeno-like switching). ``table`` is
+    ``transition_table(p, duration)``: inside a mode the flow is exact."""
+    wire, f_w = wire_state(x, p)
+    friction = friction_mode(x, force, f_w, p)
+    load = load_friction_mode(x, f_w, p)
+    mode = mode_index(friction, load, wire)
+    x_end = (x[0] + _table_row(table, mode, 0, x, force), x[1] + _table_row(table, mode, 1, x, force),
+             x[2] + _table_row(table, mode, 2, x, force), x[3] + _table_row(table, mode, 3, x, force))
+    if not leaves_mode(x_end, friction, load, wire, force, p):
+        return x_end, True
+    return flow_through_events(x, force, duration, p, max_events)
+
+
+@njit(cache=True)
+def flow_through_events(x, force, duration, p, max_events):
+    """``flow`` of an interval known to leave its mode: the first event is located to
+    EVENT_TIME_TOLERANCE (``locate_event``), the state taken just past it, the mode decided
+    again (at a velocity zero crossing with v_m or v_p set to 0), and the rest of the interval
+    follows, event after event."""
     elapsed, events = 0.0, 0
     while elapsed < duration:
         h = duration - elapsed
-        wire = wire_mode(x, p)
-        friction = friction_mode(x, force, p)
-        load = load_friction_mode(x, p)
-        x_end = rk4_step(x, friction, load, wire, force, h, p)
-        if not leaves_mode(x_end, friction, load, wire, force, p):
-            return x_end, True
+        wire, f_w = wire_state(x, p)
+        friction = friction_mode(x, force, f_w, p)
+        load = load_friction_mode(x, f_w, p)
+        if events > 0:
+            x_end = propagate(transition(mode_generator(friction, load, wire, p), h), x, force)
+            if not leaves_mode(x_end, friction, load, wire, force, p):
+                return x_end, True
         events += 1
         if events > max_events:
             return x, False
-        inside, outside = 0.0, h
-        while outside - inside > EVENT_TIME_TOLERANCE:
-            middle = 0.5 * (inside + outside)
-            x_middle = rk4_step(x, friction, load, wire, force, middle, p)
-            if leaves_mode(x_middle, friction, load, wire, force, p):
-                outside = middle
-            else:
-                inside = middle
-        x = rk4_step(x, friction, load, wire, force, outside, p)
+        passed, x = locate_event(x, friction, load, wire, force, h, p)
         if friction * x[1] < 0.0:
             x = (x[0], 0.0, x[2], x[3])
         if load != FREE and load * x[3] < 0.0:
             x = (x[0], x[1], x[2], 0.0)
-        elapsed += outside
+        elapsed += passed
     return x, True
 
 
+def tick_intervals(tick: float, substeps: int, delay: float) -> tuple[float, float, float]:
+    """(h, early, late): the sub-step h = tick/substeps and the two pieces of the sub-step that
+    contains the command switch at `delay` (early + late = h; (h, h) when no sub-step is split)."""
+    h = tick / substeps
+    start = math.floor(delay / h) * h
+    if start < delay < start + h:
+        return h, delay - start, h - (delay - start)
+    return h, h, h
+
+
 @njit(cache=True)
-def plant_tick(x, force, previous_force, delay, tick, substeps, p, max_events):
-    """One tick of `substeps` RK4 sub-steps: previous_force for the first `delay` s, then force;
-    the sub-step containing the switch is split there. Returns (x, ok) as ``flow``."""
+def plant_tick(x, force, previous_force, delay, tick, substeps, p, tables, max_events):
+    """One tick as `substeps` intervals of h = tick/substeps (the guards are checked at their
+    ends): previous_force for the first `delay` s, then force; the interval containing the
+    switch is split there. tables: the transition tables of (h, early, late) of
+    ``tick_intervals``. Returns (x, ok) as ``flow``."""
+    h = tick / substeps
     ok = True
     for j in range(substeps):
-        start, end = tick * j / substeps, tick * (j + 1) / substeps
-        if start < delay < end:
-            x, fine = flow(x, previous_force, delay - start, p, max_events)
+        start = j * h
+        if start < delay < start + h:
+            x, fine = flow(x, previous_force, delay - start, tables[1], p, max_events)
             ok = ok and fine
-            start = delay
-        x, fine = flow(x, previous_force if end <= delay else force, end - start, p, max_events)
+            x, fine = flow(x, force, h - (delay - start), tables[2], p, max_events)
+        else:
+            x, fine = flow(x, previous_force if start + h <= delay else force, h, tables[0], p,
+                           max_events)
         ok = ok and fine
     return x, ok
+
+
+@njit(cache=True)
+def tick_tables(p, h, early, late):
+    """The transition tables plant_tick takes, stacked: (3, MODES, 6, 6)."""
+    tables = np.empty((3, MODES, AUGMENTED, AUGMENTED))
+    tables[0] = transition_table(p, h)
+    tables[1] = transition_table(p, early) if early != h else tables[0]
+    tables[2] = transition_table(p, late) if late != h else tables[0]
+    return tables
 
 
 class WirePlant:
     """Nonlinear plant on a fixed tick (continuous update kept apart from the discrete tick)."""
 
-    def __init__(self, params: PlantParameters, tick: float = 200e-6, substeps: int = 8,
+    def __init__(self, params: PlantParameters, tick: float = 200e-6, substeps: int = 1,
                  state: PlantState | None = None):
         positive("tick", tick)
         if not (isinstance(substeps, int) and substeps >= 1):
@@ -373,6 +508,15 @@ class WirePlant:
     def params(self, params: PlantParameters) -> None:
         self._params = params.validated()
         self._vector = params.vector
+        self._tables_by_delay = {}
+
+    def _tables(self, delay: float) -> np.ndarray:
+        """The transition tables of a tick with its command switch at `delay`, made once."""
+        tables = self._tables_by_delay.get(delay)
+        if tables is None:
+            tables = tick_tables(self._vector, *tick_intervals(self.tick, self.substeps, delay))
+            self._tables_by_delay[delay] = tables
+        return tables
 
     @property
     def time(self) -> float:
@@ -381,8 +525,9 @@ class WirePlant:
 
     def _set_state(self, x: tuple, force: float) -> None:
         self._x = x
-        self.state = PlantState(*x, friction_mode(x, force, self._vector) == 0,
-                                load_friction_mode(x, self._vector) == 0)
+        f_w = wire_force(x, self._vector)
+        self.state = PlantState(*x, friction_mode(x, force, f_w, self._vector) == 0,
+                                load_friction_mode(x, f_w, self._vector) == 0)
 
     def step(self, command: float, previous_command: float | None = None,
              delay: float = 0.0) -> PlantState:
@@ -397,7 +542,7 @@ class WirePlant:
         p = self._vector
         force = actuator_force(command, p)
         x, ok = plant_tick(self._x, force, actuator_force(previous, p), delay, self.tick,
-                           self.substeps, p, MAX_EVENTS_PER_SUBSTEP)
+                           self.substeps, p, self._tables(delay), MAX_EVENTS_PER_SUBSTEP)
         if not ok:
             raise RuntimeError(f"plant: more than {MAX_EVENTS_PER_SUBSTEP} mode changes in one "
                                f"{self.tick / self.substeps:g} s sub-step near x = {x} (Zeno-like switching)")

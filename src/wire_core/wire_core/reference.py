@@ -8,9 +8,22 @@ without a jump), the step is at the top for all t >= 0.
 from dataclasses import dataclass
 import math
 
+from numba import njit
+
 from .validation import finite, non_negative, one_of, positive
 
 SHAPES = ("square", "sine", "step")
+
+
+@njit(cache=True)
+def reference_value(shape, frequency, amplitude, offset, t):
+    """Reference angle (rad) at t (s); shape is the index in SHAPES."""
+    if shape == 2:
+        return offset + amplitude
+    phase = (t * frequency) % 1.0
+    if shape == 0:
+        return offset + (amplitude if phase < 0.5 else -amplitude)
+    return offset - amplitude * math.cos(2.0 * math.pi * phase)
 
 
 @dataclass(frozen=True)
@@ -28,12 +41,12 @@ class Reference:
 
     def __call__(self, t: float) -> float:
         """Reference output angle (rad) at time t (s)."""
-        if self.shape == "step":
-            return self.offset + self.amplitude
-        phase = (t * self.frequency) % 1.0
-        if self.shape == "square":
-            return self.offset + (self.amplitude if phase < 0.5 else -self.amplitude)
-        return self.offset - self.amplitude * math.cos(2.0 * math.pi * phase)
+        return reference_value(*self.arguments, t)
+
+    @property
+    def arguments(self) -> tuple:
+        """(shape index, frequency, amplitude, offset): the compiled ``reference_value``'s arguments."""
+        return (SHAPES.index(self.shape), float(self.frequency), float(self.amplitude), float(self.offset))
 
     def plateaus(self, duration: float) -> list[tuple[float, float, float]]:
         """(start, end, level) of each constant stretch up to duration; empty for the sine."""

@@ -25,13 +25,11 @@ import scipy.optimize
 import scipy.signal
 import yaml
 
-from .controller import Controller
-from .dsp import Dsp, DspConfig
+from .experiment import offline_run
 from .laws import build_law
 from .metrics import tracking_metrics
-from .plant import PAPER_DENOMINATOR, PAPER_NUMERATOR, PlantParameters, WirePlant
+from .plant import PAPER_DENOMINATOR, PAPER_NUMERATOR, PlantParameters
 from .reference import Reference
-from .simulation import simulate
 
 TICK = 200e-6                       # plant tick of the offline runs (s)
 FUNDAMENTAL = 2.0 * math.pi * 0.5   # rad/s, the 0.5 Hz square wave's fundamental
@@ -216,10 +214,8 @@ def analyse(law, params: PlantParameters, limits: dict | None = None) -> dict:
 def square_wave_run(document: dict, params: PlantParameters, duration: float, reference=None):
     """(trace, metrics) of a coefficient document on the nonlinear plant, 0.5 Hz square wave,
     the DSP sampling at the law's own period."""
-    law = build_law(document)
     reference = reference or Reference()
-    dsp = Dsp(DspConfig(sample_period=law.sample_period), TICK)
-    trace = simulate(WirePlant(params, tick=TICK), dsp, Controller(law, reference), round(duration / TICK))
+    trace = offline_run(build_law(document), reference, duration, params, tick=TICK)
     return trace, tracking_metrics(trace.time, trace.reference, trace.load_angle, reference)
 
 

@@ -1,0 +1,66 @@
+"""The compiled closed loop against the step-by-step loop the ROS graph mirrors, sample for sample."""
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from wire_core import closed_loop
+from wire_core.closed_loop import LoopSetup
+from wire_core.controller import Controller
+from wire_core.dsp import Dsp, DspConfig
+from wire_core.laws import load_law_file
+from wire_core.plant import PlantParameters, WirePlant
+from wire_core.reference import Reference
+from wire_core.simulation import simulate
+
+from conftest import REPO
+
+TICK = 200e-6
+LAWS = ("pd", "observer", "smc", "hinf", "hinf_paper")
+
+
+def stepwise(law_name, reference, params, ticks, dsp=None):
+    law = load_law_file(REPO / f"config/controllers/{law_name}.yaml")
+    dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
+    return simulate(WirePlant(params, tick=TICK), Dsp(dsp, TICK), Controller(law, reference), ticks)
+
+
+@pytest.mark.parametrize("law_name", LAWS)
+@pytest.mark.parametrize("reference", [Reference(), Reference("sine")], ids=["square", "sine"])
+def test_compiled_loop_equals_the_stepwise_loop_to_the_bit(law_name, reference):
+    params = PlantParameters.identified()
+    expected = stepwise(law_name, reference, params, 4000)   # 0.8 s: the first edge, saturation
+    law = load_law_file(REPO / f"config/controllers/{law_name}.yaml")
+    trace = closed_loop.run(LoopSetup.of(law, reference), params, 4000)
+    for field in fields(expected):
+        assert np.array_equal(getattr(trace, field.name), getattr(expected, field.name)), field.name
+    if reference.shape == "square" and law_name != "smc":     # the edge saturates: anti-windup ran
+        assert np.max(np.abs(expected.command)) == 1.0
+
+
+def test_compiled_loop_follows_the_dsp_timing_and_plant_changes():
+    """A slower DSP (longer conversion) and another plant: still the same samples as step by step."""
+    params = PlantParameters.identified(coulomb_friction=9.0, backlash=0.6e-3, load_coulomb_friction=0.0)
+    dsp = DspConfig(compute_time=40e-6)
+    expected = stepwise("pd", Reference(), params, 3000, dsp)
+    law = load_law_file(REPO / "config/controllers/pd.yaml")
+    trace = closed_loop.run(LoopSetup.of(law, Reference(), dsp), params, 3000)
+    assert np.array_equal(trace.load_angle, expected.load_angle)
+    assert np.array_equal(trace.command, expected.command)
+
+
+def test_batch_equals_single_runs():
+    """run_many over the cores gives each plant's single run, whatever its neighbours."""
+    law = load_law_file(REPO / "config/controllers/hinf.yaml")
+    setup = LoopSetup.of(law, Reference())
+    base = PlantParameters.identified()
+    plants = [base.replace(wire_stiffness=base.wire_stiffness * s, coulomb_friction=f)
+              for s, f in [(0.7, 0.0), (1.0, 6.0), (1.3, 12.0), (1.1, 3.0), (0.9, 9.0)]]
+    angles, commands, ok = closed_loop.run_many(setup, plants, 2500)
+    assert ok.all()
+    for i, params in enumerate(plants):
+        single = closed_loop.run(setup, params, 2500)
+        assert np.array_equal(angles[i], single.load_angle)
+        assert np.array_equal(commands[i], single.command)
+    assert len({round(float(a[-1]), 9) for a in angles}) == len(plants)   # the plants did differ
