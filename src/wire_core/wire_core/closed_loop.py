@@ -69,8 +69,7 @@ def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
     """The loop of ``simulation.simulate`` for one plant (p: PlantParameters.vector, k_t in
     rad/m). rows: (ticks, COLUMNS) for the whole Trace, or (ticks, 2) for (angle, command)
     only. Returns False on Zeno-like switching."""
-    sample_tables = tick_tables(p, h, early, late)
-    hold_tables = tick_tables(p, h, h, h)
+    tables = tick_tables(p, h, early, late)   # a tick without a sample has no split: tables[0]
     x = (0.0, 0.0, 0.0, 0.0)
     state = np.zeros(A.shape[0])
     advanced = np.empty(A.shape[0])
@@ -92,10 +91,10 @@ def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
             state, advanced = advanced, state
             new = pwm_command(dac_code(command, dac_zero, dac_top), dac_zero)
             next_sample += sample_ticks
-            tick_delay, tables = delay, sample_tables
+            tick_delay = delay
         else:
             new = applied
-            tick_delay, tables = 0.0, hold_tables
+            tick_delay = 0.0
         if full:
             rows[k, 0] = time
             rows[k, 1], rows[k, 2] = x[0], x[2] * k_t

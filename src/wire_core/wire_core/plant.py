@@ -344,11 +344,13 @@ def transition(generator, duration):
 
 @njit(cache=True)
 def transition_table(p, duration):
-    """Phi - I of every mode for one interval length: (MODES, 6, 6), indexed by mode_index."""
+    """Phi - I of every reachable mode for one interval length: (MODES, 6, 6), indexed by
+    mode_index (the load is FREE exactly when F_cL = 0; other entries stay zero)."""
     table = np.zeros((MODES, AUGMENTED, AUGMENTED))
+    first_load, last_load = (FREE, FREE) if p[F_CL] == 0.0 else (-1, 1)
     for wire in (-1, 0, 1):
         for friction in (-1, 0, 1):
-            for load in (-1, 0, 1, FREE):
+            for load in range(first_load, last_load + 1):
                 table[mode_index(friction, load, wire)] = transition(mode_generator(friction, load, wire, p), duration)
     return table
 
