@@ -57,10 +57,11 @@ def test_batch_equals_single_runs():
     base = PlantParameters.identified()
     plants = [base.replace(wire_stiffness=base.wire_stiffness * s, coulomb_friction=f)
               for s, f in [(0.7, 0.0), (1.0, 6.0), (1.3, 12.0), (1.1, 3.0), (0.9, 9.0)]]
-    angles, commands, ok = closed_loop.run_many(setup, plants, 2500)
+    out, ok = closed_loop.run_many(setup, plants, 2500)
     assert ok.all()
     for i, params in enumerate(plants):
         single = closed_loop.run(setup, params, 2500)
-        assert np.array_equal(angles[i], single.load_angle)
-        assert np.array_equal(commands[i], single.command)
-    assert len({round(float(a[-1]), 9) for a in angles}) == len(plants)   # the plants did differ
+        assert np.array_equal(out[i, :, 0], single.load_angle)
+        assert np.array_equal(out[i, :, 1], single.reference)
+        assert np.array_equal(out[i, :, 2], single.command)
+    assert len({round(float(a), 9) for a in out[:, -1, 0]}) == len(plants)   # the plants did differ

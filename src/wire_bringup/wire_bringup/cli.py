@@ -26,7 +26,7 @@ from wire_core.reference import Reference
 from wire_core.validation import ConfigError, positive, read_yaml
 from wire_graph import contract
 
-from . import bag_commands, compare, design, tune
+from . import bag_commands, compare, design, sweep, tune
 from .bagfile import BagError, bag_paths, recorder_counts
 from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, stop_served
 from .graph import GraphError, GraphRun, default_domain_id
@@ -85,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     bag_commands.add_parser(commands, config_dir)
     design.add_parser(commands)
     tune.add_parser(commands)
+    sweep.add_parser(commands, config_dir)
     return parser
 
 

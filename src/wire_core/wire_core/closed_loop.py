@@ -8,7 +8,7 @@ for the whole run (no switching: that is the controller's job in the graph and i
 
 ``run_many`` runs a batch of plants (one parameter vector each) with the same law and reference,
 the plants spread over the cores (numba ``prange``); it keeps the output angle and the command
-per tick, what the metrics need.
+and reference and command per tick, what the metrics need.
 """
 
 from dataclasses import dataclass
@@ -67,8 +67,8 @@ def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
          sample_ticks, delay, m_res, m_lsb, m_zero, m_top, l_res, l_lsb, l_zero, l_top, dac_zero, dac_top,
          shape, frequency, amplitude, offset, tick, tick_ns, substeps, h, early, late, limit, max_events):
     """The loop of ``simulation.simulate`` for one plant (p: PlantParameters.vector, k_t in
-    rad/m). rows: (ticks, COLUMNS) for the whole Trace, or (ticks, 2) for (angle, command)
-    only. Returns False on Zeno-like switching."""
+    rad/m). rows: (ticks, COLUMNS) for the whole Trace, or (ticks, 3) for (angle, reference,
+    command) only. Returns False on Zeno-like switching."""
     tables = tick_tables(p, h, early, late)   # a tick without a sample has no split: tables[0]
     x = (0.0, 0.0, 0.0, 0.0)
     state = np.zeros(A.shape[0])
@@ -102,7 +102,7 @@ def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
             rows[k, 5], rows[k, 6] = actuator_force(applied, p), wire_force(x, p) / k_t
             rows[k, 7], rows[k, 8] = reference, command
         else:
-            rows[k, 0], rows[k, 1] = x[2] * k_t, command
+            rows[k, 0], rows[k, 1], rows[k, 2] = x[2] * k_t, reference, command
         x, ok = plant_tick(x, actuator_force(new, p), actuator_force(applied, p), tick_delay, tick,
                            substeps, p, tables, max_events)
         if not ok:
@@ -136,10 +136,10 @@ def run(setup: LoopSetup, params: PlantParameters, ticks: int) -> Trace:
     return Trace(*rows.T)
 
 
-def run_many(setup: LoopSetup, params: list[PlantParameters], ticks: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A batch of runs over the cores: (angle, command) of shape (len(params), ticks) and, per
-    run, whether the plant integrated (False: Zeno-like switching, the run's data is cut short)."""
+def run_many(setup: LoopSetup, params: list[PlantParameters], ticks: int) -> tuple[np.ndarray, np.ndarray]:
+    """A batch of runs over the cores: (angle, reference, command) per tick, shape
+    (len(params), ticks, 3), and per run whether the plant integrated (False: Zeno-like
+    switching; the rest of that run is zeros)."""
     vectors = np.array([(*p.vector, p.load_pulley_radius) for p in params])
-    out = np.zeros((len(params), ticks, 2))
-    ok = _run_many(vectors, ticks, out, *setup.arguments())
-    return out[:, :, 0], out[:, :, 1], ok
+    out = np.zeros((len(params), ticks, 3))
+    return out, _run_many(vectors, ticks, out, *setup.arguments())

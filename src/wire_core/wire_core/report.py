@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .experiment import diverged, high_frequency_command_rms, linear_loop, offline_run
+from .experiment import linear_loop, offline_run
 from .laws import load_law_file
-from .metrics import tracking_metrics
 from .reference import Reference
+from .sweep import run_metrics
 
 
 @dataclass
@@ -30,12 +30,12 @@ def run_case(law_file: str, shape: str, duration: float) -> LawResult:
     reference = Reference(shape)
     loop = linear_loop(law)
     trace = offline_run(law, reference, duration)
-    stable = loop.stable and not diverged(trace)
+    run = run_metrics(trace, reference)
+    stable = loop.stable and run.pop("stable")
     metrics = {"pole_radius": loop.pole_radius, "gain_margin_db": loop.gain_margin_db,
                "phase_margin_deg": loop.phase_margin_deg, "crossover": loop.crossover}
     if stable:
-        metrics.update(tracking_metrics(trace.time, trace.reference, trace.load_angle, reference))
-        metrics["hf_command_rms"] = high_frequency_command_rms(trace)
+        metrics.update(run)
     return LawResult(Path(law_file).stem, shape, stable, metrics, trace)
 
 
