@@ -3,9 +3,10 @@
     python bench/loop_rate.py [--duration 1.0] [--round-trips 3000]
 
 Prints the plain rclpy round trips/s between two processes (SingleThreadedExecutor,
-std_msgs/Float64, the lockstep QoS), the graph's lockstep ticks/s (plant + bridge +
-controller over DDS, 4 hops a tick, plus the run monitor) without and with the bag
-recorder, and their ratios.
+std_msgs/Float64, the lockstep QoS), the ticks/s of raw_chain.py (the graph's four hops in
+three bare processes: the ceiling of any three-process loop here), the graph's lockstep
+ticks/s (plant + bridge + controller over DDS, 4 hops a tick, plus the run monitor) without
+and with the bag recorder and with the dashboard, and their ratios.
 """
 
 import argparse
@@ -59,6 +60,23 @@ def ping_pong_rate(round_trips: int, domain_id: int) -> float:
         rclpy.try_shutdown(context=context)
 
 
+def raw_chain_rate(ticks: int, domain_id: int, observers: int = 0) -> float:
+    """Ticks/s of raw_chain.py: the graph's four hops in three bare processes (+ observers)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    roles = ["observer"] * observers + ["controller", "bridge", "plant"]
+    processes = [subprocess.Popen([sys.executable, str(HERE / "raw_chain.py"), role, "--ticks", str(ticks),
+                                   "--observers", str(observers)], env=env, start_new_session=True,
+                                  stdout=subprocess.PIPE, text=True) for role in roles]
+    try:
+        output, _ = processes[-1].communicate(timeout=120)
+        return json.loads(output)["ticks_per_s"]
+    finally:
+        for process in processes:
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait(timeout=10)
+
+
 def lockstep_rate(duration: float, domain_id: int, bag: Path | None = None, rrd: Path | None = None) -> float:
     """Plant ticks per wall second of a default run (PD law, square reference), optionally recording
     a bag and/or feeding the Rerun dashboard (saved to ``rrd``: the same batched logging as live)."""
@@ -79,6 +97,9 @@ def main(argv=None) -> dict:
     base = 1 + os.getpid() % 90
     print("measuring raw rclpy ping-pong...", file=sys.stderr)
     round_trips = ping_pong_rate(args.round_trips, base)
+    print("measuring the raw 3-process chain, without and with an observer...", file=sys.stderr)
+    chain = raw_chain_rate(round(args.duration * 5000), base + 4)
+    chain_observed = raw_chain_rate(round(args.duration * 5000), base + 5, observers=1)
     print("measuring the lockstep graph...", file=sys.stderr)
     ticks = lockstep_rate(args.duration, base + 1)
     print("measuring the lockstep graph while recording a bag...", file=sys.stderr)
@@ -90,14 +111,21 @@ def main(argv=None) -> dict:
                "lockstep_recording_ticks_per_s": recording,
                "lockstep_real_time_factor": ticks * 200e-6, "lockstep_over_pingpong": ticks / round_trips,
                "lockstep_dashboard_ticks_per_s": dashboard,
-               "recording_over_plain": recording / ticks, "dashboard_over_plain": dashboard / ticks}
+               "recording_over_plain": recording / ticks, "dashboard_over_plain": dashboard / ticks,
+               "raw_chain_ticks_per_s": chain, "raw_chain_observed_ticks_per_s": chain_observed,
+               "lockstep_over_raw_chain": ticks / chain,
+               "lockstep_recording_over_raw_chain_observed": recording / chain_observed}
     if args.json:
         print(json.dumps(results))
     else:
         print(f"raw rclpy ping-pong     {round_trips:8.0f} round trips/s")
+        print(f"raw 3-process chain     {chain:8.0f} ticks/s  ({chain * 200e-6:.3f}x real time: the ceiling)")
+        print(f"raw chain + observer    {chain_observed:8.0f} ticks/s  ({chain_observed * 200e-6:.3f}x real time)")
         print(f"lockstep graph          {ticks:8.0f} ticks/s  ({ticks * 200e-6:.3f}x real time at 5 kHz)")
         print(f"lockstep + recording    {recording:8.0f} ticks/s  ({recording * 200e-6:.3f}x real time)")
         print(f"ratio lockstep/pingpong {ticks / round_trips:8.3f}")
+        print(f"ratio lockstep/chain    {ticks / chain:8.3f}   recording/observed chain {recording / chain_observed:.3f}")
+        print("target: lockstep + recording >= 1.0x real time (5000 ticks/s)")
         print(f"lockstep + dashboard    {dashboard:8.0f} ticks/s  ({dashboard * 200e-6:.3f}x real time)")
         print(f"ratio recording/plain   {recording / ticks:8.3f}")
         print(f"ratio dashboard/plain   {dashboard / ticks:8.3f}  (target: >= 0.9)")

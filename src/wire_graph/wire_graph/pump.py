@@ -2,11 +2,9 @@
 
 The executor builds a new wait set and a task per callback on every spin; for a
 subscriber that handles several messages per 200 us tick that machinery is the cost.
-``SubscriptionPump`` waits once and hands every pending message of every subscription
-to its callback, in subscription order.
+``SubscriptionPump`` takes every pending message of every subscription, in subscription
+order, and waits on its one wait set only when there is none.
 """
-
-from contextlib import ExitStack
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
@@ -17,26 +15,27 @@ class SubscriptionPump:
         self.context = context
         self.with_info = with_info
         self.subscriptions = list(subscriptions)
+        self.handles = [subscription.handle for subscription in self.subscriptions]
         self.wait_set = _rclpy.WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, context.handle)
 
     def pump(self, timeout_sec: float) -> int:
-        """Wait up to ``timeout_sec`` for a message, then dispatch all pending ones; return their count."""
-        with ExitStack() as stack:
-            stack.enter_context(self.context.handle)
-            for subscription in self.subscriptions:
-                stack.enter_context(subscription.handle)
-            self.wait_set.clear_entities()
-            for subscription in self.subscriptions:
-                self.wait_set.add_subscription(subscription.handle)
-            self.wait_set.wait(round(timeout_sec * 1e9))
-            ready = self.wait_set.get_ready_entities("subscription")
+        """Take and dispatch every pending message; if there was none, wait up to ``timeout_sec``
+        for one and dispatch what came. Returns the count. (The handles' context managers, which
+        guard against a concurrent destroy, are left out: this loop owns the node.)"""
+        handled = self._dispatch()
+        if handled:
+            return handled
+        self.wait_set.clear_entities()
+        for handle in self.handles:
+            self.wait_set.add_subscription(handle)
+        self.wait_set.wait(round(timeout_sec * 1e9))
+        return self._dispatch()
+
+    def _dispatch(self) -> int:
         handled = 0
-        for subscription in self.subscriptions:
-            if subscription.handle.pointer not in ready:
-                continue
+        for subscription, handle in zip(self.subscriptions, self.handles):
             while True:
-                with subscription.handle:
-                    taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+                taken = handle.take_message(subscription.msg_type, subscription.raw)
                 if taken is None:
                     break
                 if self.with_info:
