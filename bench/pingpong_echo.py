@@ -1,6 +1,7 @@
 """Echo side of the raw rclpy ping-pong: republishes every std_msgs/Float64 on /ping to /pong."""
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from std_msgs.msg import Float64
 
@@ -17,7 +18,7 @@ def main():
     try:
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (KeyboardInterrupt, ExternalShutdownException, RCLError):   # Ctrl-C, or shut down mid-wait
         pass
     finally:
         rclpy.try_shutdown()

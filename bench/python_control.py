@@ -22,10 +22,9 @@ import sys
 import time
 
 import control
-from numba import njit
 import numpy as np
 
-from wire_core.plant import MAX_EVENTS_PER_SUBSTEP, PlantParameters, actuator_force, plant_tick, tick_tables
+from wire_core.plant import PlantParameters, actuator_force, simulate_plants
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from test_plant import LEVELS, reference_hybrid  # noqa: E402  the tests' independent reference
@@ -35,19 +34,6 @@ TICKS_PER_LEVEL = 500
 LEVELS_USED = 2
 TOLERANCES = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12)
 TRIAL_LIMIT = 60.0  # s
-
-
-@njit(cache=True)
-def compiled_run(p, forces, tables):
-    """The plant alone on a force sequence, one compiled loop: states after each tick."""
-    out = np.empty((len(forces), 4))
-    x = (0.0, 0.0, 0.0, 0.0)
-    previous = 0.0
-    for k in range(len(forces)):
-        x, _ = plant_tick(x, forces[k], previous, 0.0, TICK, 1, p, tables, MAX_EVENTS_PER_SUBSTEP)
-        previous = forces[k]
-        out[k] = x
-    return out
 
 
 def python_control_system(params: PlantParameters):
@@ -95,12 +81,11 @@ def main(argv=None) -> dict:
     state_at, _, _ = reference_hybrid(params, edges, (0.0,) + levels, ticks * TICK)
     expected = np.array([state_at(t) for t in times])
 
-    forces = np.array([actuator_force(levels[k // TICKS_PER_LEVEL], params.vector) for k in range(ticks)])
-    tables = tick_tables(params.vector, TICK, TICK, TICK)
-    compiled_run(params.vector, forces, tables)                        # load the compiled code
+    commands = np.array([levels[k // TICKS_PER_LEVEL] for k in range(ticks)])
+    simulate_plants([params], commands[:10])                          # load the compiled code
     start = time.perf_counter()
     for _ in range(20):
-        states = compiled_run(params.vector, forces, tick_tables(params.vector, TICK, TICK, TICK))
+        states = simulate_plants([params], commands)[0]
     ours = (time.perf_counter() - start) / 20
     our_error = relative_error(states, expected)
 

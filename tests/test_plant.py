@@ -479,3 +479,14 @@ def test_bad_step_arguments_raise():
         plant.step(0.1, delay=2 * TICK)
     with pytest.raises(ValueError, match="^command:"):
         plant.step(float("nan"))
+
+
+def test_batch_of_plants_equals_each_plant_stepped_alone():
+    """simulate_plants (compiled, over the cores) == WirePlant.step per plant, to the bit."""
+    plants = [PARAMS, LOADED, PARAMS.replace(backlash=1e-3, coulomb_friction=9.0), LINEAR]
+    commands = np.array([LEVELS[k // 250] for k in range(1500)])
+    batch = plant_module.simulate_plants(plants, commands, delay=15e-6)
+    for i, params in enumerate(plants):
+        plant = WirePlant(params, tick=TICK)
+        alone = np.array([plant.step(u, delay=15e-6).as_array() for u in commands])
+        assert np.array_equal(batch[i], alone)

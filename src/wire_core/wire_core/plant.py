@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, fields, replace as dataclass_replace
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .validation import ConfigError, non_negative, positive
 
@@ -481,6 +481,40 @@ def tick_tables(p, h, early, late):
     tables[1] = transition_table(p, early) if early != h else tables[0]
     tables[2] = transition_table(p, late) if late != h else tables[0]
     return tables
+
+
+@njit(cache=True, parallel=True)
+def _simulate_plants(vectors, commands, delay, tick, substeps, h, early, late, max_events, out):
+    ok = np.ones(vectors.shape[0], dtype=np.bool_)
+    for i in prange(vectors.shape[0]):
+        v = vectors[i]
+        p = (v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9])
+        tables = tick_tables(p, h, early, late)
+        x = (0.0, 0.0, 0.0, 0.0)
+        previous = 0.0
+        for k in range(commands.shape[0]):
+            force = actuator_force(commands[k], p)
+            x, fine = plant_tick(x, force, previous, delay, tick, substeps, p, tables, max_events)
+            if not fine:
+                ok[i] = False
+                break
+            previous = force
+            out[i, k, 0], out[i, k, 1], out[i, k, 2], out[i, k, 3] = x
+    return ok
+
+
+def simulate_plants(params: list[PlantParameters], commands, tick: float = 200e-6, delay: float = 0.0,
+                    substeps: int = 1) -> np.ndarray:
+    """A batch of plants from rest under one command sequence (one value per tick, switching
+    ``delay`` into each tick), spread over the cores: the state after each tick, shape
+    (len(params), len(commands), 4), as WirePlant.step would give it for each plant."""
+    commands = np.ascontiguousarray(commands, dtype=float)
+    vectors = np.array([p.validated().vector for p in params])
+    out = np.zeros((len(params), len(commands), 4))
+    if not _simulate_plants(vectors, commands, float(delay), float(tick), substeps,
+                            *tick_intervals(tick, substeps, delay), MAX_EVENTS_PER_SUBSTEP, out).all():
+        raise RuntimeError("plant: Zeno-like switching (too many mode changes in one interval)")
+    return out
 
 
 class WirePlant:
