@@ -44,6 +44,23 @@ def test_bumpless_switch_continues_from_the_last_command_and_the_offset_decays()
         assert outputs[k].command == pytest.approx(expected, rel=1e-9)
 
 
+def test_resume_joins_a_running_loop_from_the_command_in_effect():
+    """A controller restarted after a fault starts from the safe state's command, then converges
+    to the law's own output; a fresh one jumps straight to it."""
+    tau = 0.02
+    fresh = Controller(pd(1.5), Reference("step"), bumpless_time_constant=tau)
+    resumed = Controller(pd(1.5), Reference("step"), bumpless_time_constant=tau)
+    resumed.resume(0.0)
+    times = [1.0 + k * 2e-4 for k in range(2000)]
+    jumped, joined = run(fresh, times), run(resumed, times)
+    assert jumped[0].command == pytest.approx(1.5 * 0.55, rel=1e-12)
+    assert joined[0].command == pytest.approx(0.0, abs=1e-15)
+    for k in (50, 500):
+        expected = 1.5 * 0.55 * (1.0 - math.exp(-(times[k] - times[0]) / tau))
+        assert joined[k].command == pytest.approx(expected, rel=1e-9)
+    assert joined[-1].command == pytest.approx(jumped[-1].command, rel=1e-6)
+
+
 def test_unknown_law_is_refused_and_changes_nothing():
     controller = Controller({"pd": pd(0.5)}, Reference("step"))
     with pytest.raises(ConfigError, match="law: unknown law 'fuzzy'"):

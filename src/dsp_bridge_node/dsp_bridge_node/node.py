@@ -5,10 +5,20 @@ On a sample tick it converts the plant's true positions through the 14-bit ADC
 input), waits for the controller's answer, and writes it through the 12-bit DAC as
 PWM duty + SIGN (dsp/pwm) taking effect after the conversion delay. Between samples
 it holds the DAC.
+
+Watchdog: when the controller's answer to a sample has not come within ``watchdog_timeout``
+seconds of wall time, the bridge writes DAC zero for that very sample (PWM 0 from the
+conversion delay on: well within 1 ms of simulated time), latches the fault, reports ERROR on
+/diagnostics and keeps the plant's loop going in that safe state without asking the controller
+again. ``~/clear_fault`` (std_srvs/Trigger) ends the fault once a controller is connected
+again; that controller resumes from the command in effect, zero (bumpless).
 """
+
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
 from wire_core.dsp import Dsp, DspConfig
@@ -39,9 +49,14 @@ class DspBridgeNode(LockstepNode):
         self.measurement_message = JointState(name=list(JOINT_NAMES))
         self.pwm_message = PwmCommand()
         self.pending_ns = None  # sample instant awaiting the controller's answer
+        self.pending_since = 0.0  # wall time (monotonic) the measurement of that sample went out
+        self.watchdog_timeout = positive("watchdog_timeout", self.declare_parameter("watchdog_timeout", 1.0).value)
+        self.fault = None       # the latched fault's reason, or None
+        self.sample_period = config.sample_period
         self.samples = 0
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.ticks_per_report = max(1, round(diagnostics.PERIOD / tick))
+        self.create_service(Trigger, "~/clear_fault", self.on_clear_fault)
 
     def required_peers(self):
         return [(self.measurement_publisher, 1 + self.observers), (self.adc_publisher, self.observers),
@@ -63,10 +78,37 @@ class DspBridgeNode(LockstepNode):
         self.adc_message.header.stamp = message.header.stamp
         self.adc_message.motor_counts, self.adc_message.load_counts = reading.motor_counts, reading.load_counts
         self.adc_publisher.publish(self.adc_message)
+        if self.fault:                          # safe state: DAC zero, the controller is not asked
+            self.publish_pwm(self.dsp.write(0.0, self.sample_period), now_ns, sampled=True)
+            return
         self.measurement_message.header.stamp = message.header.stamp
         self.measurement_message.position = [reading.motor_position, reading.load_angle]
-        self.pending_ns = now_ns
+        self.pending_ns, self.pending_since = now_ns, time.monotonic()
         self.measurement_publisher.publish(self.measurement_message)
+
+    def poll(self):
+        """The watchdog: no answer to the pending sample within watchdog_timeout of wall time."""
+        if self.pending_ns is None or time.monotonic() - self.pending_since < self.watchdog_timeout:
+            return
+        now_ns, self.pending_ns = self.pending_ns, None
+        self.fault = (f"controller silent for {self.watchdog_timeout:g} s at t = {now_ns * 1e-9:.4f} s: "
+                      "PWM driven to zero")
+        self.get_logger().error(f"watchdog: {self.fault}")
+        self.publish_pwm(self.dsp.write(0.0, self.sample_period), now_ns, sampled=True)
+        self.report(contract.stamp(now_ns))
+
+    def on_clear_fault(self, request, response):
+        """Trigger: clear the latched fault if a controller is connected; refuse (and say why) if not."""
+        if self.fault is None:
+            response.success, response.message = True, "no fault"
+        elif (self.measurement_publisher.get_subscription_count() < 1
+              or self.command_subscription.get_publisher_count() < 1):
+            response.success, response.message = False, "fault kept: no controller connected"
+        else:
+            self.get_logger().info(f"fault cleared: {self.fault}")
+            self.fault = None
+            response.success, response.message = True, "fault cleared: the controller takes over at the next sample"
+        return response
 
     def on_command(self, message: ActuatorCommand):
         now_ns = contract.nanoseconds(message.header.stamp)
@@ -75,13 +117,15 @@ class DspBridgeNode(LockstepNode):
             return
         self.pending_ns = None
         self.samples += 1
+        self.sample_period = message.sample_period
         self.publish_pwm(self.dsp.write(message.command, message.sample_period), now_ns, sampled=True)
 
     def report(self, stamp):
         held = self.dsp.held
+        level, text = (diagnostics.ERROR, self.fault) if self.fault else (diagnostics.OK, "sampling")
         self.diagnostics_publisher.publish(diagnostics.report(
-            stamp, self.NODE_NAME, diagnostics.OK, "sampling",
-            {"samples": self.samples, "next_sample_tick": self.dsp.next_sample, "dac_counts": held.dac_counts,
+            stamp, self.NODE_NAME, level, text,
+            {"fault": self.fault is not None, "samples": self.samples, "next_sample_tick": self.dsp.next_sample, "dac_counts": held.dac_counts,
              "duty": held.duty, "sign": held.sign, "output_delay_s": self.dsp.config.output_delay}))
 
     def publish_pwm(self, output, now_ns: int, sampled: bool):

@@ -105,6 +105,10 @@ class WireControllerNode(LockstepNode):
 
     def on_measurement(self, message: JointState):
         now = contract.nanoseconds(message.header.stamp) * 1e-9
+        if self.controller.samples == 0 and now > 0.0:
+            # joining a running loop: only after a fault, whose safe state holds the command at zero
+            self.get_logger().info(f"joining the running loop at t = {now:.4f} s from command 0 (bumpless)")
+            self.controller.resume(0.0)
         output = self.controller.sample(now, Measurement(message.position[0], message.position[1]))
         reply = self.command_message
         reply.header.stamp = message.header.stamp

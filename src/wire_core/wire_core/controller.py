@@ -62,6 +62,7 @@ class Controller:
         self._pending = self.active   # activated at the first sample
         self._offset = 0.0
         self._offset_decay = 0.0
+        self._resumed = False
 
     @property
     def law(self) -> ControlLaw:
@@ -75,6 +76,14 @@ class Controller:
         """Switch to ``name`` at the next sample; raises ConfigError (and changes nothing) if unknown."""
         self._known(name)
         self._pending = name
+
+    def resume(self, command: float) -> None:
+        """Join a loop that is already running with ``command`` in effect (a controller restarted
+        after a fault): the first sample activates the law bumplessly from it, as after a switch,
+        instead of from rest."""
+        self.last_command = float(command)
+        self._pending = self.active
+        self._resumed = True
 
     def replace(self, law: ControlLaw, name: str | None = None) -> None:
         """Install a reloaded law under ``name``; if it is the active one it is re-activated at the next sample."""
@@ -90,14 +99,15 @@ class Controller:
         target = self.reference(time)
         started = wall.perf_counter()
         switched = self._pending is not None
+        continuing = self.samples > 0 or self._resumed   # else: the first law starts from its rest state
         if switched:
             self.active, self._pending = self._pending, None
-            if self.samples:  # the first law starts from its configured (rest) state
+            if continuing:
                 self.law.reset(measurement, target, self.last_command)
         raw = self.law.update(measurement, target)
         compute_time = wall.perf_counter() - started
         if switched:
-            bumpless = self.samples > 0 and self.bumpless_time_constant > 0
+            bumpless = continuing and self.bumpless_time_constant > 0
             self._offset = self.last_command - raw if bumpless else 0.0
             self._offset_decay = math.exp(-self.law.sample_period / self.bumpless_time_constant) if bumpless else 0.0
         else:

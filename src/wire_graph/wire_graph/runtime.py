@@ -35,6 +35,10 @@ class LockstepNode(Node):
     def start(self) -> None:
         raise NotImplementedError
 
+    def poll(self) -> None:
+        """Called after every pass of the receive loop (at least every SERVICE_PERIOD of wall
+        time): where a node checks its wall-clock timeouts. Default: nothing."""
+
     def refuse_unknown_overrides(self) -> None:
         """A parameter given to this node that it does not declare is a mistake: refuse it."""
         unknown = sorted(set(self._parameter_overrides) - set(self._parameters))
@@ -72,6 +76,7 @@ def run(node_class, argv=None) -> None:
         next_service = 0.0
         while rclpy.ok() and not node.finished:
             pump.pump(timeout_sec=SERVICE_PERIOD)
+            node.poll()
             if time.monotonic() >= next_service:
                 executor.spin_once(timeout_sec=0.0)
                 next_service = time.monotonic() + SERVICE_PERIOD

@@ -3,7 +3,9 @@
 Publishes /clock and the true state (wire/joint_states) at t_k, then waits for the
 DSP output belonging to t_k (dsp/pwm) before integrating to t_k+1: a lockstep loop
 whose samples do not depend on the machine's speed. ``real_time_factor`` > 0 paces
-the loop to the wall clock for a person watching.
+the loop to the wall clock for a person watching. When no dsp/pwm comes within
+``peer_timeout`` seconds of wall time (the bridge is gone), the plant reports ERROR on
+/diagnostics and ends the run instead of waiting forever.
 """
 
 import time
@@ -40,6 +42,8 @@ class WirePlantNode(LockstepNode):
         duration = non_negative("duration", self.declare_parameter("duration", 4.0).value)
         self.real_time_factor = non_negative("real_time_factor",
                                              self.declare_parameter("real_time_factor", 0.0).value)
+        self.peer_timeout = positive("peer_timeout", self.declare_parameter("peer_timeout", 5.0).value)
+        self.waiting_since = None  # wall time (monotonic) the state of the current tick went out
         self.plant = WirePlant(params, tick=tick)
         self.tick_ns = round(tick * 1e9)
         self.total_ticks = round(duration / tick)  # 0: run until stopped
@@ -57,7 +61,7 @@ class WirePlantNode(LockstepNode):
     def on_parameters(self, parameters) -> SetParametersResult:
         """Plant parameters change between two ticks; a bad value is refused and changes nothing."""
         changes = {p.name: p.value for p in parameters if p.name in RANGES}
-        fixed = [p.name for p in parameters if p.name in ("tick", "duration")]
+        fixed = [p.name for p in parameters if p.name in ("tick", "duration", "peer_timeout")]
         if fixed and self.wall_start is not None:
             return SetParametersResult(successful=False, reason=f"{fixed[0]}: fixed once the run has started")
         try:
@@ -91,6 +95,7 @@ class WirePlantNode(LockstepNode):
         message.header.stamp = stamp
         message.position, message.velocity, message.effort = (list(v) for v in joint_state(self.plant))
         self.state_publisher.publish(message)
+        self.waiting_since = time.monotonic()
         if self.plant.ticks % self.ticks_per_report == 0:
             p = self.plant.params
             self.diagnostics_publisher.publish(diagnostics.report(
@@ -98,6 +103,18 @@ class WirePlantNode(LockstepNode):
                 {"ticks": self.plant.ticks, "wire_force_N": self.plant.wire_force(),
                  "coulomb_friction_N": p.coulomb_friction, "backlash_m": p.backlash,
                  "wire_stiffness_N_per_m": p.wire_stiffness}))
+
+    def poll(self):
+        """No dsp/pwm for this tick within peer_timeout of wall time: report, and end the run."""
+        if self.finished or self.waiting_since is None or time.monotonic() - self.waiting_since < self.peer_timeout:
+            return
+        reason = (f"no dsp/pwm for {self.peer_timeout:g} s at t = {self.plant.time:.4f} s: "
+                  "the DSP bridge is gone; run stopped")
+        self.get_logger().error(reason)
+        self.diagnostics_publisher.publish(diagnostics.report(
+            contract.stamp(self.plant.ticks * self.tick_ns), self.NODE_NAME, diagnostics.ERROR, reason,
+            {"ticks": self.plant.ticks}))
+        self.finished = True
 
     def on_pwm(self, message: PwmCommand):
         if contract.nanoseconds(message.header.stamp) != self.plant.ticks * self.tick_ns:

@@ -1,0 +1,129 @@
+"""Process faults over DDS: the bridge's watchdog and its safe state, a controller that rejoins
+after the fault is cleared, a plant that outlives its bridge. Real node processes, each test on
+its own domain; every process is stopped at the end."""
+
+import os
+import signal
+import time
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import Trigger
+
+from wire_bringup.graph import GraphRun, Monitor
+from wire_graph.pump import SubscriptionPump
+
+from conftest import REPO
+
+SAMPLE_NS = 200_000
+
+
+class Observed:
+    """The graph's nodes started one by one, and a monitor of every topic plus /diagnostics."""
+
+    def __init__(self, tmp_path, env, duration, **node_parameters):
+        self.graph = GraphRun(parameters={
+            "plant": {"duration": duration, "peer_timeout": 1.0, **node_parameters.get("plant", {})},
+            "bridge": {"watchdog_timeout": 0.5},
+            "controller": {"controllers_dir": str(REPO / "config/controllers")}},
+            domain_id=int(env["ROS_DOMAIN_ID"]), duration=duration)
+        self.directory = tmp_path
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=self.graph.domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.monitor = Monitor(self.context)
+        self.diagnostics = []   # (stamp ns, node, level, message)
+        self.monitor.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 100)
+        self.pump = SubscriptionPump(self.context, self.monitor.node.subscriptions)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.monitor.node)
+        self.clear = self.monitor.node.create_client(Trigger, "/dsp_bridge/clear_fault")
+        self.parameter_file = self.graph.parameter_file(tmp_path)
+        for role in ("controller", "bridge", "plant"):
+            self.graph.start(role, self.parameter_file, tmp_path)
+
+    def on_diagnostics(self, message):
+        for status in message.status:
+            stamp = message.header.stamp.sec * 10 ** 9 + message.header.stamp.nanosec
+            self.diagnostics.append((stamp, status.name, status.level, status.message))
+
+    def until(self, condition, timeout, what):
+        deadline = time.monotonic() + timeout
+        while not condition():
+            assert time.monotonic() < deadline, f"timed out waiting for {what}"
+            self.pump.pump(timeout_sec=0.05)
+
+    def kill(self, role):
+        process = self.graph.processes[role]
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait(timeout=10)
+
+    def clear_fault(self):
+        assert self.clear.wait_for_service(timeout_sec=10.0)
+        future = self.clear.call_async(Trigger.Request())
+        self.executor.spin_until_future_complete(future, timeout_sec=10.0)
+        return future.result()
+
+    def errors(self, node):
+        return [d for d in self.diagnostics if d[1] == node and d[2] == DiagnosticStatus.ERROR]
+
+    def close(self):
+        self.graph.stop()
+        self.monitor.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def observed(tmp_path, ros_env):
+    graphs = []
+    yield lambda duration, **parameters: graphs.append(Observed(tmp_path, ros_env, duration, **parameters)) or graphs[-1]
+    for graph in graphs:
+        graph.close()
+
+
+def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(observed):
+    run = observed(60.0)
+    run.until(lambda: len(run.monitor.commands) >= 1500, 120, "the loop to run")
+    run.kill("controller")
+    run.until(lambda: run.errors("dsp_bridge"), 20, "the bridge's ERROR")
+    last_command = max(run.monitor.commands)
+    faulted = sorted(stamp for stamp in run.monitor.pwm if stamp > last_command)
+    run.until(lambda: len([s for s in run.monitor.pwm if s > last_command]) >= 2000, 60, "ticks in the safe state")
+    faulted = sorted(stamp for stamp in run.monitor.pwm if stamp > last_command)
+    # the very next sample (200 us later: within 1 ms of simulated time) already has PWM zero
+    assert faulted[0] - last_command == SAMPLE_NS
+    assert all(run.monitor.pwm[stamp][0] == 0.0 for stamp in faulted)
+    assert "controller silent" in run.errors("dsp_bridge")[0][3]
+    refused = run.clear_fault()
+    assert not refused.success and "no controller" in refused.message
+    run.graph.start("controller", run.parameter_file, run.directory)      # the operator restarts it
+    deadline = time.monotonic() + 60
+    while not run.clear_fault().success:
+        assert time.monotonic() < deadline, "the fault could not be cleared"
+        run.pump.pump(timeout_sec=0.5)
+    run.until(lambda: max(run.monitor.commands) > faulted[-1], 60, "the restarted controller's commands")
+    rejoined = sorted(stamp for stamp in run.monitor.commands if stamp > last_command)
+    first = run.monitor.commands[rejoined[0]][1]
+    assert abs(first) <= 1e-9                       # bumpless: it starts from the safe state's zero
+    run.until(lambda: len([s for s in run.monitor.commands if s > last_command]) >= 2000, 120, "the law to act")
+    later = [run.monitor.commands[s][1] for s in sorted(run.monitor.commands) if s > last_command][1000:]
+    assert max(abs(c) for c in later) > 0.01        # and the law took over from there
+    assert all(run.monitor.pwm[stamp][0] > 0.0 or run.monitor.commands.get(stamp, (0, 0))[1] == 0.0
+               for stamp in rejoined[1000:1010])
+    run.until(lambda: any(d[1] == "dsp_bridge" and d[2] == DiagnosticStatus.OK and d[0] > rejoined[0]
+                          for d in run.diagnostics), 60, "the bridge's OK after the fault")
+
+
+def test_plant_stops_cleanly_when_its_bridge_is_killed(observed):
+    run = observed(60.0)
+    run.until(lambda: len(run.monitor.states) >= 1500, 120, "the loop to run")
+    run.kill("bridge")
+    plant = run.graph.processes["plant"]
+    run.until(lambda: plant.poll() is not None, 30, "the plant to stop")
+    assert plant.returncode == 0
+    errors = run.errors("wire_plant")
+    assert errors and "the DSP bridge is gone" in errors[0][3]
+    assert run.graph.processes["controller"].poll() is None      # idle, stopped with the rest
