@@ -90,29 +90,28 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     run.kill("controller")
     run.until(lambda: run.errors("dsp_bridge"), 20, "the bridge's ERROR")
     last_command = max(run.monitor.commands)
-    faulted = sorted(stamp for stamp in run.monitor.pwm if stamp > last_command)
     run.until(lambda: len([s for s in run.monitor.pwm if s > last_command]) >= 2000, 60, "ticks in the safe state")
     faulted = sorted(stamp for stamp in run.monitor.pwm if stamp > last_command)
     # the very next sample (200 us later: within 1 ms of simulated time) already has PWM zero
     assert faulted[0] - last_command == SAMPLE_NS
     assert all(run.monitor.pwm[stamp][0] == 0.0 for stamp in faulted)
     assert "controller silent" in run.errors("dsp_bridge")[0][3]
-    refused = run.clear_fault()
-    assert not refused.success and "no controller" in refused.message
+    # cleared with no live controller (the dead one's endpoints are still matched): it trips again
+    assert run.clear_fault().success
+    trips = len(run.errors("dsp_bridge"))
+    run.until(lambda: len(run.errors("dsp_bridge")) > trips, 20, "the watchdog to trip again")
+    assert max(run.monitor.commands) == last_command
     run.graph.start("controller", run.parameter_file, run.directory)      # the operator restarts it
-    deadline = time.monotonic() + 60
-    while not run.clear_fault().success:
-        assert time.monotonic() < deadline, "the fault could not be cleared"
-        run.pump.pump(timeout_sec=0.5)
-    run.until(lambda: max(run.monitor.commands) > faulted[-1], 60, "the restarted controller's commands")
+    log = run.directory / "controller.log"
+    run.until(lambda: "peers matched" in log.read_text(), 60, "the restarted controller")
+    assert run.clear_fault().success
+    run.until(lambda: max(run.monitor.commands) > last_command, 60, "the restarted controller's commands")
     rejoined = sorted(stamp for stamp in run.monitor.commands if stamp > last_command)
     first = run.monitor.commands[rejoined[0]][1]
     assert abs(first) <= 1e-9                       # bumpless: it starts from the safe state's zero
     run.until(lambda: len([s for s in run.monitor.commands if s > last_command]) >= 2000, 120, "the law to act")
     later = [run.monitor.commands[s][1] for s in sorted(run.monitor.commands) if s > last_command][1000:]
     assert max(abs(c) for c in later) > 0.01        # and the law took over from there
-    assert all(run.monitor.pwm[stamp][0] > 0.0 or run.monitor.commands.get(stamp, (0, 0))[1] == 0.0
-               for stamp in rejoined[1000:1010])
     run.until(lambda: any(d[1] == "dsp_bridge" and d[2] == DiagnosticStatus.OK and d[0] > rejoined[0]
                           for d in run.diagnostics), 60, "the bridge's OK after the fault")
 

@@ -10,8 +10,11 @@ Watchdog: when the controller's answer to a sample has not come within ``watchdo
 seconds of wall time, the bridge writes DAC zero for that very sample (PWM 0 from the
 conversion delay on: well within 1 ms of simulated time), latches the fault, reports ERROR on
 /diagnostics and keeps the plant's loop going in that safe state without asking the controller
-again. ``~/clear_fault`` (std_srvs/Trigger) ends the fault once a controller is connected
-again; that controller resumes from the command in effect, zero (bumpless).
+again. ``~/clear_fault`` (std_srvs/Trigger) ends the fault, and the next sample goes to the
+controller again: a restarted controller resumes from the command in effect, zero (bumpless);
+if none answers, the watchdog trips again. (DDS keeps a killed process's endpoints matched until
+their lease runs out, so the match count cannot tell a live controller from a dead one; it only
+refuses a clear when no controller is matched at all.)
 """
 
 import time
@@ -98,7 +101,7 @@ class DspBridgeNode(LockstepNode):
         self.report(contract.stamp(now_ns))
 
     def on_clear_fault(self, request, response):
-        """Trigger: clear the latched fault if a controller is connected; refuse (and say why) if not."""
+        """Trigger: clear the latched fault, unless no controller is matched at all (then say so)."""
         if self.fault is None:
             response.success, response.message = True, "no fault"
         elif (self.measurement_publisher.get_subscription_count() < 1
