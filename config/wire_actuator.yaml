@@ -20,6 +20,11 @@ wire_plant:
     load_coulomb_friction: 0.1 # N, on the load (output pulley bearing)
     backlash: 0.0003           # m, total dead zone
     load_pulley_radius: 0.005  # m
+    faults:                    # injected plant faults (docs/faults.md); these values: none
+      extra_backlash: 0.0      # m of extra wire slack
+      friction_spike: 0.0      # N added to the motor's Coulomb friction
+      start: 0.0               # s
+      duration: 0.0            # s; 0 = to the end of the run
 dsp_bridge:
   ros__parameters:
     tick: 0.0002
@@ -37,6 +42,13 @@ dsp_bridge:
       full_scale: 12.288       # rad
       resolution: 0.0015       # rad
       bits: 14
+    faults:                    # injected DSP faults (docs/faults.md); these values: none
+      sensor: none             # none | stuck | noise | dropout
+      channel: load            # motor | load
+      sensor_start: 0.0        # s
+      noise: 0.0               # standard deviation, m (motor) or rad (load)
+      command_loss: 0.0        # probability that a sample's command is lost (the DAC holds)
+      seed: 0
 wire_controller:
   ros__parameters:
     law: pd

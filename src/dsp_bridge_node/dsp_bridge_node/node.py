@@ -20,15 +20,16 @@ refuses a clear when no controller is matched at all.)
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
 from wire_core.dsp import Dsp, DspConfig
 from wire_core.simulation import JOINT_NAMES
-from wire_core.validation import positive
+from wire_core.validation import ConfigError, positive
 from wire_graph import contract, diagnostics
-from wire_graph.parameters import declare_config
+from wire_graph.parameters import config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
 
 
@@ -60,6 +61,23 @@ class DspBridgeNode(LockstepNode):
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.ticks_per_report = max(1, round(diagnostics.PERIOD / tick))
         self.create_service(Trigger, "~/clear_fault", self.on_clear_fault)
+        self.add_on_set_parameters_callback(self.on_parameters)
+
+    def on_parameters(self, parameters) -> SetParametersResult:
+        """faults.* change at run time (from the next sample); the DSP's timing and converters
+        and the watchdog are fixed once the node is up."""
+        faults = {p.name.removeprefix("faults."): p.value for p in parameters if p.name.startswith("faults.")}
+        fixed = [p.name for p in parameters if not p.name.startswith("faults.") and p.name != "use_sim_time"]
+        if fixed:
+            return SetParametersResult(successful=False, reason=f"{fixed[0]}: fixed at start-up")
+        try:
+            new = config_with(self.dsp.config.faults, faults, "faults.") if faults else None
+        except ConfigError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        if new is not None:
+            self.dsp.config = self.dsp.config.replace(faults=new)
+            self.get_logger().warning(f"DSP faults set: {new}")
+        return SetParametersResult(successful=True)
 
     def required_peers(self):
         return [(self.measurement_publisher, 1 + self.observers), (self.adc_publisher, self.observers),

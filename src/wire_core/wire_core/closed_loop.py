@@ -23,7 +23,7 @@ from .plant import (MAX_EVENTS_PER_SUBSTEP, PlantParameters, actuator_force, pla
                     tick_intervals, tick_tables, wire_force)
 from .reference import Reference, reference_value
 from .simulation import Trace
-from .validation import whole_multiple
+from .validation import ConfigError, whole_multiple
 
 COLUMNS = 9  # Trace's columns: time, positions (2), velocities (2), efforts (2), reference, command
 
@@ -45,6 +45,8 @@ class LoopSetup:
     def of(cls, law: ControlLaw, reference: Reference, dsp: DspConfig | None = None,
            tick: float = 200e-6, substeps: int = 1, limit: float = 1.0) -> "LoopSetup":
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
+        if dsp.faults.active:
+            raise ConfigError("faults: the compiled loop has no fault injection; use simulation.simulate")
         f = law.form
         channels = []
         for channel in (dsp.motor_sensor, dsp.load_sensor):

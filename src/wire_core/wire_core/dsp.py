@@ -10,7 +10,9 @@ from dataclasses import dataclass, field, replace
 import math
 
 from numba import njit
+import numpy as np
 
+from .faults import DspFaults
 from .validation import ConfigError, non_negative, positive, whole_multiple
 
 
@@ -119,6 +121,7 @@ class DspConfig:
         default_factory=lambda: AdcChannel("motor_sensor", full_scale=0.1, resolution=0.5e-3))
     load_sensor: AdcChannel = field(
         default_factory=lambda: AdcChannel("load_sensor", full_scale=12.288, resolution=0.0015))
+    faults: DspFaults = field(default_factory=DspFaults)
 
     def __post_init__(self):
         positive("sample_period", self.sample_period)
@@ -155,12 +158,29 @@ class Dsp:
         self.next_sample = 0  # tick index of the next sample
         self._dac_zero = 1 << (config.dac_bits - 1)
         self.held = self._pwm(self._dac_zero, delay=0.0)
+        faults = config.faults
+        self._noise = np.random.default_rng([faults.seed, 0])   # independent streams per fault
+        self._loss = np.random.default_rng([faults.seed, 1])
+        self._stuck_value = None
+        self.lost_commands = 0
 
     def is_sample_tick(self, tick_index: int) -> bool:
         return tick_index >= self.next_sample
 
     def sample(self, motor_position: float, load_angle: float) -> AdcReading:
-        """Convert the true sensor values (m, rad) to ADC codes and back to SI."""
+        """Convert the true sensor values (m, rad), through the sensor fault if any (faults.py),
+        to ADC codes and back to SI."""
+        faults = self.config.faults
+        if faults.sensor != "none" and self.next_sample * self.tick >= faults.sensor_start:
+            value = motor_position if faults.channel == "motor" else load_angle
+            if faults.sensor == "noise":
+                value += faults.noise * self._noise.standard_normal()
+            elif faults.sensor == "stuck":
+                self._stuck_value = value if self._stuck_value is None else self._stuck_value
+                value = self._stuck_value
+            else:                                   # dropout: the line reads zero
+                value = 0.0
+            motor_position, load_angle = (value, load_angle) if faults.channel == "motor" else (motor_position, value)
         motor, load = self.config.motor_sensor, self.config.load_sensor
         motor_counts, load_counts = motor.counts(motor_position), load.counts(load_angle)
         return AdcReading(motor_counts, load_counts, motor.value(motor_counts), load.value(load_counts))
@@ -171,6 +191,10 @@ class Dsp:
         period = self.config.sample_period if sample_period is None else sample_period
         self.next_sample += whole_multiple("sample_period", period, self.tick)
         code = dac_code(command, self._dac_zero, (1 << self.config.dac_bits) - 1)
+        loss = self.config.faults.command_loss
+        if loss > 0.0 and self._loss.random() < loss:   # the command never arrived: the DAC holds
+            code = self.held.dac_counts
+            self.lost_commands += 1
         self.held = self._pwm(code, delay=self.config.output_delay)
         return self.held
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields, replace as dataclass_replace
 import numpy as np
 from numba import njit, prange
 
+from .faults import PlantFaults
 from .validation import ConfigError, non_negative, positive
 
 PAPER_NUMERATOR = (5608.0, 7852444.0)  # eq. (2)
@@ -521,13 +522,14 @@ class WirePlant:
     """Nonlinear plant on a fixed tick (continuous update kept apart from the discrete tick)."""
 
     def __init__(self, params: PlantParameters, tick: float = 200e-6, substeps: int = 1,
-                 state: PlantState | None = None):
+                 state: PlantState | None = None, faults: PlantFaults | None = None):
         positive("tick", tick)
         if not (isinstance(substeps, int) and substeps >= 1):
             raise ConfigError(f"substeps: must be a whole number >= 1 (got {substeps})")
         self.params = params
         self.tick = float(tick)
         self.substeps = substeps
+        self.faults = faults or PlantFaults()
         self.ticks = 0
         self.command = 0.0
         state = PlantState() if state is None else state
@@ -543,6 +545,22 @@ class WirePlant:
     @params.setter
     def params(self, params: PlantParameters) -> None:
         self._params = params.validated()
+        self._use(params)
+        self._faulted = False
+
+    @property
+    def faults(self) -> PlantFaults:
+        return self._faults
+
+    @faults.setter
+    def faults(self, faults: PlantFaults) -> None:
+        """New faults take effect from the next tick."""
+        self._faults = faults
+        self._use(self._params)
+        self._faulted = False
+
+    def _use(self, params: PlantParameters) -> None:
+        """The parameters the kernels integrate with (the plant's, or those of an acting fault)."""
         self._vector = params.vector
         self._tables_by_delay = {}
 
@@ -575,6 +593,10 @@ class WirePlant:
             raise ConfigError(f"command: must be finite (got {command}, previous {previous})")
         if not 0.0 <= delay <= self.tick:
             raise ConfigError(f"delay: must be in [0, tick={self.tick}] (got {delay})")
+        faulted = self.faults.on_at(self.time)
+        if faulted != self._faulted:
+            self._use(self.faults.applied(self._params) if faulted else self._params)
+            self._faulted = faulted
         p = self._vector
         force = actuator_force(command, p)
         x, ok = plant_tick(self._x, force, actuator_force(previous, p), delay, self.tick,

@@ -17,6 +17,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import PwmCommand
 
+from wire_core.faults import PlantFaults
 from wire_core.plant import PlantParameters, WirePlant
 from wire_core.simulation import JOINT_NAMES, joint_state
 from wire_core.validation import ConfigError, non_negative, positive
@@ -44,7 +45,8 @@ class WirePlantNode(LockstepNode):
                                              self.declare_parameter("real_time_factor", 0.0).value)
         self.peer_timeout = positive("peer_timeout", self.declare_parameter("peer_timeout", 5.0).value)
         self.waiting_since = None  # wall time (monotonic) the state of the current tick went out
-        self.plant = WirePlant(params, tick=tick)
+        faults = declare_config(self, PlantFaults(), "faults.")
+        self.plant = WirePlant(params, tick=tick, faults=faults)
         self.tick_ns = round(tick * 1e9)
         self.total_ticks = round(duration / tick)  # 0: run until stopped
         self.clock_publisher = self.create_publisher(Clock, contract.CLOCK, contract.LOCKSTEP_QOS)
@@ -64,13 +66,18 @@ class WirePlantNode(LockstepNode):
         fixed = [p.name for p in parameters if p.name in ("tick", "duration", "peer_timeout")]
         if fixed and self.wall_start is not None:
             return SetParametersResult(successful=False, reason=f"{fixed[0]}: fixed once the run has started")
+        fault_changes = {p.name.removeprefix("faults."): p.value for p in parameters if p.name.startswith("faults.")}
         try:
             params = config_with(self.plant.params, changes)
+            faults = config_with(self.plant.faults, fault_changes, "faults.")
         except ConfigError as error:
             return SetParametersResult(successful=False, reason=str(error))
         if changes:
             self.plant.params = params
             self.get_logger().info(f"plant parameters changed: {changes}")
+        if fault_changes:
+            self.plant.faults = faults
+            self.get_logger().warning(f"plant faults set: {faults}")
         return SetParametersResult(successful=True)
 
     def required_peers(self):
