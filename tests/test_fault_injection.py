@@ -126,3 +126,15 @@ def test_graph_applies_the_fault_parameters_like_the_offline_loop(tmp_path, ros_
     for name in graph.dtype.names:
         assert np.array_equal(graph[name], getattr(offline, name)), name
     assert not np.array_equal(graph["command"], clean.command)
+
+
+def test_faults_command_writes_the_table_and_the_plot(tmp_path):
+    out = tmp_path / "faults.md"
+    result = subprocess.run(["wire-sim", "faults", "--laws", "pd,hinf", "--duration", "1.5", "--out", str(out)],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    text = out.read_text()
+    from wire_core.fault_study import SCENARIOS
+    assert all(f"| {scenario} |" in text for scenario in SCENARIOS) and "| fault | pd | hinf |" in text
+    assert out.with_suffix(".png").read_bytes()[:4] == b"\x89PNG"
+    assert "[14/14]" in result.stderr

@@ -1,8 +1,10 @@
-"""wire-sim compare: every law on the paper's references, offline; writes docs/results.md and a plot."""
+"""wire-sim compare: every law on the paper's references, offline; writes docs/results.md and a plot.
+wire-sim faults: every law under each injected fault, offline; writes docs/faults.md and a plot."""
 
 from pathlib import Path
 import sys
 
+from wire_core import fault_study
 from wire_core.report import compare, figure, markdown
 from wire_core.validation import ConfigError
 
@@ -16,14 +18,39 @@ def add_parser(commands, config_dir) -> None:
     parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run (default 4)")
     parser.add_argument("--out", type=Path, default=None, help="markdown file (default docs/results.md)")
     parser.set_defaults(func=lambda args: run(args, config_dir()))
+    faults = commands.add_parser("faults", help="every law under each injected fault offline (docs/faults.md + PNG)")
+    faults.add_argument("--laws", default="pd,observer,smc,hinf", help="comma-separated (default pd,observer,smc,hinf)")
+    faults.add_argument("--duration", type=float, default=3.0, help="simulated seconds per run (default 3)")
+    faults.add_argument("--out", type=Path, default=None, help="markdown file (default docs/faults.md)")
+    faults.set_defaults(func=lambda args: run_faults(args, config_dir()))
 
 
-def run(args, config: Path) -> int:
-    laws = [name for name in args.laws.split(",") if name]
-    files = {name: config / "controllers" / f"{name}.yaml" for name in laws}
+def law_files(text: str, config: Path) -> dict:
+    files = {name: config / "controllers" / f"{name}.yaml" for name in text.split(",") if name}
     for name, path in files.items():
         if not path.is_file():
             raise ConfigError(f"--laws: no coefficient file {path} for law {name!r}")
+    return files
+
+
+def run_faults(args, config: Path) -> int:
+    files = law_files(args.laws, config)
+    out = args.out or config.parent / "docs" / "faults.md"
+
+    def progress(done, total, result):
+        state = "" if result.metrics["stable"] else "  (unstable)"
+        print(f"faults: [{done}/{total}] {result.law} with {result.scenario}{state}", file=sys.stderr, flush=True)
+
+    results = fault_study.study(files, args.duration, progress=progress)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(fault_study.markdown(results, args.duration))
+    fault_study.figure(results, out.with_suffix(".png"))
+    print(f"wrote {out} and {out.with_suffix('.png')}")
+    return 0
+
+
+def run(args, config: Path) -> int:
+    files = law_files(args.laws, config)
     out = args.out or config.parent / "docs" / "results.md"
     shapes = [shape for shape in args.reference.split(",") if shape]
 
