@@ -54,7 +54,7 @@ def main(argv=None) -> dict:
                                  "controller": {"controllers_dir": str(REPO / "config" / "controllers"),
                                                 "switch_schedule": schedule}},
                      domain_id=1 + os.getpid() % 90, duration=args.duration, bag=bag,
-                     timeout=24 * 3600.0, progress=True, log_dir=args.out / "logs")
+                     timeout=24 * 3600.0, progress=sys.stderr.isatty(), log_dir=args.out / "logs")
     samples, stop = [], threading.Event()
     sampler = threading.Thread(target=sample_memory, args=(graph, samples, stop), daemon=True)
     sampler.start()

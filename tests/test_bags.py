@@ -128,6 +128,27 @@ def test_bad_files_give_one_line(tmp_path, ros_env, content, message):
         assert "Traceback" not in result.stderr
 
 
+def test_bag_with_the_wrong_schema_gives_one_line(tmp_path, ros_env):
+    """/wire/joint_states recorded as std_msgs/String: replay --law and rrd name the topic and type."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+    from wire_bringup.bagfile import BagWriter
+    from wire_graph.contract import LOCKSTEP_QOS
+    description = {"law": "pd", "duration": 0.002, "reference": json.dumps({"shape": "square", "frequency": 0.5,
+                   "amplitude": 0.5, "offset": 0.5}), "parameters": json.dumps({"plant": {}, "bridge": {}})}
+    writer = BagWriter(tmp_path / "wrong", metadata=description)
+    writer.add_topic("/wire/joint_states", "std_msgs/msg/String", LOCKSTEP_QOS)
+    for k in range(10):
+        writer.write("/wire/joint_states", serialize_message(String(data="not a joint state")), log_time=k * 200_000)
+    writer.close()
+    for args in (("replay", str(tmp_path / "wrong"), "--law", "pd"), ("rrd", str(tmp_path / "wrong"))):
+        result = wire_sim(ros_env, *args)
+        assert result.returncode == 2, result.stderr
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].endswith(
+            "/wire/joint_states has type std_msgs/msg/String, not sensor_msgs/msg/JointState"), result.stderr
+
+
 def test_truncated_bag_gives_one_line_and_its_complete_chunks(recorded, tmp_path, ros_env):
     bag, _ = recorded
     data = (bag / "square_0.mcap").read_bytes()
@@ -186,7 +207,8 @@ def test_sigkill_of_the_recorder_leaves_its_complete_chunks_readable(tmp_path, r
                                                           text=True).stdout.splitlines() if str(tmp_path) in line]
     assert recorder
     os.kill(int(recorder[0]), signal.SIGKILL)
-    process.send_signal(signal.SIGINT)
-    process.communicate(timeout=60)
+    _, stderr = process.communicate(timeout=60)          # wire-sim notices by itself and stops the nodes
+    assert process.returncode == 2
+    assert stderr.strip().splitlines()[-1] == "wire-sim: wire_recorder was killed (signal 9); every node stopped"
     messages, error = read_messages_list(bag)
     assert error and len(messages) > 1000

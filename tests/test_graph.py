@@ -82,6 +82,10 @@ def test_no_node_left_after_runs(square_runs, ros_env):
     ("wire_plant_node", "tick:=0.0", "tick"),
     ("dsp_bridge_node", "load_sensor.resolution:=0.0", "load_sensor.resolution"),
     ("wire_controller_node", "reference.shape:=triangle", "reference.shape"),
+    ("wire_plant_node", "motor_mass:=heavy", "motor_mass: must be a number"),          # wrong type
+    ("dsp_bridge_node", "watchdog_timeout:=-1.0", "watchdog_timeout: must be > 0"),
+    ("dsp_bridge_node", "faults.sensor:=frozen", "faults.sensor: must be one of"),
+    ("wire_controller_node", "gain:=2.0", "gain: unknown parameter of wire_controller"),  # unknown
 ])
 def test_bad_parameter_is_refused_with_one_line(ros_env, package, argument, parameter):
     from ament_index_python.packages import get_package_prefix

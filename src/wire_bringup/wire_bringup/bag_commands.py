@@ -75,13 +75,22 @@ def replay_command(args, config: Path) -> int:
     return 0
 
 
+EXPECTED_TYPES = {"/wire/joint_states": "sensor_msgs/msg/JointState",
+                  "/controller/command": "wire_interfaces/msg/ActuatorCommand",
+                  "/dsp/pwm": "wire_interfaces/msg/PwmCommand",
+                  "/controller/status": "wire_interfaces/msg/ControllerStatus"}
+
+
 def read_run(bag, with_dsp: bool = False) -> dict:
     """A recorded run, decoded: states [(stamp, positions, velocities, efforts)] in tick order,
     commands {stamp: (reference, command, law)}, and with ``with_dsp`` also pwm {stamp: (duty, sign)}
     and compute [(time s, compute time s)] from controller/status."""
     run = {"states": [], "commands": {}, "pwm": {}, "compute": []}
     wanted = ["/wire/joint_states", "/controller/command"] + (["/dsp/pwm", "/controller/status"] if with_dsp else [])
-    for topic, _, log_time, data in read_messages(bag, topics=wanted):
+    for topic, type_name, log_time, data in read_messages(bag, topics=wanted):
+        if type_name != EXPECTED_TYPES[topic]:
+            raise BagError(f"{bag_paths(bag)[1]}: {topic} has type {type_name or 'unknown'}, "
+                           f"not {EXPECTED_TYPES[topic]}")
         if topic == "/wire/joint_states":
             message = deserialize_message(data, JointState)
             run["states"].append((log_time, tuple(message.position), tuple(message.velocity),

@@ -131,6 +131,8 @@ class GraphRun:
             pump.pump(timeout_sec=0.05)
             for role, process in self.processes.items():
                 code = process.poll()
+                if code is not None and code < 0:
+                    raise GraphError(f"{EXECUTABLES[role][1]} was killed (signal {-code}); every node stopped")
                 if code not in (None, 0):
                     raise GraphError(failure_line(role, directory))
             if time.monotonic() > deadline:
