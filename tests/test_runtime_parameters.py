@@ -20,6 +20,7 @@ def graph_files(tmp_path):
     soft = yaml.safe_load((laws / "pd.yaml").read_text())
     soft["coefficients"]["kp"] = 3.0
     (laws / "pd_soft.yaml").write_text(yaml.safe_dump(soft))
+    (laws / "broken.yaml").write_text("law: pd\ncoefficients: [\n")   # logged, skipped; the others load
     params = tmp_path / "graph.yaml"
     params.write_text(yaml.safe_dump({"wire_controller": {"ros__parameters": {"controllers_dir": str(laws)}}}))
     return laws, params
@@ -57,6 +58,9 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
         assert "coulomb_friction" in set_parameter(domain, "wire_plant", "coulomb_friction", -1.0)
         assert set_parameter(domain, "wire_plant", "coulomb_friction", 3.0) is None
         assert "reference.shape" in set_parameter(domain, "wire_controller", "reference.shape", "triangle")
+        assert "tick: fixed once the run has started" in set_parameter(domain, "wire_plant", "tick", 1e-4)
+        assert "sample_period: fixed at start-up" in set_parameter(domain, "dsp_bridge", "sample_period", 1e-3)
+        assert "faults.command_loss: must be in [0, 1]" in set_parameter(domain, "dsp_bridge", "faults.command_loss", 1.5)
         stdout, stderr = run.communicate(timeout=300)
     finally:
         if run.poll() is None:
@@ -66,6 +70,8 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
     assert summary["ticks"] == 50000
     assert set(summary["laws"]) == {"pd", "pd_soft"}          # the refused switch changed nothing
     assert summary["laws"]["pd_soft"]["first_tick"] > 0
+    skipped = [line for line in read(logs / "controller.log").splitlines() if "skipped" in line]
+    assert len(skipped) == 1 and "broken.yaml: malformed YAML at line" in skipped[0]
 
 
 def test_bad_parameter_file_is_refused_with_one_line(tmp_path, ros_env):
