@@ -88,6 +88,8 @@ $(PATCH_STAMP): $(PIP_STAMP) $(ROOT)/tools/patch_wheel_cmake.py
 $(BUILD_STAMP): $(PATCH_STAMP) $(SRC_LIST) $(addprefix $(ROOT)/,$(SRC_FILES))
 	@echo "setup: building workspace…"
 	@cd $(ROOT) && $(VENV_ENV) $(COLCON_ENV) colcon build $(COLCON_ARGS)
+	@echo "setup: compiling the numba kernels into their cache…"
+	@cd $(ROOT) && . ./setup.bash && python -m wire_core.kernels
 	@touch $@
 
 run: setup

@@ -3,8 +3,10 @@
     python bench/soak.py [--duration 600] [--out bench/soak]
 
 Reports each node's resident memory (VmRSS) once settled (SETTLED s after the start) and at the
-end of the run, sampled every few seconds (and plotted: OUT/soak-rss.png), the ticks, the law switches that took effect and
-the messages the recorder lost (from the publishers' sequence numbers). Writes OUT/soak.json.
+end of the run, sampled every few seconds (and plotted: OUT/soak-rss.png), the ticks, the law
+switches that took effect and the lost messages: ticks whose state or DSP output the run's
+monitor did not receive and samples whose command it did not receive (with ``--bag``, also the
+recorder's count from the publishers' sequence numbers). Writes OUT/soak.json.
 """
 
 import argparse
@@ -46,10 +48,11 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 600)")
     parser.add_argument("--out", type=Path, default=REPO / "bench" / "soak")
+    parser.add_argument("--bag", action="store_true", help="record a bag too (slower: a fourth process)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     schedule = ",".join(f"{t}:{LAWS[t % len(LAWS)]}" for t in range(1, int(args.duration)))
-    bag = args.out / "soak-bag"
+    bag = args.out / "soak-bag" if args.bag else None
     graph = GraphRun(parameters={"plant": {"duration": args.duration}, "bridge": {},
                                  "controller": {"controllers_dir": str(REPO / "config" / "controllers"),
                                                 "switch_schedule": schedule}},
@@ -65,11 +68,15 @@ def main(argv=None) -> dict:
         sampler.join()
     laws = monitor.law_per_tick()
     switches = sum(1 for a, b in zip(laws, laws[1:]) if a != b)
-    counts = recorder_counts(bag)
+    expected = round(args.duration / graph.tick)
+    tally = monitor.tally
+    lost = (expected - min(tally.states, expected)) + (expected - min(tally.pwm_ticks, expected)) + len(tally.awaiting_command)
+    counts = recorder_counts(bag) if bag else {"received": {}, "lost": {}}
     settled = [row for t, row in samples if t >= SETTLED] or [samples[len(samples) // 2][1]]
     first, last = settled[0], samples[-1][1]
     results = {"ticks": len(monitor.states), "law_switches": switches, "wall_seconds": monitor.wall_seconds(),
-               "recorded_messages": sum(counts["received"].values()), "lost_messages": sum(counts["lost"].values()),
+               "lost_messages": lost, "commands_received": len(tally.commands),
+               "recorded_messages": sum(counts["received"].values()), "recorder_lost_messages": sum(counts["lost"].values()),
                **{f"rss_start_kib.{role}": first[role] for role in first},
                **{f"rss_end_kib.{role}": last[role] for role in last},
                **{f"rss_growth_percent.{role}": 100.0 * (last[role] - first[role]) / first[role] for role in first}}

@@ -170,6 +170,7 @@ def run_command(args) -> int:
                "duration": duration, "ticks": len(trace),
                **tracking_metrics(trace.time, trace.reference, trace.load_angle, reference),
                "laws": law_summary(monitor), "wall_seconds": wall,
+               "safe_state_samples": len(monitor.tally.awaiting_command),
                "sim_seconds_per_wall_second": (len(trace) * TICK / wall) if wall else None,
                "logs": str(args.log_dir)}
     if args.rrd:
@@ -241,6 +242,9 @@ def format_summary(summary: dict) -> str:
         compute = law["compute_time_mean"]
         lines.append(f"  law {name:<16} {100 * law['tick_share']:5.1f} % of ticks"
                      + (f", {1e6 * compute:.1f} us per update" if compute is not None else ""))
+    if summary["safe_state_samples"]:
+        lines.append(f"  WATCHDOG             {summary['safe_state_samples']} samples answered with PWM 0: "
+                     "the controller was silent (see the bridge's log)")
     if "trace" in summary:
         lines.append(f"  trace                {summary['trace']}")
     if "bag" in summary:

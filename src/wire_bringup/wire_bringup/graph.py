@@ -38,6 +38,7 @@ EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
 DASHBOARD_BATCH = 500   # ticks (0.1 s simulated) per live dashboard update
 RECORDER_DRAIN = 120.0  # s of wall time the recorder may take to write its last messages
 STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
+PLANT_DRAIN = 1.0  # s of wall time the monitor keeps receiving after the plant has finished
 
 
 def default_domain_id() -> int:
@@ -127,8 +128,13 @@ class GraphRun:
         expected = round(self.duration / self.tick)
         deadline = time.monotonic() + self.timeout
         next_report = 0.0
+        plant_done_at = None
         while not monitor.tally.complete(expected):
             pump.pump(timeout_sec=0.05)
+            if self.processes["plant"].poll() == 0:   # the run is over (with samples the watchdog
+                plant_done_at = plant_done_at or time.monotonic()   # answered, or cut short): drain
+                if time.monotonic() - plant_done_at > PLANT_DRAIN:
+                    break
             for role, process in self.processes.items():
                 code = process.poll()
                 if code is not None and code < 0:

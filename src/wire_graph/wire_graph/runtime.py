@@ -12,6 +12,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from wire_core.kernels import load_kernels
 from wire_core.validation import ConfigError
 
 from .parameters import refuse
@@ -64,6 +65,7 @@ def run(node_class, argv=None) -> None:
             node.refuse_unknown_overrides()
         except ConfigError as error:
             refuse(node_class.NODE_NAME, error)
+        load_kernels()   # before the peers can match: no compile stall inside the loop
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok() and not node.peers_matched():

@@ -1,0 +1,48 @@
+"""Load (or, the first time after a change, compile) every numba kernel before a loop starts.
+
+numba compiles a kernel at its first call and caches the machine code next to the module; a node
+that first met a kernel mid-run would stall its loop for as long as that takes (seconds on a cold
+cache), long enough for the bridge's watchdog to take the controller for dead. Each node calls
+``load_kernels`` while it starts, before its peers can be waiting on it; ``make setup`` runs
+``python -m wire_core.kernels`` to fill the cache once, for every process after it.
+"""
+
+import numpy as np
+
+from .dsp import Dsp, DspConfig
+from .laws import Measurement, build_law
+from .plant import PlantParameters, WirePlant, simulate_plants
+from .reference import Reference
+
+_WARM_UP_LAW = {"law": "pd", "sample_period": 2e-4,
+                "coefficients": {"kp": 1.0, "kd": 0.01, "derivative_time_constant": 1e-3}}
+
+
+def load_kernels() -> None:
+    """Run each kernel once on scratch objects, with the argument types of real runs."""
+    params = PlantParameters.identified()
+    plant = WirePlant(params)
+    for command, delay in ((0.8, 1e-5), (0.8, 0.0), (-0.8, 1e-5)):
+        plant.step(command, delay=delay)
+    plant.wire_force()
+    dsp = Dsp(DspConfig(), 2e-4)
+    dsp.sample(0.0, 0.0)
+    dsp.write(0.5)
+    law = build_law(_WARM_UP_LAW)
+    law.update(Measurement(0.0, 0.0), 0.0)
+    law.track(0.0)
+    Reference()(0.0)
+    simulate_plants([params], np.zeros(2))
+
+
+def load_offline_kernels() -> None:
+    """The compiled closed loop too (offline runs, sweeps, tuning)."""
+    from . import closed_loop
+    setup = closed_loop.LoopSetup.of(build_law(_WARM_UP_LAW), Reference())
+    closed_loop.run(setup, PlantParameters.identified(), 2)
+    closed_loop.run_many(setup, [PlantParameters.identified()], 2)
+
+
+if __name__ == "__main__":   # make setup: fill the cache once, so that no process compiles
+    load_kernels()
+    load_offline_kernels()
