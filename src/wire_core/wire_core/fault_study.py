@@ -4,10 +4,7 @@ The runs use the step-by-step loop (``simulation.simulate``), the one with fault
 the default plant and the paper's 0.5 Hz square wave, each law at its own sample period.
 """
 
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
-import os
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +16,7 @@ from .faults import DspFaults, PlantFaults
 from .laws import load_law_file
 from .plant import PlantParameters, WirePlant
 from .reference import Reference
+from .report import in_parallel
 from .simulation import simulate
 from .sweep import run_metrics
 
@@ -51,21 +49,16 @@ def run_fault_case(law_file: str, scenario: str, duration: float) -> FaultResult
                      Dsp(DspConfig(sample_period=law.sample_period, faults=dsp_faults), TICK),
                      Controller(law, Reference()), round(duration / TICK))
     metrics = run_metrics(trace, Reference())
-    metrics["max_abs_error_after_fault"] = float(np.max(np.abs(
-        trace.reference - trace.load_angle)[trace.time >= FAULT_TIME])) if metrics["stable"] else None
+    after = np.abs(trace.reference - trace.load_angle)[trace.time >= FAULT_TIME]
+    metrics["max_abs_error_after_fault"] = float(np.max(after)) if metrics["stable"] and len(after) else None
     return FaultResult(Path(law_file).stem, scenario, metrics, trace)
 
 
 def study(law_files: dict, duration: float, progress=None, workers: int | None = None) -> list:
-    cases = [(name, scenario) for scenario in SCENARIOS for name in law_files]
-    results = {}
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=get_context("spawn")) as pool:
-        futures = {pool.submit(run_fault_case, str(law_files[name]), scenario, duration): (name, scenario)
-                   for name, scenario in cases}
-        for done, future in enumerate(as_completed(futures), start=1):
-            results[futures[future]] = future.result()
-            if progress:
-                progress(done, len(cases), results[futures[future]])
+    """Every law under every scenario, in parallel (report.in_parallel)."""
+    cases = {(name, scenario): (str(law_files[name]), scenario, duration)
+             for scenario in SCENARIOS for name in law_files}
+    results = in_parallel(run_fault_case, cases, progress, workers)
     return [results[case] for case in cases]
 
 
@@ -80,7 +73,10 @@ def markdown(results: list, duration: float) -> str:
              f"faults that start do so at t = {FAULT_TIME:g} s, inside the second plateau. The same faults",
              "are parameters of the running graph (`faults.*` of `dsp_bridge` and `wire_plant`,",
              "[contract](contract.md)); `tests/test_fault_injection.py` checks that the graph applies them",
-             "exactly as these runs do. Cells: steady-state error (mrad) / largest |r - y| after the fault",
+             "exactly as these runs do. Lost commands are drawn at the bridge (seeded), as a best-effort link",
+             "would lose them; the loop's own topics stay reliable, so that a run stays repeatable and the",
+             "bridge can tell a lost command from a silent controller (its watchdog).",
+             "Cells: steady-state error (mrad) / largest |r - y| after the fault",
              "time (rad) / high-frequency command RMS; **unstable** when the output left +-20 rad.", "",
              "Regenerate with `wire-sim faults`.", "",
              "| fault | " + " | ".join(laws) + " |", "|---|" + "---|" * len(laws)]

@@ -39,18 +39,24 @@ def run_case(law_file: str, shape: str, duration: float) -> LawResult:
     return LawResult(Path(law_file).stem, shape, stable, metrics, trace)
 
 
-def compare(law_files: dict, shapes: list, duration: float, progress=None, workers: int | None = None):
-    """Every law on every reference, in parallel; ``progress(done, total, result)`` after each."""
-    cases = [(name, shape) for name in law_files for shape in shapes]
+def in_parallel(function, cases: dict, progress=None, workers: int | None = None) -> dict:
+    """{key: function(*arguments)} for cases {key: arguments} on a process pool, one process per
+    core; ``progress(done, total, result)`` after each."""
     results = {}
     # spawn, not fork: a forked child of a process that runs DDS threads (tests, tools) can hang or die
     with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=get_context("spawn")) as pool:
-        futures = {pool.submit(run_case, str(law_files[name]), shape, duration): (name, shape)
-                   for name, shape in cases}
+        futures = {pool.submit(function, *arguments): key for key, arguments in cases.items()}
         for done, future in enumerate(as_completed(futures), start=1):
             results[futures[future]] = future.result()
             if progress:
                 progress(done, len(cases), results[futures[future]])
+    return results
+
+
+def compare(law_files: dict, shapes: list, duration: float, progress=None, workers: int | None = None):
+    """Every law on every reference, in parallel; ``progress(done, total, result)`` after each."""
+    cases = {(name, shape): (str(law_files[name]), shape, duration) for name in law_files for shape in shapes}
+    results = in_parallel(run_case, cases, progress, workers)
     return [results[case] for case in cases]
 
 
