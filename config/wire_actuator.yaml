@@ -7,7 +7,7 @@ wire_plant:
     tick: 0.0002               # s
     duration: 4.0              # s of simulated time; 0 = until stopped
     real_time_factor: 0.0      # 0 = as fast as possible, 1 = paced to the wall clock
-    peer_timeout: 5.0          # s of wall time without dsp/pwm before the run stops (bridge gone)
+    peer_timeout: 10.0         # s of wall time without dsp/pwm before the run stops (bridge gone)
     # plant (identified from eq. (2) with k_f = 17 N; docs/plant-model.md)
     motor_mass: 0.6047833063948099          # kg
     load_mass: 0.02161346455593216         # kg
@@ -33,7 +33,7 @@ dsp_bridge:
     dac_conversion: 5.0e-06    # s
     compute_time: 0.0          # s, modelled compute time of the law inside the tick
     dac_bits: 12
-    watchdog_timeout: 1.0      # s of wall time without the controller's answer: PWM to zero, fault latched
+    watchdog_timeout: 3.0      # s of wall time without the controller's answer: PWM to zero, fault latched
     motor_sensor:
       full_scale: 0.1          # m
       resolution: 0.0005       # m

@@ -54,7 +54,7 @@ class DspBridgeNode(LockstepNode):
         self.pwm_message = PwmCommand()
         self.pending_ns = None  # sample instant awaiting the controller's answer
         self.pending_since = 0.0  # wall time (monotonic) the measurement of that sample went out
-        self.watchdog_timeout = positive("watchdog_timeout", self.declare_parameter("watchdog_timeout", 1.0).value)
+        self.watchdog_timeout = positive("watchdog_timeout", self.declare_parameter("watchdog_timeout", 3.0).value)
         self.fault = None       # the latched fault's reason, or None
         self.sample_period = config.sample_period
         self.samples = 0

@@ -43,7 +43,7 @@ class WirePlantNode(LockstepNode):
         duration = non_negative("duration", self.declare_parameter("duration", 4.0).value)
         self.real_time_factor = non_negative("real_time_factor",
                                              self.declare_parameter("real_time_factor", 0.0).value)
-        self.peer_timeout = positive("peer_timeout", self.declare_parameter("peer_timeout", 5.0).value)
+        self.peer_timeout = positive("peer_timeout", self.declare_parameter("peer_timeout", 10.0).value)
         self.waiting_since = None  # wall time (monotonic) the state of the current tick went out
         faults = declare_config(self, PlantFaults(), "faults.")
         self.plant = WirePlant(params, tick=tick, faults=faults)
