@@ -3,11 +3,16 @@
 import itertools
 import os
 from pathlib import Path
+import signal
 import subprocess
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+# A shell without job control starts background jobs with SIGINT ignored, and children inherit
+# that: the tests that stop processes with SIGINT need it handled, so install the handler (a
+# handler, unlike SIG_IGN, is reset to the default in every child).
+signal.signal(signal.SIGINT, signal.default_int_handler)
 NODE_PATTERN = "wire_plant_node|dsp_bridge_node|wire_controller_node|wire_recorder|rerun"
 _domains = itertools.count(10 + (os.getpid() % 8) * 10)
 

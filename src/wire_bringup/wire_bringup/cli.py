@@ -261,6 +261,7 @@ def interrupt(signum, _frame):
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     signal.signal(signal.SIGTERM, interrupt)  # SIGTERM stops the nodes like Ctrl-C does
+    signal.signal(signal.SIGINT, signal.default_int_handler)   # even when started with SIGINT ignored
     try:
         return args.func(args)
     except (ConfigError, GraphError, BagError) as error:
