@@ -37,11 +37,11 @@ def rss_kib(pid: int) -> int | None:
 
 
 def sample_memory(graph: GraphRun, samples: list, stop: threading.Event) -> None:
-    start = time.monotonic()
+    """Append (monotonic time, {role: VmRSS in KiB}) every SAMPLE_EVERY s while every node is alive."""
     while not stop.wait(SAMPLE_EVERY if samples else 1.0):
         row = {role: rss_kib(process.pid) for role, process in graph.processes.items()}
         if all(value is not None for value in row.values()) and row:
-            samples.append((time.monotonic() - start, row))
+            samples.append((time.monotonic(), row))
 
 
 def main(argv=None) -> dict:
@@ -59,6 +59,7 @@ def main(argv=None) -> dict:
                      domain_id=1 + os.getpid() % 90, duration=args.duration, bag=bag,
                      timeout=24 * 3600.0, progress=sys.stderr.isatty(), log_dir=args.out / "logs")
     samples, stop = [], threading.Event()
+    start = time.monotonic()
     sampler = threading.Thread(target=sample_memory, args=(graph, samples, stop), daemon=True)
     sampler.start()
     try:
@@ -72,8 +73,12 @@ def main(argv=None) -> dict:
     tally = monitor.tally
     lost = (expected - min(tally.states, expected)) + (expected - min(tally.pwm_ticks, expected)) + len(tally.awaiting_command)
     counts = recorder_counts(bag) if bag else {"received": {}, "lost": {}}
-    settled = [row for t, row in samples if t >= SETTLED] or [samples[len(samples) // 2][1]]
-    first, last = settled[0], samples[-1][1]
+    # Start: the first sample once settled; end: the last one taken while the loop still ran
+    # (the nodes free memory as they shut down after the last tick).
+    running = [(t - start, row) for t, row in samples if t <= monitor.last_wall]
+    settled = [row for t, row in running if t >= SETTLED] or [running[len(running) // 2][1]]
+    first, last = settled[0], running[-1][1]
+    samples = [(t - start, row) for t, row in samples]
     results = {"ticks": len(monitor.states), "law_switches": switches, "wall_seconds": monitor.wall_seconds(),
                "lost_messages": lost, "commands_received": len(tally.commands),
                "recorded_messages": sum(counts["received"].values()), "recorder_lost_messages": sum(counts["lost"].values()),
@@ -87,6 +92,7 @@ def main(argv=None) -> dict:
     fig, ax = plt.subplots(figsize=(8, 4))
     for role in first:
         ax.plot([t for t, _ in samples], [row[role] / 1024 for _, row in samples], label=role)
+    ax.axvline(monitor.last_wall - start, color="grey", linestyle=":", label="last tick")
     ax.set_xlabel("wall time (s)")
     ax.set_ylabel("resident memory (MiB)")
     ax.set_title(f"soak: {args.duration:g} s simulated, {switches} law switches, "
