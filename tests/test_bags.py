@@ -9,13 +9,15 @@ import time
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 import yaml
 from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
 
-from wire_bringup.bagfile import BagWriter, read_messages_list
+from wire_bringup.bagfile import BagError, BagWriter, read_messages, read_messages_list
 from wire_bringup.replay import LOCKSTEP_TOPICS, message_class
-from wire_graph.contract import LOCKSTEP_QOS
+from wire_graph.contract import LOCKSTEP_QOS, nanoseconds
 
 from conftest import ros_environment
 
@@ -132,8 +134,6 @@ def test_bag_with_the_wrong_schema_gives_one_line(tmp_path, ros_env):
     """/wire/joint_states recorded as std_msgs/String: replay --law and rrd name the topic and type."""
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
-    from wire_bringup.bagfile import BagWriter
-    from wire_graph.contract import LOCKSTEP_QOS
     description = {"law": "pd", "duration": 0.002, "reference": json.dumps({"shape": "square", "frequency": 0.5,
                    "amplitude": 0.5, "offset": 0.5}), "parameters": json.dumps({"plant": {}, "bridge": {}})}
     writer = BagWriter(tmp_path / "wrong", metadata=description)
@@ -157,7 +157,10 @@ def test_truncated_bag_gives_one_line_and_its_complete_chunks(recorded, tmp_path
     result = wire_sim(ros_env, "bag", "info", str(cut))
     assert result.returncode == 2 and "not a complete MCAP bag" in result.stderr and result.stderr.count("\n") == 1
     messages, error = read_messages_list(cut)
-    assert error and 0 < len(messages) < TICKS * 6
+    whole, _ = read_messages_list(bag)
+    assert error and 0 < len(messages) < len(whole) and messages == whole[:len(messages)]
+    with pytest.raises(BagError, match=rf"cut.mcap: cut short after {len(messages)} messages"):
+        list(read_messages(cut))
 
 
 def test_bag_without_the_expected_topics_gives_one_line(tmp_path, ros_env):
@@ -192,7 +195,6 @@ def test_sigint_leaves_a_complete_bag(tmp_path, ros_env):
     assert counts["/wire/joint_states"] > 100
     # every node reports on /diagnostics, and the controller its status
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.serialization import deserialize_message
     reporters = {status.name for _, _, _, data in read_messages_list(bag, topics=["/diagnostics"])[0]
                  for status in deserialize_message(data, DiagnosticArray).status}
     assert reporters == {"wire_plant", "dsp_bridge", "wire_controller"}
@@ -211,4 +213,29 @@ def test_sigkill_of_the_recorder_leaves_its_complete_chunks_readable(tmp_path, r
     assert process.returncode == 2
     assert stderr.strip().splitlines()[-1] == "wire-sim: wire_recorder was killed (signal 9); every node stopped"
     messages, error = read_messages_list(bag)
-    assert error and len(messages) > 1000
+    assert error
+    assert_every_tick_up_to_the_last_chunk(messages)
+
+
+def assert_every_tick_up_to_the_last_chunk(messages):
+    """The readable part of a bag holds every tick from 0, none missing: whole chunks only."""
+    stamps = [nanoseconds(deserialize_message(data, JointState).header.stamp)
+              for topic, _, _, data in messages if topic == "/wire/joint_states"]
+    assert len(stamps) > 1000 and stamps == [k * 200_000 for k in range(len(stamps))]
+
+
+@pytest.mark.parametrize("executable", ["wire_controller_node", "dsp_bridge_node"])
+def test_sigkill_of_a_node_stops_the_run_with_a_complete_bag(tmp_path, ros_env, executable):
+    bag = tmp_path / "killed"
+    process = start_long_run(tmp_path, ros_env, bag)
+    time.sleep(6.0)
+    pids = [line.split()[0] for line in subprocess.run(["pgrep", "-af", executable], capture_output=True,
+                                                       text=True).stdout.splitlines() if str(tmp_path) in line]
+    assert pids
+    os.kill(int(pids[0]), signal.SIGKILL)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 2
+    assert stderr.strip().splitlines()[-1] == f"wire-sim: {executable} was killed (signal 9); every node stopped"
+    messages, error = read_messages_list(bag)        # the recorder was stopped, not killed: complete
+    assert error is None
+    assert_every_tick_up_to_the_last_chunk(messages)

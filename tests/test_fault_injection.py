@@ -1,5 +1,6 @@
 """Fault injection: each fault's effect in the core, and the graph applying them as parameters."""
 
+from dataclasses import replace
 import subprocess
 
 import numpy as np
@@ -76,12 +77,24 @@ def test_lost_commands_keep_the_previous_dac_code():
     assert lost.sum() <= dsp.lost_commands
 
 
+def test_the_safe_state_is_zero_whatever_the_command_loss():
+    """The watchdog's DAC zero is the DSP's own output: lost commands cannot keep the last one."""
+    dsp = Dsp(DspConfig(faults=DspFaults(command_loss=1.0)), TICK)
+    zero = Dsp(DspConfig(), TICK).write(0.0)
+    assert dsp.write(0.7).dac_counts == zero.dac_counts      # every command lost: the DAC holds
+    dsp.held = Dsp(DspConfig(), TICK).write(0.7)             # a DAC left at 0.7 by the last command
+    safe = [dsp.write_zero() for _ in range(5)]
+    assert all(out.dac_counts == zero.dac_counts and out.duty == 0.0 for out in safe)
+    assert dsp.lost_commands == 1 and dsp.next_sample == 6
+
+
 def test_plant_faults_act_in_their_window_only():
     faults = PlantFaults(extra_backlash=0.5e-3, friction_spike=6.0, start=0.1, duration=0.1)
     faulted, base = WirePlant(PARAMS, faults=faults), WirePlant(PARAMS)
     spiked = WirePlant(PARAMS.replace(backlash=0.8e-3, coulomb_friction=12.0))
     command = [0.5 if (k // 250) % 2 else -0.5 for k in range(1500)]
-    states = np.array([faulted.step(u).as_array() for u in command])
+    stepped = [replace(faulted.step(u)) for u in command]
+    states = np.array([state.as_array() for state in stepped])
     clean = np.array([base.step(u).as_array() for u in command])
     assert np.array_equal(states[:500], clean[:500])                      # before 0.1 s: the plant itself
     window = WirePlant(PARAMS)
@@ -90,7 +103,9 @@ def test_plant_faults_act_in_their_window_only():
     window.params = spiked.params                                         # the faulted plant from 0.1 s
     inside = np.array([window.step(u).as_array() for u in command[500:1000]])
     assert np.array_equal(states[500:1000], inside)
-    assert not np.allclose(states[1000:], clean[1000:])                   # and the after-effects remain
+    assert not np.allclose(states[1000:], clean[1000:])                   # the after-effects remain,
+    after = WirePlant(PARAMS, state=replace(stepped[999]))                # but from 0.2 s it is the
+    assert np.array_equal(states[1000:], [after.step(u).as_array() for u in command[1000:]])  # plant again
 
 
 @pytest.mark.parametrize("faults, reason", [

@@ -78,7 +78,7 @@ def test_no_node_left_after_runs(square_runs, ros_env):
 
 
 @pytest.mark.parametrize("package, argument, parameter", [
-    ("wire_plant_node", "motor_mass:=-1.0", "motor_mass"),
+    ("wire_plant_node", "motor_mass:=-1.0", "motor_mass: must be in [0.001, 100] (got -1.0)"),
     ("wire_plant_node", "tick:=0.0", "tick"),
     ("dsp_bridge_node", "load_sensor.resolution:=0.0", "load_sensor.resolution"),
     ("wire_controller_node", "reference.shape:=triangle", "reference.shape"),
@@ -86,6 +86,9 @@ def test_no_node_left_after_runs(square_runs, ros_env):
     ("dsp_bridge_node", "watchdog_timeout:=-1.0", "watchdog_timeout: must be > 0"),
     ("dsp_bridge_node", "faults.sensor:=frozen", "faults.sensor: must be one of"),
     ("wire_controller_node", "gain:=2.0", "gain: unknown parameter of wire_controller"),  # unknown
+    ("dsp_bridge_node", "faults.command_loss:=1.5", "faults.command_loss: must be in [0, 1] (got 1.5)"),
+    ("wire_plant_node", "faults.friction_spike:=-1.0", "faults.friction_spike: must be >= 0"),
+    ("wire_plant_node", "faults.duration:=.inf", "faults.duration: must be finite (got inf)"),
 ])
 def test_bad_parameter_is_refused_with_one_line(ros_env, package, argument, parameter):
     from ament_index_python.packages import get_package_prefix
@@ -101,6 +104,19 @@ def test_cli_refuses_unknown_reference_shape(ros_env):
     result = wire_sim(ros_env, "run", "--reference", "triangle", timeout=30)
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0 and "reference.shape" in result.stderr
+
+
+@pytest.mark.parametrize("args, reason", [
+    (("run", "--duration", "abc"), "wire-sim run: argument --duration: invalid float value: 'abc'"),
+    (("run", "--switch", "1.0"), "wire-sim: switch: expected TIME:LAW items separated by commas (got '1.0')"),
+    (("param", "wire_plant", "backlash", "[1,"), "wire-sim: value: not a YAML value: '[1,'"),
+    (("param", "wire_nope", "backlash", "1"), "wire-sim param: argument node: invalid choice: 'wire_nope'"),
+    (("frob",), "wire-sim: argument command: invalid choice: 'frob'"),
+])
+def test_bad_command_line_gives_one_line_before_starting_anything(ros_env, args, reason):
+    result = wire_sim(ros_env, *args, timeout=30)
+    assert result.returncode == 2 and result.stderr.startswith(reason), result.stderr
+    assert result.stderr.count("\n") == 1 and not result.stdout
 
 
 def test_ctrl_c_stops_every_node(ros_env):

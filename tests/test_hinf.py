@@ -294,6 +294,7 @@ def unstable(d):
     (lambda d: d["coefficients"].update(D=[[1.0, 2.0]]), "coefficients.D: must have shape (1, 1)"),
     (lambda d: d["coefficients"].update(A=d["coefficients"]["A"][:3]), "coefficients.A: must have shape (3, 3)"),
     (lambda d: d["coefficients"]["A"][1].__setitem__(1, math.nan), "coefficients.A: must be finite"),
+    (lambda d: d["coefficients"]["C"][0].__setitem__(0, math.inf), "coefficients.C: must be finite"),
     (lambda d: d["coefficients"].update(B=5.0), "coefficients.B: must be a non-empty matrix"),
     (unstable, "coefficients.A: discrete pole at |z| = 1.0003 outside the unit circle"),
     (lambda d: d.update(sample_period=0.0001), "coefficients.discretization_period: 0.0002 s does not match sample_period 0.0001 s"),

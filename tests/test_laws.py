@@ -50,6 +50,7 @@ def test_shipped_pd_file_loads():
     (lambda d: d["coefficients"].update(kq=1.0), "coefficients.kq: unknown coefficient"),
     (lambda d: d["coefficients"].pop("kd"), "coefficients.kd: missing"),
     (lambda d: d["coefficients"].update(kp=math.nan), "coefficients.kp: must be finite"),
+    (lambda d: d["coefficients"].update(kd=-math.inf), "coefficients.kd: must be finite"),
     (lambda d: d["coefficients"].update(kp=[1.0, 2.0]), "coefficients.kp: must have shape ()"),
     (lambda d: d["coefficients"].update(derivative_time_constant=0.0), "derivative_time_constant: must be > 0"),
     (lambda d: d.update(sample_period=-1), "sample_period: must be > 0"),

@@ -421,8 +421,6 @@ def test_load_friction_stops_the_floating_load():
 
 
 def test_load_friction_state_flags_and_determinism():
-    assert PlantState().load_stuck and PlantState.from_array(np.zeros(4), True).load_stuck
-    assert not PlantState.from_array(np.zeros(4), True, False).load_stuck
     assert not WirePlant(PARAMS, tick=TICK).state.load_stuck   # no load friction: always free
     assert WirePlant(LOADED, tick=TICK).state.load_stuck
 

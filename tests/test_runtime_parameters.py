@@ -7,7 +7,8 @@ import time
 
 import yaml
 
-from wire_bringup.parameters_client import set_parameter
+from wire_bringup.bagfile import read_messages_list
+from wire_bringup.parameters_client import get_parameter, set_parameter
 
 from conftest import REPO
 
@@ -36,11 +37,13 @@ def call(env, *args):
 
 
 def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
+    """Good changes apply; each refused one gives its reason and leaves the node's last good value
+    (read back through GetParameters), the running law, and a bag that loses nothing."""
     laws, params = graph_files(tmp_path)
-    logs = tmp_path / "logs"
+    logs, bag = tmp_path / "logs", tmp_path / "bag"
     run = subprocess.Popen(["wire-sim", "run", "--params", str(params), "--duration", "10", "--json",
-                            "--log-dir", str(logs), "--domain-id", ros_env["ROS_DOMAIN_ID"]], env=ros_env,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            "--log-dir", str(logs), "--bag", str(bag), "--domain-id", ros_env["ROS_DOMAIN_ID"]],
+                           env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and "starting" not in read(logs / "plant.log"):
@@ -51,16 +54,24 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
         unknown = call(ros_env, "switch", "fuzzy")
         assert unknown.returncode == 2 and "unknown law 'fuzzy'" in unknown.stderr
         assert unknown.stderr.count("\n") == 1
-        # the rest through the same SetParameters client in this process (no start-up per call)
+        # the rest through the same clients in this process (no start-up per call)
         domain = int(ros_env["ROS_DOMAIN_ID"])
         (laws / "pd_soft.yaml").write_text("law: pd\ncoefficients: {kp: [1, 2\n")
         assert "pd_soft.yaml: malformed YAML" in set_parameter(domain, "wire_controller", "reload", "pd_soft")
-        assert "coulomb_friction" in set_parameter(domain, "wire_plant", "coulomb_friction", -1.0)
         assert set_parameter(domain, "wire_plant", "coulomb_friction", 3.0) is None
-        assert "reference.shape" in set_parameter(domain, "wire_controller", "reference.shape", "triangle")
-        assert "tick: fixed once the run has started" in set_parameter(domain, "wire_plant", "tick", 1e-4)
-        assert "sample_period: fixed at start-up" in set_parameter(domain, "dsp_bridge", "sample_period", 1e-3)
-        assert "faults.command_loss: must be in [0, 1]" in set_parameter(domain, "dsp_bridge", "faults.command_loss", 1.5)
+        refused = {("wire_plant", "coulomb_friction", -1.0): "coulomb_friction",
+                   ("wire_controller", "reference.shape", "triangle"): "reference.shape",
+                   ("wire_plant", "tick", 1e-4): "tick: fixed at start-up",
+                   ("wire_plant", "real_time_factor", 1.0): "real_time_factor: fixed at start-up",
+                   ("wire_controller", "bumpless_time_constant", 0.5): "bumpless_time_constant: fixed at start-up",
+                   ("dsp_bridge", "sample_period", 1e-3): "sample_period: fixed at start-up",
+                   ("dsp_bridge", "faults.command_loss", 1.5): "faults.command_loss: must be in [0, 1]"}
+        before = {key: get_parameter(domain, key[0], key[1]) for key in refused}
+        for (node, name, value), reason in refused.items():
+            assert reason in set_parameter(domain, node, name, value)
+        assert {key: get_parameter(domain, key[0], key[1]) for key in refused} == before
+        assert before[("wire_plant", "coulomb_friction", -1.0)] == 3.0         # the last good value
+        assert get_parameter(domain, "wire_controller", "law") == "pd_soft"
         stdout, stderr = run.communicate(timeout=300)
     finally:
         if run.poll() is None:
@@ -68,8 +79,10 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
     assert run.returncode == 0, stderr
     summary = json.loads(stdout)
     assert summary["ticks"] == 50000
-    assert set(summary["laws"]) == {"pd", "pd_soft"}          # the refused switch changed nothing
+    assert set(summary["laws"]) == {"pd", "pd_soft"}          # the refused switch and reload changed nothing
     assert summary["laws"]["pd_soft"]["first_tick"] > 0
+    states = [stamp for topic, _, stamp, _ in read_messages_list(bag)[0] if topic == "/wire/joint_states"]
+    assert len(states) == 50000 and summary["lost_messages"] == 0   # the bag lost nothing
     skipped = [line for line in read(logs / "controller.log").splitlines() if "skipped" in line]
     assert len(skipped) == 1 and "broken.yaml: malformed YAML at line" in skipped[0]
 

@@ -35,6 +35,7 @@ from wire_graph.runtime import LockstepNode, run
 
 class DspBridgeNode(LockstepNode):
     NODE_NAME = contract.NODE_NAMES["bridge"]
+    RUN_TIME = ("faults.",)
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
@@ -66,10 +67,10 @@ class DspBridgeNode(LockstepNode):
     def on_parameters(self, parameters) -> SetParametersResult:
         """faults.* change at run time (from the next sample); the DSP's timing and converters
         and the watchdog are fixed once the node is up."""
+        refusal = self.fixed_refusal(parameters)
+        if refusal:
+            return refusal
         faults = {p.name.removeprefix("faults."): p.value for p in parameters if p.name.startswith("faults.")}
-        fixed = [p.name for p in parameters if not p.name.startswith("faults.") and p.name != "use_sim_time"]
-        if fixed:
-            return SetParametersResult(successful=False, reason=f"{fixed[0]}: fixed at start-up")
         try:
             new = config_with(self.dsp.config.faults, faults, "faults.") if faults else None
         except ConfigError as error:
@@ -100,7 +101,7 @@ class DspBridgeNode(LockstepNode):
         self.adc_message.motor_counts, self.adc_message.load_counts = reading.motor_counts, reading.load_counts
         self.adc_publisher.publish(self.adc_message)
         if self.fault:                          # safe state: DAC zero, the controller is not asked
-            self.publish_pwm(self.dsp.write(0.0, self.sample_period), now_ns, sampled=True)
+            self.publish_pwm(self.dsp.write_zero(self.sample_period), now_ns, sampled=True)
             return
         self.measurement_message.header.stamp = message.header.stamp
         self.measurement_message.position = [reading.motor_position, reading.load_angle]
@@ -115,7 +116,7 @@ class DspBridgeNode(LockstepNode):
         self.fault = (f"controller silent for {self.watchdog_timeout:g} s at t = {now_ns * 1e-9:.4f} s: "
                       "PWM driven to zero")
         self.get_logger().error(f"watchdog: {self.fault}")
-        self.publish_pwm(self.dsp.write(0.0, self.sample_period), now_ns, sampled=True)
+        self.publish_pwm(self.dsp.write_zero(self.sample_period), now_ns, sampled=True)
         self.report(contract.stamp(now_ns))
 
     def on_clear_fault(self, request, response):

@@ -41,8 +41,24 @@ def config_dir() -> Path:
     return Path(os.environ.get("WIRE_SIM_CONFIG", "config")).resolve()
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose error is one line, ``wire-sim CMD: argument --x: reason`` (usage: --help).
+    The subcommands' parsers are of the same class."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {message}\n")
+
+
+def yaml_value(text: str):
+    """A parameter value written as YAML (0.5, true, hinf, [1, 2])."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ConfigError(f"value: not a YAML value: {text!r} ({getattr(error, 'problem', None) or error})") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="wire-sim", description="Wire-driven actuator testbed.")
+    parser = OneLineParser(prog="wire-sim", description="Wire-driven actuator testbed.")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run the three nodes in lockstep and print tracking metrics")
     run.add_argument("--law", help="control law: a file config/controllers/LAW.yaml (default pd)")
@@ -80,7 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     param.add_argument("value", help="a YAML value: 0.5, true, hinf, ...")
     param.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph")
     param.set_defaults(func=lambda args: parameter_command(args.domain_id, ROLES[args.node], args.name,
-                                                           yaml.safe_load(args.value)))
+                                                           yaml_value(args.value)))
     compare.add_parser(commands, config_dir)
     bag_commands.add_parser(commands, config_dir)
     design.add_parser(commands)

@@ -29,6 +29,7 @@ DSP_BUDGET = 200e-6  # s: the paper's sample time, the compute budget of one upd
 
 class WireControllerNode(LockstepNode):
     NODE_NAME = contract.NODE_NAMES["controller"]
+    RUN_TIME = ("law", "reload", "reference.")
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
@@ -69,11 +70,11 @@ class WireControllerNode(LockstepNode):
 
     def on_parameters(self, parameters) -> SetParametersResult:
         """Validate the whole change first; apply it only if every part is good."""
+        refusal = self.fixed_refusal(parameters)
+        if refusal:
+            return refusal
         changes = {p.name: p.value for p in parameters}
         try:
-            if "controllers_dir" in changes or "switch_schedule" in changes:
-                name = "controllers_dir" if "controllers_dir" in changes else "switch_schedule"
-                raise ConfigError(f"{name}: fixed at start-up")
             reloaded = None
             if changes.get("reload"):
                 name = changes["reload"]

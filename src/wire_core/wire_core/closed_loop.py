@@ -79,7 +79,7 @@ def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
     applied = 0.0            # the PWM command the plant applies now
     reference = command = 0.0
     next_sample = 0
-    full = rows.shape[1] == 9
+    full = rows.shape[1] == COLUMNS
     for k in range(ticks):
         time = k * tick_ns * 1e-9
         if k >= next_sample:

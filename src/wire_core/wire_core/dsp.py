@@ -186,15 +186,23 @@ class Dsp:
         return AdcReading(motor_counts, load_counts, motor.value(motor_counts), load.value(load_counts))
 
     def write(self, command: float, sample_period: float | None = None) -> PwmOutput:
-        """DAC code of a command in [-1, 1] (offset binary), then PWM duty + SIGN, held until the
-        next sample, ``sample_period`` (default the configured one) after this one."""
-        period = self.config.sample_period if sample_period is None else sample_period
-        self.next_sample += whole_multiple("sample_period", period, self.tick)
+        """DAC code of the controller's command in [-1, 1] (offset binary), then PWM duty + SIGN,
+        held until the next sample, ``sample_period`` (default the configured one) after this
+        one. With faults.command_loss the command may never arrive: the DAC then holds."""
         code = dac_code(command, self._dac_zero, (1 << self.config.dac_bits) - 1)
         loss = self.config.faults.command_loss
-        if loss > 0.0 and self._loss.random() < loss:   # the command never arrived: the DAC holds
+        if loss > 0.0 and self._loss.random() < loss:
             code = self.held.dac_counts
             self.lost_commands += 1
+        return self._output(code, sample_period)
+
+    def write_zero(self, sample_period: float | None = None) -> PwmOutput:
+        """The safe state: DAC zero (PWM 0), the DSP's own output, so no command can be lost."""
+        return self._output(self._dac_zero, sample_period)
+
+    def _output(self, code: int, sample_period: float | None) -> PwmOutput:
+        period = self.config.sample_period if sample_period is None else sample_period
+        self.next_sample += whole_multiple("sample_period", period, self.tick)
         self.held = self._pwm(code, delay=self.config.output_delay)
         return self.held
 

@@ -151,10 +151,6 @@ class PlantState:
         return np.array([self.motor_position, self.motor_velocity, self.load_position,
                          self.load_velocity])
 
-    @classmethod
-    def from_array(cls, x, motor_stuck: bool, load_stuck: bool = True) -> "PlantState":
-        return cls(float(x[0]), float(x[1]), float(x[2]), float(x[3]), motor_stuck, load_stuck)
-
 
 # Parameter vector of the compiled kernels (PlantParameters.vector), in this order.
 M, L, K_A, K_J, D_J, K_F, F_MAX, F_C, F_CL, B = range(10)

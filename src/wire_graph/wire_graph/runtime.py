@@ -8,6 +8,7 @@ bridge listens, the bridge before the plant publishes tick 0, and no message is 
 import sys
 import time
 
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -22,7 +23,10 @@ SERVICE_PERIOD = 0.05  # s of wall time between executor passes for services and
 
 
 class LockstepNode(Node):
-    """A node of the lockstep loop. Subclasses list the peers they need and what ``start`` does."""
+    """A node of the lockstep loop. Subclasses list the peers they need, what ``start`` does and
+    which parameters may change at run time (RUN_TIME); every other one is read at start-up."""
+
+    RUN_TIME: tuple = ()   # parameter names, or prefixes ending in "." (e.g. "faults.")
 
     def __init__(self, name: str):
         super().__init__(name)
@@ -39,6 +43,15 @@ class LockstepNode(Node):
     def poll(self) -> None:
         """Called after every pass of the receive loop (at least every SERVICE_PERIOD of wall
         time): where a node checks its wall-clock timeouts. Default: nothing."""
+
+    def fixed_refusal(self, parameters) -> SetParametersResult | None:
+        """The refusal of a change to a parameter outside RUN_TIME (None: every one may change)."""
+        for parameter in parameters:
+            name = parameter.name
+            if name != "use_sim_time" and not any(name == allowed or (allowed.endswith(".") and name.startswith(allowed))
+                                                  for allowed in self.RUN_TIME):
+                return SetParametersResult(successful=False, reason=f"{name}: fixed at start-up")
+        return None
 
     def refuse_unknown_overrides(self) -> None:
         """A parameter given to this node that it does not declare is a mistake: refuse it."""

@@ -35,6 +35,7 @@ RANGES = {"motor_mass": (1e-3, 100.0), "load_mass": (1e-4, 10.0), "motor_damping
 
 class WirePlantNode(LockstepNode):
     NODE_NAME = contract.NODE_NAMES["plant"]
+    RUN_TIME = (*RANGES, "faults.")
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
@@ -62,10 +63,10 @@ class WirePlantNode(LockstepNode):
 
     def on_parameters(self, parameters) -> SetParametersResult:
         """Plant parameters change between two ticks; a bad value is refused and changes nothing."""
+        refusal = self.fixed_refusal(parameters)
+        if refusal:
+            return refusal
         changes = {p.name: p.value for p in parameters if p.name in RANGES}
-        fixed = [p.name for p in parameters if p.name in ("tick", "duration", "peer_timeout")]
-        if fixed and self.wall_start is not None:
-            return SetParametersResult(successful=False, reason=f"{fixed[0]}: fixed once the run has started")
         fault_changes = {p.name.removeprefix("faults."): p.value for p in parameters if p.name.startswith("faults.")}
         try:
             params = config_with(self.plant.params, changes)
