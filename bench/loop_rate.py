@@ -24,6 +24,7 @@ from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float64
 
 from wire_bringup.dashboard import Dashboard, open_stream
+from wire_bringup.domains import claim
 from wire_bringup.graph import GraphRun
 from wire_graph.contract import LOCKSTEP_QOS
 
@@ -94,19 +95,19 @@ def main(argv=None) -> dict:
     parser.add_argument("--round-trips", type=int, default=3000)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    base = 1 + os.getpid() % 90
+    domains = [claim("bench").domain_id for _ in range(6)]   # one per measurement, held to the end
     print("measuring raw rclpy ping-pong...", file=sys.stderr)
-    round_trips = ping_pong_rate(args.round_trips, base)
+    round_trips = ping_pong_rate(args.round_trips, domains[0])
     print("measuring the raw 3-process chain, without and with an observer...", file=sys.stderr)
-    chain = raw_chain_rate(round(args.duration * 5000), base + 4)
-    chain_observed = raw_chain_rate(round(args.duration * 5000), base + 5, observers=1)
+    chain = raw_chain_rate(round(args.duration * 5000), domains[4])
+    chain_observed = raw_chain_rate(round(args.duration * 5000), domains[5], observers=1)
     print("measuring the lockstep graph...", file=sys.stderr)
-    ticks = lockstep_rate(args.duration, base + 1)
+    ticks = lockstep_rate(args.duration, domains[1])
     print("measuring the lockstep graph while recording a bag...", file=sys.stderr)
     with tempfile.TemporaryDirectory() as directory:
-        recording = lockstep_rate(args.duration, base + 2, Path(directory) / "bench")
+        recording = lockstep_rate(args.duration, domains[2], Path(directory) / "bench")
         print("measuring the lockstep graph with the Rerun dashboard...", file=sys.stderr)
-        dashboard = lockstep_rate(args.duration, base + 3, rrd=Path(directory) / "bench.rrd")
+        dashboard = lockstep_rate(args.duration, domains[3], rrd=Path(directory) / "bench.rrd")
     results = {"pingpong_round_trips_per_s": round_trips, "lockstep_ticks_per_s": ticks,
                "lockstep_recording_ticks_per_s": recording,
                "lockstep_real_time_factor": ticks * 200e-6, "lockstep_over_pingpong": ticks / round_trips,

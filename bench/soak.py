@@ -11,13 +11,13 @@ recorder's count from the publishers' sequence numbers). Writes OUT/soak.json.
 
 import argparse
 import json
-import os
 from pathlib import Path
 import sys
 import threading
 import time
 
 from wire_bringup.bagfile import recorder_counts
+from wire_bringup.domains import own_domain_id
 from wire_bringup.graph import GraphRun
 
 REPO = Path(__file__).resolve().parent.parent
@@ -56,7 +56,7 @@ def main(argv=None) -> dict:
     graph = GraphRun(parameters={"plant": {"duration": args.duration}, "bridge": {},
                                  "controller": {"controllers_dir": str(REPO / "config" / "controllers"),
                                                 "switch_schedule": schedule}},
-                     domain_id=1 + os.getpid() % 90, duration=args.duration, bag=bag,
+                     domain_id=own_domain_id(), duration=args.duration, bag=bag,
                      timeout=24 * 3600.0, progress=sys.stderr.isatty(), log_dir=args.out / "logs")
     samples, stop = [], threading.Event()
     start = time.monotonic()

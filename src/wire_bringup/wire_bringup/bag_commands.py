@@ -18,7 +18,7 @@ from wire_core.validation import ConfigError
 
 from .bagfile import BagError, bag_info, bag_paths, read_messages, read_metadata
 from .dashboard import Dashboard, open_stream, ticks_from_messages
-from .graph import default_domain_id
+from .domains import own_domain_id
 from .replay import replay_bag
 
 
@@ -70,7 +70,7 @@ def replay_command(args, config: Path) -> int:
     if missing:
         raise BagError(f"{bag_paths(args.bag)[1]}: no topic {missing[0]} (has {', '.join(available)})")
     count = replay_bag(args.bag, {topic: available[topic] for topic in topics},
-                       default_domain_id() if args.domain_id is None else args.domain_id, args.rate, args.loop)
+                       own_domain_id(args.domain_id, "replay"), args.rate, args.loop)
     print(f"replayed {count} messages from {bag_paths(args.bag)[1]}")
     return 0
 

@@ -29,7 +29,8 @@ from wire_graph import contract
 from . import bag_commands, compare, design, sweep, tune
 from .bagfile import BagError, bag_paths, recorder_counts
 from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, stop_served
-from .graph import GraphError, GraphRun, default_domain_id
+from .domains import own_domain_id, running_graph_domain
+from .graph import GraphError, GraphRun
 from .parameters_client import set_parameter
 
 TICK = 200e-6
@@ -71,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--params", type=Path, help="ROS parameters file for the graph (node: ros__parameters:)")
     run.add_argument("--real-time-factor", type=float,
                      help="pace the loop to the wall clock (1 = real time; default 0: as fast as possible)")
-    run.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the run (default: own)")
+    run.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the run (default: $ROS_DOMAIN_ID, else a free one)")
     run.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit, s (default 600)")
     run.add_argument("--trace", type=Path, help="write every tick to this CSV file")
     run.add_argument("--bag", type=Path, help="record every topic to this bag (rosbag2 layout, MCAP): "
@@ -88,13 +89,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=run_command)
     switch = commands.add_parser("switch", help="switch the law of a running graph")
     switch.add_argument("law")
-    switch.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph")
+    switch.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph (default: $ROS_DOMAIN_ID, else the one wire-sim run going)")
     switch.set_defaults(func=lambda args: parameter_command(args.domain_id, "controller", "law", args.law))
     param = commands.add_parser("param", help="set a parameter of a running node")
     param.add_argument("node", choices=sorted(contract.NODE_NAMES.values()))
     param.add_argument("name")
     param.add_argument("value", help="a YAML value: 0.5, true, hinf, ...")
-    param.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph")
+    param.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph (default: $ROS_DOMAIN_ID, else the one wire-sim run going)")
     param.set_defaults(func=lambda args: parameter_command(args.domain_id, ROLES[args.node], args.name,
                                                            yaml_value(args.value)))
     compare.add_parser(commands, config_dir)
@@ -171,7 +172,7 @@ def run_command(args) -> int:
             print(f"wire-sim: web viewer on http://127.0.0.1:{WEB_VIEWER_PORT} "
                   f"(?url=rerun%2Bhttp://127.0.0.1:{GRPC_PORT}/proxy)", file=sys.stderr)
     graph = GraphRun(parameters=parameters,
-                     domain_id=default_domain_id() if args.domain_id is None else args.domain_id,
+                     domain_id=own_domain_id(args.domain_id),
                      duration=duration, tick=TICK, timeout=args.timeout, log_dir=args.log_dir,
                      progress=sys.stderr.isatty() and not args.json, bag=args.bag,
                      description={"law": controller.get("law", "pd"), "duration": duration,
@@ -225,7 +226,7 @@ def law_summary(monitor) -> dict:
 
 
 def parameter_command(domain_id, role: str, name: str, value) -> int:
-    domain = default_domain_id() if domain_id is None else domain_id
+    domain = running_graph_domain(domain_id)
     reason = set_parameter(domain, contract.NODE_NAMES[role], name, value)
     if reason is not None:
         raise ConfigError(f"{contract.NODE_NAMES[role]} refused {name}={value!r}: {reason}")

@@ -41,11 +41,6 @@ STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
 PLANT_DRAIN = 1.0  # s of wall time the monitor keeps receiving after the plant has finished
 
 
-def default_domain_id() -> int:
-    """A DDS domain of this run's own (1..100), unless ROS_DOMAIN_ID or --domain-id says otherwise."""
-    return int(os.environ.get("ROS_DOMAIN_ID", 1 + os.getpid() % 100))
-
-
 class GraphError(RuntimeError):
     """The graph could not run: a node refused its parameters, died, or the run timed out."""
 
