@@ -29,7 +29,8 @@ SCENARIOS = {
     "load sensor drops out": (DspFaults(sensor="dropout", sensor_start=FAULT_TIME), PlantFaults()),
     "30 % of commands lost": (DspFaults(command_loss=0.3), PlantFaults()),
     "wire slack +0.5 mm": (DspFaults(), PlantFaults(extra_backlash=0.5e-3, start=FAULT_TIME)),
-    "friction spike +12 N, 0.3 s": (DspFaults(), PlantFaults(friction_spike=12.0, start=FAULT_TIME, duration=0.3)),
+    # over the step at 2 s: on a plateau where the motor is at rest, more friction changes nothing
+    "friction spike +12 N, 1.2-2.2 s": (DspFaults(), PlantFaults(friction_spike=12.0, start=FAULT_TIME, duration=1.0)),
 }
 
 
@@ -93,7 +94,8 @@ def markdown(results: list, duration: float) -> str:
               "controller still answers every sample, so the bridge's watchdog, which guards against a",
               "silent controller, does not trip; a plausibility check of the sensor would be the guard.",
               "Noise, lost commands (the DAC holds), extra slack and a friction spike only degrade the",
-              "tracking; the table gives how much.", "",
+              "tracking; the table gives how much. The friction spike spans the step at 2 s: on a plateau",
+              "where a law holds the motor at rest, extra friction changes nothing.", "",
               "![Each law under each fault](faults.png)", ""]
     return "\n".join(lines)
 

@@ -37,7 +37,7 @@ import scipy.signal
 
 import control as ct
 
-from .validation import ConfigError, positive, read_yaml
+from .validation import ConfigError, finite, non_negative, positive, read_yaml
 
 # -------------------------------------------------------------------------------------------
 # Design inputs
@@ -87,25 +87,17 @@ class DesignInputs:
         return DesignInputs(**values)
 
 
-def _number(name, value, minimum=None, strict=False, negative=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{name}: must be a number (got {value!r})")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ConfigError(f"{name}: must be finite (got {value!r})")
-    if minimum is not None and (number <= minimum if strict else number < minimum):
-        raise ConfigError(f"{name}: must be {'>' if strict else '>='} {minimum:g} (got {value!r})")
-    if negative and number >= 0.0:
+def _negative(name, value) -> float:
+    number = finite(name, value)
+    if number >= 0.0:
         raise ConfigError(f"{name}: must be < 0 (a stable, minimum-phase weight) (got {value!r})")
     return number
 
 
-def _numbers(name, value, length=None, **checks) -> tuple:
+def _numbers(name, value, check=finite) -> tuple:
     if not isinstance(value, list):
         raise ConfigError(f"{name}: must be a list of numbers (got {value!r})")
-    if length is not None and len(value) != length:
-        raise ConfigError(f"{name}: must have {length} entries (got {len(value)})")
-    return tuple(_number(f"{name}[{i}]", v, **checks) for i, v in enumerate(value))
+    return tuple(check(f"{name}[{i}]", v) for i, v in enumerate(value))
 
 
 def parse_design(document) -> DesignInputs:
@@ -146,23 +138,20 @@ def parse_design(document) -> DesignInputs:
     if disc["method"] not in DISCRETIZATION_METHODS:
         raise ConfigError(f"discretization.method: must be one of {', '.join(DISCRETIZATION_METHODS)} "
                           f"(got {disc['method']!r})")
-    slow = _number("reduction.slow_mode_limit", reduction["slow_mode_limit"], minimum=0.0)
-    fast = _number("reduction.fast_mode_limit", reduction["fast_mode_limit"], minimum=0.0, strict=True)
+    slow = non_negative("reduction.slow_mode_limit", reduction["slow_mode_limit"])
+    fast = positive("reduction.fast_mode_limit", reduction["fast_mode_limit"])
     if fast <= slow:
         raise ConfigError(f"reduction.fast_mode_limit: must be > slow_mode_limit (got {fast!r})")
     return DesignInputs(
         plant_numerator=numerator, plant_denominator=denominator,
-        output_gain=_number("plant.output_gain", plant["output_gain"], minimum=0.0, strict=True),
-        a=_number("factorization.a", fact["a"], minimum=0.0, strict=True),
-        rho=_number("weights.rho", weights["rho"], minimum=0.0, strict=True),
-        sensitivity_poles=_numbers("weights.sensitivity_poles", weights["sensitivity_poles"], negative=True),
-        complementary_gain=_number("weights.complementary_gain", weights["complementary_gain"],
-                                   minimum=0.0, strict=True),
-        complementary_zeros=_numbers("weights.complementary_zeros", weights["complementary_zeros"],
-                                     negative=True),
-        complementary_proper_pole=_number("weights.complementary_proper_pole",
-                                          weights["complementary_proper_pole"], minimum=0.0, strict=True),
-        control_weight=_number("weights.control_weight", weights["control_weight"], minimum=0.0, strict=True),
+        output_gain=positive("plant.output_gain", plant["output_gain"]),
+        a=positive("factorization.a", fact["a"]),
+        rho=positive("weights.rho", weights["rho"]),
+        sensitivity_poles=_numbers("weights.sensitivity_poles", weights["sensitivity_poles"], _negative),
+        complementary_gain=positive("weights.complementary_gain", weights["complementary_gain"]),
+        complementary_zeros=_numbers("weights.complementary_zeros", weights["complementary_zeros"], _negative),
+        complementary_proper_pole=positive("weights.complementary_proper_pole", weights["complementary_proper_pole"]),
+        control_weight=positive("weights.control_weight", weights["control_weight"]),
         reduced_order=order, reduction_method=reduction["method"], slow_mode_limit=slow,
         fast_mode_limit=fast,
         sample_period=positive("discretization.sample_period", disc["sample_period"]),

@@ -11,8 +11,9 @@ class ConfigError(ValueError):
 
 
 def finite(name: str, value) -> float:
-    """Return value as float, or raise ConfigError if it is not a finite number."""
-    if isinstance(value, bool):
+    """Return value as float, or raise ConfigError if it is not a finite number (a string that
+    reads as one is not: "1.5" in a YAML file is a quoting mistake)."""
+    if isinstance(value, (bool, str)):
         raise ConfigError(f"{name}: must be a number (got {value!r})")
     try:
         number = float(value)
