@@ -27,7 +27,7 @@ class Observed:
     def __init__(self, tmp_path, env, duration, **node_parameters):
         self.graph = GraphRun(parameters={
             "plant": {"duration": duration, "peer_timeout": 1.0, **node_parameters.get("plant", {})},
-            "bridge": {"watchdog_timeout": 0.5},
+            "bridge": {"watchdog_timeout": 0.5, **node_parameters.get("bridge", {})},
             "controller": {"controllers_dir": str(REPO / "config/controllers")}},
             domain_id=int(env["ROS_DOMAIN_ID"]), duration=duration)
         self.directory = tmp_path
@@ -85,7 +85,8 @@ def observed(tmp_path, ros_env):
 
 
 def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(observed):
-    run = observed(60.0)
+    # with most commands lost on the way: the safe state's zero is the bridge's own, never lost
+    run = observed(60.0, bridge={"faults": {"command_loss": 0.9}})
     run.until(lambda: len(run.monitor.commands) >= 1500, 120, "the loop to run")
     run.kill("controller")
     run.until(lambda: run.errors("dsp_bridge"), 20, "the bridge's ERROR")
