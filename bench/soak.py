@@ -1,6 +1,6 @@
-"""Soak run: ten minutes of simulated time over DDS, recording, with a law switch every second.
+"""Soak run: ten minutes of simulated time over DDS with a law switch every second.
 
-    python bench/soak.py [--duration 600] [--out bench/soak]
+    python bench/soak.py [--duration 600] [--out bench/soak] [--bag] [--replot]
 
 Reports each node's resident memory (VmRSS) once settled (SETTLED s after the start) and at the
 end of the run, sampled every few seconds (and plotted: OUT/soak-rss.png), the ticks, the law
@@ -49,7 +49,12 @@ def main(argv=None) -> dict:
     parser.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 600)")
     parser.add_argument("--out", type=Path, default=REPO / "bench" / "soak")
     parser.add_argument("--bag", action="store_true", help="record a bag too (slower: a fourth process)")
+    parser.add_argument("--replot", action="store_true", help="only redraw OUT/soak-rss.png from OUT/soak.json")
     args = parser.parse_args(argv)
+    if args.replot:
+        document = json.loads((args.out / "soak.json").read_text())
+        plot(document, args.out / "soak-rss.png")
+        return document["results"]
     args.out.mkdir(parents=True, exist_ok=True)
     schedule = ",".join(f"{t}:{LAWS[t % len(LAWS)]}" for t in range(1, int(args.duration)))
     bag = args.out / "soak-bag" if args.bag else None
@@ -76,34 +81,49 @@ def main(argv=None) -> dict:
     # Start: the first sample once settled; end: the last one taken while the loop still ran
     # (the nodes free memory as they shut down after the last tick).
     running = [(t - start, row) for t, row in samples if t <= monitor.last_wall]
-    settled = [row for t, row in running if t >= SETTLED] or [running[len(running) // 2][1]]
-    first, last = settled[0], running[-1][1]
-    samples = [(t - start, row) for t, row in samples]
-    results = {"ticks": len(monitor.states), "law_switches": switches, "wall_seconds": monitor.wall_seconds(),
+    settled = [(t, row) for t, row in running if t >= SETTLED] or [running[len(running) // 2]]
+    (start_at, first), (end_at, last) = settled[0], running[-1]
+    results = {"duration": args.duration, "ticks": len(monitor.states), "law_switches": switches,
+               "wall_seconds": monitor.wall_seconds(),
                "lost_messages": lost, "commands_received": len(tally.commands),
                "recorded_messages": sum(counts["received"].values()), "recorder_lost_messages": sum(counts["lost"].values()),
+               "rss_start_wall_seconds": start_at, "rss_end_wall_seconds": end_at,
                **{f"rss_start_kib.{role}": first[role] for role in first},
                **{f"rss_end_kib.{role}": last[role] for role in last},
                **{f"rss_growth_percent.{role}": 100.0 * (last[role] - first[role]) / first[role] for role in first}}
-    (args.out / "soak.json").write_text(json.dumps({"results": results, "rss_samples": samples}, indent=1))
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for role in first:
-        ax.plot([t for t, _ in samples], [row[role] / 1024 for _, row in samples], label=role)
-    ax.axvline(monitor.last_wall - start, color="grey", linestyle=":", label="last tick")
-    ax.set_xlabel("wall time (s)")
-    ax.set_ylabel("resident memory (MiB)")
-    ax.set_title(f"soak: {args.duration:g} s simulated, {switches} law switches, "
-                 f"{results['lost_messages']} messages lost")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(args.out / "soak-rss.png", dpi=110)
+    document = {"results": results, "rss_samples": [(t - start, row) for t, row in samples]}
+    (args.out / "soak.json").write_text(json.dumps(document, indent=1))
+    plot(document, args.out / "soak-rss.png")
     for key, value in results.items():
         print(f"{key:36s} {value:.6g}" if isinstance(value, float) else f"{key:36s} {value}")
     print(f"wrote {args.out / 'soak.json'} and {args.out / 'soak-rss.png'}", file=sys.stderr)
     return results
+
+
+def plot(document: dict, path: Path) -> None:
+    """Each node's resident memory, and its change since the start sample, over wall time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    results, samples = document["results"], document["rss_samples"]
+    times = [t for t, _ in samples]
+    fig, (total, change) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=(1, 2))
+    for role in samples[-1][1]:
+        start = results[f"rss_start_kib.{role}"]
+        total.plot(times, [row[role] / 1024 for _, row in samples], label=role)
+        change.plot(times, [row[role] - start for _, row in samples], label=f"{role} ({start / 1024:.1f} MiB at start)")
+    for axes in (total, change):
+        for key in ("rss_start_wall_seconds", "rss_end_wall_seconds"):
+            axes.axvline(results[key], color="grey", linestyle=":")
+    total.set_ylabel("resident memory (MiB)")
+    total.set_title(f"soak: {results['duration']:g} s simulated, {results['law_switches']} law switches, "
+                    f"{results['lost_messages']} messages lost")
+    change.set_ylim(-200, 1000)
+    change.set_ylabel("change since the start sample (KiB)")
+    change.set_xlabel("wall time (s); dotted: the start and end samples")
+    change.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
 
 
 if __name__ == "__main__":
