@@ -29,8 +29,9 @@ SCENARIOS = {
     "load sensor drops out": (DspFaults(sensor="dropout", sensor_start=FAULT_TIME), PlantFaults()),
     "30 % of commands lost": (DspFaults(command_loss=0.3), PlantFaults()),
     "wire slack +0.5 mm": (DspFaults(), PlantFaults(extra_backlash=0.5e-3, start=FAULT_TIME)),
-    # over the step at 2 s: on a plateau where the motor is at rest, more friction changes nothing
-    "friction spike +12 N, 1.2-2.2 s": (DspFaults(), PlantFaults(friction_spike=12.0, start=FAULT_TIME, duration=1.0)),
+    # to the end (duration 0), over the step at 2 s: on a plateau where the motor is at rest,
+    # more friction changes nothing until the next step; +6 N doubles it, still below F_max
+    "friction spike +6 N from 1.2 s": (DspFaults(), PlantFaults(friction_spike=6.0, start=FAULT_TIME)),
 }
 
 
@@ -94,8 +95,9 @@ def markdown(results: list, duration: float) -> str:
               "controller still answers every sample, so the bridge's watchdog, which guards against a",
               "silent controller, does not trip; a plausibility check of the sensor would be the guard.",
               "Noise, lost commands (the DAC holds), extra slack and a friction spike only degrade the",
-              "tracking; the table gives how much. The friction spike spans the step at 2 s: on a plateau",
-              "where a law holds the motor at rest, extra friction changes nothing.", "",
+              "tracking; the table gives how much. The friction spike lasts over the step at 2 s to the",
+              "end: on a plateau where a law holds the motor at rest, extra friction changes nothing until",
+              "the next step.", "",
               "![Each law under each fault](faults.png)", ""]
     return "\n".join(lines)
 
