@@ -95,7 +95,8 @@ def main(argv=None) -> dict:
     parser.add_argument("--round-trips", type=int, default=3000)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    domains = [claim("bench").domain_id for _ in range(6)]   # one per measurement, held to the end
+    claims = [claim("bench") for _ in range(6)]   # one domain per measurement, held to the end
+    domains = [held.domain_id for held in claims]
     print("measuring raw rclpy ping-pong...", file=sys.stderr)
     round_trips = ping_pong_rate(args.round_trips, domains[0])
     print("measuring the raw 3-process chain, without and with an observer...", file=sys.stderr)

@@ -61,7 +61,7 @@ def main(argv=None) -> dict:
     graph = GraphRun(parameters={"plant": {"duration": args.duration}, "bridge": {},
                                  "controller": {"controllers_dir": str(REPO / "config" / "controllers"),
                                                 "switch_schedule": schedule}},
-                     domain_id=own_domain_id(), duration=args.duration, bag=bag,
+                     domain_id=own_domain_id(purpose="bench"), duration=args.duration, bag=bag,
                      timeout=24 * 3600.0, progress=sys.stderr.isatty(), log_dir=args.out / "logs")
     samples, stop = [], threading.Event()
     start = time.monotonic()
@@ -118,7 +118,9 @@ def plot(document: dict, path: Path) -> None:
     total.set_ylabel("resident memory (MiB)")
     total.set_title(f"soak: {results['duration']:g} s simulated, {results['law_switches']} law switches, "
                     f"{results['lost_messages']} messages lost")
-    change.set_ylim(-200, 1000)
+    settled = [row[role] - results[f"rss_start_kib.{role}"] for t, row in samples
+               if t >= results["rss_start_wall_seconds"] for role in row]
+    change.set_ylim(-200, max(1000, 1.2 * max(settled)))    # the start-up ramp off the scale, never a leak
     change.set_ylabel("change since the start sample (KiB)")
     change.set_xlabel("wall time (s); dotted: the start and end samples")
     change.legend(loc="upper left")

@@ -1,43 +1,63 @@
-"""Domain claims: a domain another process holds is skipped, found by `wire-sim switch`, and
-freed by the kernel when its holder dies (kill -9 included)."""
+"""Domain claims: a domain another process holds is skipped, found by `wire-sim switch`, kept
+while any node process of its run lives, and freed by the kernel when the last one dies
+(kill -9 included)."""
 
 import os
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
 from wire_bringup import domains
 from wire_core.validation import ConfigError
 
-HOLDER = "import sys; from wire_bringup.domains import claim; c = claim(sys.argv[1]); print(c.domain_id, flush=True); sys.stdin.read()"
+# claims a domain for a purpose and holds it until stdin closes
+HOLDER = ("import sys; from wire_bringup.domains import claim; c = claim(sys.argv[1]); "
+          "print(c.domain_id, flush=True); sys.stdin.read()")
+# a wire-sim run in miniature: takes its domain (the one given, or a free one) and starts a
+# "node" process that inherits the lock, as GraphRun.start does
+RUN = ("import subprocess, sys; from wire_bringup.domains import held_descriptors, own_domain_id; "
+       "d = own_domain_id(int(sys.argv[1]) if len(sys.argv) > 1 else None); "
+       "node = subprocess.Popen(['sleep', '600'], pass_fds=held_descriptors(d)); "
+       "print(d, node.pid, flush=True); sys.stdin.read()")
 
 
 @pytest.fixture
-def locks(tmp_path, monkeypatch):
-    """A lock directory of this test's own, and no ROS_DOMAIN_ID in the environment."""
+def start(tmp_path, monkeypatch):
+    """start(script, *args) -> (process, the integers it printed); a lock directory of this
+    test's own, no ROS_DOMAIN_ID in the environment; every process is killed at the end."""
     monkeypatch.setenv("WIRE_SIM_DOMAIN_LOCKS", str(tmp_path / "locks"))
     monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
-    holders = []
+    started = []
 
-    def hold(purpose):
-        process = subprocess.Popen([sys.executable, "-c", HOLDER, purpose], stdin=subprocess.PIPE,
+    def run(script, *args):
+        process = subprocess.Popen([sys.executable, "-c", script, *args], stdin=subprocess.PIPE,
                                    stdout=subprocess.PIPE, text=True)
-        holders.append(process)
-        return process, int(process.stdout.readline())
-    yield hold
-    for process in holders:
-        process.kill()
-        process.wait()
+        started.append(process)
+        words = [int(word) for word in process.stdout.readline().split()]
+        if len(words) > 1:
+            started.append(words[1])          # the node's pid
+        return process, words
+    yield run
+    for entry in started:
+        if isinstance(entry, int):
+            try:
+                os.kill(entry, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        else:
+            entry.kill()
+            entry.wait()
 
 
-def test_a_held_domain_is_skipped_and_freed_when_its_holder_is_killed(locks):
-    holder, held = locks("run")
+def test_a_held_domain_is_skipped_and_freed_when_its_holder_is_killed(start):
+    holder, (held,) = start(HOLDER, "run")
     assert domains.claimed("run") == [held] and domains.claimed("test") == []
     with domains.claim("test", first=held) as mine:
         assert mine.domain_id != held and mine.domain_id in domains.DOMAINS
-        assert domains.claimed("run") == [held]        # my own claim is not another's
+        assert domains.claimed("test") == []          # this process's own claim is not another's
     os.kill(holder.pid, signal.SIGKILL)
     holder.wait()
     assert domains.claimed("run") == []
@@ -45,28 +65,53 @@ def test_a_held_domain_is_skipped_and_freed_when_its_holder_is_killed(locks):
         assert mine.domain_id == held
 
 
-def test_the_running_graph_is_found_when_it_is_the_only_one(locks):
+def test_the_domain_stays_claimed_while_a_node_of_the_run_lives(start):
+    run, (domain, node) = start(RUN)
+    os.kill(run.pid, signal.SIGKILL)                 # wire-sim killed: its node lives on
+    run.wait()
+    assert domains.claimed("run") == [domain]
+    with domains.claim("test", first=domain) as mine:
+        assert mine.domain_id != domain
+    os.kill(node, signal.SIGKILL)                    # the last holder gone: the kernel frees it
+    deadline = time.monotonic() + 10
+    while domains.claimed("run") and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert domains.claimed("run") == []
+
+
+def test_an_explicit_domain_is_claimed_when_free_and_shared_when_not(start):
+    _, (domain, _node) = start(RUN, "42")
+    assert domain == 42 and domains.claimed("run") == [42]
+    with domains.claim("test", first=42) as mine:   # a test session would not take it
+        assert mine.domain_id != 42
+    _, (again, _node) = start(RUN, "42")             # given again: used, not refused
+    assert again == 42
+
+
+def test_the_running_graph_is_found_when_it_is_the_only_one(start):
     with pytest.raises(ConfigError, match="--domain-id: needed, as none is going on this machine"):
         domains.running_graph_domain()
-    _, first = locks("run")
-    locks("test")                                     # a test's domain is not a run's
+    _, (first,) = start(HOLDER, "run")
+    start(HOLDER, "test")                             # a test's domain is not a run's
     assert domains.running_graph_domain() == first
-    _, second = locks("run")
+    _, (second,) = start(HOLDER, "run")
     with pytest.raises(ConfigError, match=rf"2 are going on this machine \(domains {min(first, second)}, "
                                           rf"{max(first, second)}\)"):
         domains.running_graph_domain()
     assert domains.running_graph_domain(7) == 7
 
 
-def test_explicit_domains_win_and_are_checked(locks, monkeypatch):
-    assert domains.own_domain_id(42) == 42
+def test_explicit_domains_win_and_are_checked(start, monkeypatch):
     monkeypatch.setenv("ROS_DOMAIN_ID", "17")
-    assert domains.own_domain_id() == 17 and domains.running_graph_domain() == 17
+    assert domains.running_graph_domain() == 17
     with pytest.raises(ConfigError, match=r"--domain-id: must be in 0\.\.232 \(got 300\)"):
         domains.own_domain_id(300)
+    monkeypatch.setenv("ROS_DOMAIN_ID", "seven")
+    with pytest.raises(ConfigError, match="ROS_DOMAIN_ID: must be a whole number \\(got 'seven'\\)"):
+        domains.own_domain_id()
 
 
-def test_switch_without_a_running_graph_says_so_in_one_line(locks):
+def test_switch_without_a_running_graph_says_so_in_one_line(start):
     result = subprocess.run(["wire-sim", "switch", "hinf"], env=dict(os.environ), capture_output=True, text=True,
                             timeout=60)
     assert result.returncode == 2

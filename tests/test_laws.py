@@ -81,6 +81,21 @@ def test_yaml_is_loaded_safely(tmp_path):
         load_law_file(path)
 
 
+def test_numbers_are_read_as_ros_parameter_files_read_them(tmp_path):
+    """2e-4 (no dot, a string to PyYAML's YAML 1.1) is a number, as in ROS 2 parameter files;
+    a quoted "0.0002" is a string, refused."""
+    text = (REPO / "config/controllers/pd.yaml").read_text()
+    path = tmp_path / "pd.yaml"
+    path.write_text(text.replace("sample_period: 0.0002", "sample_period: 2e-4").replace("kd: 0.01 ", "kd: 1e-2 "))
+    law, shipped = load_law_file(path), load_law_file(REPO / "config/controllers/pd.yaml")
+    assert law.sample_period == 2e-4
+    assert [law.update(Measurement(0.0, y), 0.5) for y in (0.1, 0.2, 0.3)] == \
+        [shipped.update(Measurement(0.0, y), 0.5) for y in (0.1, 0.2, 0.3)]
+    path.write_text(text.replace("sample_period: 0.0002", 'sample_period: "0.0002"'))
+    with pytest.raises(ConfigError, match="sample_period: must be a number"):
+        load_law_file(path)
+
+
 SHIPPED = sorted((REPO / "config/controllers").glob("*.yaml"))
 
 

@@ -8,7 +8,7 @@ import time
 import yaml
 
 from wire_bringup.bagfile import read_messages_list
-from wire_bringup.parameters_client import get_parameter, set_parameter
+from wire_bringup.parameters_client import ParameterClient
 
 from conftest import REPO
 
@@ -54,24 +54,24 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
         unknown = call(ros_env, "switch", "fuzzy")
         assert unknown.returncode == 2 and "unknown law 'fuzzy'" in unknown.stderr
         assert unknown.stderr.count("\n") == 1
-        # the rest through the same clients in this process (no start-up per call)
-        domain = int(ros_env["ROS_DOMAIN_ID"])
-        (laws / "pd_soft.yaml").write_text("law: pd\ncoefficients: {kp: [1, 2\n")
-        assert "pd_soft.yaml: malformed YAML" in set_parameter(domain, "wire_controller", "reload", "pd_soft")
-        assert set_parameter(domain, "wire_plant", "coulomb_friction", 3.0) is None
-        refused = {("wire_plant", "coulomb_friction", -1.0): "coulomb_friction",
-                   ("wire_controller", "reference.shape", "triangle"): "reference.shape",
-                   ("wire_plant", "tick", 1e-4): "tick: fixed at start-up",
-                   ("wire_plant", "real_time_factor", 1.0): "real_time_factor: fixed at start-up",
-                   ("wire_controller", "bumpless_time_constant", 0.5): "bumpless_time_constant: fixed at start-up",
-                   ("dsp_bridge", "sample_period", 1e-3): "sample_period: fixed at start-up",
-                   ("dsp_bridge", "faults.command_loss", 1.5): "faults.command_loss: must be in [0, 1]"}
-        before = {key: get_parameter(domain, key[0], key[1]) for key in refused}
-        for (node, name, value), reason in refused.items():
-            assert reason in set_parameter(domain, node, name, value)
-        assert {key: get_parameter(domain, key[0], key[1]) for key in refused} == before
-        assert before[("wire_plant", "coulomb_friction", -1.0)] == 3.0         # the last good value
-        assert get_parameter(domain, "wire_controller", "law") == "pd_soft"
+        # the rest through one client in this process (discovery once, not per call)
+        with ParameterClient(int(ros_env["ROS_DOMAIN_ID"])) as client:
+            (laws / "pd_soft.yaml").write_text("law: pd\ncoefficients: {kp: [1, 2\n")
+            assert "pd_soft.yaml: malformed YAML" in client.set("wire_controller", "reload", "pd_soft")
+            assert client.set("wire_plant", "coulomb_friction", 3.0) is None
+            refused = {("wire_plant", "coulomb_friction", -1.0): "coulomb_friction",
+                       ("wire_controller", "reference.shape", "triangle"): "reference.shape",
+                       ("wire_plant", "tick", 1e-4): "tick: fixed at start-up",
+                       ("wire_plant", "real_time_factor", 1.0): "real_time_factor: fixed at start-up",
+                       ("wire_controller", "bumpless_time_constant", 0.5): "bumpless_time_constant: fixed at start-up",
+                       ("dsp_bridge", "sample_period", 1e-3): "sample_period: fixed at start-up",
+                       ("dsp_bridge", "faults.command_loss", 1.5): "faults.command_loss: must be in [0, 1]"}
+            before = {key: client.get(key[0], key[1]) for key in refused}
+            for (node, name, value), reason in refused.items():
+                assert reason in client.set(node, name, value)
+            assert {key: client.get(key[0], key[1]) for key in refused} == before
+            assert before[("wire_plant", "coulomb_friction", -1.0)] == 3.0     # the last good value
+            assert client.get("wire_controller", "law") == "pd_soft"
         stdout, stderr = run.communicate(timeout=300)
     finally:
         if run.poll() is None:

@@ -2,6 +2,7 @@
 
 import json
 from pathlib import Path
+import sys
 
 import numpy as np
 from rclpy.serialization import deserialize_message
@@ -69,8 +70,9 @@ def replay_command(args, config: Path) -> int:
     missing = [topic for topic in topics if topic not in available]
     if missing:
         raise BagError(f"{bag_paths(args.bag)[1]}: no topic {missing[0]} (has {', '.join(available)})")
-    count = replay_bag(args.bag, {topic: available[topic] for topic in topics},
-                       own_domain_id(args.domain_id, "replay"), args.rate, args.loop)
+    domain_id = own_domain_id(args.domain_id, "replay")
+    print(f"replaying {bag_paths(args.bag)[1]} on ROS_DOMAIN_ID {domain_id}", file=sys.stderr, flush=True)
+    count = replay_bag(args.bag, {topic: available[topic] for topic in topics}, domain_id, args.rate, args.loop)
     print(f"replayed {count} messages from {bag_paths(args.bag)[1]}")
     return 0
 

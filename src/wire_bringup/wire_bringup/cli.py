@@ -3,7 +3,7 @@
     wire-sim run [--law pd] [--reference square|sine|step] [--duration S] [--switch T:LAW,...]
                  [--params FILE] [--json] [--trace FILE.csv]
     wire-sim switch LAW            switch the running graph's law (SetParameters service)
-    wire-sim param NODE NAME VALUE set any parameter of a running node
+    wire-sim param NODE NAME VALUE set a run-time parameter of a running node
     wire-sim compare | design | tune  (offline tools)
 """
 
@@ -23,7 +23,7 @@ import yaml
 from wire_core.controller import parse_schedule
 from wire_core.metrics import tracking_metrics
 from wire_core.reference import Reference
-from wire_core.validation import ConfigError, positive, read_yaml
+from wire_core.validation import ConfigError, load_yaml, positive, read_yaml
 from wire_graph import contract
 
 from . import bag_commands, compare, design, sweep, tune
@@ -53,7 +53,7 @@ class OneLineParser(argparse.ArgumentParser):
 def yaml_value(text: str):
     """A parameter value written as YAML (0.5, true, hinf, [1, 2])."""
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError as error:
         raise ConfigError(f"value: not a YAML value: {text!r} ({getattr(error, 'problem', None) or error})") from None
 
@@ -91,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     switch.add_argument("law")
     switch.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph (default: $ROS_DOMAIN_ID, else the one wire-sim run going)")
     switch.set_defaults(func=lambda args: parameter_command(args.domain_id, "controller", "law", args.law))
-    param = commands.add_parser("param", help="set a parameter of a running node")
+    param = commands.add_parser("param", help="set a run-time parameter of a running node (law, reload, reference.*, plant parameters, faults.*)")
     param.add_argument("node", choices=sorted(contract.NODE_NAMES.values()))
     param.add_argument("name")
     param.add_argument("value", help="a YAML value: 0.5, true, hinf, ...")

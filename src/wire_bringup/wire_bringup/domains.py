@@ -1,16 +1,17 @@
 """DDS domains of this machine's runs and tests: each claims a free one, so none hears another.
 
 A claim is an exclusive ``flock`` on ``$WIRE_SIM_DOMAIN_LOCKS/<id>.lock`` (default
-``<tmp>/wire-testbed-domains``), held by the claiming process and released by the kernel when it
-exits, even if it is killed. Domain 0, the ROS default, is left to other software. The lock
-file says who holds it: ``run`` for a ``wire-sim run`` (which ``wire-sim switch`` and ``param``
-look for), ``replay`` or ``test``.
+``/tmp/wire-testbed-domains``, shared by every user: the folder is sticky and world-writable),
+held by the claiming process and by the node processes it starts (they inherit the locked
+file), and released by the kernel when the last of them exits, even if it is killed. Domain 0,
+the ROS default, is left to other software. The lock file says who holds it: ``run`` for a
+``wire-sim run`` (which ``wire-sim switch`` and ``param`` look for), ``replay``, ``bench`` or
+``test``, and the process id.
 """
 
 import fcntl
 import os
 from pathlib import Path
-import tempfile
 
 from wire_core.validation import ConfigError
 
@@ -20,7 +21,7 @@ _HELD = []                # claims kept for the rest of this process (own_domain
 
 
 def lock_dir() -> Path:
-    return Path(os.environ.get("WIRE_SIM_DOMAIN_LOCKS") or Path(tempfile.gettempdir()) / "wire-testbed-domains")
+    return Path(os.environ.get("WIRE_SIM_DOMAIN_LOCKS") or "/tmp/wire-testbed-domains")
 
 
 class NoFreeDomain(RuntimeError):
@@ -33,6 +34,10 @@ class DomainClaim:
     def __init__(self, domain_id: int, handle):
         self.domain_id = domain_id
         self._handle = handle
+
+    def fileno(self) -> int:
+        """The locked file's descriptor: pass it to a child process and the lock lives on in it."""
+        return self._handle.fileno()
 
     def release(self) -> None:
         if self._handle is not None:
@@ -51,15 +56,40 @@ def _lock_file(domain_id: int) -> Path:
 
 
 def _try_lock(domain_id: int):
-    """An open handle holding domain_id's lock, or None if another process holds it."""
-    lock_dir().mkdir(parents=True, exist_ok=True)
-    handle = open(_lock_file(domain_id), "a+")
+    """An open handle holding domain_id's lock, or None if another process holds it (or owns a
+    lock file this user cannot open)."""
+    folder = lock_dir()
+    if not folder.is_dir():
+        folder.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.chmod(0o1777)
+        except PermissionError:
+            pass
+    try:
+        descriptor = os.open(_lock_file(domain_id), os.O_RDWR | os.O_CREAT, 0o666)
+    except PermissionError:
+        return None
+    handle = os.fdopen(descriptor, "r+")
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         handle.close()
         return None
+    try:
+        os.fchmod(descriptor, 0o666)    # so that another user can claim it once it is free
+    except PermissionError:
+        pass
     return handle
+
+
+def _hold(domain_id: int, purpose: str) -> DomainClaim | None:
+    handle = _try_lock(domain_id)
+    if handle is None:
+        return None
+    handle.truncate(0)
+    handle.write(f"{purpose} {os.getpid()}\n")
+    handle.flush()
+    return DomainClaim(domain_id, handle)
 
 
 def claim(purpose: str, first: int | None = None) -> DomainClaim:
@@ -67,13 +97,9 @@ def claim(purpose: str, first: int | None = None) -> DomainClaim:
     around DOMAINS; its lock file records ``purpose`` and the process id."""
     start = DOMAINS.index(first) if first in DOMAINS else os.getpid() % len(DOMAINS)
     for offset in range(len(DOMAINS)):
-        domain_id = DOMAINS[(start + offset) % len(DOMAINS)]
-        handle = _try_lock(domain_id)
-        if handle is not None:
-            handle.truncate(0)
-            handle.write(f"{purpose} {os.getpid()}\n")
-            handle.flush()
-            return DomainClaim(domain_id, handle)
+        held = _hold(DOMAINS[(start + offset) % len(DOMAINS)], purpose)
+        if held is not None:
+            return held
     raise NoFreeDomain(f"no free DDS domain in {DOMAINS.start}..{DOMAINS.stop - 1}: every one is claimed "
                        f"(lock files in {lock_dir()})")
 
@@ -89,21 +115,43 @@ def claimed(purpose: str) -> list[int]:
         if handle is not None:          # nobody holds it
             handle.close()
             continue
-        holder = path.read_text().split()
-        if holder and holder[0] == purpose:
+        try:
+            holder = path.read_text().split()
+        except OSError:
+            continue
+        if holder[:1] == [purpose] and holder[1:2] != [str(os.getpid())]:
             found.append(domain_id)
     return found
 
 
+def held_descriptors(domain_id: int) -> tuple:
+    """The locked file of domain_id if this process claimed it (own_domain_id), for the node
+    processes it starts on that domain."""
+    return tuple(held.fileno() for held in _HELD if held.domain_id == domain_id)
+
+
+def _explicit(explicit: int | None) -> int | None:
+    """--domain-id, else $ROS_DOMAIN_ID, checked; None if neither is given."""
+    if explicit is None and os.environ.get("ROS_DOMAIN_ID"):
+        text = os.environ["ROS_DOMAIN_ID"]
+        if not text.strip().isdigit():
+            raise ConfigError(f"ROS_DOMAIN_ID: must be a whole number (got {text!r})")
+        explicit = int(text)
+    if explicit is not None and explicit not in VALID:
+        raise ConfigError(f"--domain-id: must be in {VALID.start}..{VALID.stop - 1} (got {explicit})")
+    return explicit
+
+
 def own_domain_id(explicit: int | None = None, purpose: str = "run") -> int:
     """The domain a run publishes on: ``explicit`` (--domain-id), else $ROS_DOMAIN_ID, else a free
-    one, claimed for the rest of this process."""
-    if explicit is None and os.environ.get("ROS_DOMAIN_ID"):
-        explicit = int(os.environ["ROS_DOMAIN_ID"])
-    if explicit is not None:
-        if explicit not in VALID:
-            raise ConfigError(f"--domain-id: must be in {VALID.start}..{VALID.stop - 1} (got {explicit})")
-        return explicit
+    one. Either is claimed for the rest of this process if nobody holds it (a test session that
+    chose the domain holds it already)."""
+    domain_id = _explicit(explicit)
+    if domain_id is not None:
+        held = _hold(domain_id, purpose) if domain_id in DOMAINS else None
+        if held is not None:
+            _HELD.append(held)
+        return domain_id
     try:
         _HELD.append(claim(purpose))
     except NoFreeDomain as error:
@@ -114,8 +162,9 @@ def own_domain_id(explicit: int | None = None, purpose: str = "run") -> int:
 def running_graph_domain(explicit: int | None = None) -> int:
     """The domain of the graph to talk to: ``explicit``, else $ROS_DOMAIN_ID, else that of the one
     ``wire-sim run`` going on this machine."""
-    if explicit is not None or os.environ.get("ROS_DOMAIN_ID"):
-        return own_domain_id(explicit)
+    domain_id = _explicit(explicit)
+    if domain_id is not None:
+        return domain_id
     runs = claimed("run")
     if len(runs) != 1:
         found = f"{len(runs)} are" if runs else "none is"

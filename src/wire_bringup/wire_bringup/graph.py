@@ -30,6 +30,7 @@ from wire_graph.tally import LockstepTally
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
 from .dashboard import ticks_from_messages
+from .domains import held_descriptors
 
 EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
                "bridge": ("dsp_bridge_node", "dsp_bridge_node"),
@@ -117,7 +118,7 @@ class GraphRun:
         self.processes[role] = subprocess.Popen(
             [str(path), "--ros-args", "--params-file", str(parameter_file)],
             env=self.environment(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-            start_new_session=True)
+            start_new_session=True, pass_fds=held_descriptors(self.domain_id))  # the domain stays
 
     def watch(self, monitor: "Monitor", pump: SubscriptionPump, directory: Path) -> "Monitor":
         expected = round(self.duration / self.tick)

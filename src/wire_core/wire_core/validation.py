@@ -2,6 +2,7 @@
 
 import math
 from pathlib import Path
+import re
 
 import yaml
 
@@ -56,12 +57,27 @@ def whole_multiple(name: str, period: float, tick: float) -> int:
     return count
 
 
+class NumberLoader(yaml.SafeLoader):
+    """yaml.safe_load's loader that also reads 2e-4 as a number, as YAML 1.2 and ROS 2 parameter
+    files do (PyYAML's YAML 1.1 rule needs a dot: 2.0e-4)."""
+
+
+NumberLoader.add_implicit_resolver("tag:yaml.org,2002:float",
+                                   re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+                                   list("-+0123456789"))
+
+
+def load_yaml(text: str):
+    """A YAML document, loaded safely (nothing is evaluated as code), 2e-4 read as a number."""
+    return yaml.load(text, Loader=NumberLoader)
+
+
 def read_yaml(path):
     """The document of a YAML file, loaded safely (nothing is evaluated as code); a file that
     cannot be read or parsed raises ConfigError naming the file (and the line)."""
     path = Path(path)
     try:
-        return yaml.safe_load(path.read_text())
+        return load_yaml(path.read_text())
     except OSError as error:
         raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
     except yaml.YAMLError as error:
