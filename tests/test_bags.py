@@ -6,6 +6,8 @@ import signal
 import subprocess
 import time
 
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile
@@ -157,10 +159,27 @@ def test_truncated_bag_gives_one_line_and_its_complete_chunks(recorded, tmp_path
     result = wire_sim(ros_env, "bag", "info", str(cut))
     assert result.returncode == 2 and "not a complete MCAP bag" in result.stderr and result.stderr.count("\n") == 1
     messages, error = read_messages_list(cut)
-    whole, _ = read_messages_list(bag)
-    assert error and 0 < len(messages) < len(whole) and messages == whole[:len(messages)]
+    whole = messages_in_file_order(bag / "square_0.mcap")
+    # MCAP keeps the write order of chunks, not log-time order across topics (a recorder writes
+    # in arrival order): the readable part is the first messages written, sorted by log time.
+    assert error and 0 < len(messages) < len(whole)
+    assert messages == sorted(whole[:len(messages)], key=lambda entry: entry[2])
     with pytest.raises(BagError, match=rf"cut.mcap: cut short after {len(messages)} messages"):
         list(read_messages(cut))
+
+
+def messages_in_file_order(file):
+    """[(topic, type, log time, data)] in the order the messages stand in the file."""
+    schemas, channels, messages = {}, {}, []
+    with open(file, "rb") as stream:
+        for record in StreamReader(stream).records:
+            if isinstance(record, Schema):
+                schemas[record.id] = record.name
+            elif isinstance(record, Channel):
+                channels[record.id] = (record.topic, schemas[record.schema_id])
+            elif isinstance(record, Message):
+                messages.append((*channels[record.channel_id], record.log_time, record.data))
+    return messages
 
 
 def test_bag_without_the_expected_topics_gives_one_line(tmp_path, ros_env):
