@@ -28,7 +28,7 @@ from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 from wire_core.dsp import Dsp, DspConfig
 from wire_core.simulation import JOINT_NAMES
 from wire_core.validation import ConfigError, positive
-from wire_graph import contract, diagnostics
+from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
 
@@ -48,11 +48,8 @@ class DspBridgeNode(LockstepNode):
         self.measurement_publisher = self.create_publisher(JointState, contract.MEASURED_JOINT_STATES, qos)
         self.pwm_publisher = self.create_publisher(PwmCommand, contract.PWM, qos)
         self.command_subscription = self.create_subscription(ActuatorCommand, contract.COMMAND,
-                                                             self.on_command, qos)
+                                                             self.on_command, qos, raw=True)
         self.state_subscription = None
-        self.adc_message = AdcSample()
-        self.measurement_message = JointState(name=list(JOINT_NAMES))
-        self.pwm_message = PwmCommand()
         self.pending_ns = None  # sample instant awaiting the controller's answer
         self.pending_since = 0.0  # wall time (monotonic) the measurement of that sample went out
         self.watchdog_timeout = positive("watchdog_timeout", self.declare_parameter("watchdog_timeout", 3.0).value)
@@ -86,27 +83,24 @@ class DspBridgeNode(LockstepNode):
 
     def start(self):
         self.state_subscription = self.create_subscription(JointState, contract.JOINT_STATES, self.on_state,
-                                                           contract.LOCKSTEP_QOS)
+                                                           contract.LOCKSTEP_QOS, raw=True)
 
-    def on_state(self, message: JointState):
-        now_ns = contract.nanoseconds(message.header.stamp)
+    def on_state(self, data: bytes):
+        now_ns, positions, _, _ = wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)
         tick_index = now_ns // self.tick_ns
         if tick_index % self.ticks_per_report == 0:
-            self.report(message.header.stamp)
+            self.report(contract.stamp(now_ns))
         if not self.dsp.is_sample_tick(tick_index):
             self.publish_pwm(self.dsp.hold(), now_ns, sampled=False)
             return
-        reading = self.dsp.sample(message.position[0], message.position[1])
-        self.adc_message.header.stamp = message.header.stamp
-        self.adc_message.motor_counts, self.adc_message.load_counts = reading.motor_counts, reading.load_counts
-        self.adc_publisher.publish(self.adc_message)
+        reading = self.dsp.sample(positions[0], positions[1])
+        self.send(self.adc_publisher, wire_format.encode_adc(now_ns, reading.motor_counts, reading.load_counts))
         if self.fault:                          # safe state: DAC zero, the controller is not asked
             self.publish_pwm(self.dsp.write_zero(self.sample_period), now_ns, sampled=True)
             return
-        self.measurement_message.header.stamp = message.header.stamp
-        self.measurement_message.position = [reading.motor_position, reading.load_angle]
         self.pending_ns, self.pending_since = now_ns, time.monotonic()
-        self.measurement_publisher.publish(self.measurement_message)
+        self.send(self.measurement_publisher, wire_format.encode_joint_state(
+            now_ns, JOINT_NAMES, (reading.motor_position, reading.load_angle)))
 
     def poll(self):
         """The watchdog: no answer to the pending sample within watchdog_timeout of wall time."""
@@ -132,31 +126,27 @@ class DspBridgeNode(LockstepNode):
             response.success, response.message = True, "fault cleared: the controller takes over at the next sample"
         return response
 
-    def on_command(self, message: ActuatorCommand):
-        now_ns = contract.nanoseconds(message.header.stamp)
+    def on_command(self, data: bytes):
+        now_ns, command, _, _, sample_period, _ = wire_format.decode_command(data)
         if now_ns != self.pending_ns:
             self.get_logger().warning("controller/command for another sample ignored")
             return
         self.pending_ns = None
         self.samples += 1
-        self.sample_period = message.sample_period
-        self.publish_pwm(self.dsp.write(message.command, message.sample_period), now_ns, sampled=True)
+        self.sample_period = sample_period
+        self.publish_pwm(self.dsp.write(command, sample_period), now_ns, sampled=True)
 
     def report(self, stamp):
         held = self.dsp.held
         level, text = (diagnostics.ERROR, self.fault) if self.fault else (diagnostics.OK, "sampling")
         self.diagnostics_publisher.publish(diagnostics.report(
             stamp, self.NODE_NAME, level, text,
-            {"fault": self.fault is not None, "samples": self.samples, "next_sample_tick": self.dsp.next_sample, "dac_counts": held.dac_counts,
+            {"fault": self.fault is not None, "samples": self.samples, "publish_waits": self.publish_waits, "next_sample_tick": self.dsp.next_sample, "dac_counts": held.dac_counts,
              "duty": held.duty, "sign": held.sign, "output_delay_s": self.dsp.config.output_delay}))
 
     def publish_pwm(self, output, now_ns: int, sampled: bool):
-        message = self.pwm_message
-        message.header.stamp = contract.stamp(now_ns)
-        message.sampled = sampled
-        message.dac_counts, message.duty, message.sign, message.delay = (
-            output.dac_counts, output.duty, output.sign, output.delay)
-        self.pwm_publisher.publish(message)
+        self.send(self.pwm_publisher, wire_format.encode_pwm(now_ns, output.dac_counts, output.duty, output.sign,
+                                                             output.delay, sampled))
 
 
 def main(argv=None):

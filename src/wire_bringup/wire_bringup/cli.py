@@ -72,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--params", type=Path, help="ROS parameters file for the graph (node: ros__parameters:)")
     run.add_argument("--real-time-factor", type=float,
                      help="pace the loop to the wall clock (1 = real time; default 0: as fast as possible)")
+    run.add_argument("--processes", action="store_true",
+                     help="one process per node (as ros2 run starts them; default: the nodes composed in this process)")
     run.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the run (default: $ROS_DOMAIN_ID, else a free one)")
     run.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit, s (default 600)")
     run.add_argument("--trace", type=Path, help="write every tick to this CSV file")
@@ -178,7 +180,7 @@ def run_command(args) -> int:
                      description={"law": controller.get("law", "pd"), "duration": duration,
                                   "reference": json.dumps(asdict(reference)),
                                   "parameters": json.dumps(parameters, sort_keys=True)},
-                     dashboard=dashboard)
+                     dashboard=dashboard, composed=not args.processes)
     monitor = graph.run()
     if dashboard is not None:
         dashboard.stream.flush()
@@ -189,7 +191,12 @@ def run_command(args) -> int:
                "laws": law_summary(monitor), "wall_seconds": wall,
                "safe_state_samples": len(monitor.tally.awaiting_command),
                "sim_seconds_per_wall_second": (len(trace) * TICK / wall) if wall else None,
+               "mode": "processes" if args.processes else "composed", "schedule_misses": graph.misses,
+               **run_figures(graph.node_figures), "interrupted": graph.interrupted,
                "logs": str(args.log_dir)}
+    real_time_factor = parameters["plant"].get("real_time_factor", 0.0)
+    if real_time_factor:
+        summary["real_time_factor"] = real_time_factor
     if args.rrd:
         summary["rrd"] = str(args.rrd)
     if args.bag:
@@ -201,6 +208,9 @@ def run_command(args) -> int:
         write_trace(trace, args.trace)
         summary["trace"] = str(args.trace)
     print(json.dumps(summary) if args.json else format_summary(summary), flush=True)
+    if graph.interrupted:
+        print("wire-sim: interrupted; nodes stopped", file=sys.stderr)
+        return 130
     if served:
         print("wire-sim: run complete; the web viewer keeps serving until Ctrl-C", file=sys.stderr)
         try:
@@ -208,6 +218,17 @@ def run_command(args) -> int:
         finally:
             stop_served(served)
     return 0
+
+
+def run_figures(node_figures: dict) -> dict:
+    """Pace and back-pressure figures from the nodes (their last report): ticks published more than
+    one tick behind the wall clock, the worst lag, and publishes that waited for a slow reader."""
+    plant = node_figures.get(contract.NODE_NAMES["plant"], {})
+
+    def number(value, kind):
+        return None if value is None else kind(value)
+    return {"late_ticks": number(plant.get("late_ticks"), int), "worst_lag": number(plant.get("worst_lag_s"), float),
+            "publish_waits": sum(int(figures.get("publish_waits", 0)) for figures in node_figures.values())}
 
 
 def law_summary(monitor) -> dict:
@@ -255,6 +276,14 @@ def format_summary(summary: dict) -> str:
              f"  ticks                {summary['ticks']}",
              f"  speed                {number(speed, 'x real time', 3)} "
              f"({summary['ticks'] / summary['wall_seconds']:.0f} ticks/s)" if speed else "  speed  n/a"]
+    if summary["schedule_misses"]:
+        lines.append(f"  schedule misses      {summary['schedule_misses']} (a take found no message: see the logs)")
+    if "real_time_factor" in summary:
+        lag = summary["worst_lag"]
+        lines.append(f"  pace                 {summary['late_ticks']} ticks more than one tick late, worst lag "
+                     + ("n/a" if lag is None else f"{1e3 * lag:.2f} ms") + f" (asked {summary['real_time_factor']:g}x)")
+    if summary["publish_waits"]:
+        lines.append(f"  held back            {summary['publish_waits']} publishes waited for a slow subscriber")
     for name, law in summary["laws"].items():
         compute = law["compute_time_mean"]
         lines.append(f"  law {name:<16} {100 * law['tick_share']:5.1f} % of ticks"

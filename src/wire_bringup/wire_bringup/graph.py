@@ -1,8 +1,15 @@
-"""Starting the three node processes on a private DDS domain, watching the run, stopping cleanly.
+"""Running the graph on a private DDS domain, watching the run, stopping cleanly.
 
-What ``ros2 run PKG EXE`` does is done here directly: find PKG's prefix through the
-ament index and exec PREFIX/lib/PKG/EXE, one process per node, all on one
-ROS_DOMAIN_ID with discovery limited to localhost.
+Two ways, the same nodes and the same samples (to the bit):
+
+- composed (default): the plant, bridge and controller nodes, the run monitor and the recorder in
+  this process, one rclpy context, ticked by ``wire_graph.composition.Container``: the
+  single-process deployment of a ROS 2 component container, and the one fast enough for real time;
+- processes: what ``ros2 run PKG EXE`` does, done directly (find PKG's prefix through the ament
+  index and exec PREFIX/lib/PKG/EXE), one process per node and for the recorder, watched by the
+  monitor in this process.
+
+Either way the nodes are on one ROS_DOMAIN_ID with discovery limited to localhost.
 """
 
 from dataclasses import dataclass, field
@@ -17,19 +24,21 @@ import tempfile
 import time
 
 from ament_index_python.packages import get_package_prefix
+from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 import yaml
 
-from wire_core.simulation import Trace
-from wire_graph import contract
+from wire_core.simulation import JOINT_NAMES, Trace
+from wire_core.validation import ConfigError
+from wire_graph import contract, diagnostics, wire_format
 from wire_graph.pump import SubscriptionPump
 from wire_graph.tally import LockstepTally
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
-from .dashboard import ticks_from_messages
 from .domains import held_descriptors
 
 EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
@@ -40,10 +49,19 @@ DASHBOARD_BATCH = 500   # ticks (0.1 s simulated) per live dashboard update
 RECORDER_DRAIN = 120.0  # s of wall time the recorder may take to write its last messages
 STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
 PLANT_DRAIN = 1.0  # s of wall time the monitor keeps receiving after the plant has finished
+LOG_NAME = "graph"  # composed: every node's log in <log dir>/graph.log
 
 
 class GraphError(RuntimeError):
     """The graph could not run: a node refused its parameters, died, or the run timed out."""
+
+
+def node_classes() -> dict:
+    """The three lockstep node classes by role (imported here: the CLI starts without them)."""
+    from dsp_bridge_node.node import DspBridgeNode
+    from wire_controller_node.node import WireControllerNode
+    from wire_plant_node.node import WirePlantNode
+    return {"controller": WireControllerNode, "bridge": DspBridgeNode, "plant": WirePlantNode}
 
 
 @dataclass
@@ -56,11 +74,15 @@ class GraphRun:
     tick: float = 200e-6
     timeout: float = 600.0        # wall-clock limit for the whole run
     log_dir: Path | None = None   # where the nodes' logs and the parameter file go (default: a temp dir)
-    bag: Path | None = None       # record every topic to this bag (a fourth process)
+    bag: Path | None = None       # record every topic to this bag
     description: dict = field(default_factory=dict)  # what the run was, stored in the bag
     dashboard: object = None      # a dashboard.Dashboard fed live, a batch of ticks at a time
     progress: bool = False
+    composed: bool = True         # False: one process per node (and for the recorder)
     processes: dict = field(default_factory=dict)
+    node_figures: dict = field(default_factory=dict)  # node name -> {figure: value} at the end
+    misses: int | None = None     # composed: passes of the schedule that had to wait
+    interrupted: bool = False     # composed: stopped by SIGINT/SIGTERM before the end
 
     def environment(self) -> dict:
         env = dict(os.environ)
@@ -90,25 +112,104 @@ class GraphRun:
 
     def run(self) -> "Monitor":
         """Start the nodes, record every tick until the plant finishes; return the monitor."""
+        with tempfile.TemporaryDirectory(prefix="wire-sim-") as scratch:
+            directory = Path(self.log_dir or scratch)
+            directory.mkdir(parents=True, exist_ok=True)
+            parameter_file = self.parameter_file(directory)
+            if self.composed:
+                return self.run_composed(parameter_file, directory)
+            return self.run_processes(parameter_file, directory)
+
+    def run_composed(self, parameter_file: Path, directory: Path) -> "Monitor":
+        """Every node in this process; SIGINT/SIGTERM end the run at the next batch (the bag is
+        closed complete either way)."""
+        from wire_graph.composition import Container
+
+        from .recorder import Recorder
+        os.environ["ROS_LOG_DIR"] = str(directory)
+        rclpy.init(args=["wire-sim", "--ros-args", "--params-file", str(parameter_file),
+                         "--log-file-name", LOG_NAME, "--disable-stdout-logs"],
+                   domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        monitor = recorder = container = None
+        handlers = {}
+        try:
+            monitor = Monitor()
+            observers = [monitor]
+            if self.bag:
+                try:
+                    recorder = Recorder()
+                except ConfigError as error:
+                    raise GraphError(f"{Recorder.NODE_NAME}: {error}") from None
+                observers.append(recorder)
+            try:
+                container = Container(node_classes(), observers)
+            except ConfigError as error:
+                raise GraphError(str(error)) from None
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                handlers[signum] = signal.signal(signum, self._interrupt(container))
+            watch = self.watcher(monitor)
+            container.run(on_batch=lambda: watch(container.plant.finished))
+            self.misses = container.schedule.misses if container.schedule else None
+            self.node_figures = {node.get_name(): {"publish_waits": node.publish_waits}
+                                 for node in container.nodes.values()}
+            self.node_figures[container.plant.get_name()].update(container.plant.pace_figures())
+            watch(True)
+            return monitor
+        finally:
+            for signum, handler in handlers.items():
+                signal.signal(signum, handler)
+            if recorder is not None:
+                recorder.close()
+                recorder.destroy_node()
+            if container is not None:
+                container.destroy()
+            if monitor is not None:
+                monitor.destroy_node()
+            rclpy.try_shutdown()
+
+    def _interrupt(self, container):
+        def handler(_signum, _frame):
+            self.interrupted = True
+            container.stop()
+        return handler
+
+    def watcher(self, monitor: "Monitor"):
+        """watch(final): progress, live dashboard and the wall-clock limit, called between batches."""
+        expected = round(self.duration / self.tick)
+        deadline = time.monotonic() + self.timeout
+        next_report = 0.0
+
+        def watch(final: bool = False) -> None:
+            nonlocal next_report
+            if time.monotonic() > deadline and not final:
+                raise GraphError(f"run timed out after {self.timeout:g} s of wall time "
+                                 f"({len(monitor.states)} of {expected} ticks)")
+            if self.dashboard is not None and (final or len(monitor.states) - monitor.shown >= DASHBOARD_BATCH):
+                monitor.show(self.dashboard)
+            if self.progress and monitor.states and (final or time.monotonic() >= next_report):
+                simulated = len(monitor.states) * self.tick
+                print(f"\r  simulated {simulated:6.2f} / {self.duration:g} s", end="\n" if final else "",
+                      file=sys.stderr, flush=True)
+                next_report = time.monotonic() + 0.25
+        return watch
+
+    def run_processes(self, parameter_file: Path, directory: Path) -> "Monitor":
+        """One process per node; the monitor here, in a context of its own."""
         context = rclpy.Context()
         # Signals stay Python's (KeyboardInterrupt), so that stop() always runs.
         rclpy.init(context=context, domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
         monitor = Monitor(context)
-        pump = SubscriptionPump(context, monitor.node.subscriptions)
         try:
-            with tempfile.TemporaryDirectory(prefix="wire-sim-") as scratch:
-                directory = Path(self.log_dir or scratch)
-                directory.mkdir(parents=True, exist_ok=True)
-                parameter_file = self.parameter_file(directory)
-                for role in (["recorder"] if self.bag else []) + ["controller", "bridge", "plant"]:
-                    self.start(role, parameter_file, directory)
-                self.watch(monitor, pump, directory)
-                if self.bag:
-                    self.wait_for_recorder(directory)
-                return monitor
+            for role in (["recorder"] if self.bag else []) + ["controller", "bridge", "plant"]:
+                self.start(role, parameter_file, directory)
+            self.watch(monitor, directory)
+            if self.bag:
+                self.wait_for_recorder(directory)
+            self.node_figures = monitor.diagnostics
+            return monitor
         finally:
             self.stop()
-            monitor.node.destroy_node()
+            monitor.destroy_node()
             rclpy.try_shutdown(context=context)
 
     def start(self, role: str, parameter_file: Path, directory: Path) -> None:
@@ -120,13 +221,12 @@ class GraphRun:
             env=self.environment(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
             start_new_session=True, pass_fds=held_descriptors(self.domain_id))  # the domain stays
 
-    def watch(self, monitor: "Monitor", pump: SubscriptionPump, directory: Path) -> "Monitor":
+    def watch(self, monitor: "Monitor", directory: Path) -> "Monitor":
         expected = round(self.duration / self.tick)
-        deadline = time.monotonic() + self.timeout
-        next_report = 0.0
+        watch = self.watcher(monitor)
         plant_done_at = None
         while not monitor.tally.complete(expected):
-            pump.pump(timeout_sec=0.05)
+            monitor.pump.pump(timeout_sec=0.05)
             if self.processes["plant"].poll() == 0:   # the run is over (with samples the watchdog
                 plant_done_at = plant_done_at or time.monotonic()   # answered, or cut short): drain
                 if time.monotonic() - plant_done_at > PLANT_DRAIN:
@@ -137,25 +237,13 @@ class GraphRun:
                     raise GraphError(f"{EXECUTABLES[role][1]} was killed (signal {-code}); every node stopped")
                 if code not in (None, 0):
                     raise GraphError(failure_line(role, directory))
-            if time.monotonic() > deadline:
-                raise GraphError(f"run timed out after {self.timeout:g} s of wall time "
-                                 f"({len(monitor.states)} of {expected} ticks)")
-            if self.dashboard is not None and len(monitor.states) - monitor.shown >= DASHBOARD_BATCH:
-                monitor.show(self.dashboard)
-            if self.progress and monitor.states and time.monotonic() >= next_report:
-                simulated = len(monitor.states) * self.tick
-                print(f"\r  simulated {simulated:6.2f} / {self.duration:g} s", end="", file=sys.stderr,
-                      flush=True)
-                next_report = time.monotonic() + 0.25
-        if self.progress:
-            print(file=sys.stderr)
+            watch()
         status_deadline = time.monotonic() + 1.0
-        while monitor.status is None and time.monotonic() < status_deadline:
-            pump.pump(timeout_sec=0.05)
-        if self.dashboard is not None:
-            monitor.show(self.dashboard)
+        while (monitor.status is None or contract.NODE_NAMES["plant"] not in monitor.diagnostics) \
+                and time.monotonic() < status_deadline:
+            monitor.pump.pump(timeout_sec=0.05)
+        watch(True)
         return monitor
-
     def wait_for_recorder(self, directory: Path) -> None:
         """The recorder stops by itself once it has every message; a failure is the run's failure."""
         try:
@@ -185,11 +273,13 @@ def failure_line(role: str, directory: Path) -> str:
     return lines[-1] if lines else f"{EXECUTABLES[role][1]} exited without a message"
 
 
-class Monitor:
-    """Observer of the lockstep loop: keeps every state and every command, by tick."""
+class Monitor(Node):
+    """Observer of the lockstep loop: keeps every state and every command, by tick, and the last
+    /diagnostics values of each node. It takes the lockstep topics as CDR bytes and decodes them
+    with the nodes' own codecs."""
 
-    def __init__(self, context):
-        self.node = rclpy.create_node("wire_sim_monitor", context=context)
+    def __init__(self, context=None):
+        super().__init__("wire_sim_monitor", context=context)
         self.states = []
         self.commands = {}
         self.tally = LockstepTally()
@@ -198,39 +288,55 @@ class Monitor:
         self.shown = 0                # ticks already sent to a dashboard
         self.held = (0.0, 0.0, "")    # (reference, command, law) in effect at the last shown tick
         self.status = None  # the last controller/status
-        self.node.create_subscription(ControllerStatus, "controller/status", self.on_status, 10)
+        self.diagnostics = {}         # node name -> {key: value} of its last report
         self.first_wall = self.last_wall = None
-        self.node.create_subscription(JointState, contract.JOINT_STATES, self.on_state, contract.LOCKSTEP_QOS)
-        self.node.create_subscription(ActuatorCommand, contract.COMMAND, self.on_command, contract.LOCKSTEP_QOS)
-        self.node.create_subscription(PwmCommand, contract.PWM, self.on_pwm, contract.LOCKSTEP_QOS)
+        qos = contract.LOCKSTEP_QOS
+        self.create_subscription(ControllerStatus, "controller/status", self.on_status, 10)
+        self.create_subscription(DiagnosticArray, diagnostics.TOPIC, self.on_diagnostics, 10)
+        self.create_subscription(JointState, contract.JOINT_STATES, self.on_state, qos, raw=True)
+        self.create_subscription(ActuatorCommand, contract.COMMAND, self.on_command, qos, raw=True)
+        self.create_subscription(PwmCommand, contract.PWM, self.on_pwm, qos, raw=True)
         # A lockstep observer subscribes to every lockstep topic: the nodes wait for it on each.
         self.counts = {contract.CLOCK: 0, contract.ADC: 0, contract.MEASURED_JOINT_STATES: 0}
         for topic, message_type in ((contract.CLOCK, Clock), (contract.ADC, AdcSample),
                                     (contract.MEASURED_JOINT_STATES, JointState)):
-            self.node.create_subscription(message_type, topic, partial(self.count, topic), contract.LOCKSTEP_QOS)
+            self.create_subscription(message_type, topic, partial(self.count, topic), qos, raw=True)
+        self.pump = SubscriptionPump(self.context, self.subscriptions)
 
-    def count(self, topic, _message):
+    def drain(self) -> None:
+        self.pump.dispatch()
+
+    def count(self, topic, _data):
         self.counts[topic] += 1
 
-    def on_state(self, message: JointState):
+    def on_state(self, data: bytes):
         now = time.monotonic()
         self.first_wall = self.first_wall or now
         self.last_wall = now
-        self.states.append((contract.nanoseconds(message.header.stamp), tuple(message.position),
-                            tuple(message.velocity), tuple(message.effort)))
+        self.states.append(wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE))
         self.tally.state()
 
-    def on_command(self, message: ActuatorCommand):
-        stamp = contract.nanoseconds(message.header.stamp)
-        self.commands[stamp] = (message.reference, message.command, message.law)
+    def on_command(self, data: bytes):
+        stamp, command, reference, law, _, _ = wire_format.decode_command(data)
+        self.commands[stamp] = (reference, command, law)
         self.tally.command(stamp)
+
+    def on_pwm(self, data: bytes):
+        stamp, _, duty, sign, _, sampled = wire_format.decode_pwm(data)
+        self.pwm[stamp] = (duty, sign)
+        self.tally.pwm(stamp, sampled)
 
     def on_status(self, message: ControllerStatus):
         self.status = message
         self.compute_times.append((contract.nanoseconds(message.header.stamp) * 1e-9, message.compute_time_mean))
 
+    def on_diagnostics(self, message: DiagnosticArray):
+        for status in message.status:
+            self.diagnostics[status.name] = {value.key: value.value for value in status.values}
+
     def show(self, dashboard) -> None:
         """Send the ticks not shown yet (and the compute times) to the dashboard."""
+        from .dashboard import ticks_from_messages
         new = self.states[self.shown:]
         if new:
             reference, command, law = self.held
@@ -248,11 +354,6 @@ class Monitor:
             current = self.commands.get(now_ns, (0, 0, current))[2]
             laws.append(current)
         return laws
-
-    def on_pwm(self, message: PwmCommand):
-        stamp = contract.nanoseconds(message.header.stamp)
-        self.pwm[stamp] = (message.duty, message.sign)
-        self.tally.pwm(stamp, message.sampled)
 
     def trace(self) -> Trace:
         return Trace.from_messages(self.states, self.commands)

@@ -1,6 +1,6 @@
 """wire_recorder node: records every topic of the graph to a bag (rosbag2 layout, MCAP).
 
-A lockstep observer: it subscribes to the six lockstep topics (the nodes wait for it before
+A lockstep observer, in its own process or composed with the graph (``drain``): it subscribes to the six lockstep topics (the nodes wait for it before
 tick 0) and to controller/status, /diagnostics and /parameter_events, writes each message as
 received (serialized), and counts what it received against the publishers' sequence numbers.
 It stops by itself once it has every message of ``expected_ticks`` ticks, or on SIGINT/SIGTERM;
@@ -16,13 +16,12 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_parameter_events, QoSProfile
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
 from wire_core.validation import ConfigError
-from wire_graph import contract, diagnostics
+from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import refuse
 from wire_graph.pump import SubscriptionPump
 from wire_graph.tally import LockstepTally
@@ -65,6 +64,11 @@ class Recorder(Node):
             self.bag.add_topic(resolved, type_name(message_type), qos)
             self.received[resolved], self.lost[resolved], self.next_sequence[resolved] = 0, 0, 1
             self.create_subscription(message_type, topic, self.recorder_for(resolved, message_type), qos, raw=True)
+        self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True)
+
+    def drain(self) -> None:
+        """Write every message pending (in a composed graph, between two batches of ticks)."""
+        self.pump.dispatch()
 
     def recorder_for(self, topic: str, message_type):
         single_publisher = topic not in (diagnostics.TOPIC, "/parameter_events")
@@ -87,8 +91,7 @@ class Recorder(Node):
             elif topic.endswith(contract.COMMAND):
                 self.tally.command(stamp_ns(data))
             elif topic.endswith(contract.PWM):
-                message = deserialize_message(data, PwmCommand)
-                self.tally.pwm(stamp_ns(data), message.sampled)
+                self.tally.pwm(stamp_ns(data), wire_format.decode_pwm(data)[5])
         return record
 
     def close(self) -> None:
@@ -107,10 +110,9 @@ def main(argv=None):
             recorder = Recorder()
         except ConfigError as error:
             refuse(Recorder.NODE_NAME, error)
-        pump = SubscriptionPump(recorder.context, recorder.subscriptions, with_info=True)
         expected = recorder.expected_ticks
         while rclpy.ok() and not (expected and recorder.tally.complete(expected)):
-            pump.pump(timeout_sec=0.1)
+            recorder.pump.pump(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -18,8 +18,9 @@ from wire_interfaces.msg import ActuatorCommand, ControllerStatus
 from wire_core.controller import Controller, parse_schedule
 from wire_core.laws import Measurement, load_law_file
 from wire_core.reference import Reference
+from wire_core.simulation import JOINT_NAMES
 from wire_core.validation import ConfigError, non_negative
-from wire_graph import contract, diagnostics
+from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
 
@@ -51,7 +52,6 @@ class WireControllerNode(LockstepNode):
         self.status_publisher = self.create_publisher(ControllerStatus, STATUS, 10)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.measurement_subscription = None
-        self.command_message = ActuatorCommand()
         self.period_stats = {"saturated": 0, "compute_sum": 0.0, "compute_max": 0.0, "count": 0}
         self.saturated_samples = 0
         self.per_law = {}  # law -> [samples, compute time sum, compute time max], since start
@@ -102,20 +102,18 @@ class WireControllerNode(LockstepNode):
 
     def start(self):
         self.measurement_subscription = self.create_subscription(
-            JointState, contract.MEASURED_JOINT_STATES, self.on_measurement, contract.LOCKSTEP_QOS)
+            JointState, contract.MEASURED_JOINT_STATES, self.on_measurement, contract.LOCKSTEP_QOS, raw=True)
 
-    def on_measurement(self, message: JointState):
-        now = contract.nanoseconds(message.header.stamp) * 1e-9
+    def on_measurement(self, data: bytes):
+        now_ns, positions, _, _ = wire_format.decode_joint_state(data, JOINT_NAMES, contract.MEASUREMENT_SHAPE)
+        now = now_ns * 1e-9
         if self.controller.samples == 0 and now > 0.0:
             # joining a running loop: only after a fault, whose safe state holds the command at zero
             self.get_logger().info(f"joining the running loop at t = {now:.4f} s from command 0 (bumpless)")
             self.controller.resume(0.0)
-        output = self.controller.sample(now, Measurement(message.position[0], message.position[1]))
-        reply = self.command_message
-        reply.header.stamp = message.header.stamp
-        reply.command, reply.reference, reply.law = output.command, output.reference, output.law
-        reply.sample_period, reply.saturated = output.sample_period, output.saturated
-        self.command_publisher.publish(reply)
+        output = self.controller.sample(now, Measurement(positions[0], positions[1]))
+        self.send(self.command_publisher, wire_format.encode_command(
+            now_ns, output.command, output.reference, output.law, output.sample_period, output.saturated))
         stats = self.period_stats
         stats["count"] += 1
         stats["saturated"] += output.saturated
@@ -126,7 +124,7 @@ class WireControllerNode(LockstepNode):
         law[1] += output.compute_time
         law[2] = max(law[2], output.compute_time)
         if now >= self.next_report:
-            self.report(message.header.stamp)
+            self.report(contract.stamp(now_ns))
             self.next_report = now + diagnostics.PERIOD
 
     def report(self, stamp):
@@ -149,7 +147,7 @@ class WireControllerNode(LockstepNode):
             stamp, self.NODE_NAME, level, message,
             {"law": self.controller.active, "samples": self.controller.samples,
              "saturated_in_period": stats["saturated"], "compute_time_mean_s": mean,
-             "compute_time_max_s": stats["compute_max"]}))
+             "compute_time_max_s": stats["compute_max"], "publish_waits": self.publish_waits}))
         self.period_stats = {"saturated": 0, "compute_sum": 0.0, "compute_max": 0.0, "count": 0}
 
 

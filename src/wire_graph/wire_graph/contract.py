@@ -17,6 +17,11 @@ MEASURED_JOINT_STATES = "dsp/measured_joint_states"  # sensor_msgs/JointState, b
 COMMAND = "controller/command"                     # wire_interfaces/ActuatorCommand, controller, every sample
 PWM = "dsp/pwm"                                    # wire_interfaces/PwmCommand, bridge, every tick
 
+# (position, velocity, effort) lengths of the two JointState topics: the plant's true state has all
+# three for both joints, the DSP's measurement the positions only.
+STATE_SHAPE = (2, 2, 2)
+MEASUREMENT_SHAPE = (2, 0, 0)
+
 NODE_NAMES = {"plant": "wire_plant", "bridge": "dsp_bridge", "controller": "wire_controller"}
 
 

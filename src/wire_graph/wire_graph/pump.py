@@ -22,16 +22,17 @@ class SubscriptionPump:
         """Take and dispatch every pending message; if there was none, wait up to ``timeout_sec``
         for one and dispatch what came. Returns the count. (The handles' context managers, which
         guard against a concurrent destroy, are left out: this loop owns the node.)"""
-        handled = self._dispatch()
+        handled = self.dispatch()
         if handled:
             return handled
         self.wait_set.clear_entities()
         for handle in self.handles:
             self.wait_set.add_subscription(handle)
         self.wait_set.wait(round(timeout_sec * 1e9))
-        return self._dispatch()
+        return self.dispatch()
 
-    def _dispatch(self) -> int:
+    def dispatch(self) -> int:
+        """Take and dispatch every pending message, without waiting; returns the count."""
         handled = 0
         for subscription, handle in zip(self.subscriptions, self.handles):
             while True:

@@ -11,6 +11,7 @@ import time
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from wire_core.kernels import load_kernels
@@ -32,6 +33,25 @@ class LockstepNode(Node):
         super().__init__(name)
         self.finished = False
         self.observers = self.declare_parameter("lockstep_observers", 0).value
+        self.publish_waits = 0   # publishes that had to wait for a slow reliable reader
+
+    def send(self, publisher, data: bytes) -> None:
+        """Publish a lockstep message (CDR bytes). A reliable keep-all reader that does not keep up
+        fills the writer's history, and Fast DDS gives up after its blocking time (RCLError
+        "cannot publish data"): the loop then waits for that reader and tries again, so a slow
+        subscriber slows the loop down but never makes a node fail or lose a message."""
+        try:
+            publisher.publish(data)
+        except _rclpy.RCLError:
+            while True:
+                self.publish_waits += 1
+                if not rclpy.ok(context=self.context):
+                    raise
+                try:
+                    publisher.publish(data)
+                    return
+                except _rclpy.RCLError:
+                    continue
 
     def required_peers(self) -> list:
         """[(publisher or subscription, matched peers needed)] before ``start``."""

@@ -21,7 +21,7 @@ from wire_core.faults import PlantFaults
 from wire_core.plant import PlantParameters, WirePlant
 from wire_core.simulation import JOINT_NAMES, joint_state
 from wire_core.validation import ConfigError, non_negative, positive
-from wire_graph import contract, diagnostics
+from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
 
@@ -53,10 +53,10 @@ class WirePlantNode(LockstepNode):
         self.clock_publisher = self.create_publisher(Clock, contract.CLOCK, contract.LOCKSTEP_QOS)
         self.state_publisher = self.create_publisher(JointState, contract.JOINT_STATES, contract.LOCKSTEP_QOS)
         self.pwm_subscription = self.create_subscription(PwmCommand, contract.PWM, self.on_pwm,
-                                                         contract.LOCKSTEP_QOS)
-        self.clock_message = Clock()
-        self.state_message = JointState(name=list(JOINT_NAMES))
+                                                         contract.LOCKSTEP_QOS, raw=True)
         self.wall_start = None
+        self.late_ticks = 0      # ticks published more than one tick (of wall time) behind the pace
+        self.worst_lag = 0.0     # s of wall time
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.ticks_per_report = max(1, round(diagnostics.PERIOD / tick))
         self.add_on_set_parameters_callback(self.on_parameters)
@@ -93,24 +93,31 @@ class WirePlantNode(LockstepNode):
         """/clock and the joint state at t_k."""
         now_ns = self.plant.ticks * self.tick_ns
         if self.real_time_factor > 0.0:
-            delay = self.wall_start + now_ns * 1e-9 / self.real_time_factor - time.monotonic()
-            if delay > 0.0:
-                time.sleep(delay)
-        stamp = contract.stamp(now_ns)
-        self.clock_message.clock = stamp
-        self.clock_publisher.publish(self.clock_message)
-        message = self.state_message
-        message.header.stamp = stamp
-        message.position, message.velocity, message.effort = (list(v) for v in joint_state(self.plant))
-        self.state_publisher.publish(message)
+            self.keep_pace(now_ns)
+        self.send(self.clock_publisher, wire_format.encode_clock(now_ns))
+        self.send(self.state_publisher, wire_format.encode_joint_state(now_ns, JOINT_NAMES, *joint_state(self.plant)))
         self.waiting_since = time.monotonic()
         if self.plant.ticks % self.ticks_per_report == 0:
             p = self.plant.params
             self.diagnostics_publisher.publish(diagnostics.report(
-                stamp, self.NODE_NAME, diagnostics.OK, "integrating",
-                {"ticks": self.plant.ticks, "wire_force_N": self.plant.wire_force(),
+                contract.stamp(now_ns), self.NODE_NAME, diagnostics.OK, "integrating",
+                {**self.pace_figures(), "wire_force_N": self.plant.wire_force(),
                  "coulomb_friction_N": p.coulomb_friction, "backlash_m": p.backlash,
                  "wire_stiffness_N_per_m": p.wire_stiffness}))
+
+    def keep_pace(self, now_ns: int) -> None:
+        """Publish t_k at wall_start + t_k / real_time_factor: sleep until then, or count the lag."""
+        delay = self.wall_start + now_ns * 1e-9 / self.real_time_factor - time.monotonic()
+        if delay > 0.0:
+            time.sleep(delay)
+            return
+        self.worst_lag = max(self.worst_lag, -delay)
+        if -delay > self.tick_ns * 1e-9 / self.real_time_factor:
+            self.late_ticks += 1
+
+    def pace_figures(self) -> dict:
+        return {"ticks": self.plant.ticks, "late_ticks": self.late_ticks, "worst_lag_s": self.worst_lag,
+                "publish_waits": self.publish_waits}
 
     def poll(self):
         """No dsp/pwm for this tick within peer_timeout of wall time: report, and end the run."""
@@ -124,14 +131,17 @@ class WirePlantNode(LockstepNode):
             {"ticks": self.plant.ticks}))
         self.finished = True
 
-    def on_pwm(self, message: PwmCommand):
-        if contract.nanoseconds(message.header.stamp) != self.plant.ticks * self.tick_ns:
+    def on_pwm(self, data: bytes):
+        stamp, _, duty, sign, delay, _ = wire_format.decode_pwm(data)
+        if stamp != self.plant.ticks * self.tick_ns:
             self.get_logger().warning("dsp/pwm for another tick ignored")
             return
-        command = message.duty if message.sign else -message.duty
-        self.plant.step(command, delay=message.delay)
+        self.plant.step(duty if sign else -duty, delay=delay)
         if self.total_ticks and self.plant.ticks >= self.total_ticks:
-            for publisher in (self.clock_publisher, self.state_publisher):
+            self.diagnostics_publisher.publish(diagnostics.report(
+                contract.stamp(self.plant.ticks * self.tick_ns), self.NODE_NAME, diagnostics.OK, "run complete",
+                self.pace_figures()))
+            for publisher in (self.clock_publisher, self.state_publisher, self.diagnostics_publisher):
                 publisher.wait_for_all_acked(Duration(seconds=5.0))
             self.get_logger().info(f"run complete: {self.plant.ticks} ticks")
             self.finished = True

@@ -1,0 +1,211 @@
+"""The lockstep topics' messages as CDR bytes, encoded and decoded without message objects.
+
+rclpy converts every message between Python objects and C structures on publish and take
+(about 15 us for a JointState); a published ``bytes`` object and a raw take skip that, and
+``struct`` packs the fixed layout of each message in about 1 us. The bytes are exactly what
+``rclpy.serialization.serialize_message`` gives for the same values (little-endian CDR,
+XCDR1 alignment: each primitive aligned to its size, counted from the end of the 4-byte
+encapsulation header), so every reader, in this process or another, sees standard messages.
+
+A layout is fixed by the message's constant parts (empty ``frame_id``, joint names, sequence
+lengths, the law's name); a message of another shape (from another publisher) is decoded
+through rclpy instead, so any valid message is accepted.
+"""
+
+from functools import lru_cache
+import struct
+
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
+
+ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR, little-endian, no options
+SIZES = {"b": 1, "?": 1, "B": 1, "H": 2, "h": 2, "I": 4, "i": 4, "Q": 8, "q": 8, "d": 8}
+
+
+class Layout:
+    """A struct format for one message shape: ``value(code)`` adds a variable field, ``constant``
+    and ``string`` bytes that every message of the shape shares."""
+
+    def __init__(self):
+        self.codes = ["<4s"]       # the encapsulation header is the first constant
+        self.constants = [ENCAPSULATION]
+        self.slots = []            # per struct argument: index into constants, or None (a value)
+        self.slots.append(0)
+        self.offset = 0            # bytes after the encapsulation header
+        self.pending = b""
+
+    def _align(self, size: int) -> None:
+        """Padding: written as zeros, skipped when read (serializers leave it undefined)."""
+        padding = (-self.offset) % size
+        if padding:
+            self._flush()
+            self.codes.append(f"{padding}x")
+            self.offset += padding
+
+    def _flush(self) -> None:
+        if self.pending:
+            self.codes.append(f"{len(self.pending)}s")
+            self.slots.append(len(self.constants))
+            self.constants.append(self.pending)
+            self.pending = b""
+
+    def value(self, code: str) -> "Layout":
+        self._align(SIZES[code])
+        self._flush()
+        self.codes.append(code)
+        self.slots.append(None)
+        self.offset += SIZES[code]
+        return self
+
+    def constant(self, code: str, value) -> "Layout":
+        self._align(SIZES[code])
+        self.pending += struct.pack("<" + code, value)
+        self.offset += SIZES[code]
+        return self
+
+    def string(self, text: str) -> "Layout":
+        encoded = text.encode() + b"\0"
+        self.constant("I", len(encoded))
+        self.pending += encoded
+        self.offset += len(encoded)
+        return self
+
+    def header(self) -> "Layout":
+        """std_msgs/Header with an empty frame_id: stamp (sec, nanosec) are values."""
+        return self.value("i").value("I").string("")
+
+    def build(self) -> "Codec":
+        self._flush()
+        return Codec(struct.Struct("".join(self.codes)), self.constants, self.slots)
+
+
+class Codec:
+    """pack(*values) -> bytes; unpack(data) -> the values, or None if data has another shape."""
+
+    def __init__(self, packer: struct.Struct, constants: list, slots: list):
+        self.struct = packer
+        self.size = packer.size
+        values = [index for index, slot in enumerate(slots) if slot is None]
+        constant_at = {index: constants[slot] for index, slot in enumerate(slots) if slot is not None}
+        self._values = values
+        self._constants = constant_at
+        # pack: a generated argument list that puts the constants between the values
+        arguments = ", ".join(f"c[{index}]" if index in constant_at else f"v[{values.index(index)}]"
+                              for index in range(len(slots)))
+        scope = {"s": packer, "c": constant_at}
+        exec(f"def pack(*v):\n    return s.pack({arguments})", scope)   # noqa: S102 (fixed template)
+        self.pack = scope["pack"]
+
+    def unpack(self, data: bytes):
+        if len(data) != self.size:
+            return None
+        fields = self.struct.unpack(data)
+        for index, constant in self._constants.items():
+            if fields[index] != constant:
+                return None
+        return [fields[index] for index in self._values]
+
+
+def stamp_parts(nanoseconds: int) -> tuple[int, int]:
+    return nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000
+
+
+CLOCK = Layout().value("i").value("I").build()
+ADC = Layout().header().value("H").value("H").build()
+PWM = Layout().header().value("H").value("d").value("?").value("d").value("?").build()
+
+
+@lru_cache(maxsize=64)
+def joint_state_codec(names: tuple, lengths: tuple) -> Codec:
+    """JointState with these joint names and (position, velocity, effort) lengths."""
+    layout = Layout().header().constant("I", len(names))
+    for name in names:
+        layout.string(name)
+    for length in lengths:
+        layout.constant("I", length)
+        for _ in range(length):
+            layout.value("d")
+    return layout.build()
+
+
+@lru_cache(maxsize=64)
+def command_codec(law: str) -> Codec:
+    return (Layout().header().value("d").value("d").string(law).value("d").value("?")).build()
+
+
+def encode_clock(stamp_ns: int) -> bytes:
+    return CLOCK.pack(*stamp_parts(stamp_ns))
+
+
+def encode_joint_state(stamp_ns: int, names: tuple, positions, velocities=(), efforts=()) -> bytes:
+    codec = joint_state_codec(names, (len(positions), len(velocities), len(efforts)))
+    return codec.pack(*stamp_parts(stamp_ns), *positions, *velocities, *efforts)
+
+
+def decode_joint_state(data: bytes, names: tuple, lengths: tuple) -> tuple:
+    """(stamp ns, positions, velocities, efforts) of a JointState (any shape: others through rclpy)."""
+    fields = joint_state_codec(names, lengths).unpack(data)
+    if fields is None:
+        message = deserialize_message(data, JointState)
+        return (_ns(message.header.stamp), tuple(message.position), tuple(message.velocity),
+                tuple(message.effort))
+    positions, velocities = lengths[0], lengths[1]
+    return (fields[0] * 1_000_000_000 + fields[1], tuple(fields[2:2 + positions]),
+            tuple(fields[2 + positions:2 + positions + velocities]), tuple(fields[2 + positions + velocities:]))
+
+
+def encode_adc(stamp_ns: int, motor_counts: int, load_counts: int) -> bytes:
+    return ADC.pack(*stamp_parts(stamp_ns), motor_counts, load_counts)
+
+
+def encode_command(stamp_ns: int, command: float, reference: float, law: str, sample_period: float,
+                   saturated: bool) -> bytes:
+    return command_codec(law).pack(*stamp_parts(stamp_ns), command, reference, sample_period, saturated)
+
+
+def decode_command(data: bytes) -> tuple:
+    """(stamp ns, command, reference, law, sample_period, saturated) of an ActuatorCommand."""
+    if len(data) >= 40:
+        law = data[40:40 + struct.unpack_from("<I", data, 36)[0] - 1].decode(errors="replace")
+        fields = command_codec(law).unpack(data)
+        if fields is not None:
+            return (fields[0] * 1_000_000_000 + fields[1], fields[2], fields[3], law, fields[4], fields[5])
+    message = deserialize_message(data, ActuatorCommand)
+    return (_ns(message.header.stamp), message.command, message.reference, message.law, message.sample_period,
+            message.saturated)
+
+
+def encode_pwm(stamp_ns: int, dac_counts: int, duty: float, sign: bool, delay: float, sampled: bool) -> bytes:
+    return PWM.pack(*stamp_parts(stamp_ns), dac_counts, duty, sign, delay, sampled)
+
+
+def decode_pwm(data: bytes) -> tuple:
+    """(stamp ns, dac_counts, duty, sign, delay, sampled) of a PwmCommand."""
+    fields = PWM.unpack(data)
+    if fields is None:
+        message = deserialize_message(data, PwmCommand)
+        return (_ns(message.header.stamp), message.dac_counts, message.duty, message.sign, message.delay,
+                message.sampled)
+    return (fields[0] * 1_000_000_000 + fields[1], *fields[2:])
+
+
+def decode_adc(data: bytes) -> tuple:
+    """(stamp ns, motor_counts, load_counts) of an AdcSample."""
+    fields = ADC.unpack(data)
+    if fields is None:
+        message = deserialize_message(data, AdcSample)
+        return (_ns(message.header.stamp), message.motor_counts, message.load_counts)
+    return (fields[0] * 1_000_000_000 + fields[1], fields[2], fields[3])
+
+
+def decode_clock(data: bytes) -> int:
+    fields = CLOCK.unpack(data)
+    if fields is None:
+        return _ns(deserialize_message(data, Clock).clock)
+    return fields[0] * 1_000_000_000 + fields[1]
+
+
+def _ns(time) -> int:
+    return time.sec * 1_000_000_000 + time.nanosec
