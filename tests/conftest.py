@@ -5,6 +5,8 @@ import os
 from pathlib import Path
 import signal
 import subprocess
+import threading
+import time
 
 import pytest
 
@@ -53,3 +55,73 @@ def ros_env():
         for line in leftovers:
             subprocess.run(["kill", "-9", line.split()[0]], check=False)
     assert not leftovers, f"node processes left running: {leftovers}"
+
+
+RUNNING = "wire-sim: graph running on ROS_DOMAIN_ID"
+
+
+class LiveRun:
+    """``wire-sim run ARGS`` in the background, as a user starts it; ``wait_running`` returns once
+    it says its graph is running. stderr is read as it comes (``stderr_lines``)."""
+
+    def __init__(self, env, *args):
+        self.process = subprocess.Popen(["wire-sim", "run", *args], env=env, stdout=subprocess.PIPE,
+                                        stderr=subprocess.PIPE, text=True)
+        self.stderr_lines = []
+        self.running = threading.Event()
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+
+    def _read(self):
+        for line in self.process.stderr:
+            self.stderr_lines.append(line)
+            if line.startswith(RUNNING):
+                self.running.set()
+
+    def wait_running(self, timeout=60.0):
+        deadline = time.monotonic() + timeout
+        while not self.running.wait(0.1):
+            assert self.process.poll() is None, "".join(self.stderr_lines)
+            assert time.monotonic() < deadline, f"the graph did not start: {''.join(self.stderr_lines)}"
+        return self
+
+    def send_signal(self, signum):
+        self.process.send_signal(signum)
+
+    def communicate(self, timeout):
+        """(stdout, stderr) once the run has ended."""
+        try:
+            stdout = self.process.stdout.read() if timeout is None else _read_with_timeout(self.process, timeout)
+            self.process.wait(timeout=timeout)
+        finally:
+            if self.process.poll() is None:
+                self.process.kill()
+        self.reader.join(timeout=10)
+        return stdout, "".join(self.stderr_lines)
+
+    @property
+    def returncode(self):
+        return self.process.returncode
+
+    def poll(self):
+        return self.process.poll()
+
+    def kill(self):
+        self.process.kill()
+
+
+def _read_with_timeout(process, timeout):
+    result = {}
+    reader = threading.Thread(target=lambda: result.setdefault("out", process.stdout.read()), daemon=True)
+    reader.start()
+    reader.join(timeout)
+    if reader.is_alive():
+        process.kill()
+        reader.join(10)
+        raise subprocess.TimeoutExpired(process.args, timeout)
+    return result["out"]
+
+
+def node_logs(directory: Path) -> str:
+    """Every node log of a run's log directory (one per process, or graph_*.log when composed)."""
+    return "".join(path.read_text() for path in sorted(Path(directory).glob("*.log")))

@@ -21,7 +21,7 @@ from wire_bringup.bagfile import BagError, BagWriter, read_messages, read_messag
 from wire_bringup.replay import LOCKSTEP_TOPICS, message_class
 from wire_graph.contract import LOCKSTEP_QOS, nanoseconds
 
-from conftest import ros_environment
+from conftest import LiveRun, ros_environment
 
 TICKS = 2500  # 0.5 s
 
@@ -68,7 +68,8 @@ def test_metadata_is_in_the_rosbag2_layout(recorded):
     assert by_topic["/clock"]["message_count"] == TICKS
     qos = yaml.safe_load(by_topic["/dsp/pwm"]["topic_metadata"]["offered_qos_profiles"])
     assert qos[0]["reliability"] == 1 and qos[0]["history"] == 2  # reliable, keep all
-    assert info["duration"]["nanoseconds"] == (TICKS - 1) * 200_000
+    # from tick 0 to the plant's closing /diagnostics report, at the end time TICKS * 200 us
+    assert info["duration"]["nanoseconds"] == TICKS * 200_000
 
 
 def test_bag_info_lists_topics_counts_and_duration(recorded, ros_env):
@@ -76,7 +77,7 @@ def test_bag_info_lists_topics_counts_and_duration(recorded, ros_env):
     result = wire_sim(ros_env, "bag", "info", str(bag), "--json")
     info = json.loads(result.stdout)
     counts = {topic["topic"]: topic["count"] for topic in info["topics"]}
-    assert counts["/dsp/adc"] == TICKS and info["duration_ns"] == (TICKS - 1) * 200_000
+    assert counts["/dsp/adc"] == TICKS and info["duration_ns"] == TICKS * 200_000  # to the closing report
 
 
 def test_replay_republishes_exactly_the_recorded_messages_in_order(recorded, ros_env):
@@ -191,16 +192,10 @@ def test_bag_without_the_expected_topics_gives_one_line(tmp_path, ros_env):
     assert result.returncode == 2 and result.stderr.count("\n") == 1 and "no run description" in result.stderr
 
 
-def start_long_run(tmp_path, env, bag):
+def start_long_run(tmp_path, env, bag, *flags):
     """A 60 s run with a bag, returned once its loop is ticking."""
-    logs = tmp_path / "logs"
-    process = subprocess.Popen(["wire-sim", "run", "--duration", "60", "--bag", str(bag), "--log-dir", str(logs)],
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    plant_log = logs / "plant.log"
-    while time.monotonic() < deadline and not (plant_log.exists() and "starting" in plant_log.read_text()):
-        time.sleep(0.2)
-    return process
+    return LiveRun(env, "--duration", "60", "--bag", str(bag), "--log-dir", str(tmp_path / "logs"),
+                   *flags).wait_running()
 
 
 def test_sigint_leaves_a_complete_bag(tmp_path, ros_env):
@@ -222,7 +217,7 @@ def test_sigint_leaves_a_complete_bag(tmp_path, ros_env):
 
 def test_sigkill_of_the_recorder_leaves_its_complete_chunks_readable(tmp_path, ros_env):
     bag = tmp_path / "killed"
-    process = start_long_run(tmp_path, ros_env, bag)
+    process = start_long_run(tmp_path, ros_env, bag, "--processes")   # a recorder process to kill
     time.sleep(6.0)
     recorder = [line.split()[0] for line in subprocess.run(["pgrep", "-af", "wire_recorder"], capture_output=True,
                                                           text=True).stdout.splitlines() if str(tmp_path) in line]
@@ -246,7 +241,7 @@ def assert_every_tick_up_to_the_last_chunk(messages):
 @pytest.mark.parametrize("executable", ["wire_controller_node", "dsp_bridge_node"])
 def test_sigkill_of_a_node_stops_the_run_with_a_complete_bag(tmp_path, ros_env, executable):
     bag = tmp_path / "killed"
-    process = start_long_run(tmp_path, ros_env, bag)
+    process = start_long_run(tmp_path, ros_env, bag, "--processes")   # a node process to kill
     time.sleep(6.0)
     pids = [line.split()[0] for line in subprocess.run(["pgrep", "-af", executable], capture_output=True,
                                                        text=True).stdout.splitlines() if str(tmp_path) in line]

@@ -36,11 +36,11 @@ class Observed:
                    signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = Monitor(self.context)
         self.diagnostics = []   # (stamp ns, node, level, message)
-        self.monitor.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 100)
-        self.pump = SubscriptionPump(self.context, self.monitor.node.subscriptions)
+        self.monitor.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 100)
+        self.pump = SubscriptionPump(self.context, self.monitor.subscriptions)
         self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.monitor.node)
-        self.clear = self.monitor.node.create_client(Trigger, "/dsp_bridge/clear_fault")
+        self.executor.add_node(self.monitor)
+        self.clear = self.monitor.create_client(Trigger, "/dsp_bridge/clear_fault")
         self.parameter_file = self.graph.parameter_file(tmp_path)
         for role in ("controller", "bridge", "plant"):
             self.graph.start(role, self.parameter_file, tmp_path)
@@ -72,7 +72,7 @@ class Observed:
 
     def close(self):
         self.graph.stop()
-        self.monitor.node.destroy_node()
+        self.monitor.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
 

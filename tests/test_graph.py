@@ -120,12 +120,13 @@ def test_bad_command_line_gives_one_line_before_starting_anything(ros_env, args,
 
 
 def test_ctrl_c_stops_every_node(ros_env):
-    """SIGINT to wire-sim mid-run: it stops the three nodes and exits 130; ros_env checks none is left."""
+    """SIGINT to wire-sim mid-run (--processes): it stops the three nodes and exits 130; ros_env
+    checks none is left."""
     import signal
     import time
     from conftest import running_nodes
-    process = subprocess.Popen(["wire-sim", "run", "--duration", "60"], env=ros_env, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(["wire-sim", "run", "--duration", "60", "--processes"], env=ros_env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while len(running_nodes()) < 3 and time.monotonic() < deadline:
         time.sleep(0.2)
@@ -134,3 +135,17 @@ def test_ctrl_c_stops_every_node(ros_env):
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=30)
     assert process.returncode == 130 and "interrupted" in stderr
+
+
+def test_ctrl_c_of_a_composed_run_prints_the_summary_so_far(ros_env):
+    """SIGINT to a composed run: it ends at the next batch, prints the summary of the ticks run and exits 130."""
+    import signal
+    import time
+    from conftest import LiveRun
+    run = LiveRun(ros_env, "--duration", "60", "--json").wait_running()
+    time.sleep(1.0)
+    run.send_signal(signal.SIGINT)
+    stdout, stderr = run.communicate(timeout=30)
+    assert run.returncode == 130 and stderr.splitlines()[-1] == "wire-sim: interrupted; nodes stopped"
+    summary = json.loads(stdout)
+    assert summary["interrupted"] and 1000 < summary["ticks"] < 300000

@@ -10,7 +10,7 @@ import yaml
 from wire_bringup.bagfile import read_messages_list
 from wire_bringup.parameters_client import ParameterClient
 
-from conftest import REPO
+from conftest import REPO, LiveRun, node_logs
 
 
 def graph_files(tmp_path):
@@ -27,10 +27,6 @@ def graph_files(tmp_path):
     return laws, params
 
 
-def read(path):
-    return path.read_text() if path.exists() else ""
-
-
 def call(env, *args):
     return subprocess.run(["wire-sim", *args, "--domain-id", env["ROS_DOMAIN_ID"]], env=env,
                           capture_output=True, text=True, timeout=60)
@@ -41,14 +37,11 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
     (read back through GetParameters), the running law, and a bag that loses nothing."""
     laws, params = graph_files(tmp_path)
     logs, bag = tmp_path / "logs", tmp_path / "bag"
-    run = subprocess.Popen(["wire-sim", "run", "--params", str(params), "--duration", "10", "--json",
-                            "--log-dir", str(logs), "--bag", str(bag), "--domain-id", ros_env["ROS_DOMAIN_ID"]],
-                           env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = LiveRun(ros_env, "--params", str(params), "--duration", "30", "--json", "--real-time-factor", "1",
+                  "--log-dir", str(logs), "--bag", str(bag), "--domain-id", ros_env["ROS_DOMAIN_ID"])
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and "starting" not in read(logs / "plant.log"):
-            time.sleep(0.2)
-        time.sleep(1.0)  # the loop is ticking: the switch lands mid-run
+        run.wait_running()
+        time.sleep(1.0)  # the loop is ticking (in real time): the switch lands mid-run
         switched = call(ros_env, "switch", "pd_soft")
         assert switched.returncode == 0, switched.stderr
         unknown = call(ros_env, "switch", "fuzzy")
@@ -78,12 +71,12 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
             run.kill()
     assert run.returncode == 0, stderr
     summary = json.loads(stdout)
-    assert summary["ticks"] == 50000
+    assert summary["ticks"] == 150000
     assert set(summary["laws"]) == {"pd", "pd_soft"}          # the refused switch and reload changed nothing
     assert summary["laws"]["pd_soft"]["first_tick"] > 0
     states = [stamp for topic, _, stamp, _ in read_messages_list(bag)[0] if topic == "/wire/joint_states"]
-    assert len(states) == 50000 and summary["lost_messages"] == 0   # the bag lost nothing
-    skipped = [line for line in read(logs / "controller.log").splitlines() if "skipped" in line]
+    assert len(states) == 150000 and summary["lost_messages"] == 0   # the bag lost nothing
+    skipped = [line for line in node_logs(logs).splitlines() if "skipped" in line]
     assert len(skipped) == 1 and "broken.yaml: malformed YAML at line" in skipped[0]
 
 

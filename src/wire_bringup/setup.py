@@ -20,6 +20,7 @@ setup(
         'console_scripts': [
             'wire-sim = wire_bringup.cli:main',
             'wire_recorder = wire_bringup.recorder:main',
+            'wire_container = wire_bringup.container:main',
         ],
     },
 )

@@ -4,23 +4,13 @@ import json
 from pathlib import Path
 import sys
 
-import numpy as np
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
-from wire_interfaces.msg import ActuatorCommand, ControllerStatus, PwmCommand
-
-from wire_core.experiment import offline_run
-from wire_core.laws import load_law_file
-from wire_core.metrics import tracking_metrics
-from wire_core.plant import PlantParameters
-from wire_core.reference import Reference
-from wire_core.simulation import Trace
 from wire_core.validation import ConfigError
 
 from .bagfile import BagError, bag_info, bag_paths, read_messages, read_metadata
-from .dashboard import Dashboard, open_stream, ticks_from_messages
 from .domains import own_domain_id
-from .replay import replay_bag
+
+# The heavier modules (rclpy messages, the offline core, Rerun, matplotlib) are imported by the
+# commands that use them, so that `wire-sim --help` and argument errors answer at once.
 
 
 def add_parser(commands, config_dir) -> None:
@@ -60,6 +50,7 @@ def info_command(args) -> int:
 
 
 def replay_command(args, config: Path) -> int:
+    from .replay import replay_bag
     if args.law:
         return rerun_with_law(args, config)
     if args.rate <= 0:
@@ -84,6 +75,9 @@ EXPECTED_TYPES = {"/wire/joint_states": "sensor_msgs/msg/JointState",
 
 
 def read_run(bag, with_dsp: bool = False) -> dict:
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from wire_interfaces.msg import ActuatorCommand, ControllerStatus, PwmCommand
     """A recorded run, decoded: states [(stamp, positions, velocities, efforts)] in tick order,
     commands {stamp: (reference, command, law)}, and with ``with_dsp`` also pwm {stamp: (duty, sign)}
     and compute [(time s, compute time s)] from controller/status."""
@@ -113,6 +107,7 @@ def read_run(bag, with_dsp: bool = False) -> dict:
 
 def rrd_command(args) -> int:
     """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file."""
+    from .dashboard import Dashboard, open_stream, ticks_from_messages
     directory, _ = bag_paths(args.bag)
     out = args.out or directory / f"{directory.name}.rrd"
     run = read_run(args.bag, with_dsp=True)
@@ -125,14 +120,20 @@ def rrd_command(args) -> int:
     return 0
 
 
-def recorded_trace(bag) -> Trace:
+def recorded_trace(bag) -> "Trace":
     """The recorded run as a Trace (true state per tick, reference and command held per sample)."""
+    from wire_core.simulation import Trace
     run = read_run(bag)
     return Trace.from_messages(run["states"], run["commands"])
 
 
 def rerun_with_law(args, config: Path) -> int:
     """The recorded reference through another law, offline on the recorded plant; metrics of both and a plot."""
+    from wire_core.experiment import offline_run
+    from wire_core.laws import load_law_file
+    from wire_core.metrics import tracking_metrics
+    from wire_core.plant import PlantParameters
+    from wire_core.reference import Reference
     description = read_metadata(args.bag)
     if "reference" not in description:
         raise BagError(f"{bag_paths(args.bag)[1]}: no run description (not recorded by wire-sim run)")
@@ -161,7 +162,8 @@ def rerun_with_law(args, config: Path) -> int:
     return 0
 
 
-def overlay_plot(recorded: Trace, rerun: Trace, recorded_law: str, law: str, path: Path) -> None:
+def overlay_plot(recorded: "Trace", rerun: "Trace", recorded_law: str, law: str, path: Path) -> None:
+    import numpy as np
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

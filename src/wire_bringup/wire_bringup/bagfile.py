@@ -19,14 +19,12 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 import yaml
 
+from .errors import BagError
+
 CHUNK_SIZE = 256 * 1024  # bytes: after a SIGKILL at most one chunk (~0.1 s of a run) is lost
 SEPARATOR = "=" * 80 + "\n"
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
               "uint32", "int64", "uint64", "string", "wstring"}
-
-
-class BagError(RuntimeError):
-    """A bag cannot be read: the message names the file and the reason in one line."""
 
 
 def bag_paths(path) -> tuple[Path, Path]:

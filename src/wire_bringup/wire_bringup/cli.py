@@ -17,21 +17,17 @@ import signal
 import sys
 import time
 
-import numpy as np
 import yaml
 
-from wire_core.controller import parse_schedule
-from wire_core.metrics import tracking_metrics
-from wire_core.reference import Reference
 from wire_core.validation import ConfigError, load_yaml, positive, read_yaml
 from wire_graph import contract
 
 from . import bag_commands, compare, design, sweep, tune
-from .bagfile import BagError, bag_paths, recorder_counts
-from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, stop_served
 from .domains import own_domain_id, running_graph_domain
-from .graph import GraphError, GraphRun
-from .parameters_client import set_parameter
+from .errors import BagError, GraphError
+
+# The graph, the compiled core and Rerun are imported by the commands that use them, so that
+# `wire-sim --help` and argument errors answer at once.
 
 TICK = 200e-6
 ROLES = {name: role for role, name in contract.NODE_NAMES.items()}
@@ -156,6 +152,12 @@ def graph_parameters(args) -> dict:
 
 
 def run_command(args) -> int:
+    from wire_core.controller import parse_schedule
+    from wire_core.metrics import tracking_metrics
+    from wire_core.reference import Reference
+
+    from .bagfile import bag_paths, recorder_counts
+    from .graph import GraphRun
     parameters = graph_parameters(args)
     controller = parameters["controller"]
     defaults = Reference()
@@ -167,6 +169,7 @@ def run_command(args) -> int:
         args.log_dir = Path("log", "wire-sim", time.strftime("%Y%m%d-%H%M%S-") + str(os.getpid()))
     dashboard = served = None
     if args.rerun or args.rerun_connect or args.rerun_serve or args.rrd:
+        from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, stop_served
         stream, served = open_stream(spawn=args.rerun, connect=args.rerun_connect, serve=args.rerun_serve,
                                      save=args.rrd)
         dashboard = Dashboard(stream)
@@ -247,6 +250,7 @@ def law_summary(monitor) -> dict:
 
 
 def parameter_command(domain_id, role: str, name: str, value) -> int:
+    from .parameters_client import set_parameter
     domain = running_graph_domain(domain_id)
     reason = set_parameter(domain, contract.NODE_NAMES[role], name, value)
     if reason is not None:
@@ -257,6 +261,7 @@ def parameter_command(domain_id, role: str, name: str, value) -> int:
 
 def write_trace(trace, path: Path) -> None:
     """One CSV row per tick, every float with 17 significant digits (exact round trip)."""
+    import numpy as np
     path.parent.mkdir(parents=True, exist_ok=True)
     names = [spec.name for spec in fields(trace)]
     np.savetxt(path, np.column_stack([getattr(trace, name) for name in names]), delimiter=",",

@@ -4,8 +4,6 @@ wire-sim faults: every law under each injected fault, offline; writes docs/fault
 from pathlib import Path
 import sys
 
-from wire_core import fault_study
-from wire_core.report import compare, figure, markdown
 from wire_core.validation import ConfigError
 
 DEFAULT_LAWS = "pd,observer,smc,hinf,hinf_paper"
@@ -34,6 +32,7 @@ def law_files(text: str, config: Path) -> dict:
 
 
 def run_faults(args, config: Path) -> int:
+    from wire_core import fault_study
     files = law_files(args.laws, config)
     out = args.out or config.parent / "docs" / "faults.md"
 
@@ -50,6 +49,7 @@ def run_faults(args, config: Path) -> int:
 
 
 def run(args, config: Path) -> int:
+    from wire_core.report import compare, figure, markdown
     files = law_files(args.laws, config)
     out = args.out or config.parent / "docs" / "results.md"
     shapes = [shape for shape in args.reference.split(",") if shape]

@@ -40,6 +40,7 @@ from wire_graph.tally import LockstepTally
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
 from .domains import held_descriptors
+from .errors import GraphError
 
 EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
                "bridge": ("dsp_bridge_node", "dsp_bridge_node"),
@@ -50,10 +51,6 @@ RECORDER_DRAIN = 120.0  # s of wall time the recorder may take to write its last
 STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
 PLANT_DRAIN = 1.0  # s of wall time the monitor keeps receiving after the plant has finished
 LOG_NAME = "graph"  # composed: every node's log in <log dir>/graph.log
-
-
-class GraphError(RuntimeError):
-    """The graph could not run: a node refused its parameters, died, or the run timed out."""
 
 
 def node_classes() -> dict:
@@ -179,8 +176,14 @@ class GraphRun:
         deadline = time.monotonic() + self.timeout
         next_report = 0.0
 
+        announced = False
+
         def watch(final: bool = False) -> None:
-            nonlocal next_report
+            nonlocal next_report, announced
+            if monitor.states and not announced:
+                announced = True
+                print(f"wire-sim: graph running on ROS_DOMAIN_ID {self.domain_id} "
+                      f"({'composed' if self.composed else 'processes'})", file=sys.stderr, flush=True)
             if time.monotonic() > deadline and not final:
                 raise GraphError(f"run timed out after {self.timeout:g} s of wall time "
                                  f"({len(monitor.states)} of {expected} ticks)")

@@ -20,12 +20,10 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
-from wire_core.experiment import TICK
-from wire_core.laws import load_law_file
-from wire_core.plant import PlantParameters
-from wire_core.reference import SHAPES
-from wire_core.sweep import ALIASES, draw_samples, evaluate_chunk, parse_variations, plants, summarize
 from wire_core.validation import ConfigError, read_yaml
+
+# wire_core's compiled modules are imported by the functions that run a sweep, so that the CLI
+# starts without them.
 
 DEFAULT_LAWS = "pd,observer,smc,hinf"
 DEFAULT_VARY = "kj=-30%:+30%,friction=0:12,backlash=0:0.001"
@@ -40,7 +38,7 @@ def add_parser(commands, config_dir) -> None:
     parser.add_argument("--n", type=int, default=1000, help="plants per law (default 1000)")
     parser.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
     parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run (default 4)")
-    parser.add_argument("--reference", default="square", choices=SHAPES, help="reference shape (default square)")
+    parser.add_argument("--reference", default="square", help="reference shape: square, sine or step (default square)")
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: one per core)")
     parser.add_argument("--dask", metavar="ADDRESS", default=None,
                         help="run the chunks on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786")
@@ -58,6 +56,7 @@ def _init_worker():
 
 def _run_chunks(tasks, workers, address, total):
     """Evaluate (law, chunk) tasks; yields (task index, results) as they finish."""
+    from wire_core.sweep import evaluate_chunk
     bar = tqdm(total=total, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True)
     try:
         if address:
@@ -87,6 +86,12 @@ def _run_chunks(tasks, workers, address, total):
 
 
 def run(args, config: Path) -> int:
+    from wire_core.experiment import TICK
+    from wire_core.laws import load_law_file
+    from wire_core.plant import PlantParameters
+    from wire_core.reference import Reference
+    from wire_core.sweep import draw_samples, parse_variations, plants, summarize
+    Reference(shape=args.reference)     # a bad shape is refused in one line before any work
     base = PlantParameters.identified()
     variations = parse_variations(args.vary, base)
     if not args.duration > 0.0:
@@ -133,6 +138,7 @@ def run(args, config: Path) -> int:
 
 
 def _map_axes(text, variations) -> tuple[int, int | None]:
+    from wire_core.sweep import ALIASES
     names = [v.name for v in variations]
     if text:
         wanted = [ALIASES.get(n.strip(), n.strip()) for n in text.split(",")]

@@ -105,7 +105,6 @@ class Container:
         while waiting and not self.stopping():
             for role, node in list(waiting.items()):
                 if node.peers_matched():
-                    node.get_logger().info("peers matched, starting")
                     node.start()
                     del waiting[role]
             if waiting:
@@ -114,6 +113,7 @@ class Container:
                     on_batch()
         if waiting:
             return
+        self.plant.get_logger().info(f"peers matched, {', '.join(self.nodes)} started")
         bridge, controller, plant = self.nodes["bridge"], self.nodes["controller"], self.nodes["plant"]
         clocks = SubscriptionPump(plant.context, [subscription for node in self.nodes.values()
                                                   for subscription in node.subscriptions

@@ -7,6 +7,9 @@ rclpy converts every message between Python objects and C structures on publish 
 XCDR1 alignment: each primitive aligned to its size, counted from the end of the 4-byte
 encapsulation header), so every reader, in this process or another, sees standard messages.
 
+Payloads end padded to a multiple of 4 bytes, as Fast DDS puts them on the wire, so a message
+has the same bytes in every reader, in this process or another (and so in every bag).
+
 A layout is fixed by the message's constant parts (empty ``frame_id``, joint names, sequence
 lengths, the law's name); a message of another shape (from another publisher) is decoded
 through rclpy instead, so any valid message is accepted.
@@ -77,16 +80,20 @@ class Layout:
         return self.value("i").value("I").string("")
 
     def build(self) -> "Codec":
+        """The codec; its bytes end padded to a multiple of 4, as Fast DDS sends every payload (a
+        message taken from another process arrives so padded, one from this process as published)."""
         self._flush()
-        return Codec(struct.Struct("".join(self.codes)), self.constants, self.slots)
+        padding = (-self.offset) % 4
+        return Codec(struct.Struct("".join(self.codes) + (f"{padding}x" if padding else "")), self.constants,
+                     self.slots, padding)
 
 
 class Codec:
     """pack(*values) -> bytes; unpack(data) -> the values, or None if data has another shape."""
 
-    def __init__(self, packer: struct.Struct, constants: list, slots: list):
+    def __init__(self, packer: struct.Struct, constants: list, slots: list, padding: int):
         self.struct = packer
-        self.size = packer.size
+        self.sizes = (packer.size, packer.size - padding)   # padded, or as serialize_message gives it
         values = [index for index, slot in enumerate(slots) if slot is None]
         constant_at = {index: constants[slot] for index, slot in enumerate(slots) if slot is not None}
         self._values = values
@@ -99,9 +106,9 @@ class Codec:
         self.pack = scope["pack"]
 
     def unpack(self, data: bytes):
-        if len(data) != self.size:
+        if len(data) not in self.sizes:
             return None
-        fields = self.struct.unpack(data)
+        fields = self.struct.unpack(data if len(data) == self.sizes[0] else data + bytes(self.sizes[0] - len(data)))
         for index, constant in self._constants.items():
             if fields[index] != constant:
                 return None

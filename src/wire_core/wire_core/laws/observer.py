@@ -20,7 +20,6 @@ which is the observer's anti-windup: during saturation d_hat stays the disturban
 """
 
 import numpy as np
-import scipy.signal
 
 from ..validation import ConfigError
 from .base import Coefficient, ControlLaw, LawForm, Measurement
@@ -39,13 +38,47 @@ def observer_filter(order: int, cutoff: float, nominal_gain: float):
     gain = cutoff ** order
     columns = []
     for numerator in ([gain / nominal_gain, 0.0, 0.0], [-gain]):
-        a, b, c, d = scipy.signal.tf2ss(numerator, denominator)  # controllable canonical form
+        a, b, c, d = controllable_form(numerator, denominator)
         columns.append((a.T, c.T, b.T, d))                        # its transpose: observable form
     a = columns[0][0]
     b = np.hstack([columns[0][1], columns[1][1]])
     c = columns[0][2]
     d = np.hstack([columns[0][3], columns[1][3]])
     return a, b, c, d
+
+
+def controllable_form(numerator, denominator):
+    """(A, B, C, D) of num(s)/den(s) (den monic, deg num <= deg den) in controllable canonical form:
+    A's first row -den[1:], ones below the diagonal; B = e_1; C = num[1:] - num[0] den[1:]; D = num[0]."""
+    n = len(denominator) - 1
+    padded = np.concatenate([np.zeros(n + 1 - len(numerator)), numerator])
+    a = np.eye(n, k=-1)
+    a[0] = -np.asarray(denominator[1:], dtype=float)
+    b = np.eye(n, 1)
+    c = (padded[1:] - padded[0] * np.asarray(denominator[1:]))[None, :]
+    return a, b, c, np.array([[padded[0]]])
+
+
+def zero_order_hold(a, b, period: float):
+    """(A_d, B_d) of x' = A x + B u with u held over ``period``: Phi = exp([[A, B], [0, 0]] T) by
+    scaling and squaring of its Taylor series, kept as Phi - I through the squarings
+    (Phi^2 - I = 2 (Phi - I) + (Phi - I)^2) so that they lose no accuracy."""
+    n, m = b.shape
+    generator = np.zeros((n + m, n + m))
+    generator[:n, :n], generator[:n, n:] = a * period, b * period
+    norm = np.abs(generator).sum(axis=1).max()
+    squarings = int(np.ceil(np.log2(norm / 0.01))) if norm > 0.01 else 0
+    scaled = generator / 2.0 ** squarings
+    term, delta = np.eye(n + m), np.zeros((n + m, n + m))
+    for order in range(1, 30):
+        term = term @ scaled / order
+        delta = delta + term
+        if np.abs(term).max() <= 1e-20 * np.abs(delta).max():
+            break
+    for _ in range(squarings):
+        delta = 2.0 * delta + delta @ delta
+    phi = delta + np.eye(n + m)
+    return phi[:n, :n], phi[:n, n:]
 
 
 class ObserverLaw(ControlLaw):
@@ -72,7 +105,8 @@ class ObserverLaw(ControlLaw):
         self.pd = PdLaw({"kp": kp, "kd": kd, "derivative_time_constant": derivative_time_constant},
                         self.sample_period)
         continuous = observer_filter(self.order, filter_cutoff, self.nominal_gain)
-        a, b, c, d, _ = scipy.signal.cont2discrete(continuous, self.sample_period, method="zoh")
+        a, b = zero_order_hold(continuous[0], continuous[1], self.sample_period)
+        c, d = continuous[2], continuous[3]
         self._a, self._by, self._bu = a, b[:, 0], b[:, 1]
         self._c, self._dy = c[0], float(d[0, 0])   # d[0, 1] = 0: the zero-order hold of a strictly proper path
         # State (PD: d_{k-1}, y_{k-1}; filter: n states). u = u_pd - d_hat, d_hat = c x_f + dy y;

@@ -1,0 +1,81 @@
+"""The composed graph (one process) and the separate processes: the same samples and the same bytes.
+
+One run of each mode with every law (a switch schedule), faults at the DSP and at the plant, and
+a bag; both against the offline loop built from the core, and the lockstep topics' recorded
+message bytes against each other.
+"""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+import yaml
+
+from wire_bringup.bagfile import read_messages_list
+from wire_bringup.replay import LOCKSTEP_TOPICS
+from wire_core.controller import Controller, parse_schedule
+from wire_core.dsp import Dsp, DspConfig
+from wire_core.faults import DspFaults, PlantFaults
+from wire_core.laws import load_law_file
+from wire_core.plant import PlantParameters, WirePlant
+from wire_core.reference import Reference
+from wire_core.simulation import simulate
+
+from conftest import REPO, ros_environment
+
+TICK = 200e-6
+SCHEDULE = "0.25:hinf,0.5:smc,0.75:observer"
+DSP_FAULTS = DspFaults(sensor="noise", noise=0.005, sensor_start=0.2, command_loss=0.1, seed=3)
+PLANT_FAULTS = PlantFaults(friction_spike=3.0, start=0.4, duration=0.3)
+MODES = {"composed": [], "processes": ["--processes"]}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("modes")
+    parameters = folder / "faults.yaml"
+    parameters.write_text(yaml.safe_dump({"wire_plant": {"ros__parameters": {"faults": vars(PLANT_FAULTS)}},
+                                          "dsp_bridge": {"ros__parameters": {"faults": vars(DSP_FAULTS)}}}))
+    results = {}
+    for mode, flags in MODES.items():
+        bag, trace = folder / f"bag-{mode}", folder / f"trace-{mode}.csv"
+        result = subprocess.run(["wire-sim", "run", "--duration", "1.0", "--switch", SCHEDULE, "--params",
+                                 str(parameters), "--bag", str(bag), "--trace", str(trace), "--json", *flags],
+                                env=ros_environment(), capture_output=True, text=True, timeout=600)
+        assert result.returncode == 0, result.stderr
+        results[mode] = (json.loads(result.stdout), np.genfromtxt(trace, delimiter=",", names=True), bag)
+    return results
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_each_mode_gives_the_offline_loop_samples(runs, mode):
+    summary, trace, _ = runs[mode]
+    assert summary["mode"] == mode and summary["ticks"] == 5000
+    laws = {path.stem: load_law_file(path) for path in (REPO / "config/controllers").glob("*.yaml")}
+    controller = Controller(laws, Reference(), active="pd", schedule=parse_schedule(SCHEDULE))
+    offline = simulate(WirePlant(PlantParameters.identified(), tick=TICK, faults=PLANT_FAULTS),
+                       Dsp(DspConfig(faults=DSP_FAULTS), TICK), controller, len(trace))
+    for name in trace.dtype.names:
+        assert np.array_equal(trace[name], getattr(offline, name)), name
+    assert {name: law["first_tick"] for name, law in summary["laws"].items()} == {
+        "pd": 0, "hinf": 1250, "smc": 2500, "observer": 3750}
+
+
+def test_the_lockstep_topics_carry_the_same_bytes_in_both_modes(runs):
+    recorded = {}
+    for mode, (summary, _, bag) in runs.items():
+        assert summary["lost_messages"] == 0
+        messages, error = read_messages_list(bag, topics=LOCKSTEP_TOPICS)
+        assert error is None
+        recorded[mode] = {topic: [(time, data) for name, _, time, data in messages if name == topic]
+                          for topic in LOCKSTEP_TOPICS}
+    for topic in LOCKSTEP_TOPICS:
+        assert len(recorded["composed"][topic]) >= 1000, topic
+        assert recorded["composed"][topic] == recorded["processes"][topic], topic
+
+
+def test_the_composed_schedule_never_waits(runs):
+    summary, _, _ = runs["composed"]
+    assert summary["schedule_misses"] == 0 and summary["publish_waits"] == 0
+    assert runs["processes"][0]["schedule_misses"] is None
