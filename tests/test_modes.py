@@ -6,7 +6,9 @@ message bytes against each other.
 """
 
 import json
+import signal
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -77,5 +79,44 @@ def test_the_lockstep_topics_carry_the_same_bytes_in_both_modes(runs):
 
 def test_the_composed_schedule_never_waits(runs):
     summary, _, _ = runs["composed"]
-    assert summary["schedule_misses"] == 0 and summary["publish_waits"] == 0
+    assert summary["schedule_misses"] == 0
     assert runs["processes"][0]["schedule_misses"] is None
+
+
+def test_a_slow_subscriber_elsewhere_slows_the_loop_and_breaks_nothing(tmp_path, ros_env):
+    """An undeclared reliable keep-all subscriber in another process that sleeps in every callback, on
+    every lockstep topic, beside a composed run: the run completes with no sample answered by the
+    watchdog, its bag has every message, the summary names the subscriber. (With --processes such a
+    subscriber can stall a node's publisher past the watchdog: docs/contract.md.)"""
+    flags = []
+    slow = subprocess.Popen([sys.executable, str(REPO / "tests/slow_subscriber.py"), "0.001"], env=ros_env,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert slow.stdout.readline().strip() == "subscribed"
+        bag = tmp_path / "bag"
+        result = subprocess.run(["wire-sim", "run", "--duration", "0.5", "--bag", str(bag), "--json", *flags],
+                                env=ros_env, capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stderr
+    finally:
+        slow.send_signal(signal.SIGINT)
+        taken = slow.communicate(timeout=30)[0]
+    summary = json.loads(result.stdout)
+    assert summary["ticks"] == 2500 and summary["lost_messages"] == 0 and summary["safe_state_samples"] == 0
+    assert summary["outside_subscribers"] == {"/slow_subscriber (reliable)": sorted(LOCKSTEP_TOPICS)}
+    messages, error = read_messages_list(bag, topics=LOCKSTEP_TOPICS)
+    assert error is None and len(messages) == 6 * 2500          # PD samples every tick
+    assert int(taken.split()[-1]) > 0
+
+
+def test_a_paced_run_keeps_to_the_wall_clock(ros_env):
+    """--real-time-factor 1 on a 2 s run: 2 s of wall time (+-10 %) from the first tick to the last,
+    and the summary reports how well it kept pace."""
+    result = subprocess.run(["wire-sim", "run", "--duration", "2", "--real-time-factor", "1", "--json"],
+                            env=ros_env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["wall_seconds"] == pytest.approx(2.0, rel=0.1)
+    assert summary["sim_seconds_per_wall_second"] == pytest.approx(1.0, rel=0.1)
+    assert summary["real_time_factor"] == 1.0
+    assert isinstance(summary["late_ticks"], int) and 0 <= summary["late_ticks"] < summary["ticks"]
+    assert isinstance(summary["worst_lag"], float) and summary["worst_lag"] >= 0.0

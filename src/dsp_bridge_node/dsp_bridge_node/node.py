@@ -141,7 +141,7 @@ class DspBridgeNode(LockstepNode):
         level, text = (diagnostics.ERROR, self.fault) if self.fault else (diagnostics.OK, "sampling")
         self.diagnostics_publisher.publish(diagnostics.report(
             stamp, self.NODE_NAME, level, text,
-            {"fault": self.fault is not None, "samples": self.samples, "publish_waits": self.publish_waits, "next_sample_tick": self.dsp.next_sample, "dac_counts": held.dac_counts,
+            {"fault": self.fault is not None, "samples": self.samples, "publish_waits": self.publish_waits, "publish_wait_s": self.publish_wait_time, "next_sample_tick": self.dsp.next_sample, "dac_counts": held.dac_counts,
              "duty": held.duty, "sign": held.sign, "output_delay_s": self.dsp.config.output_delay}))
 
     def publish_pwm(self, output, now_ns: int, sampled: bool):

@@ -195,7 +195,8 @@ def run_command(args) -> int:
                "safe_state_samples": len(monitor.tally.awaiting_command),
                "sim_seconds_per_wall_second": (len(trace) * TICK / wall) if wall else None,
                "mode": "processes" if args.processes else "composed", "schedule_misses": graph.misses,
-               **run_figures(graph.node_figures), "interrupted": graph.interrupted,
+               **run_figures(graph.node_figures), "outside_subscribers": graph.outside_subscribers,
+               "interrupted": graph.interrupted,
                "logs": str(args.log_dir)}
     real_time_factor = parameters["plant"].get("real_time_factor", 0.0)
     if real_time_factor:
@@ -231,7 +232,8 @@ def run_figures(node_figures: dict) -> dict:
     def number(value, kind):
         return None if value is None else kind(value)
     return {"late_ticks": number(plant.get("late_ticks"), int), "worst_lag": number(plant.get("worst_lag_s"), float),
-            "publish_waits": sum(int(figures.get("publish_waits", 0)) for figures in node_figures.values())}
+            "publish_waits": sum(int(figures.get("publish_waits", 0)) for figures in node_figures.values()),
+            "publish_wait_seconds": sum(float(figures.get("publish_wait_s", 0)) for figures in node_figures.values())}
 
 
 def law_summary(monitor) -> dict:
@@ -288,7 +290,10 @@ def format_summary(summary: dict) -> str:
         lines.append(f"  pace                 {summary['late_ticks']} ticks more than one tick late, worst lag "
                      + ("n/a" if lag is None else f"{1e3 * lag:.2f} ms") + f" (asked {summary['real_time_factor']:g}x)")
     if summary["publish_waits"]:
-        lines.append(f"  held back            {summary['publish_waits']} publishes waited for a slow subscriber")
+        lines.append(f"  held back            {summary['publish_waits']} publishes blocked "
+                     f"{summary['publish_wait_seconds']:.3g} s in all, waiting for a slow subscriber (over 1 ms each)")
+    for name, topics in summary["outside_subscribers"].items():
+        lines.append(f"  outside subscriber   {name} on {len(topics)} lockstep topic{'s' * (len(topics) > 1)}")
     for name, law in summary["laws"].items():
         compute = law["compute_time_mean"]
         lines.append(f"  law {name:<16} {100 * law['tick_share']:5.1f} % of ticks"

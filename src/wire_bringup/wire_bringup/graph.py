@@ -13,7 +13,6 @@ Either way the nodes are on one ROS_DOMAIN_ID with discovery limited to localhos
 """
 
 from dataclasses import dataclass, field
-from functools import partial
 import json
 import os
 from pathlib import Path
@@ -27,6 +26,7 @@ from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.node import Node
+from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -49,8 +49,11 @@ EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
 DASHBOARD_BATCH = 500   # ticks (0.1 s simulated) per live dashboard update
 RECORDER_DRAIN = 120.0  # s of wall time the recorder may take to write its last messages
 STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
-PLANT_DRAIN = 1.0  # s of wall time the monitor keeps receiving after the plant has finished
-LOG_NAME = "graph"  # composed: every node's log in <log dir>/graph.log
+PLANT_DRAIN = 1.0  # s of quiet after the plant has finished before the monitor stops receiving
+LOG_NAME = "graph"  # composed: every node's log in <log dir>/graph_<pid>_<time>.log
+LOCKSTEP_TOPICS = ["/" + topic.lstrip("/") for topic in (contract.CLOCK, contract.JOINT_STATES, contract.ADC,
+                                                         contract.MEASURED_JOINT_STATES, contract.COMMAND, contract.PWM)]
+RUN_NODES = {*contract.NODE_NAMES.values(), "wire_sim_monitor", "wire_recorder"}
 
 
 def node_classes() -> dict:
@@ -80,6 +83,7 @@ class GraphRun:
     node_figures: dict = field(default_factory=dict)  # node name -> {figure: value} at the end
     misses: int | None = None     # composed: passes of the schedule that had to wait
     interrupted: bool = False     # composed: stopped by SIGINT/SIGTERM before the end
+    outside_subscribers: dict = field(default_factory=dict)  # Monitor.outside_subscribers at the end
 
     def environment(self) -> dict:
         env = dict(os.environ)
@@ -147,9 +151,11 @@ class GraphRun:
             watch = self.watcher(monitor)
             container.run(on_batch=lambda: watch(container.plant.finished))
             self.misses = container.schedule.misses if container.schedule else None
-            self.node_figures = {node.get_name(): {"publish_waits": node.publish_waits}
+            self.node_figures = {node.get_name(): {"publish_waits": node.publish_waits,
+                                                   "publish_wait_s": node.publish_wait_time}
                                  for node in container.nodes.values()}
             self.node_figures[container.plant.get_name()].update(container.plant.pace_figures())
+            self.outside_subscribers = monitor.outside_subscribers()
             watch(True)
             return monitor
         finally:
@@ -206,6 +212,7 @@ class GraphRun:
             for role in (["recorder"] if self.bag else []) + ["controller", "bridge", "plant"]:
                 self.start(role, parameter_file, directory)
             self.watch(monitor, directory)
+            self.outside_subscribers = monitor.outside_subscribers()
             if self.bag:
                 self.wait_for_recorder(directory)
             self.node_figures = monitor.diagnostics
@@ -229,9 +236,10 @@ class GraphRun:
         watch = self.watcher(monitor)
         plant_done_at = None
         while not monitor.tally.complete(expected):
-            monitor.pump.pump(timeout_sec=0.05)
+            received = monitor.pump.pump(timeout_sec=0.05)
             if self.processes["plant"].poll() == 0:   # the run is over (with samples the watchdog
-                plant_done_at = plant_done_at or time.monotonic()   # answered, or cut short): drain
+                if received or plant_done_at is None:  # answered, or cut short): drain until quiet
+                    plant_done_at = time.monotonic()
                 if time.monotonic() - plant_done_at > PLANT_DRAIN:
                     break
             for role, process in self.processes.items():
@@ -300,17 +308,14 @@ class Monitor(Node):
         self.create_subscription(ActuatorCommand, contract.COMMAND, self.on_command, qos, raw=True)
         self.create_subscription(PwmCommand, contract.PWM, self.on_pwm, qos, raw=True)
         # A lockstep observer subscribes to every lockstep topic: the nodes wait for it on each.
-        self.counts = {contract.CLOCK: 0, contract.ADC: 0, contract.MEASURED_JOINT_STATES: 0}
-        for topic, message_type in ((contract.CLOCK, Clock), (contract.ADC, AdcSample),
-                                    (contract.MEASURED_JOINT_STATES, JointState)):
-            self.create_subscription(message_type, topic, partial(self.count, topic), qos, raw=True)
+        for topic, message_type, count in ((contract.CLOCK, Clock, self.tally.clock),
+                                           (contract.ADC, AdcSample, self.tally.adc),
+                                           (contract.MEASURED_JOINT_STATES, JointState, self.tally.measurement)):
+            self.create_subscription(message_type, topic, lambda _data, count=count: count(), qos, raw=True)
         self.pump = SubscriptionPump(self.context, self.subscriptions)
 
     def drain(self) -> None:
         self.pump.dispatch()
-
-    def count(self, topic, _data):
-        self.counts[topic] += 1
 
     def on_state(self, data: bytes):
         now = time.monotonic()
@@ -328,6 +333,20 @@ class Monitor(Node):
         stamp, _, duty, sign, _, sampled = wire_format.decode_pwm(data)
         self.pwm[stamp] = (duty, sign)
         self.tally.pwm(stamp, sampled)
+
+    def outside_subscribers(self) -> dict:
+        """{node (reliability): [lockstep topics]} of the subscribers that are not part of the run
+        (undeclared observers, in any process): a reliable one that falls behind holds the loop back."""
+        found = {}
+        for topic in LOCKSTEP_TOPICS:
+            for endpoint in self.get_subscriptions_info_by_topic(topic):
+                name = endpoint.node_name
+                if name not in RUN_NODES and not name.startswith("_"):
+                    # discovery tells a remote reader's reliability, not its history
+                    kind = ("reliable" if endpoint.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                            else "best-effort")
+                    found.setdefault(f"{endpoint.node_namespace.rstrip('/')}/{name} ({kind})", []).append(topic)
+        return {name: sorted(topics) for name, topics in found.items()}
 
     def on_status(self, message: ControllerStatus):
         self.status = message

@@ -86,7 +86,13 @@ class Recorder(Node):
             if single_publisher and sequence:
                 self.lost[topic] += max(0, sequence - self.next_sequence[topic])
                 self.next_sequence[topic] = sequence + 1
-            if topic.endswith(contract.JOINT_STATES):
+            if topic == "/clock":
+                self.tally.clock()
+            elif topic.endswith(contract.MEASURED_JOINT_STATES):
+                self.tally.measurement()
+            elif topic.endswith(contract.ADC):
+                self.tally.adc()
+            elif topic.endswith(contract.JOINT_STATES):
                 self.tally.state()
             elif topic.endswith(contract.COMMAND):
                 self.tally.command(stamp_ns(data))

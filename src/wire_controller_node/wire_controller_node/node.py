@@ -147,7 +147,7 @@ class WireControllerNode(LockstepNode):
             stamp, self.NODE_NAME, level, message,
             {"law": self.controller.active, "samples": self.controller.samples,
              "saturated_in_period": stats["saturated"], "compute_time_mean_s": mean,
-             "compute_time_max_s": stats["compute_max"], "publish_waits": self.publish_waits}))
+             "compute_time_max_s": stats["compute_max"], "publish_waits": self.publish_waits, "publish_wait_s": self.publish_wait_time}))
         self.period_stats = {"saturated": 0, "compute_sum": 0.0, "compute_max": 0.0, "count": 0}
 
 

@@ -21,6 +21,7 @@ from .parameters import refuse
 from .pump import SubscriptionPump
 
 SERVICE_PERIOD = 0.05  # s of wall time between executor passes for services and timers
+PUBLISH_BLOCKED = 1e-3  # s: a publish that took longer (normally ~5 us) blocked on a reader
 
 
 class LockstepNode(Node):
@@ -33,25 +34,27 @@ class LockstepNode(Node):
         super().__init__(name)
         self.finished = False
         self.observers = self.declare_parameter("lockstep_observers", 0).value
-        self.publish_waits = 0   # publishes that had to wait for a slow reliable reader
+        self.publish_waits = 0        # publishes that blocked (over PUBLISH_BLOCKED) on a slow reader
+        self.publish_wait_time = 0.0  # s of wall time they took
 
     def send(self, publisher, data: bytes) -> None:
         """Publish a lockstep message (CDR bytes). A reliable keep-all reader that does not keep up
-        fills the writer's history, and Fast DDS gives up after its blocking time (RCLError
-        "cannot publish data"): the loop then waits for that reader and tries again, so a slow
-        subscriber slows the loop down but never makes a node fail or lose a message."""
-        try:
-            publisher.publish(data)
-        except _rclpy.RCLError:
-            while True:
-                self.publish_waits += 1
+        fills the writer's history: publish then blocks until it acknowledges, and Fast DDS gives
+        up after its blocking time (RCLError "cannot publish data"); the node tries again. So a
+        slow subscriber slows the loop down but never makes a node fail or lose a message; the
+        time publishes spent blocked is counted."""
+        started = time.perf_counter()
+        while True:
+            try:
+                publisher.publish(data)
+                break
+            except _rclpy.RCLError:
                 if not rclpy.ok(context=self.context):
                     raise
-                try:
-                    publisher.publish(data)
-                    return
-                except _rclpy.RCLError:
-                    continue
+        blocked = time.perf_counter() - started
+        if blocked > PUBLISH_BLOCKED:
+            self.publish_waits += 1
+            self.publish_wait_time += blocked
 
     def required_peers(self) -> list:
         """[(publisher or subscription, matched peers needed)] before ``start``."""

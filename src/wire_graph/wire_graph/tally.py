@@ -2,16 +2,34 @@
 
 
 class LockstepTally:
-    """Counts the states and DSP outputs of a run and the commands its samples are owed."""
+    """Counts the messages of a run on the six lockstep topics, and the commands its samples are owed.
+
+    Per tick the plant publishes /clock and its state and the bridge the PWM; per sample the bridge
+    publishes an ADC sample and, unless the watchdog answers it, the measurement the controller's
+    command answers. Topics arrive in any order across processes: the run is complete when each
+    has all it is owed."""
 
     def __init__(self):
+        self.clocks = 0
         self.states = 0
+        self.adc_samples = 0
+        self.measurements = 0
         self.pwm_ticks = 0
+        self.sampled_ticks = 0
         self.commands = set()          # stamps of the commands received
         self.awaiting_command = set()  # stamps of samples whose command has not arrived yet
 
+    def clock(self) -> None:
+        self.clocks += 1
+
     def state(self) -> None:
         self.states += 1
+
+    def adc(self) -> None:
+        self.adc_samples += 1
+
+    def measurement(self) -> None:
+        self.measurements += 1
 
     def command(self, stamp: int) -> None:
         self.commands.add(stamp)
@@ -19,9 +37,13 @@ class LockstepTally:
 
     def pwm(self, stamp: int, sampled: bool) -> None:
         self.pwm_ticks += 1
+        self.sampled_ticks += sampled
         if sampled and stamp not in self.commands:
             self.awaiting_command.add(stamp)
 
     def complete(self, ticks: int) -> bool:
-        """Every state, every DSP output and the command of every sample of ``ticks`` ticks arrived."""
-        return self.states >= ticks and self.pwm_ticks >= ticks and not self.awaiting_command
+        """Every message of ``ticks`` ticks arrived: /clock, states, PWM, the ADC sample of every
+        sampled tick, the measurement of every command, and the command of every sample."""
+        return (self.clocks >= ticks and self.states >= ticks and self.pwm_ticks >= ticks
+                and self.adc_samples >= self.sampled_ticks and self.measurements >= len(self.commands)
+                and not self.awaiting_command)

@@ -25,6 +25,8 @@ from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
 
+FINAL_ACK_TIMEOUT = 60.0  # s of wall time the plant waits for every reader to acknowledge its last messages
+
 # Ranges of the plant parameters, enforced by the parameter services at run time (SI units).
 RANGES = {"motor_mass": (1e-3, 100.0), "load_mass": (1e-4, 10.0), "motor_damping": (0.0, 1e4),
           "wire_stiffness": (1.0, 1e7), "wire_damping": (0.0, 1e3), "force_constant": (1e-3, 1e3),
@@ -117,7 +119,7 @@ class WirePlantNode(LockstepNode):
 
     def pace_figures(self) -> dict:
         return {"ticks": self.plant.ticks, "late_ticks": self.late_ticks, "worst_lag_s": self.worst_lag,
-                "publish_waits": self.publish_waits}
+                "publish_waits": self.publish_waits, "publish_wait_s": self.publish_wait_time}
 
     def poll(self):
         """No dsp/pwm for this tick within peer_timeout of wall time: report, and end the run."""
@@ -141,8 +143,9 @@ class WirePlantNode(LockstepNode):
             self.diagnostics_publisher.publish(diagnostics.report(
                 contract.stamp(self.plant.ticks * self.tick_ns), self.NODE_NAME, diagnostics.OK, "run complete",
                 self.pace_figures()))
+            deadline = time.monotonic() + FINAL_ACK_TIMEOUT  # readers elsewhere get the last messages
             for publisher in (self.clock_publisher, self.state_publisher, self.diagnostics_publisher):
-                publisher.wait_for_all_acked(Duration(seconds=5.0))
+                publisher.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
             self.get_logger().info(f"run complete: {self.plant.ticks} ticks")
             self.finished = True
         else:

@@ -1,0 +1,46 @@
+"""A deliberately slow, undeclared observer: subscribes to every lockstep topic (reliable, keep all)
+and sleeps in each callback. Runs until SIGINT/SIGTERM; prints how many messages it took.
+
+    python tests/slow_subscriber.py SECONDS_PER_MESSAGE
+"""
+
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
+
+from wire_graph import contract
+
+TOPICS = {contract.CLOCK: Clock, contract.JOINT_STATES: JointState, contract.ADC: AdcSample,
+          contract.MEASURED_JOINT_STATES: JointState, contract.COMMAND: ActuatorCommand, contract.PWM: PwmCommand}
+
+
+def main():
+    pause = float(sys.argv[1])
+    rclpy.init()
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = rclpy.create_node("slow_subscriber")
+    taken = []
+
+    def slow(_message):
+        taken.append(1)
+        time.sleep(pause)
+    for topic, message_type in TOPICS.items():
+        node.create_subscription(message_type, topic, slow, contract.LOCKSTEP_QOS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    print("subscribed", flush=True)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    print(f"taken {len(taken)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
