@@ -1,12 +1,12 @@
-"""Lockstep loop rate of the three-node graph against raw rclpy ping-pong, measured in one run.
+"""Lockstep loop rates, measured side by side in one run: the graph composed and in processes.
 
-    python bench/loop_rate.py [--duration 1.0] [--round-trips 3000]
+    python bench/loop_rate.py [--duration 2.0] [--round-trips 3000] [--json]
 
-Prints the plain rclpy round trips/s between two processes (SingleThreadedExecutor,
-std_msgs/Float64, the lockstep QoS), the ticks/s of raw_chain.py (the graph's four hops in
-three bare processes: the ceiling of any three-process loop here), the graph's lockstep
-ticks/s (plant + bridge + controller over DDS, 4 hops a tick, plus the run monitor) without
-and with the bag recorder and with the dashboard, and their ratios.
+Prints plain rclpy round trips/s between two processes; the bare in-process chain
+(inprocess_chain.py: the graph's four hops in one process, with message objects, with CDR
+bytes as the graph sends them, and with an MCAP recorder), the composed graph per law, recording,
+and recording with the dashboard; the bare 3-process chain (raw_chain.py) and the graph in
+separate processes, plain and recording; and their ratios.
 """
 
 import argparse
@@ -27,6 +27,8 @@ from wire_bringup.dashboard import Dashboard, open_stream
 from wire_bringup.domains import claim
 from wire_bringup.graph import GraphRun
 from wire_graph.contract import LOCKSTEP_QOS
+
+from inprocess_chain import chain_rate
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -78,59 +80,91 @@ def raw_chain_rate(ticks: int, domain_id: int, observers: int = 0) -> float:
             process.wait(timeout=10)
 
 
-def lockstep_rate(duration: float, domain_id: int, bag: Path | None = None, rrd: Path | None = None) -> float:
-    """Plant ticks per wall second of a default run (PD law, square reference), optionally recording
-    a bag and/or feeding the Rerun dashboard (saved to ``rrd``: the same batched logging as live)."""
+def lockstep_rate(duration: float, domain_id: int, composed: bool = True, law: str = "pd", bag: Path | None = None,
+                  rrd: Path | None = None) -> dict:
+    """Plant ticks per wall second of a run (square reference), composed or one process per node,
+    optionally recording a bag and/or feeding the Rerun dashboard (saved to ``rrd``: the same
+    batched logging as live); and the composed schedule's misses."""
     dashboard = Dashboard(open_stream(save=rrd)[0]) if rrd else None
     graph = GraphRun(parameters={"plant": {"duration": duration}, "bridge": {},
-                                 "controller": {"controllers_dir": str(REPO / "config" / "controllers")}},
-                     domain_id=domain_id, duration=duration, bag=bag, dashboard=dashboard)
+                                 "controller": {"controllers_dir": str(REPO / "config" / "controllers"), "law": law}},
+                     domain_id=domain_id, duration=duration, bag=bag, dashboard=dashboard, composed=composed)
     monitor = graph.run()
-    return len(monitor.states) / monitor.wall_seconds()
+    return {"ticks_per_s": len(monitor.states) / monitor.wall_seconds(), "misses": graph.misses}
 
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds of the graph run")
+    parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds of each graph run")
     parser.add_argument("--round-trips", type=int, default=3000)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    claims = [claim("bench") for _ in range(6)]   # one domain per measurement, held to the end
-    domains = [held.domain_id for held in claims]
+    claims = [claim("bench") for _ in range(18)]   # one domain per measurement, held to the end
+    domains = iter(held.domain_id for held in claims)
+    ticks = round(args.duration * 5000)
+    results = {}
     print("measuring raw rclpy ping-pong...", file=sys.stderr)
-    round_trips = ping_pong_rate(args.round_trips, domains[0])
-    print("measuring the raw 3-process chain, without and with an observer...", file=sys.stderr)
-    chain = raw_chain_rate(round(args.duration * 5000), domains[4])
-    chain_observed = raw_chain_rate(round(args.duration * 5000), domains[5], observers=1)
-    print("measuring the lockstep graph...", file=sys.stderr)
-    ticks = lockstep_rate(args.duration, domains[1])
-    print("measuring the lockstep graph while recording a bag...", file=sys.stderr)
+    results["pingpong_round_trips_per_s"] = ping_pong_rate(args.round_trips, next(domains))
+    print("measuring the bare in-process chain (messages, CDR bytes, bytes + MCAP)...", file=sys.stderr)
+    for key, kind, record, clock in (("inprocess_chain_messages", "messages", False, None),
+                                     ("inprocess_chain", "bytes", False, None),
+                                     ("inprocess_chain_clock_every_tick", "bytes", False, "every_tick"),
+                                     ("inprocess_chain_clock_every_batch", "bytes", False, "every_batch"),
+                                     ("inprocess_chain_recording", "bytes", True, None)):
+        chain = chain_rate(ticks, next(domains), kind, record, clock)
+        results[f"{key}_ticks_per_s"], results[f"{key}_misses"] = chain["ticks_per_s"], chain["misses"]
+    print("measuring the composed graph, per law...", file=sys.stderr)
+    for law in ("pd", "observer", "smc", "hinf"):
+        run = lockstep_rate(args.duration, next(domains), law=law)
+        results[f"composed_{law}_ticks_per_s"], results[f"composed_{law}_misses"] = run["ticks_per_s"], run["misses"]
     with tempfile.TemporaryDirectory() as directory:
-        recording = lockstep_rate(args.duration, domains[2], Path(directory) / "bench")
-        print("measuring the lockstep graph with the Rerun dashboard...", file=sys.stderr)
-        dashboard = lockstep_rate(args.duration, domains[3], rrd=Path(directory) / "bench.rrd")
-    results = {"pingpong_round_trips_per_s": round_trips, "lockstep_ticks_per_s": ticks,
-               "lockstep_recording_ticks_per_s": recording,
-               "lockstep_real_time_factor": ticks * 200e-6, "lockstep_over_pingpong": ticks / round_trips,
-               "lockstep_dashboard_ticks_per_s": dashboard,
-               "recording_over_plain": recording / ticks, "dashboard_over_plain": dashboard / ticks,
-               "raw_chain_ticks_per_s": chain, "raw_chain_observed_ticks_per_s": chain_observed,
-               "lockstep_over_raw_chain": ticks / chain,
-               "lockstep_recording_over_raw_chain_observed": recording / chain_observed}
+        print("measuring the composed graph recording, and recording with the dashboard...", file=sys.stderr)
+        results["composed_recording_ticks_per_s"] = lockstep_rate(
+            args.duration, next(domains), bag=Path(directory) / "composed")["ticks_per_s"]
+        results["composed_recording_dashboard_ticks_per_s"] = lockstep_rate(
+            args.duration, next(domains), bag=Path(directory) / "dashboard", rrd=Path(directory) / "c.rrd")["ticks_per_s"]
+        print("measuring the raw 3-process chain, without and with an observer...", file=sys.stderr)
+        results["raw_chain_ticks_per_s"] = raw_chain_rate(ticks // 2, next(domains))
+        results["raw_chain_observed_ticks_per_s"] = raw_chain_rate(ticks // 2, next(domains), observers=1)
+        print("measuring the graph in separate processes, plain and recording...", file=sys.stderr)
+        short = args.duration / 2
+        results["processes_ticks_per_s"] = lockstep_rate(short, next(domains), composed=False)["ticks_per_s"]
+        results["processes_recording_ticks_per_s"] = lockstep_rate(
+            short, next(domains), composed=False, bag=Path(directory) / "processes")["ticks_per_s"]
+    composed = results["composed_pd_ticks_per_s"]
+    results.update({
+        "composed_real_time_factor": composed * 200e-6,
+        "composed_over_inprocess_chain": composed / results["inprocess_chain_ticks_per_s"],
+        "composed_recording_real_time_factor": results["composed_recording_ticks_per_s"] * 200e-6,
+        "composed_recording_dashboard_real_time_factor": results["composed_recording_dashboard_ticks_per_s"] * 200e-6,
+        "processes_over_raw_chain": results["processes_ticks_per_s"] / results["raw_chain_ticks_per_s"],
+        "composed_over_processes": composed / results["processes_ticks_per_s"]})
     if args.json:
         print(json.dumps(results))
-    else:
-        print(f"raw rclpy ping-pong     {round_trips:8.0f} round trips/s")
-        print(f"raw 3-process chain     {chain:8.0f} ticks/s  ({chain * 200e-6:.3f}x real time: the ceiling)")
-        print(f"raw chain + observer    {chain_observed:8.0f} ticks/s  ({chain_observed * 200e-6:.3f}x real time)")
-        print(f"lockstep graph          {ticks:8.0f} ticks/s  ({ticks * 200e-6:.3f}x real time at 5 kHz)")
-        print(f"lockstep + recording    {recording:8.0f} ticks/s  ({recording * 200e-6:.3f}x real time)")
-        print(f"ratio lockstep/pingpong {ticks / round_trips:8.3f}")
-        print(f"ratio lockstep/chain    {ticks / chain:8.3f}   recording/observed chain {recording / chain_observed:.3f}")
-        print("target: lockstep + recording >= 1.0x real time (5000 ticks/s)")
-        print(f"lockstep + dashboard    {dashboard:8.0f} ticks/s  ({dashboard * 200e-6:.3f}x real time)")
-        print(f"ratio recording/plain   {recording / ticks:8.3f}")
-        print(f"ratio dashboard/plain   {dashboard / ticks:8.3f}  (target: >= 0.9)")
+        return results
+    r = results
+
+    def line(label, rate, note=""):
+        print(f"{label:<40} {rate:8.0f} ticks/s  ({rate * 200e-6:5.2f}x real time){note}")
+    print(f"{'raw rclpy ping-pong, 2 processes':<40} {r['pingpong_round_trips_per_s']:8.0f} round trips/s")
+    line("bare in-process chain, message objects", r["inprocess_chain_messages_ticks_per_s"],
+         f"  misses {r['inprocess_chain_messages_misses']}")
+    line("bare in-process chain, CDR bytes", r["inprocess_chain_ticks_per_s"], f"  misses {r['inprocess_chain_misses']}")
+    line("  + /clock, sim-time readers every tick", r["inprocess_chain_clock_every_tick_ticks_per_s"])
+    line("  + /clock, sim-time readers per 50 ticks", r["inprocess_chain_clock_every_batch_ticks_per_s"])
+    line("bare in-process chain, bytes + MCAP", r["inprocess_chain_recording_ticks_per_s"])
+    for law in ("pd", "observer", "smc", "hinf"):
+        line(f"composed graph, {law}", r[f"composed_{law}_ticks_per_s"], f"  misses {r[f'composed_{law}_misses']}")
+    line("composed graph, recording a bag", r["composed_recording_ticks_per_s"])
+    line("composed graph, bag + Rerun dashboard", r["composed_recording_dashboard_ticks_per_s"])
+    line("raw 3-process chain", r["raw_chain_ticks_per_s"])
+    line("raw 3-process chain + observer", r["raw_chain_observed_ticks_per_s"])
+    line("graph in separate processes", r["processes_ticks_per_s"])
+    line("graph in separate processes, recording", r["processes_recording_ticks_per_s"])
+    print(f"ratio composed / bare in-process chain  {r['composed_over_inprocess_chain']:8.3f}  (target >= 0.6)")
+    print(f"ratio processes / raw 3-process chain   {r['processes_over_raw_chain']:8.3f}")
+    print(f"ratio composed / processes              {r['composed_over_processes']:8.1f}")
+    print("targets: composed >= 1.5x real time; recording + dashboard >= 1.0x")
     return results
 
 

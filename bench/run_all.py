@@ -12,17 +12,19 @@ import design_time
 import loop_rate
 import offline_speed
 import python_control
+import startup
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
-BENCHMARKS = {"loop_rate": loop_rate, "offline_speed": offline_speed, "python_control": python_control,
-              "design_time": design_time}
+BENCHMARKS = {"startup": startup, "loop_rate": loop_rate, "offline_speed": offline_speed,
+              "python_control": python_control, "design_time": design_time}
+ARGUMENTS = {"startup": ["--make-run"]}
 
 
 def main():
     results = {"machine.cores": os.cpu_count(), "machine.python": platform.python_version()}
     for name, module in BENCHMARKS.items():
         print(f"== {name}", flush=True)
-        for key, value in module.main([]).items():
+        for key, value in module.main(ARGUMENTS.get(name, [])).items():
             if not isinstance(value, (list, dict)):
                 results[f"{name}.{key}"] = value
     RESULTS.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")

@@ -1,8 +1,9 @@
 """Soak run: ten minutes of simulated time over DDS with a law switch every second.
 
-    python bench/soak.py [--duration 600] [--out bench/soak] [--bag] [--replot]
+    python bench/soak.py [--duration 600] [--out bench/soak] [--bag] [--processes] [--replot]
 
-Reports each node's resident memory (VmRSS) once settled (SETTLED s after the start) and at the
+The graph composed in this process (default: its memory is this process's), or one process per
+node (``--processes``). Reports the resident memory (VmRSS) once settled (SETTLED s after the start) and at the
 end of the run, sampled every few seconds (and plotted: OUT/soak-rss.png), the ticks, the law
 switches that took effect and the lost messages: ticks whose state or DSP output the run's
 monitor did not receive and samples whose command it did not receive (with ``--bag``, also the
@@ -11,6 +12,7 @@ recorder's count from the publishers' sequence numbers). Writes OUT/soak.json.
 
 import argparse
 import json
+import os
 from pathlib import Path
 import sys
 import threading
@@ -37,9 +39,11 @@ def rss_kib(pid: int) -> int | None:
 
 
 def sample_memory(graph: GraphRun, samples: list, stop: threading.Event) -> None:
-    """Append (monotonic time, {role: VmRSS in KiB}) every SAMPLE_EVERY s while every node is alive."""
+    """Append (monotonic time, {process: VmRSS in KiB}) every SAMPLE_EVERY s while every node is alive."""
     while not stop.wait(SAMPLE_EVERY if samples else 1.0):
-        row = {role: rss_kib(process.pid) for role, process in graph.processes.items()}
+        pids = {"composed graph": os.getpid()} if graph.composed else {
+            role: process.pid for role, process in graph.processes.items()}
+        row = {role: rss_kib(pid) for role, pid in pids.items()}
         if all(value is not None for value in row.values()) and row:
             samples.append((time.monotonic(), row))
 
@@ -48,7 +52,8 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 600)")
     parser.add_argument("--out", type=Path, default=REPO / "bench" / "soak")
-    parser.add_argument("--bag", action="store_true", help="record a bag too (slower: a fourth process)")
+    parser.add_argument("--bag", action="store_true", help="record a bag too")
+    parser.add_argument("--processes", action="store_true", help="one process per node (and for the recorder)")
     parser.add_argument("--replot", action="store_true", help="only redraw OUT/soak-rss.png from OUT/soak.json")
     args = parser.parse_args(argv)
     if args.replot:
@@ -62,7 +67,8 @@ def main(argv=None) -> dict:
                                  "controller": {"controllers_dir": str(REPO / "config" / "controllers"),
                                                 "switch_schedule": schedule}},
                      domain_id=own_domain_id(purpose="bench"), duration=args.duration, bag=bag,
-                     timeout=24 * 3600.0, progress=sys.stderr.isatty(), log_dir=args.out / "logs")
+                     timeout=24 * 3600.0, progress=sys.stderr.isatty(), log_dir=args.out / "logs",
+                     composed=not args.processes)
     samples, stop = [], threading.Event()
     start = time.monotonic()
     sampler = threading.Thread(target=sample_memory, args=(graph, samples, stop), daemon=True)
@@ -76,14 +82,16 @@ def main(argv=None) -> dict:
     switches = sum(1 for a, b in zip(laws, laws[1:]) if a != b)
     expected = round(args.duration / graph.tick)
     tally = monitor.tally
-    lost = (expected - min(tally.states, expected)) + (expected - min(tally.pwm_ticks, expected)) + len(tally.awaiting_command)
+    lost = sum(expected - min(count, expected) for count in (tally.clocks, tally.states, tally.pwm_ticks)) + (
+        tally.sampled_ticks - min(tally.adc_samples, tally.sampled_ticks)) + len(tally.awaiting_command)
     counts = recorder_counts(bag) if bag else {"received": {}, "lost": {}}
     # Start: the first sample once settled; end: the last one taken while the loop still ran
     # (the nodes free memory as they shut down after the last tick).
     running = [(t - start, row) for t, row in samples if t <= monitor.last_wall]
     settled = [(t, row) for t, row in running if t >= SETTLED] or [running[len(running) // 2]]
     (start_at, first), (end_at, last) = settled[0], running[-1]
-    results = {"duration": args.duration, "ticks": len(monitor.states), "law_switches": switches,
+    results = {"mode": "processes" if args.processes else "composed", "duration": args.duration,
+               "ticks": len(monitor.states), "law_switches": switches,
                "wall_seconds": monitor.wall_seconds(),
                "lost_messages": lost, "commands_received": len(tally.commands),
                "recorded_messages": sum(counts["received"].values()), "recorder_lost_messages": sum(counts["lost"].values()),
@@ -101,7 +109,7 @@ def main(argv=None) -> dict:
 
 
 def plot(document: dict, path: Path) -> None:
-    """Each node's resident memory, and its change since the start sample, over wall time."""
+    """Each process's resident memory, and its change since the start sample, over wall time."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -116,8 +124,8 @@ def plot(document: dict, path: Path) -> None:
         for key in ("rss_start_wall_seconds", "rss_end_wall_seconds"):
             axes.axvline(results[key], color="grey", linestyle=":")
     total.set_ylabel("resident memory (MiB)")
-    total.set_title(f"soak: {results['duration']:g} s simulated, {results['law_switches']} law switches, "
-                    f"{results['lost_messages']} messages lost")
+    total.set_title(f"soak ({results.get('mode', 'processes')}): {results['duration']:g} s simulated, "
+                    f"{results['law_switches']} law switches, {results['lost_messages']} messages lost")
     settled = [row[role] - results[f"rss_start_kib.{role}"] for t, row in samples
                if t >= results["rss_start_wall_seconds"] for role in row]
     change.set_ylim(-200, max(1000, 1.2 * max(settled)))    # the start-up ramp off the scale, never a leak

@@ -1,0 +1,107 @@
+"""The ceiling of a composed lockstep loop in rclpy: the graph's four hops in one process, nothing else.
+
+Three bare nodes in one context (one DDS participant), the graph's topics' message types and QoS
+(reliable, keep-all): plant -> bridge -> controller -> bridge -> plant, each hop one publish and
+one take right after it (Fast DDS delivers inside the publish), in one thread. ``messages``
+publishes and takes message objects; ``bytes`` the CDR bytes of wire_graph.wire_format, as the
+graph does. An observer node may take all four topics serialized after every tick and write them
+to an MCAP bag. With ``clock``, the plant also publishes /clock every tick and the bridge and the
+controller run on simulated time (rclpy's TimeSource: a /clock reader each), whose readers are
+taken and dispatched every tick (``"every_tick"``) or every 50 ticks (``"every_batch"``, as the
+composed graph does). Counts the takes that found nothing (0 expected).
+"""
+
+from pathlib import Path
+import tempfile
+import time
+
+import rclpy
+from sensor_msgs.msg import JointState
+from wire_interfaces.msg import ActuatorCommand, PwmCommand
+
+from wire_bringup.bagfile import BagWriter, stamp_ns
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from wire_core.simulation import JOINT_NAMES
+from wire_graph import wire_format
+from wire_graph.contract import LOCKSTEP_QOS
+
+TOPICS = ("bench/state", "bench/measured", "bench/command", "bench/pwm")
+TYPES = (JointState, JointState, ActuatorCommand, PwmCommand)
+ROUTE = (("plant", "bridge"), ("bridge", "controller"), ("controller", "bridge"), ("bridge", "plant"))
+
+
+def payloads(kind: str, tick: int) -> list:
+    stamp = tick * 200_000
+    if kind == "bytes":
+        return [wire_format.encode_joint_state(stamp, JOINT_NAMES, (0.1, 0.2), (0.3, 0.4), (0.5, 0.6)),
+                wire_format.encode_joint_state(stamp, JOINT_NAMES, (0.1, 0.2)),
+                wire_format.encode_command(stamp, 0.1, 0.5, "pd", 2e-4, False),
+                wire_format.encode_pwm(stamp, 2100, 0.1, True, 1e-5, True)]
+    state = JointState(name=list(JOINT_NAMES), position=[0.1, 0.2], velocity=[0.3, 0.4], effort=[0.5, 0.6])
+    measured = JointState(name=list(JOINT_NAMES), position=[0.1, 0.2])
+    command = ActuatorCommand(command=0.1, reference=0.5, law="pd", sample_period=2e-4)
+    pwm = PwmCommand(dac_counts=2100, duty=0.1, sign=True, delay=1e-5, sampled=True)
+    messages = [state, measured, command, pwm]
+    for message in messages:
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+    return messages
+
+
+def chain_rate(ticks: int, domain_id: int, kind: str = "bytes", record: bool = False, clock: str | None = None) -> dict:
+    """{"ticks_per_s", "misses"} of the bare in-process chain."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    sim_time = [Parameter("use_sim_time", value=True)] if clock else []
+    nodes = {role: rclpy.create_node(f"bench_{role}", context=context,
+                                     parameter_overrides=sim_time if role != "plant" else [])
+             for role in ("plant", "bridge", "controller")}
+    clock_publisher = nodes["plant"].create_publisher(Clock, "/clock", LOCKSTEP_QOS) if clock else None
+    clock_readers = [subscription for role in ("bridge", "controller") for subscription in nodes[role].subscriptions
+                     if subscription.topic_name == "/clock"]
+    clock_every = {"every_tick": 1, "every_batch": 50}.get(clock, 0)
+    publishers, subscriptions = [], []
+    for topic, message_type, (source, target) in zip(TOPICS, TYPES, ROUTE):
+        publishers.append(nodes[source].create_publisher(message_type, topic, LOCKSTEP_QOS))
+        subscriptions.append(nodes[target].create_subscription(message_type, topic, lambda _m: None,
+                                                                LOCKSTEP_QOS, raw=kind == "bytes"))
+    with tempfile.TemporaryDirectory() as directory:
+        writer = observed = None
+        if record:
+            observer = rclpy.create_node("bench_observer", context=context)
+            writer = BagWriter(Path(directory) / "chain")
+            observed = []
+            for topic, message_type in zip(TOPICS, TYPES):
+                writer.add_topic("/" + topic, f"{message_type.__module__.split('.')[0]}/msg/{message_type.__name__}",
+                                 LOCKSTEP_QOS)
+                observed.append(("/" + topic, observer.create_subscription(message_type, topic, lambda _m: None,
+                                                                           LOCKSTEP_QOS, raw=True)))
+        needed = 2 if record else 1
+        while any(p.get_subscription_count() < needed for p in publishers):
+            time.sleep(0.01)
+        prepared = [payloads(kind, tick) for tick in range(ticks)]
+        misses = 0
+        start = time.perf_counter()
+        for tick in range(ticks):
+            if clock_publisher is not None:
+                clock_publisher.publish(wire_format.encode_clock(tick * 200_000))
+                if tick % clock_every == 0:
+                    for reader in clock_readers:
+                        taken = reader.handle.take_message(reader.msg_type, reader.raw)
+                        if taken is not None:
+                            reader.callback(taken[0])
+            for publisher, subscription, payload in zip(publishers, subscriptions, prepared[tick]):
+                publisher.publish(payload)
+                misses += subscription.handle.take_message(subscription.msg_type, subscription.raw) is None
+            if observed:
+                for topic, subscription in observed:
+                    while (taken := subscription.handle.take_message(subscription.msg_type, True)) is not None:
+                        writer.write(topic, taken[0], stamp_ns(taken[0]))
+        rate = ticks / (time.perf_counter() - start)
+        if writer:
+            writer.close()
+    for node in nodes.values():
+        node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return {"ticks_per_s": rate, "misses": misses}
