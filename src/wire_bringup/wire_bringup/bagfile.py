@@ -8,8 +8,11 @@ Messages are stored as received (serialized CDR), so nothing is re-encoded on th
 
 from dataclasses import dataclass
 from pathlib import Path
+import pickle
 import re
 import struct
+import subprocess
+import sys
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from mcap.exceptions import McapError
@@ -109,8 +112,9 @@ class BagWriter:
         self.first = self.last = None
 
     def add_topic(self, topic: str, type_name: str, qos) -> None:
+        """``qos``: the offered QoSProfile, or its offered_qos_profiles text (qos_yaml)."""
         schema = self.writer.register_schema(type_name, "ros2msg", message_definition(type_name).encode())
-        offered = qos_yaml(qos)
+        offered = qos if isinstance(qos, str) else qos_yaml(qos)
         channel = self.writer.register_channel(topic, "cdr", schema, {"offered_qos_profiles": offered})
         self.topics[topic] = [channel, type_name, offered, 0]
 
@@ -142,6 +146,81 @@ class BagWriter:
             "custom_data": {key: str(value) for key, value in (custom_data or {}).items()},
             "ros_distro": "jazzy"}}
         (self.directory / "metadata.yaml").write_text(yaml.safe_dump(info, sort_keys=False))
+
+
+class BackgroundBagWriter:
+    """A BagWriter in a child process (``python -m wire_bringup.bagfile``), so that the MCAP
+    encoding (pure Python, about 10 us a message) runs on another core than the loop: ``write``
+    keeps the message and sends them in batches, pickled through the child's stdin, in order;
+    ``close`` sends the rest and waits for the complete bag. The child is in a session of its own
+    (a Ctrl-C goes to the recorder, which closes it) and, should this process die, completes the
+    bag with what it received (end of file on its stdin)."""
+
+    BATCH = 400   # messages per send (about 60 ticks)
+
+    def __init__(self, path, metadata: dict | None = None):
+        self.directory, self.file = bag_paths(path)
+        self.process = subprocess.Popen([sys.executable, "-m", "wire_bringup.bagfile"], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, start_new_session=True)
+        self.pending = []
+        self._send(("open", str(path), metadata))
+
+    def _send(self, item) -> None:
+        try:
+            pickle.dump(item, self.process.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self.process.stdin.flush()
+        except (BrokenPipeError, OSError):
+            raise BagError(f"{self.file}: the bag writer process ended (exit status {self.process.poll()})") from None
+
+    def add_topic(self, topic: str, type_name: str, qos) -> None:
+        self._send(("topic", topic, type_name, qos_yaml(qos)))
+
+    def write(self, topic: str, data: bytes, log_time: int) -> None:
+        self.pending.append((topic, data, log_time))
+        if len(self.pending) >= self.BATCH:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.pending:
+            self._send(("messages", self.pending))
+            self.pending = []
+
+    def close(self, custom_data: dict | None = None) -> None:
+        try:
+            self.flush()
+            self._send(("close", custom_data or {}))
+            self.process.stdin.close()
+            answer = self.process.stdout.read()
+        finally:
+            self.process.wait(timeout=120)
+        if answer.strip() != b"closed":
+            raise BagError(f"{self.file}: the bag writer process ended before the bag was closed "
+                           f"(exit status {self.process.returncode})")
+
+
+def _serve_writer() -> None:
+    """The child of BackgroundBagWriter: pickled items on stdin, "closed" on stdout at the end."""
+    source = sys.stdin.buffer
+    _, path, metadata = pickle.load(source)
+    writer = BagWriter(path, metadata)
+    custom_data = {"closed": "the recording process ended without closing the bag"}
+    try:
+        while True:
+            try:
+                kind, *body = pickle.load(source)
+            except EOFError:
+                break
+            if kind == "messages":
+                for topic, data, log_time in body[0]:
+                    writer.write(topic, data, log_time)
+            elif kind == "topic":
+                writer.add_topic(*body)
+            else:
+                custom_data = body[0]
+                break
+    finally:
+        writer.close(custom_data)
+    sys.stdout.write("closed\n")
 
 
 @dataclass
@@ -243,3 +322,7 @@ def recorder_counts(path) -> dict:
         return {"received": yaml.safe_load(custom.get("received", "{}")), "lost": yaml.safe_load(custom.get("lost", "{}"))}
     except (OSError, KeyError, TypeError, yaml.YAMLError) as error:
         raise BagError(f"{directory / 'metadata.yaml'}: unreadable ({error})") from None
+
+
+if __name__ == "__main__":
+    _serve_writer()

@@ -26,7 +26,7 @@ from wire_graph.parameters import refuse
 from wire_graph.pump import SubscriptionPump
 from wire_graph.tally import LockstepTally
 
-from .bagfile import BagWriter, stamp_ns
+from .bagfile import BackgroundBagWriter, stamp_ns
 
 STATUS_QOS = QoSProfile(depth=10)
 TOPICS = [(contract.CLOCK, Clock, contract.LOCKSTEP_QOS),
@@ -55,7 +55,7 @@ class Recorder(Node):
             raise ConfigError("bag: a bag path is required")
         self.expected_ticks = self.declare_parameter("expected_ticks", 0).value
         description = json.loads(self.declare_parameter("run_description", "{}").value or "{}")
-        self.bag = BagWriter(path, description)
+        self.bag = BackgroundBagWriter(path, description)
         self.tally = LockstepTally()
         self.clock_ns = 0
         self.received, self.lost, self.next_sequence = {}, {}, {}

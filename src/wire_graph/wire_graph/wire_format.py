@@ -16,6 +16,7 @@ through rclpy instead, so any valid message is accepted.
 """
 
 from functools import lru_cache
+from operator import itemgetter
 import struct
 
 from rclpy.serialization import deserialize_message
@@ -96,8 +97,9 @@ class Codec:
         self.sizes = (packer.size, packer.size - padding)   # padded, or as serialize_message gives it
         values = [index for index, slot in enumerate(slots) if slot is None]
         constant_at = {index: constants[slot] for index, slot in enumerate(slots) if slot is not None}
-        self._values = values
-        self._constants = constant_at
+        self._constants = _tuple_getter(list(constant_at))
+        self._expected = tuple(constant_at.values())
+        self._values = _tuple_getter(values)
         # pack: a generated argument list that puts the constants between the values
         arguments = ", ".join(f"c[{index}]" if index in constant_at else f"v[{values.index(index)}]"
                               for index in range(len(slots)))
@@ -109,10 +111,17 @@ class Codec:
         if len(data) not in self.sizes:
             return None
         fields = self.struct.unpack(data if len(data) == self.sizes[0] else data + bytes(self.sizes[0] - len(data)))
-        for index, constant in self._constants.items():
-            if fields[index] != constant:
-                return None
-        return [fields[index] for index in self._values]
+        if self._constants(fields) != self._expected:
+            return None
+        return self._values(fields)
+
+
+def _tuple_getter(indexes: list):
+    """operator.itemgetter that gives a tuple for any number of indexes."""
+    if len(indexes) == 1:
+        index = indexes[0]
+        return lambda fields: (fields[index],)
+    return itemgetter(*indexes)
 
 
 def stamp_parts(nanoseconds: int) -> tuple[int, int]:
