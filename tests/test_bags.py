@@ -215,7 +215,7 @@ def test_sigint_leaves_a_complete_bag(tmp_path, ros_env):
     assert counts["/controller/status"] >= 1
 
 
-def test_sigkill_of_the_recorder_leaves_its_complete_chunks_readable(tmp_path, ros_env):
+def test_sigkill_of_the_recorder_leaves_a_complete_bag_of_what_it_received(tmp_path, ros_env):
     bag = tmp_path / "killed"
     process = start_long_run(tmp_path, ros_env, bag, "--processes")   # a recorder process to kill
     time.sleep(6.0)
@@ -226,13 +226,16 @@ def test_sigkill_of_the_recorder_leaves_its_complete_chunks_readable(tmp_path, r
     _, stderr = process.communicate(timeout=60)          # wire-sim notices by itself and stops the nodes
     assert process.returncode == 2
     assert stderr.strip().splitlines()[-1] == "wire-sim: wire_recorder was killed (signal 9); every node stopped"
+    # its writer process sees the end of its input and completes the bag with what it was sent
     messages, error = read_messages_list(bag)
-    assert error
+    assert error is None
     assert_every_tick_up_to_the_last_chunk(messages)
+    custom = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
+    assert custom == {"closed": "the recording process ended without closing the bag"}
 
 
 def assert_every_tick_up_to_the_last_chunk(messages):
-    """The readable part of a bag holds every tick from 0, none missing: whole chunks only."""
+    """The readable part of a bag holds every tick from 0, none missing."""
     stamps = [nanoseconds(deserialize_message(data, JointState).header.stamp)
               for topic, _, _, data in messages if topic == "/wire/joint_states"]
     assert len(stamps) > 1000 and stamps == [k * 200_000 for k in range(len(stamps))]

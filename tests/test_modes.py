@@ -89,22 +89,22 @@ def test_a_slow_subscriber_elsewhere_slows_the_loop_and_breaks_nothing(tmp_path,
     watchdog, its bag has every message, the summary names the subscriber. (With --processes such a
     subscriber can stall a node's publisher past the watchdog: docs/contract.md.)"""
     flags = []
-    slow = subprocess.Popen([sys.executable, str(REPO / "tests/slow_subscriber.py"), "0.001"], env=ros_env,
+    slow = subprocess.Popen([sys.executable, str(REPO / "tests/slow_subscriber.py"), "0.0005"], env=ros_env,
                             stdout=subprocess.PIPE, text=True)
     try:
         assert slow.stdout.readline().strip() == "subscribed"
         bag = tmp_path / "bag"
-        result = subprocess.run(["wire-sim", "run", "--duration", "0.5", "--bag", str(bag), "--json", *flags],
+        result = subprocess.run(["wire-sim", "run", "--duration", "2", "--bag", str(bag), "--json", *flags],
                                 env=ros_env, capture_output=True, text=True, timeout=300)
         assert result.returncode == 0, result.stderr
     finally:
         slow.send_signal(signal.SIGINT)
         taken = slow.communicate(timeout=30)[0]
     summary = json.loads(result.stdout)
-    assert summary["ticks"] == 2500 and summary["lost_messages"] == 0 and summary["safe_state_samples"] == 0
+    assert summary["ticks"] == 10000 and summary["lost_messages"] == 0 and summary["safe_state_samples"] == 0
     assert summary["outside_subscribers"] == {"/slow_subscriber (reliable)": sorted(LOCKSTEP_TOPICS)}
     messages, error = read_messages_list(bag, topics=LOCKSTEP_TOPICS)
-    assert error is None and len(messages) == 6 * 2500          # PD samples every tick
+    assert error is None and len(messages) == 6 * 10000          # PD samples every tick
     assert int(taken.split()[-1]) > 0
 
 
