@@ -195,11 +195,14 @@ class GraphRun:
                                  f"({len(monitor.states)} of {expected} ticks)")
             if self.dashboard is not None and (final or len(monitor.states) - monitor.shown >= DASHBOARD_BATCH):
                 monitor.show(self.dashboard)
-            if self.progress and monitor.states and (final or time.monotonic() >= next_report):
-                simulated = len(monitor.states) * self.tick
-                print(f"\r  simulated {simulated:6.2f} / {self.duration:g} s", end="\n" if final else "",
-                      file=sys.stderr, flush=True)
+            if time.monotonic() >= next_report:
+                monitor.look_around()
+                if self.progress and monitor.states:
+                    simulated = len(monitor.states) * self.tick
+                    print(f"\r  simulated {simulated:6.2f} / {self.duration:g} s", end="", file=sys.stderr, flush=True)
                 next_report = time.monotonic() + 0.25
+            if final and self.progress:
+                print(file=sys.stderr)
         return watch
 
     def run_processes(self, parameter_file: Path, directory: Path) -> "Monitor":
@@ -300,6 +303,7 @@ class Monitor(Node):
         self.held = (0.0, 0.0, "")    # (reference, command, law) in effect at the last shown tick
         self.status = None  # the last controller/status
         self.diagnostics = {}         # node name -> {key: value} of its last report
+        self.outside = {}             # subscribers outside the run: name -> {topics}
         self.first_wall = self.last_wall = None
         qos = contract.LOCKSTEP_QOS
         self.create_subscription(ControllerStatus, "controller/status", self.on_status, 10)
@@ -335,9 +339,15 @@ class Monitor(Node):
         self.tally.pwm(stamp, sampled)
 
     def outside_subscribers(self) -> dict:
-        """{node (reliability): [lockstep topics]} of the subscribers that are not part of the run
-        (undeclared observers, in any process): a reliable one that falls behind holds the loop back."""
-        found = {}
+        """{node (reliability): [lockstep topics]} of the subscribers seen so far (``look_around``)
+        that are not part of the run (undeclared observers, in any process): a reliable one that
+        falls behind holds the loop back."""
+        self.look_around()
+        return {name: sorted(topics) for name, topics in self.outside.items()}
+
+    def look_around(self) -> None:
+        """Note the subscribers on the lockstep topics that are not part of the run."""
+        found = self.outside
         for topic in LOCKSTEP_TOPICS:
             for endpoint in self.get_subscriptions_info_by_topic(topic):
                 name = endpoint.node_name
@@ -345,8 +355,7 @@ class Monitor(Node):
                     # discovery tells a remote reader's reliability, not its history
                     kind = ("reliable" if endpoint.qos_profile.reliability == ReliabilityPolicy.RELIABLE
                             else "best-effort")
-                    found.setdefault(f"{endpoint.node_namespace.rstrip('/')}/{name} ({kind})", []).append(topic)
-        return {name: sorted(topics) for name, topics in found.items()}
+                    found.setdefault(f"{endpoint.node_namespace.rstrip('/')}/{name} ({kind})", set()).add(topic)
 
     def on_status(self, message: ControllerStatus):
         self.status = message
