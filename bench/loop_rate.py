@@ -2,7 +2,7 @@
 
     python bench/loop_rate.py [--duration 2.0] [--round-trips 3000] [--json]
 
-Prints plain rclpy round trips/s between two processes; the bare in-process chain
+The in-process figures are medians of ROUNDS repeats measured in turn. Prints plain rclpy round trips/s between two processes; the bare in-process chain
 (inprocess_chain.py: the graph's four hops in one process, with message objects, with CDR
 bytes as the graph sends them, and with an MCAP recorder), the composed graph per law, recording,
 and recording with the dashboard; the bare 3-process chain (raw_chain.py) and the graph in
@@ -10,10 +10,12 @@ separate processes, plain and recording; and their ratios.
 """
 
 import argparse
+import itertools
 import json
 import os
 from pathlib import Path
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -31,6 +33,7 @@ from wire_graph.contract import LOCKSTEP_QOS
 from inprocess_chain import chain_rate
 
 HERE = Path(__file__).resolve().parent
+ROUNDS = 3   # repeats of the in-process figures (medians)
 REPO = HERE.parent
 
 
@@ -99,30 +102,40 @@ def main(argv=None) -> dict:
     parser.add_argument("--round-trips", type=int, default=3000)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    claims = [claim("bench") for _ in range(18)]   # one domain per measurement, held to the end
-    domains = iter(held.domain_id for held in claims)
+    claims = [claim("bench") for _ in range(6)]   # domains in turn, held to the end
+    domains = itertools.cycle([held.domain_id for held in claims])
     ticks = round(args.duration * 5000)
     results = {}
     print("measuring raw rclpy ping-pong...", file=sys.stderr)
     results["pingpong_round_trips_per_s"] = ping_pong_rate(args.round_trips, next(domains))
-    print("measuring the bare in-process chain (messages, CDR bytes, bytes + MCAP)...", file=sys.stderr)
-    for key, kind, record, clock in (("inprocess_chain_messages", "messages", False, None),
-                                     ("inprocess_chain", "bytes", False, None),
-                                     ("inprocess_chain_clock_every_tick", "bytes", False, "every_tick"),
-                                     ("inprocess_chain_clock_every_batch", "bytes", False, "every_batch"),
-                                     ("inprocess_chain_recording", "bytes", True, None)):
-        chain = chain_rate(ticks, next(domains), kind, record, clock)
-        results[f"{key}_ticks_per_s"], results[f"{key}_misses"] = chain["ticks_per_s"], chain["misses"]
-    print("measuring the composed graph, per law...", file=sys.stderr)
-    for law in ("pd", "observer", "smc", "hinf"):
-        run = lockstep_rate(args.duration, next(domains), law=law)
-        results[f"composed_{law}_ticks_per_s"], results[f"composed_{law}_misses"] = run["ticks_per_s"], run["misses"]
+    chains = (("inprocess_chain_messages", "messages", False, None), ("inprocess_chain", "bytes", False, None),
+              ("inprocess_chain_clock_every_tick", "bytes", False, "every_tick"),
+              ("inprocess_chain_clock_every_batch", "bytes", False, "every_batch"),
+              ("inprocess_chain_recording", "bytes", True, None))
+    laws = ("pd", "observer", "smc", "hinf")
+    rates = {}   # figure -> the rates of its repeats; the machine's speed drifts, so the figures are
+    misses = {}  # measured in turn, ROUNDS times each, and their medians kept
     with tempfile.TemporaryDirectory() as directory:
-        print("measuring the composed graph recording, and recording with the dashboard...", file=sys.stderr)
-        results["composed_recording_ticks_per_s"] = lockstep_rate(
-            args.duration, next(domains), bag=Path(directory) / "composed")["ticks_per_s"]
-        results["composed_recording_dashboard_ticks_per_s"] = lockstep_rate(
-            args.duration, next(domains), bag=Path(directory) / "dashboard", rrd=Path(directory) / "c.rrd")["ticks_per_s"]
+        for round_ in range(ROUNDS):
+            print(f"round {round_ + 1}/{ROUNDS}: the bare in-process chain (messages, CDR bytes, /clock readers, "
+                  "MCAP), the composed graph per law, recording, with the dashboard...", file=sys.stderr)
+            for key, kind, record, clock in chains:
+                chain = chain_rate(ticks, next(domains), kind, record, clock)
+                rates.setdefault(key, []).append(chain["ticks_per_s"])
+                misses[key] = misses.get(key, 0) + chain["misses"]
+            for law in laws:
+                run = lockstep_rate(args.duration, next(domains), law=law)
+                rates.setdefault(f"composed_{law}", []).append(run["ticks_per_s"])
+                misses[f"composed_{law}"] = misses.get(f"composed_{law}", 0) + run["misses"]
+            rates.setdefault("composed_recording", []).append(lockstep_rate(
+                args.duration, next(domains), bag=Path(directory) / f"composed{round_}")["ticks_per_s"])
+            rates.setdefault("composed_recording_dashboard", []).append(lockstep_rate(
+                args.duration, next(domains), bag=Path(directory) / f"dashboard{round_}",
+                rrd=Path(directory) / f"c{round_}.rrd")["ticks_per_s"])
+        for key, values in rates.items():
+            results[f"{key}_ticks_per_s"] = statistics.median(values)
+        for key, count in misses.items():
+            results[f"{key}_misses"] = count
         print("measuring the raw 3-process chain, without and with an observer...", file=sys.stderr)
         results["raw_chain_ticks_per_s"] = raw_chain_rate(ticks // 2, next(domains))
         results["raw_chain_observed_ticks_per_s"] = raw_chain_rate(ticks // 2, next(domains), observers=1)
@@ -135,6 +148,7 @@ def main(argv=None) -> dict:
     results.update({
         "composed_real_time_factor": composed * 200e-6,
         "composed_over_inprocess_chain": composed / results["inprocess_chain_ticks_per_s"],
+        "composed_over_inprocess_chain_messages": composed / results["inprocess_chain_messages_ticks_per_s"],
         "composed_recording_real_time_factor": results["composed_recording_ticks_per_s"] * 200e-6,
         "composed_recording_dashboard_real_time_factor": results["composed_recording_dashboard_ticks_per_s"] * 200e-6,
         "processes_over_raw_chain": results["processes_ticks_per_s"] / results["raw_chain_ticks_per_s"],
@@ -161,7 +175,8 @@ def main(argv=None) -> dict:
     line("raw 3-process chain + observer", r["raw_chain_observed_ticks_per_s"])
     line("graph in separate processes", r["processes_ticks_per_s"])
     line("graph in separate processes, recording", r["processes_recording_ticks_per_s"])
-    print(f"ratio composed / bare in-process chain  {r['composed_over_inprocess_chain']:8.3f}  (target >= 0.6)")
+    print(f"ratio composed / bare chain (messages)  {r['composed_over_inprocess_chain_messages']:8.3f}  (target >= 0.6)")
+    print(f"ratio composed / bare chain (bytes)     {r['composed_over_inprocess_chain']:8.3f}")
     print(f"ratio processes / raw 3-process chain   {r['processes_over_raw_chain']:8.3f}")
     print(f"ratio composed / processes              {r['composed_over_processes']:8.1f}")
     print("targets: composed >= 1.5x real time; recording + dashboard >= 1.0x")

@@ -42,11 +42,12 @@ class LockstepNode(Node):
         fills the writer's history: publish then blocks until it acknowledges, and Fast DDS gives
         up after its blocking time (RCLError "cannot publish data"); the node tries again. So a
         slow subscriber slows the loop down but never makes a node fail or lose a message; the
-        time publishes spent blocked is counted."""
+        time publishes spent blocked is counted. (The guard against a concurrent destroy is left
+        out, as in the pump: the loop owns the node.)"""
         started = time.perf_counter()
         while True:
-            try:
-                publisher.publish(data)
+            try:   # the handle's publish, without Publisher.publish's type checks and destroy guard
+                publisher.handle.publish_raw(data)
                 break
             except _rclpy.RCLError:
                 if not rclpy.ok(context=self.context):
