@@ -93,7 +93,7 @@ def lockstep_rate(duration: float, domain_id: int, composed: bool = True, law: s
                                  "controller": {"controllers_dir": str(REPO / "config" / "controllers"), "law": law}},
                      domain_id=domain_id, duration=duration, bag=bag, dashboard=dashboard, composed=composed)
     monitor = graph.run()
-    return {"ticks_per_s": len(monitor.states) / monitor.wall_seconds(), "misses": graph.misses}
+    return {"ticks_per_s": len(monitor.log) / monitor.wall_seconds(), "misses": graph.misses}
 
 
 def main(argv=None) -> dict:

@@ -25,6 +25,7 @@ from wire_bringup.graph import GraphRun
 REPO = Path(__file__).resolve().parent.parent
 LAWS = ("pd", "hinf", "smc", "observer")
 SAMPLE_EVERY = 5.0  # s of wall time between two memory samples
+COMPOSED = "composed graph less its run log"
 SETTLED = 30.0      # s of wall time after the start: imports, compilation and discovery are done
 
 
@@ -41,9 +42,12 @@ def rss_kib(pid: int) -> int | None:
 def sample_memory(graph: GraphRun, samples: list, stop: threading.Event) -> None:
     """Append (monotonic time, {process: VmRSS in KiB}) every SAMPLE_EVERY s while every node is alive."""
     while not stop.wait(SAMPLE_EVERY if samples else 1.0):
-        pids = {"composed graph": os.getpid()} if graph.composed else {
-            role: process.pid for role, process in graph.processes.items()}
-        row = {role: rss_kib(pid) for role, pid in pids.items()}
+        if graph.composed:
+            # the process, less what its run monitor keeps on purpose (every tick, RunLog.nbytes)
+            rss, log = rss_kib(os.getpid()), graph.monitor.log.nbytes // 1024 if graph.monitor else 0
+            row = {COMPOSED: rss - log if rss is not None else None, "run log": log}
+        else:
+            row = {role: rss_kib(process.pid) for role, process in graph.processes.items()}
         if all(value is not None for value in row.values()) and row:
             samples.append((time.monotonic(), row))
 
@@ -91,14 +95,15 @@ def main(argv=None) -> dict:
     settled = [(t, row) for t, row in running if t >= SETTLED] or [running[len(running) // 2]]
     (start_at, first), (end_at, last) = settled[0], running[-1]
     results = {"mode": "processes" if args.processes else "composed", "duration": args.duration,
-               "ticks": len(monitor.states), "law_switches": switches,
+               "ticks": len(monitor.log), "law_switches": switches,
                "wall_seconds": monitor.wall_seconds(),
                "lost_messages": lost, "commands_received": len(tally.commands),
                "recorded_messages": sum(counts["received"].values()), "recorder_lost_messages": sum(counts["lost"].values()),
                "rss_start_wall_seconds": start_at, "rss_end_wall_seconds": end_at,
                **{f"rss_start_kib.{role}": first[role] for role in first},
                **{f"rss_end_kib.{role}": last[role] for role in last},
-               **{f"rss_growth_percent.{role}": 100.0 * (last[role] - first[role]) / first[role] for role in first}}
+               **{f"rss_growth_percent.{role}": 100.0 * (last[role] - first[role]) / first[role] for role in first
+                  if role != "run log"}}
     document = {"results": results, "rss_samples": [(t - start, row) for t, row in samples]}
     (args.out / "soak.json").write_text(json.dumps(document, indent=1))
     plot(document, args.out / "soak-rss.png")
@@ -109,14 +114,15 @@ def main(argv=None) -> dict:
 
 
 def plot(document: dict, path: Path) -> None:
-    """Each process's resident memory, and its change since the start sample, over wall time."""
+    """Each process's resident memory (composed: less the run log, whose size is shown too), and its
+    change since the start sample, over wall time."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     results, samples = document["results"], document["rss_samples"]
     times = [t for t, _ in samples]
     fig, (total, change) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=(1, 2))
-    for role in samples[-1][1]:
+    for role in [role for role in samples[-1][1] if role != "run log"]:
         start = results[f"rss_start_kib.{role}"]
         total.plot(times, [row[role] / 1024 for _, row in samples], label=role)
         change.plot(times, [row[role] - start for _, row in samples], label=f"{role} ({start / 1024:.1f} MiB at start)")
@@ -126,8 +132,11 @@ def plot(document: dict, path: Path) -> None:
     total.set_ylabel("resident memory (MiB)")
     total.set_title(f"soak ({results.get('mode', 'processes')}): {results['duration']:g} s simulated, "
                     f"{results['law_switches']} law switches, {results['lost_messages']} messages lost")
+    if "run log" in samples[-1][1]:
+        total.plot(times, [row["run log"] / 1024 for _, row in samples], label="run log (kept on purpose)")
+    total.legend(loc="upper left")
     settled = [row[role] - results[f"rss_start_kib.{role}"] for t, row in samples
-               if t >= results["rss_start_wall_seconds"] for role in row]
+               if t >= results["rss_start_wall_seconds"] for role in row if role != "run log"]
     change.set_ylim(-200, max(1000, 1.2 * max(settled)))    # the start-up ramp off the scale, never a leak
     change.set_ylabel("change since the start sample (KiB)")
     change.set_xlabel("wall time (s); dotted: the start and end samples")

@@ -87,39 +87,43 @@ def observed(tmp_path, ros_env):
 def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(observed):
     # with most commands lost on the way: the safe state's zero is the bridge's own, never lost
     run = observed(60.0, bridge={"faults": {"command_loss": 0.9}})
-    run.until(lambda: len(run.monitor.commands) >= 1500, 120, "the loop to run")
+    seen = run.monitor.log
+    run.until(lambda: len(seen.command_stamps) >= 1500, 120, "the loop to run")
     run.kill("controller")
     run.until(lambda: run.errors("dsp_bridge"), 20, "the bridge's ERROR")
-    last_command = max(run.monitor.commands)
-    run.until(lambda: len([s for s in run.monitor.pwm if s > last_command]) >= 2000, 60, "ticks in the safe state")
-    faulted = sorted(stamp for stamp in run.monitor.pwm if stamp > last_command)
+    last_command = seen.command_stamps[-1]
+    run.until(lambda: len([s for s in seen.pwm_stamps if s > last_command]) >= 2000, 60, "ticks in the safe state")
+    faulted = [(stamp, duty) for stamp, duty in zip(seen.pwm_stamps, seen.duties) if stamp > last_command]
     # the very next sample (200 us later: within 1 ms of simulated time) already has PWM zero
-    assert faulted[0] - last_command == SAMPLE_NS
-    assert all(run.monitor.pwm[stamp][0] == 0.0 for stamp in faulted)
+    assert faulted[0][0] - last_command == SAMPLE_NS
+    assert all(duty == 0.0 for _, duty in faulted)
     assert "controller silent" in run.errors("dsp_bridge")[0][3]
     # cleared with no live controller (the dead one's endpoints are still matched): it trips again
     assert run.clear_fault().success
     trips = len(run.errors("dsp_bridge"))
     run.until(lambda: len(run.errors("dsp_bridge")) > trips, 20, "the watchdog to trip again")
-    assert max(run.monitor.commands) == last_command
+    assert seen.command_stamps[-1] == last_command
     run.graph.start("controller", run.parameter_file, run.directory)      # the operator restarts it
     log = run.directory / "controller.log"
     run.until(lambda: "peers matched" in log.read_text(), 60, "the restarted controller")
+    # it subscribes to the measurements just after that line; let discovery match that subscription
+    # before the operator clears the fault (a measurement sent before is not delivered to it)
+    time.sleep(1.0)
     assert run.clear_fault().success
-    run.until(lambda: max(run.monitor.commands) > last_command, 60, "the restarted controller's commands")
-    rejoined = sorted(stamp for stamp in run.monitor.commands if stamp > last_command)
-    first = run.monitor.commands[rejoined[0]][1]
+    run.until(lambda: seen.command_stamps[-1] > last_command, 60, "the restarted controller's commands")
+    rejoined = [(stamp, command) for stamp, command in zip(seen.command_stamps, seen.commands) if stamp > last_command]
+    first = rejoined[0][1]
     assert abs(first) <= 1e-9                       # bumpless: it starts from the safe state's zero
-    run.until(lambda: len([s for s in run.monitor.commands if s > last_command]) >= 2000, 120, "the law to act")
-    later = [run.monitor.commands[s][1] for s in sorted(run.monitor.commands) if s > last_command][1000:]
+    run.until(lambda: len([s for s in seen.command_stamps if s > last_command]) >= 2000, 120, "the law to act")
+    later = [command for stamp, command in zip(seen.command_stamps, seen.commands) if stamp > last_command][1000:]
     assert max(abs(c) for c in later) > 0.01        # and the law took over from there
-    run.until(lambda: any(d[1] == "dsp_bridge" and d[2] == DiagnosticStatus.OK and d[0] > rejoined[0]
+    run.until(lambda: any(d[1] == "dsp_bridge" and d[2] == DiagnosticStatus.OK and d[0] > rejoined[0][0]
                           for d in run.diagnostics), 60, "the bridge's OK after the fault")
 
 
 def test_plant_stops_cleanly_when_its_bridge_is_killed(observed):
     run = observed(60.0)
-    run.until(lambda: len(run.monitor.states) >= 1500, 120, "the loop to run")
+    run.until(lambda: len(run.monitor.log) >= 1500, 120, "the loop to run")
     run.kill("bridge")
     plant = run.graph.processes["plant"]
     run.until(lambda: plant.poll() is not None, 30, "the plant to stop")

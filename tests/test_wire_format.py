@@ -119,3 +119,36 @@ def test_observer_filter_discretization_matches_scipy(order):
         numerator, denominator = [cutoff ** order, 0.0, 0.0], np.poly(np.full(order, -cutoff))
         for ours, theirs in zip(controllable_form(numerator, denominator), scipy_signal.tf2ss(numerator, denominator)):
             assert np.array_equal(ours, theirs)
+
+
+def test_run_log_trace_equals_the_trace_of_the_messages():
+    """RunLog's compact columns give the same Trace, laws and dashboard messages as the plain
+    tuples and dicts of Trace.from_messages (an independent, straightforward implementation)."""
+    from wire_core.simulation import RunLog, Trace
+    log, states, commands, pwm = RunLog(), [], {}, {}
+    for tick in range(300):
+        stamp = tick * 200_000
+        state = (stamp, tuple(values(2)), tuple(values(2)), tuple(values(2)))
+        log.add_state(*state)
+        states.append(state)
+        if tick % 5 == 2 and tick < 280:           # samples every 5 ticks, none at the start or end
+            law = "pd" if tick < 150 else "hinf"
+            output = (*values(2), law)
+            log.add_command(stamp, *output)
+            commands[stamp] = output
+        log.add_pwm(stamp, rng.random(), rng.random() < 0.5)
+        pwm[stamp] = (log.duties[-1], bool(log.signs[-1]))
+    expected, got = Trace.from_messages(states, commands), log.trace()
+    for name in ("time", "motor_position", "load_angle", "motor_velocity", "load_rate", "motor_force",
+                 "load_torque", "reference", "command"):
+        assert np.array_equal(getattr(got, name), getattr(expected, name)), name
+    held, laws = "", []
+    for stamp, *_ in states:
+        held = commands.get(stamp, (0, 0, held))[2]
+        laws.append(held)
+    assert log.law_per_tick() == laws
+    part = log.messages(100)
+    assert part[0] == states[100:]
+    assert part[1] == {stamp: value for stamp, value in commands.items() if stamp >= 100 * 200_000}
+    assert part[2] == {stamp: value for stamp, value in pwm.items() if stamp >= 100 * 200_000}
+    assert log.nbytes < 120 * len(log)

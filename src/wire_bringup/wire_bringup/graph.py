@@ -32,7 +32,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 import yaml
 
-from wire_core.simulation import JOINT_NAMES, Trace
+from wire_core.simulation import JOINT_NAMES, RunLog, Trace
 from wire_core.validation import ConfigError
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.pump import SubscriptionPump
@@ -84,6 +84,7 @@ class GraphRun:
     misses: int | None = None     # composed: passes of the schedule that had to wait
     interrupted: bool = False     # composed: stopped by SIGINT/SIGTERM before the end
     outside_subscribers: dict = field(default_factory=dict)  # Monitor.outside_subscribers at the end
+    monitor: object = None        # the run's Monitor, once it exists
 
     def environment(self) -> dict:
         env = dict(os.environ)
@@ -134,7 +135,7 @@ class GraphRun:
         monitor = recorder = container = None
         handlers = {}
         try:
-            monitor = Monitor()
+            monitor = self.monitor = Monitor()
             observers = [monitor]
             if self.bag:
                 try:
@@ -186,19 +187,19 @@ class GraphRun:
 
         def watch(final: bool = False) -> None:
             nonlocal next_report, announced
-            if monitor.states and not announced:
+            if len(monitor.log) and not announced:
                 announced = True
                 print(f"wire-sim: graph running on ROS_DOMAIN_ID {self.domain_id} "
                       f"({'composed' if self.composed else 'processes'})", file=sys.stderr, flush=True)
             if time.monotonic() > deadline and not final:
                 raise GraphError(f"run timed out after {self.timeout:g} s of wall time "
-                                 f"({len(monitor.states)} of {expected} ticks)")
-            if self.dashboard is not None and (final or len(monitor.states) - monitor.shown >= DASHBOARD_BATCH):
+                                 f"({len(monitor.log)} of {expected} ticks)")
+            if self.dashboard is not None and (final or len(monitor.log) - monitor.shown >= DASHBOARD_BATCH):
                 monitor.show(self.dashboard)
             if time.monotonic() >= next_report:
                 monitor.look_around()
-                if self.progress and monitor.states:
-                    simulated = len(monitor.states) * self.tick
+                if self.progress and len(monitor.log):
+                    simulated = len(monitor.log) * self.tick
                     print(f"\r  simulated {simulated:6.2f} / {self.duration:g} s", end="", file=sys.stderr, flush=True)
                 next_report = time.monotonic() + 0.25
             if final and self.progress:
@@ -210,7 +211,7 @@ class GraphRun:
         context = rclpy.Context()
         # Signals stay Python's (KeyboardInterrupt), so that stop() always runs.
         rclpy.init(context=context, domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        monitor = Monitor(context)
+        monitor = self.monitor = Monitor(context)
         try:
             for role in (["recorder"] if self.bag else []) + ["controller", "bridge", "plant"]:
                 self.start(role, parameter_file, directory)
@@ -294,10 +295,8 @@ class Monitor(Node):
 
     def __init__(self, context=None):
         super().__init__("wire_sim_monitor", context=context)
-        self.states = []
-        self.commands = {}
+        self.log = RunLog()           # every state, command and DSP output, compactly
         self.tally = LockstepTally()
-        self.pwm = {}                 # stamp -> (duty, sign)
         self.compute_times = []       # (time, compute time) not yet shown
         self.shown = 0                # ticks already sent to a dashboard
         self.held = (0.0, 0.0, "")    # (reference, command, law) in effect at the last shown tick
@@ -325,17 +324,17 @@ class Monitor(Node):
         now = time.monotonic()
         self.first_wall = self.first_wall or now
         self.last_wall = now
-        self.states.append(wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE))
+        self.log.add_state(*wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE))
         self.tally.state()
 
     def on_command(self, data: bytes):
         stamp, command, reference, law, _, _ = wire_format.decode_command(data)
-        self.commands[stamp] = (reference, command, law)
+        self.log.add_command(stamp, reference, command, law)
         self.tally.command(stamp)
 
     def on_pwm(self, data: bytes):
         stamp, _, duty, sign, _, sampled = wire_format.decode_pwm(data)
-        self.pwm[stamp] = (duty, sign)
+        self.log.add_pwm(stamp, duty, sign)
         self.tally.pwm(stamp, sampled)
 
     def outside_subscribers(self) -> dict:
@@ -368,26 +367,22 @@ class Monitor(Node):
     def show(self, dashboard) -> None:
         """Send the ticks not shown yet (and the compute times) to the dashboard."""
         from .dashboard import ticks_from_messages
-        new = self.states[self.shown:]
-        if new:
+        states, commands, pwm = self.log.messages(self.shown)
+        if states:
             reference, command, law = self.held
-            ticks = ticks_from_messages(new, self.commands, self.pwm, last_law=law, last=(reference, command))
+            ticks = ticks_from_messages(states, commands, pwm, last_law=law, last=(reference, command))
             dashboard.send(ticks)
             self.held = (ticks.reference[-1], ticks.command[-1], ticks.laws[-1])
-            self.shown = len(self.states)
+            self.shown += len(states)
         dashboard.compute_time(*zip(*self.compute_times) if self.compute_times else ((), ()))
         self.compute_times = []
 
     def law_per_tick(self) -> list[str]:
         """The law in charge at each tick (the one that answered the last sample)."""
-        laws, current = [], ""
-        for now_ns, *_ in self.states:
-            current = self.commands.get(now_ns, (0, 0, current))[2]
-            laws.append(current)
-        return laws
+        return self.log.law_per_tick()
 
     def trace(self) -> Trace:
-        return Trace.from_messages(self.states, self.commands)
+        return self.log.trace()
 
     def wall_seconds(self) -> float:
         return (self.last_wall - self.first_wall) if self.first_wall else 0.0

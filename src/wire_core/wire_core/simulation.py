@@ -7,6 +7,8 @@ Per plant tick k (t_k = k * tick), exactly as the three nodes do it:
   3. the plant integrates [t_k, t_k+1] with that output.
 """
 
+from array import array
+from bisect import bisect_left
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -61,6 +63,94 @@ class Trace:
 
     def __len__(self):
         return len(self.time)
+
+
+class RunLog:
+    """A run's messages kept as array columns (about 100 bytes a tick, against about 800 as Python
+    tuples and dicts): the state of every tick, the controller output of every sample and the DSP
+    output of every tick, each in arrival order."""
+
+    def __init__(self):
+        self.state_stamps = array("q")                 # ns
+        self.joints = [array("d") for _ in range(6)]   # positions, velocities, efforts of motor and load
+        self.command_stamps = array("q")
+        self.references = array("d")
+        self.commands = array("d")
+        self.command_laws = array("H")                 # index into law_names
+        self.law_names = []
+        self.pwm_stamps = array("q")
+        self.duties = array("d")
+        self.signs = array("b")
+
+    def __len__(self) -> int:
+        return len(self.state_stamps)
+
+    @property
+    def nbytes(self) -> int:
+        columns = [self.state_stamps, *self.joints, self.command_stamps, self.references, self.commands,
+                   self.command_laws, self.pwm_stamps, self.duties, self.signs]
+        return sum(column.itemsize * len(column) for column in columns)
+
+    def add_state(self, stamp: int, positions, velocities, efforts) -> None:
+        self.state_stamps.append(stamp)
+        for column, value in zip(self.joints, (*positions, *velocities, *efforts)):
+            column.append(value)
+
+    def add_command(self, stamp: int, reference: float, command: float, law: str) -> None:
+        if law not in self.law_names:
+            self.law_names.append(law)
+        self.command_stamps.append(stamp)
+        self.references.append(reference)
+        self.commands.append(command)
+        self.command_laws.append(self.law_names.index(law))
+
+    def add_pwm(self, stamp: int, duty: float, sign: bool) -> None:
+        self.pwm_stamps.append(stamp)
+        self.duties.append(duty)
+        self.signs.append(sign)
+
+    def held(self, start: int = 0, end: int | None = None) -> np.ndarray:
+        """For the ticks [start, end): the index of the command in effect (the last one stamped at
+        or before the tick; commands arrive in stamp order), -1 before the first."""
+        stamps = np.frombuffer(self.state_stamps, dtype=np.int64)[start:end]
+        return np.searchsorted(np.frombuffer(self.command_stamps, dtype=np.int64), stamps, side="right") - 1
+
+    def trace(self) -> "Trace":
+        """One row per tick; reference and command held between samples (0 before the first)."""
+        index = self.held()
+        known = index >= 0
+
+        def held_column(column):
+            values = np.frombuffer(column, dtype=np.float64)
+            return np.where(known, values[np.maximum(index, 0)] if len(values) else 0.0, 0.0)
+        joints = [np.frombuffer(column, dtype=np.float64).copy() for column in self.joints]
+        time = np.frombuffer(self.state_stamps, dtype=np.int64) * 1e-9
+        return Trace(time, joints[0], joints[1], joints[2], joints[3], joints[4], joints[5],
+                     held_column(self.references), held_column(self.commands))
+
+    def law_per_tick(self) -> list[str]:
+        """The law in charge at each tick (the one that answered the last sample; "" before)."""
+        names = [*self.law_names, ""]
+        laws = np.frombuffer(self.command_laws, dtype=np.uint16)
+        index = self.held()
+        return [names[laws[i]] if i >= 0 else "" for i in index]
+
+    def messages(self, start: int) -> tuple[list, dict, dict]:
+        """The ticks from ``start`` on as (states, commands, pwm) in the form of Trace.from_messages
+        and of the dashboard: [(stamp, positions, velocities, efforts)], {stamp: (reference,
+        command, law)}, {stamp: (duty, sign)}."""
+        columns = [column[start:] for column in self.joints]
+        stamps = self.state_stamps[start:]
+        states = [(stamp, (p0, p1), (v0, v1), (e0, e1)) for stamp, p0, p1, v0, v1, e0, e1 in zip(stamps, *columns)]
+        if not states:
+            return [], {}, {}
+        first = bisect_left(self.command_stamps, stamps[0])
+        commands = {stamp: (reference, command, self.law_names[law]) for stamp, reference, command, law in zip(
+            self.command_stamps[first:], self.references[first:], self.commands[first:], self.command_laws[first:])}
+        first = bisect_left(self.pwm_stamps, stamps[0])
+        pwm = {stamp: (duty, bool(sign)) for stamp, duty, sign in zip(
+            self.pwm_stamps[first:], self.duties[first:], self.signs[first:])}
+        return states, commands, pwm
 
 
 def tick_row(time, joints, reference, command) -> tuple:
