@@ -97,7 +97,7 @@ def main(argv=None) -> dict:
     results = {"mode": "processes" if args.processes else "composed", "duration": args.duration,
                "ticks": len(monitor.log), "law_switches": switches,
                "wall_seconds": monitor.wall_seconds(),
-               "lost_messages": lost, "commands_received": len(tally.commands),
+               "lost_messages": lost, "commands_received": tally.commands,
                "recorded_messages": sum(counts["received"].values()), "recorder_lost_messages": sum(counts["lost"].values()),
                "rss_start_wall_seconds": start_at, "rss_end_wall_seconds": end_at,
                **{f"rss_start_kib.{role}": first[role] for role in first},

@@ -16,8 +16,11 @@ class LockstepTally:
         self.measurements = 0
         self.pwm_ticks = 0
         self.sampled_ticks = 0
-        self.commands = set()          # stamps of the commands received
-        self.awaiting_command = set()  # stamps of samples whose command has not arrived yet
+        self.commands = 0
+        # Kept small whatever the run's length: a command or a sample leaves its set once the
+        # other arrives (only the samples the watchdog answered stay)
+        self.unmatched_commands = set()  # stamps of commands whose sample's PWM has not arrived yet
+        self.awaiting_command = set()    # stamps of samples whose command has not arrived yet
 
     def clock(self) -> None:
         self.clocks += 1
@@ -32,18 +35,24 @@ class LockstepTally:
         self.measurements += 1
 
     def command(self, stamp: int) -> None:
-        self.commands.add(stamp)
-        self.awaiting_command.discard(stamp)
+        self.commands += 1
+        if stamp in self.awaiting_command:
+            self.awaiting_command.discard(stamp)
+        else:
+            self.unmatched_commands.add(stamp)
 
     def pwm(self, stamp: int, sampled: bool) -> None:
         self.pwm_ticks += 1
         self.sampled_ticks += sampled
-        if sampled and stamp not in self.commands:
-            self.awaiting_command.add(stamp)
+        if sampled:
+            if stamp in self.unmatched_commands:
+                self.unmatched_commands.discard(stamp)
+            else:
+                self.awaiting_command.add(stamp)
 
     def complete(self, ticks: int) -> bool:
         """Every message of ``ticks`` ticks arrived: /clock, states, PWM, the ADC sample of every
         sampled tick, the measurement of every command, and the command of every sample."""
         return (self.clocks >= ticks and self.states >= ticks and self.pwm_ticks >= ticks
-                and self.adc_samples >= self.sampled_ticks and self.measurements >= len(self.commands)
+                and self.adc_samples >= self.sampled_ticks and self.measurements >= self.commands
                 and not self.awaiting_command)
