@@ -19,7 +19,7 @@ import time
 
 import yaml
 
-from wire_core.validation import ConfigError, load_yaml, positive, read_yaml
+from wire_core.validation import ConfigError, load_yaml, non_negative, read_yaml
 from wire_graph import contract
 
 from . import bag_commands, compare, design, sweep, tune
@@ -63,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--frequency", type=float, help="reference frequency, Hz (default 0.5)")
     run.add_argument("--amplitude", type=float, help="half the peak-to-peak width, rad (default 0.5)")
     run.add_argument("--offset", type=float, help="centre of the wave, rad (default 0.5)")
-    run.add_argument("--duration", type=float, help="simulated seconds (default 4)")
+    run.add_argument("--duration", type=float, help="simulated seconds (default 4; 0: until Ctrl-C)")
     run.add_argument("--switch", help="scheduled law switches at simulated times, e.g. 1.0:hinf,2.0:smc")
     run.add_argument("--params", type=Path, help="ROS parameters file for the graph (node: ros__parameters:)")
     run.add_argument("--real-time-factor", type=float,
@@ -71,7 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--processes", action="store_true",
                      help="one process per node (as ros2 run starts them; default: the nodes composed in this process)")
     run.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the run (default: $ROS_DOMAIN_ID, else a free one)")
-    run.add_argument("--timeout", type=float, default=600.0, help="wall-clock limit, s (default 600)")
+    run.add_argument("--timeout", type=float, default=None,
+                     help="wall-clock limit, s (default 600; none for --duration 0)")
     run.add_argument("--trace", type=Path, help="write every tick to this CSV file")
     run.add_argument("--bag", type=Path, help="record every topic to this bag (rosbag2 layout, MCAP): "
                                               "bags/NAME or bags/NAME.mcap -> bags/NAME/NAME_0.mcap")
@@ -138,13 +139,18 @@ def graph_parameters(args) -> dict:
         for role, values in read_parameter_file(args.params).items():
             parameters[role].update(values)
     plant, controller = parameters["plant"], parameters["controller"]
+    for role in ("plant", "bridge"):
+        tick = parameters[role].get("tick", TICK)
+        if tick != TICK:
+            raise ConfigError(f"{args.params}: {contract.NODE_NAMES[role]}: tick: wire-sim runs the graph at "
+                              f"{TICK:g} s, the paper's sample time (got {tick!r})")
     controller.setdefault("controllers_dir", str(config_dir() / "controllers"))
     given = {"law": args.law, "switch_schedule": args.switch, "reference.shape": args.reference,
              "reference.frequency": args.frequency, "reference.amplitude": args.amplitude,
              "reference.offset": args.offset}
     controller.update({key: value for key, value in given.items() if value is not None})
     if args.duration is not None:
-        plant["duration"] = positive("duration", args.duration)
+        plant["duration"] = non_negative("duration", args.duration)
     if args.real_time_factor is not None:
         plant["real_time_factor"] = args.real_time_factor
     plant.setdefault("duration", 4.0)
@@ -164,7 +170,9 @@ def run_command(args) -> int:
     reference = Reference(*(controller.get(f"reference.{f.name}", getattr(defaults, f.name))
                             for f in fields(Reference)))
     parse_schedule(controller.get("switch_schedule", ""))
-    duration = positive("duration", parameters["plant"]["duration"])
+    duration = non_negative("duration", parameters["plant"]["duration"])
+    if args.bag and bag_paths(args.bag)[0].exists():
+        raise ConfigError(f"--bag: {bag_paths(args.bag)[0]} exists already; name a new bag or remove that one")
     if args.log_dir is None:
         args.log_dir = Path("log", "wire-sim", time.strftime("%Y%m%d-%H%M%S-") + str(os.getpid()))
     dashboard = served = None
@@ -178,7 +186,8 @@ def run_command(args) -> int:
                   f"(?url=rerun%2Bhttp://127.0.0.1:{GRPC_PORT}/proxy)", file=sys.stderr)
     graph = GraphRun(parameters=parameters,
                      domain_id=own_domain_id(args.domain_id),
-                     duration=duration, tick=TICK, timeout=args.timeout, log_dir=args.log_dir,
+                     duration=duration, tick=TICK, log_dir=args.log_dir,
+                     timeout=args.timeout if args.timeout is not None else (600.0 if duration else float("inf")),
                      progress=sys.stderr.isatty() and not args.json, bag=args.bag,
                      description={"law": controller.get("law", "pd"), "duration": duration,
                                   "reference": json.dumps(asdict(reference)),

@@ -147,6 +147,8 @@ class GraphRun:
                 container = Container(node_classes(), observers)
             except ConfigError as error:
                 raise GraphError(str(error)) from None
+            for reason in container.nodes["controller"].skipped.values():
+                print(f"wire-sim: warning: {contract.NODE_NAMES['controller']} skipped {reason}", file=sys.stderr)
             for signum in (signal.SIGINT, signal.SIGTERM):
                 handlers[signum] = signal.signal(signum, self._interrupt(container))
             watch = self.watcher(monitor)
@@ -239,7 +241,7 @@ class GraphRun:
         expected = round(self.duration / self.tick)
         watch = self.watcher(monitor)
         plant_done_at = None
-        while not monitor.tally.complete(expected):
+        while not (expected and monitor.tally.complete(expected)):   # 0 ticks: until stopped
             received = monitor.pump.pump(timeout_sec=0.05)
             if self.processes["plant"].poll() == 0:   # the run is over (with samples the watchdog
                 if received or plant_done_at is None:  # answered, or cut short): drain until quiet

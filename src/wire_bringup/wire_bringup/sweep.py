@@ -34,7 +34,8 @@ def add_parser(commands, config_dir) -> None:
     parser = commands.add_parser("sweep", help="Monte Carlo robustness of the laws over plant parameters")
     parser.add_argument("--laws", default=DEFAULT_LAWS, help=f"comma-separated (default {DEFAULT_LAWS})")
     parser.add_argument("--vary", default=DEFAULT_VARY,
-                        help=f"NAME=LOW:HIGH,... absolute (SI) or relative (-30%%:+30%%) (default {DEFAULT_VARY})")
+                        help="NAME=LOW:HIGH,... absolute (SI) or relative (-30%%:+30%%) "
+                             f"(default {DEFAULT_VARY.replace('%', '%%')})")
     parser.add_argument("--n", type=int, default=1000, help="plants per law (default 1000)")
     parser.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
     parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run (default 4)")

@@ -41,9 +41,11 @@ class WireControllerNode(LockstepNode):
         bumpless = non_negative("bumpless_time_constant",
                                 self.declare_parameter("bumpless_time_constant", 0.02).value)
         reference = declare_config(self, Reference(), "reference.")
-        laws = self.load_directory()
+        laws, self.skipped = self.load_directory()
+        if law_name in self.skipped:
+            raise ConfigError(f"law: {self.skipped[law_name]}")
         if law_name not in laws:
-            raise ConfigError(f"law: no valid coefficient file {self.directory / (law_name + '.yaml')} "
+            raise ConfigError(f"law: no coefficient file {self.directory / (law_name + '.yaml')} "
                               f"(loaded: {', '.join(sorted(laws)) or 'none'})")
         self.controller = Controller(laws, reference, active=law_name, schedule=schedule,
                                      bumpless_time_constant=bumpless)
@@ -58,15 +60,17 @@ class WireControllerNode(LockstepNode):
         self.next_report = 0.0
         self.add_on_set_parameters_callback(self.on_parameters)
 
-    def load_directory(self) -> dict:
-        """Every valid coefficient file of the directory; an invalid one is logged in one line and skipped."""
-        laws = {}
+    def load_directory(self) -> tuple[dict, dict]:
+        """({law: law} of every valid coefficient file of the directory, {law: reason} of the
+        invalid ones, each logged in one line and skipped)."""
+        laws, skipped = {}, {}
         for path in sorted(self.directory.glob("*.yaml")):
             try:
                 laws[path.stem] = load_law_file(path)
             except ConfigError as error:
+                skipped[path.stem] = str(error)
                 self.get_logger().warning(f"skipped {error}")
-        return laws
+        return laws, skipped
 
     def on_parameters(self, parameters) -> SetParametersResult:
         """Validate the whole change first; apply it only if every part is good."""
