@@ -84,3 +84,43 @@ def test_duration_zero_runs_until_ctrl_c(ros_env):
     assert run.returncode == 130, stderr
     summary = json.loads(stdout)
     assert summary["interrupted"] and summary["ticks"] > 2000 and summary["duration"] == 0.0
+
+
+def free_port() -> int:
+    import socket
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.mark.parametrize("flags, line", [
+    (["--rerun"], "wire-sim: --rerun: no display here (DISPLAY and WAYLAND_DISPLAY are not set); "
+                  "on a headless box use --rerun-serve or --rrd FILE"),
+    (["--rerun-connect", "notaurl"], "wire-sim: --rerun-connect: not a Rerun URL: 'notaurl' "
+                                     "(expected rerun+http://HOST:PORT/proxy)"),
+])
+def test_a_viewer_that_cannot_be_had_is_refused_before_the_run(tmp_path, ros_env, flags, line):
+    env = {key: value for key, value in ros_env.items() if key not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    result = wire_sim(env, "run", "--duration", "0.1", "--bag", str(tmp_path / "bag"), *flags)
+    assert result.returncode == 2 and result.stderr == line + "\n"
+    assert not (tmp_path / "bag").exists()
+
+
+def test_no_viewer_at_the_connect_address_is_one_line(ros_env):
+    port = free_port()
+    result = wire_sim(ros_env, "run", "--duration", "0.1", "--rerun-connect", f"rerun+http://127.0.0.1:{port}/proxy")
+    assert result.returncode == 2 and result.stderr.count("\n") == 1
+    assert result.stderr.startswith(f"wire-sim: --rerun-connect: no viewer listening at 127.0.0.1:{port} (")
+
+
+def test_a_taken_viewer_port_is_one_line(ros_env):
+    import socket
+    from wire_bringup.dashboard import WEB_VIEWER_PORT
+    with socket.socket() as taken:
+        taken.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        taken.bind(("127.0.0.1", WEB_VIEWER_PORT))
+        taken.listen()
+        result = wire_sim(ros_env, "run", "--duration", "0.1", "--rerun-serve")
+    assert result.returncode == 2 and result.stderr == (
+        f"wire-sim: --rerun-serve: port {WEB_VIEWER_PORT} on 127.0.0.1 is taken (another viewer?); "
+        "stop it, or use --rrd FILE\n")

@@ -177,7 +177,10 @@ def run_command(args) -> int:
         args.log_dir = Path("log", "wire-sim", time.strftime("%Y%m%d-%H%M%S-") + str(os.getpid()))
     dashboard = served = None
     if args.rerun or args.rerun_connect or args.rerun_serve or args.rrd:
-        from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, stop_served
+        from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, stop_served, viewer_problem
+        problem = viewer_problem(spawn=args.rerun, connect=args.rerun_connect, serve=args.rerun_serve)
+        if problem:
+            raise ConfigError(problem)
         stream, served = open_stream(spawn=args.rerun, connect=args.rerun_connect, serve=args.rerun_serve,
                                      save=args.rrd)
         dashboard = Dashboard(stream)

@@ -15,7 +15,9 @@ from dataclasses import dataclass
 import os
 from pathlib import Path
 import signal
+import socket
 import subprocess
+from urllib.parse import urlsplit
 
 import numpy as np
 import rerun as rr
@@ -136,6 +138,36 @@ def stop_served(process) -> None:
     except subprocess.TimeoutExpired:
         os.killpg(process.pid, signal.SIGKILL)
         process.wait()
+
+
+def viewer_problem(spawn: bool = False, connect: str | None = None, serve: bool = False) -> str | None:
+    """What stops the asked viewer before a run starts, in one line (None: nothing)."""
+    if spawn and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return ("--rerun: no display here (DISPLAY and WAYLAND_DISPLAY are not set); on a headless box use "
+                "--rerun-serve or --rrd FILE")
+    if connect:
+        url = urlsplit(connect)
+        try:
+            port = url.port
+        except ValueError:
+            port = None
+        if url.scheme not in ("rerun+http", "rerun+https", "rerun") or not url.hostname or not port:
+            return f"--rerun-connect: not a Rerun URL: {connect!r} (expected rerun+http://HOST:PORT/proxy)"
+        try:
+            socket.create_connection((url.hostname, port), timeout=2.0).close()
+        except OSError as error:
+            return f"--rerun-connect: no viewer listening at {url.hostname}:{port} ({error.strerror or error})"
+    if serve:
+        for port in (GRPC_PORT, WEB_VIEWER_PORT):
+            probe = socket.socket()
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                return f"--rerun-serve: port {port} on 127.0.0.1 is taken (another viewer?); stop it, or use --rrd FILE"
+            finally:
+                probe.close()
+    return None
 
 
 def open_stream(spawn: bool = False, connect: str | None = None, serve: bool = False,
