@@ -154,6 +154,6 @@ class Container:
             on_batch()
 
     def destroy(self) -> None:
-        for node in [*self.nodes.values()]:
+        for node in self.nodes.values():
             node.destroy_node()
         self.nodes.clear()

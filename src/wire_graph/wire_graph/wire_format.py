@@ -35,8 +35,7 @@ class Layout:
     def __init__(self):
         self.codes = ["<4s"]       # the encapsulation header is the first constant
         self.constants = [ENCAPSULATION]
-        self.slots = []            # per struct argument: index into constants, or None (a value)
-        self.slots.append(0)
+        self.slots = [0]           # per struct argument: index into constants, or None (a value)
         self.offset = 0            # bytes after the encapsulation header
         self.pending = b""
 
