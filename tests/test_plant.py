@@ -9,7 +9,7 @@ from scipy.linalg import expm
 from scipy.signal import ss2tf
 
 from wire_core import plant as plant_module
-from wire_core.plant import (PAPER_DENOMINATOR, PAPER_NUMERATOR, PlantParameters, PlantState,
+from wire_core.plant import (PAPER_DENOMINATOR, PAPER_NUMERATOR, RANGES, PlantParameters, PlantState,
                              WirePlant)
 
 TICK = 200e-6
@@ -450,12 +450,12 @@ def test_deterministic():
 # --- bad values ------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("field, value, reason", [
-    ("motor_mass", -1.0, "motor_mass: must be > 0 (got -1.0)"),
-    ("load_mass", 0.0, "load_mass: must be > 0"),
-    ("wire_stiffness", 0.0, "wire_stiffness: must be > 0"),
+    ("motor_mass", -1.0, "motor_mass: must be in [0.001, 100] (got -1.0)"),
+    ("load_mass", 0.0, "load_mass: must be in [0.0001, 10] (got 0.0)"),
+    ("wire_stiffness", 0.0, "wire_stiffness: must be in [1, 1e+07]"),
     ("wire_damping", float("nan"), "wire_damping: must be finite (got nan)"),
-    ("coulomb_friction", -0.1, "coulomb_friction: must be >= 0"),
-    ("load_coulomb_friction", -0.1, "load_coulomb_friction: must be >= 0 (got -0.1)"),
+    ("coulomb_friction", -0.1, "coulomb_friction: must be in [0, 100] (got -0.1)"),
+    ("coulomb_friction", 1e9, "coulomb_friction: must be in [0, 100] (got 1000000000.0)"),
     ("load_coulomb_friction", float("nan"), "load_coulomb_friction: must be finite"),
     ("backlash", float("inf"), "backlash: must be finite"),
 ])
@@ -463,6 +463,17 @@ def test_bad_parameters_raise(field, value, reason):
     with pytest.raises(ValueError) as error:
         PARAMS.replace(**{field: value})
     assert str(error.value).startswith(reason)
+
+
+@pytest.mark.parametrize("field", sorted(RANGES))
+def test_every_parameter_is_held_to_its_range(field):
+    """Both ends of RANGES are accepted; a step beyond either end is refused, naming the field."""
+    low, high = RANGES[field]
+    assert getattr(PARAMS.replace(**{field: low}), field) == low
+    assert getattr(PARAMS.replace(**{field: high}), field) == high
+    for outside in (low - max(abs(low), 1e-3) * 0.01 - 1e-12, high * 1.01):
+        with pytest.raises(ValueError, match=f"^{field}: must be in "):
+            PARAMS.replace(**{field: outside})
 
 
 @pytest.mark.parametrize("tick", [0.0, -200e-6, float("nan")])

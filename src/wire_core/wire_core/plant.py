@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from .faults import PlantFaults
-from .validation import ConfigError, non_negative, positive
+from .validation import ConfigError, positive, within
 
 PAPER_NUMERATOR = (5608.0, 7852444.0)  # eq. (2)
 PAPER_DENOMINATOR = (1.0, 364.0, 320733.0, 43960000.0, 0.0)  # s (s^3 + 364 s^2 + ...), eq. (2)
@@ -26,8 +26,12 @@ FREE = 2  # load friction mode without load friction (F_cL = 0): L dv_p/dt = F_w
 MODES = 36  # (friction, load, wire) combinations: see mode_index
 AUGMENTED = 6  # z = (y_m, v_m, y_p, v_p, F_motor, 1)
 
-_POSITIVE = ("motor_mass", "load_mass", "wire_stiffness", "force_constant", "max_force",
-             "load_pulley_radius")
+# The range of every plant parameter (SI units): one set for the core, the graph's parameter
+# descriptors and the sweep's --vary bounds.
+RANGES = {"motor_mass": (1e-3, 100.0), "load_mass": (1e-4, 10.0), "motor_damping": (0.0, 1e4),
+          "wire_stiffness": (1.0, 1e7), "wire_damping": (0.0, 1e3), "force_constant": (1e-3, 1e3),
+          "max_force": (1e-3, 1e3), "coulomb_friction": (0.0, 100.0), "load_coulomb_friction": (0.0, 10.0),
+          "backlash": (0.0, 0.01), "load_pulley_radius": (1e-4, 1.0)}
 
 
 @dataclass(frozen=True)
@@ -89,10 +93,9 @@ class PlantParameters:
         return cls(**values)
 
     def validated(self) -> "PlantParameters":
-        """Return self, or raise ConfigError("<field>: <reason> (got <value>)")."""
+        """Return self, or raise ConfigError("<field>: must be in [low, high] (got <value>)") (RANGES)."""
         for field in fields(self):
-            check = positive if field.name in _POSITIVE else non_negative
-            check(field.name, getattr(self, field.name))
+            within(field.name, getattr(self, field.name), *RANGES[field.name])
         return self
 
     def replace(self, **changes) -> "PlantParameters":

@@ -41,6 +41,14 @@ def non_negative(name: str, value) -> float:
     return number
 
 
+def within(name: str, value, low: float, high: float) -> float:
+    """Return value as float, or raise ConfigError unless it is finite and in [low, high]."""
+    number = finite(name, value)
+    if not low <= number <= high:
+        raise ConfigError(f"{name}: must be in [{low:g}, {high:g}] (got {value!r})")
+    return number
+
+
 def one_of(name: str, value, choices) -> str:
     """Return value, or raise ConfigError unless it is one of choices."""
     if value not in choices:

@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from wire_interfaces.msg import PwmCommand
 
 from wire_core.faults import PlantFaults
-from wire_core.plant import PlantParameters, WirePlant
+from wire_core.plant import RANGES, PlantParameters, WirePlant
 from wire_core.simulation import JOINT_NAMES, joint_state
 from wire_core.validation import ConfigError, non_negative, positive
 from wire_graph import contract, diagnostics, wire_format
@@ -27,12 +27,6 @@ from wire_graph.runtime import LockstepNode, run
 
 FINAL_ACK_TIMEOUT = 60.0  # s of wall time the plant waits for every reader to acknowledge its last messages
 
-# Ranges of the plant parameters, enforced by the parameter services at run time (SI units).
-RANGES = {"motor_mass": (1e-3, 100.0), "load_mass": (1e-4, 10.0), "motor_damping": (0.0, 1e4),
-          "wire_stiffness": (1.0, 1e7), "wire_damping": (0.0, 1e3), "force_constant": (1e-3, 1e3),
-          "max_force": (1e-3, 1e3), "coulomb_friction": (0.0, 100.0), "load_coulomb_friction": (0.0, 10.0),
-          "backlash": (0.0, 0.01),
-          "load_pulley_radius": (1e-4, 1.0)}
 
 
 class WirePlantNode(LockstepNode):
