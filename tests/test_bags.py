@@ -165,7 +165,7 @@ def test_truncated_bag_gives_one_line_and_its_complete_chunks(recorded, tmp_path
     # in arrival order): the readable part is the first messages written, sorted by log time.
     assert error and 0 < len(messages) < len(whole)
     assert messages == sorted(whole[:len(messages)], key=lambda entry: entry[2])
-    with pytest.raises(BagError, match=rf"cut.mcap: cut short after {len(messages)} messages"):
+    with pytest.raises(BagError, match=rf"cut.mcap: not a complete MCAP bag \(cut short\): {len(messages)} messages"):
         list(read_messages(cut))
 
 

@@ -1,16 +1,19 @@
 """wire-sim bag info BAG, wire-sim replay BAG [--rate R] [--loop] [--topics ...] [--law LAW]."""
 
+from dataclasses import fields
 import json
 from pathlib import Path
 import sys
 
 from wire_core.validation import ConfigError
 
-from .bagfile import BagError, bag_info, bag_paths, read_messages, read_metadata
+from .bagfile import BagError, bag_file, bag_info, read_messages, read_metadata
 from .domains import own_domain_id
 
 # The heavier modules (rclpy messages, the offline core, Rerun, matplotlib) are imported by the
 # commands that use them, so that `wire-sim --help` and argument errors answer at once.
+
+TICK = 200e-6  # s: the plant's tick when a run's parameters do not name one
 
 
 def add_parser(commands, config_dir) -> None:
@@ -60,33 +63,38 @@ def replay_command(args, config: Path) -> int:
     topics = args.topics or list(available)
     missing = [topic for topic in topics if topic not in available]
     if missing:
-        raise BagError(f"{bag_paths(args.bag)[1]}: no topic {missing[0]} (has {', '.join(available)})")
+        raise BagError(f"{info['file']}: no topic {missing[0]} (has {', '.join(available)})")
     domain_id = own_domain_id(args.domain_id, "replay")
-    print(f"replaying {bag_paths(args.bag)[1]} on ROS_DOMAIN_ID {domain_id}", file=sys.stderr, flush=True)
-    count = replay_bag(args.bag, {topic: available[topic] for topic in topics}, domain_id, args.rate, args.loop)
-    print(f"replayed {count} messages from {bag_paths(args.bag)[1]}")
+    print(f"replaying {info['file']} on ROS_DOMAIN_ID {domain_id}", file=sys.stderr, flush=True)
+    count = replay_bag(info["file"], {topic: available[topic] for topic in topics}, domain_id, args.rate, args.loop)
+    print(f"replayed {count} messages from {info['file']}")
     return 0
 
 
 EXPECTED_TYPES = {"/wire/joint_states": "sensor_msgs/msg/JointState",
                   "/controller/command": "wire_interfaces/msg/ActuatorCommand",
                   "/dsp/pwm": "wire_interfaces/msg/PwmCommand",
-                  "/controller/status": "wire_interfaces/msg/ControllerStatus"}
+                  "/controller/status": "wire_interfaces/msg/ControllerStatus",
+                  "/parameter_events": "rcl_interfaces/msg/ParameterEvent"}
 
 
-def read_run(bag, with_dsp: bool = False) -> dict:
+def read_run(bag, with_dsp: bool = False, with_events: bool = False) -> dict:
+    """A recorded run, decoded: states [(stamp, positions, velocities, efforts)] in tick order,
+    commands {stamp: (reference, command, law)}; with ``with_dsp`` also pwm {stamp: (duty, sign)}
+    and compute [(time s, compute time s)] from controller/status; with ``with_events`` the
+    parameter changes [(log time, node name, {parameter: value})] of /parameter_events."""
+    from rcl_interfaces.msg import ParameterEvent
+    from rclpy.parameter import parameter_value_to_python
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
     from wire_interfaces.msg import ActuatorCommand, ControllerStatus, PwmCommand
-    """A recorded run, decoded: states [(stamp, positions, velocities, efforts)] in tick order,
-    commands {stamp: (reference, command, law)}, and with ``with_dsp`` also pwm {stamp: (duty, sign)}
-    and compute [(time s, compute time s)] from controller/status."""
-    run = {"states": [], "commands": {}, "pwm": {}, "compute": []}
-    wanted = ["/wire/joint_states", "/controller/command"] + (["/dsp/pwm", "/controller/status"] if with_dsp else [])
-    for topic, type_name, log_time, data in read_messages(bag, topics=wanted):
+    run = {"states": [], "commands": {}, "pwm": {}, "compute": [], "events": []}
+    wanted = (["/wire/joint_states", "/controller/command"] + (["/dsp/pwm", "/controller/status"] if with_dsp else [])
+              + (["/parameter_events"] if with_events else []))
+    file = bag_file(bag)
+    for topic, type_name, log_time, data in read_messages(file, topics=wanted):
         if type_name != EXPECTED_TYPES[topic]:
-            raise BagError(f"{bag_paths(bag)[1]}: {topic} has type {type_name or 'unknown'}, "
-                           f"not {EXPECTED_TYPES[topic]}")
+            raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
         if topic == "/wire/joint_states":
             message = deserialize_message(data, JointState)
             run["states"].append((log_time, tuple(message.position), tuple(message.velocity),
@@ -97,10 +105,15 @@ def read_run(bag, with_dsp: bool = False) -> dict:
         elif topic == "/dsp/pwm":
             message = deserialize_message(data, PwmCommand)
             run["pwm"][log_time] = (message.duty, message.sign)
-        else:
+        elif topic == "/controller/status":
             run["compute"].append((log_time * 1e-9, deserialize_message(data, ControllerStatus).compute_time_mean))
+        else:
+            event = deserialize_message(data, ParameterEvent)
+            if event.changed_parameters:
+                run["events"].append((log_time, event.node.rsplit("/", 1)[-1],
+                                      {p.name: parameter_value_to_python(p.value) for p in event.changed_parameters}))
     if not run["states"]:
-        raise BagError(f"{bag_paths(bag)[1]}: no /wire/joint_states messages")
+        raise BagError(f"{file}: no /wire/joint_states messages")
     run["states"].sort()
     return run
 
@@ -108,7 +121,7 @@ def read_run(bag, with_dsp: bool = False) -> dict:
 def rrd_command(args) -> int:
     """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file."""
     from .dashboard import Dashboard, open_stream, ticks_from_messages
-    directory, _ = bag_paths(args.bag)
+    directory = bag_file(args.bag).parent
     out = args.out or directory / f"{directory.name}.rrd"
     run = read_run(args.bag, with_dsp=True)
     stream, _ = open_stream(save=out)
@@ -120,63 +133,148 @@ def rrd_command(args) -> int:
     return 0
 
 
-def recorded_trace(bag) -> "Trace":
-    """The recorded run as a Trace (true state per tick, reference and command held per sample)."""
-    from wire_core.simulation import Trace
-    run = read_run(bag)
-    return Trace.from_messages(run["states"], run["commands"])
+def law_switches(run: dict) -> list[tuple[float, str]]:
+    """(time s, law) of the first tick of each stretch of one law in the recorded run, in order."""
+    switches = []
+    for stamp, *_ in run["states"]:
+        sample = run["commands"].get(stamp)
+        if sample is not None and (not switches or sample[2] != switches[-1][1]):
+            switches.append((stamp * 1e-9, sample[2]))
+    return switches
+
+
+def law_file(parameters: dict, law: str, config: Path) -> Path:
+    """``<controllers_dir>/<law>.yaml`` of the run (the graph's controllers_dir; the config folder's
+    for a run that did not name one)."""
+    directory = Path(parameters.get("controller", {}).get("controllers_dir") or config / "controllers")
+    path = (directory / f"{law}.yaml").absolute()
+    if not path.is_file():
+        raise ConfigError(f"--law: no coefficient file {path} (the recorded run's controllers_dir)")
+    return path
+
+
+def recorded_conditions(file: Path, description: dict, parameters: dict, events: list, tick: float) -> dict:
+    """What the recorded run ran on: the plant's parameters and faults and the DSP's configuration at
+    start-up, the plant's run-time changes {tick: (parameters, faults)} and as [(time, name, value)],
+    and whether a sine reference was in use and the last reference frequency. Refuses (BagError)
+    what a re-run cannot reproduce: the DSP bridge's run-time changes, or plant changes in a bag
+    that did not log them at their ticks."""
+    from wire_core.dsp import DspConfig
+    from wire_core.faults import PlantFaults
+    from wire_core.plant import RANGES, PlantParameters
+    from wire_graph.contract import NODE_NAMES
+    from wire_graph.parameters import config_with
+
+    from .recorder import EVENT_TIMES, EVENT_TIMES_KEY
+
+    def split(values: dict) -> tuple[dict, dict]:
+        return ({name: value for name, value in values.items() if name in RANGES},
+                {name.removeprefix("faults."): value for name, value in values.items() if name.startswith("faults.")})
+    plant, bridge = parameters.get("plant", {}), parameters.get("bridge", {})
+    changes, faults_changes = split(plant)
+    params, faults = config_with(PlantParameters.identified(), changes), config_with(PlantFaults(), faults_changes, "faults.")
+    dsp_fields = {spec.name for spec in fields(DspConfig)}
+    dsp = config_with(DspConfig(), {name: value for name, value in bridge.items() if name.partition(".")[0] in dsp_fields})
+    reference = json.loads(description["reference"])
+    sine, frequency = reference["shape"] == "sine", reference["frequency"]
+    start = {"params": params, "faults": faults, "dsp": dsp}
+    by_tick, applied = {}, []
+    for log_time, node, values in events:
+        when = f"at {log_time * 1e-9:.4f} s"
+        if node == NODE_NAMES["bridge"]:
+            raise BagError(f"{file}: {node} changed {', '.join(values)} {when}: the offline re-run cannot "
+                           "reproduce a DSP change made during the run")
+        if node == NODE_NAMES["controller"]:   # in the recorded reference and law of every sample
+            sine = sine or values.get("reference.shape") == "sine"
+            frequency = values.get("reference.frequency", frequency)
+        if node != NODE_NAMES["plant"]:
+            continue
+        changes, faults_changes = split(values)
+        unknown = sorted(set(values) - set(changes) - {f"faults.{name}" for name in faults_changes})
+        if unknown:
+            raise BagError(f"{file}: {node} changed {', '.join(unknown)} {when}: the offline re-run cannot reproduce it")
+        if description.get(EVENT_TIMES_KEY) != EVENT_TIMES:
+            raise BagError(f"{file}: {node} changed {', '.join(values)} {when}, in a bag recorded before "
+                           "changes were logged at their ticks: the re-run cannot place it")
+        params, faults = config_with(params, changes), config_with(faults, faults_changes, "faults.")
+        by_tick[log_time // round(tick * 1e9)] = (params, faults)
+        applied += [(log_time * 1e-9, name, value) for name, value in values.items()]
+    return {**start, "changes": by_tick, "applied": applied, "sine": sine, "frequency": frequency}
 
 
 def rerun_with_law(args, config: Path) -> int:
-    """The recorded reference through another law, offline on the recorded plant; metrics of both and a plot."""
-    from wire_core.experiment import offline_run
+    """The recorded reference through another law, offline on the recorded plant with its run-time
+    changes at their ticks; metrics of both and a plot."""
     from wire_core.laws import load_law_file
     from wire_core.metrics import tracking_metrics
-    from wire_core.plant import PlantParameters
-    from wire_core.reference import Reference
-    description = read_metadata(args.bag)
+    from wire_core.recorded_run import RecordedReference, rerun
+    from wire_core.simulation import Trace
+    file = bag_file(args.bag)
+    description = read_metadata(file)
     if "reference" not in description:
-        raise BagError(f"{bag_paths(args.bag)[1]}: no run description (not recorded by wire-sim run)")
-    reference = Reference(**json.loads(description["reference"]))
-    plant_parameters = json.loads(description["parameters"]).get("plant", {})
-    params = PlantParameters.identified().replace(
-        **{k: v for k, v in plant_parameters.items() if k in PlantParameters.__dataclass_fields__})
-    path = config / "controllers" / f"{args.law}.yaml"
-    if not path.is_file():
-        raise ConfigError(f"--law: no coefficient file {path}")
-    recorded = recorded_trace(args.bag)
-    duration = len(recorded) * float(recorded.time[1] - recorded.time[0])
-    rerun = offline_run(load_law_file(path), reference, duration, params=params)
-    recorded_law = description.get("law", "recorded")
-    results = {label: tracking_metrics(trace.time, trace.reference, trace.load_angle, reference)
-               for label, trace in ((f"{recorded_law} (recorded)", recorded), (f"{args.law} (re-run)", rerun))}
-    out = args.out or bag_paths(args.bag)[0] / f"replay-{args.law}.png"
-    overlay_plot(recorded, rerun, recorded_law, args.law, out)
+        raise BagError(f"{file}: no run description (not recorded by wire-sim run)")
+    parameters = json.loads(description["parameters"])
+    path = law_file(parameters, args.law, config)
+    law = load_law_file(path)
+    run = read_run(file, with_events=True)
+    tick = float(parameters.get("plant", {}).get("tick", TICK))
+    conditions = recorded_conditions(file, description, parameters, run["events"], tick)
+    recorded = Trace.from_messages(run["states"], run["commands"])
+    reference = RecordedReference(recorded.reference, tick, conditions["frequency"], conditions["sine"])
+    rerun_trace = rerun(law, reference, len(recorded), conditions["params"], conditions["faults"],
+                        conditions["dsp"], conditions["changes"])
+    switches = law_switches(run)
+    label = "->".join(name for _, name in switches)
+    results = {name: tracking_metrics(trace.time, trace.reference, trace.load_angle, reference)
+               for name, trace in ((f"{label} (recorded)", recorded), (f"{args.law} (re-run)", rerun_trace))}
+    out = args.out or file.parent / f"replay-{args.law}.png"
+    overlay_plot(recorded, rerun_trace, label, args.law, switches, conditions["applied"], out)
     if args.json:
-        print(json.dumps({"metrics": results, "plot": str(out)}))
-    else:
-        for name, metrics in results.items():
-            print(f"{name:<20} RMS error {metrics['rms_error']:.4g} rad, steady-state error "
-                  f"{metrics['steady_state_error']:.4g} rad, overshoot {metrics['overshoot_percent'] or 0:.4g} %")
-        print(f"plot {out}")
+        print(json.dumps({"metrics": results, "recorded_laws": [{"time": t, "law": name} for t, name in switches],
+                          "plant_changes": [{"time": t, "name": name, "value": value}
+                                            for t, name, value in conditions["applied"]],
+                          "law_file": str(path), "plot": str(out)}))
+        return 0
+    width = max(map(len, results))
+    for name, metrics in results.items():
+        print(f"{name:<{width}}  RMS error {metrics['rms_error']:.4g} rad, steady-state error "
+              f"{metrics['steady_state_error'] or 0:.4g} rad, overshoot {metrics['overshoot_percent'] or 0:.4g} %")
+    print("recorded laws  " + ", ".join(f"{name} from {t:.4g} s" for t, name in switches))
+    for t, name, value in conditions["applied"]:
+        print(f"plant change   {name} = {value!r} from {t:.4f} s (applied in the re-run)")
+    print(f"law file       {path}\nplot           {out}")
     return 0
 
 
-def overlay_plot(recorded: "Trace", rerun: "Trace", recorded_law: str, law: str, path: Path) -> None:
+def overlay_plot(recorded: "Trace", rerun: "Trace", recorded_label: str, law: str, switches: list,
+                 changes: list, path: Path) -> None:
+    """Output angle and command of both runs; the recorded run's law switches as dashed lines
+    (named), its plant changes as dotted ones."""
     import numpy as np
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (response, command) = plt.subplots(2, 1, figsize=(9, 5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    response.plot(recorded.time, recorded.reference, color="0.6", lw=1, label="reference")
-    response.plot(recorded.time, recorded.load_angle, lw=1, label=f"{recorded_law} (recorded)")
+    fig, (response, command) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    response.plot(recorded.time, recorded.reference, color="0.6", lw=1, label="reference (recorded)")
+    response.plot(recorded.time, recorded.load_angle, lw=1, label=f"{recorded_label} (recorded)")
     response.plot(rerun.time, rerun.load_angle, lw=1, label=f"{law} (re-run)")
     response.set_ylabel("output angle (rad)")
-    response.legend(fontsize=8)
-    command.plot(recorded.time, np.clip(recorded.command, -1, 1), lw=0.6, label=recorded_law)
-    command.plot(rerun.time, np.clip(rerun.command, -1, 1), lw=0.6, label=law)
+    command.plot(recorded.time, np.clip(recorded.command, -1, 1), lw=0.6, label=f"{recorded_label} (recorded)")
+    command.plot(rerun.time, np.clip(rerun.command, -1, 1), lw=0.6, label=f"{law} (re-run)")
     command.set_ylabel("command u")
     command.set_xlabel("time (s)")
+    marks = response.get_xaxis_transform()
+    for index, (t, name) in enumerate(switches):
+        for axes in (response, command):
+            if index:
+                axes.axvline(t, color="k", ls="--", lw=0.8)
+        response.text(t, 1.01, f" {name}", transform=marks, fontsize=8, va="bottom")
+    for t, name, value in changes:
+        for axes in (response, command):
+            axes.axvline(t, color="tab:red", ls=":", lw=1)
+        response.text(t, 0.02, f" {name} = {value:g}", transform=marks, fontsize=7, color="tab:red", rotation=90,
+                      va="bottom")
+    response.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)

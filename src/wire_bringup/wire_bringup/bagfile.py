@@ -22,6 +22,8 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 import yaml
 
+from wire_core.validation import ConfigError, read_yaml
+
 from .errors import BagError
 
 CHUNK_SIZE = 256 * 1024  # bytes: after a SIGKILL at most one chunk (~0.1 s of a run) is lost
@@ -230,40 +232,163 @@ class TopicInfo:
     count: int
 
 
-def _mcap_file(path) -> Path:
-    _, file = bag_paths(path)
-    if not file.is_file():
-        raise BagError(f"{file}: no such file")
+def bag_file(path) -> Path:
+    """The MCAP file to read for ``path``: a file itself (as rosbag2 reads a lone storage file, from
+    its own records), or the file a bag directory's metadata.yaml names (``bag_metadata``); also
+    ``NAME.mcap`` for the directory ``NAME`` that ``--bag NAME.mcap`` records."""
+    path = Path(path)
+    if path.is_file():
+        file = path
+    elif path.is_dir() or (path.suffix == ".mcap" and path.with_suffix("").is_dir()):
+        file = bag_metadata(path if path.is_dir() else path.with_suffix(""))[1]
+    else:
+        raise BagError(f"{path}: no such bag (neither an MCAP file nor a bag directory)")
     if file.stat().st_size == 0:
         raise BagError(f"{file}: empty file, not an MCAP bag")
     return file
 
 
-def _records(file: Path):
-    """Every record of the file in order, streaming (works on a file cut short by a crash);
-    returns (records, error text or None)."""
+def _is_scalar(value) -> bool:
+    """What yaml-cpp converts to a string: any scalar but null."""
+    return value is not None and not isinstance(value, (dict, list))
+
+
+def _is_count(value) -> bool:
+    """What yaml-cpp converts to uint64_t."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+MISSING = object()
+
+
+def _field(mapping, dotted: str):
+    for key in dotted.split("."):
+        mapping = mapping.get(key, MISSING) if isinstance(mapping, dict) else MISSING
+    return mapping
+
+
+# The fields rosbag2's decoder reads (rosbag2_storage yaml.hpp, Jazzy), from the version that
+# introduced them: (version, field, check, what it must be). Every field is required from its version on.
+COUNT, TEXT = (_is_count, "a whole number >= 0"), (_is_scalar, "a string")
+BAG_FIELDS = [(0, "storage_identifier", *TEXT), (0, "duration.nanoseconds", *COUNT),
+              (0, "starting_time.nanoseconds_since_epoch", *COUNT), (0, "message_count", *COUNT),
+              (0, "topics_with_message_count", lambda v: isinstance(v, list), "a list"),
+              (0, "relative_file_paths", lambda v: isinstance(v, list) and all(map(_is_scalar, v)),
+               "a list of file names"),
+              (3, "compression_format", *TEXT), (3, "compression_mode", *TEXT),
+              (5, "files", lambda v: isinstance(v, list), "a list"),
+              (6, "custom_data", lambda v: v is None or isinstance(v, dict), "a mapping"),
+              (8, "ros_distro", *TEXT)]
+# offered_qos_profiles: a YAML string up to version 8, a list from version 9 (wire-sim's own
+# version 9 bags hold a string, read as well)
+TOPIC_FIELDS = [(0, "topic_metadata.name", *TEXT), (0, "topic_metadata.type", *TEXT),
+                (0, "topic_metadata.serialization_format", *TEXT),
+                (4, "topic_metadata.offered_qos_profiles", lambda v: isinstance(v, (str, list)), "a string or a list"),
+                (7, "topic_metadata.type_description_hash", *TEXT), (0, "message_count", *COUNT)]
+FILE_FIELDS = [(0, "path", *TEXT), (0, "starting_time.nanoseconds_since_epoch", *COUNT),
+               (0, "duration.nanoseconds", *COUNT), (0, "message_count", *COUNT)]
+
+
+def _field_problem(entry, rules, version: int, prefix: str = "") -> str | None:
+    for since, name, check, wanted in rules:
+        if version >= since:
+            value = _field(entry, name)
+            if value is MISSING:
+                return f"{prefix}{name}: missing"
+            if not check(value):
+                return f"{prefix}{name}: must be {wanted} (got {value!r})"
+    return None
+
+
+def bag_metadata(directory: Path) -> tuple[dict, Path]:
+    """(rosbag2_bagfile_information, the MCAP file) of a bag directory, refused in one line where
+    rosbag2 refuses it: no metadata.yaml, a field its decoder needs missing or of the wrong kind,
+    topics of different serialization formats, a file that is not there. And where wire-sim cannot
+    read what rosbag2 can: storage other than mcap, non-CDR messages, compressed files, a split bag."""
+    path = directory / "metadata.yaml"
+    if not path.is_file():
+        found = sorted(directory.glob("*.mcap"))
+        hint = f": give {found[0]} itself" if found else ""
+        raise BagError(f"{directory}: no metadata.yaml, not a rosbag2 bag (a recording cut short leaves none{hint})")
+    try:
+        document = read_yaml(path)
+    except ConfigError as error:
+        raise BagError(str(error)) from None
+    info = document.get("rosbag2_bagfile_information") if isinstance(document, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f"{path}: no rosbag2_bagfile_information mapping")
+    version = info.get("version")
+    if not _is_count(version):
+        raise BagError(f"{path}: version: must be a whole number (got {version!r})")
+    problem = _field_problem(info, BAG_FIELDS, version)
+    if problem:
+        raise BagError(f"{path}: {problem}")
+    for index, topic in enumerate(info["topics_with_message_count"]):
+        problem = problem or _field_problem(topic, TOPIC_FIELDS, version, f"topics_with_message_count[{index}].")
+    for index, entry in enumerate(info["files"] if version >= 5 else []):
+        problem = problem or _field_problem(entry, FILE_FIELDS, version, f"files[{index}].")
+    for key, value in (info["custom_data"] or {}).items() if version >= 6 else ():
+        if not (_is_scalar(key) and _is_scalar(value)):
+            problem = problem or f"custom_data: {key!r}: must be a string (got {value!r})"
+    if problem:
+        raise BagError(f"{path}: {problem}")
+    formats = sorted({str(topic["topic_metadata"]["serialization_format"])
+                      for topic in info["topics_with_message_count"]})
+    if len(formats) > 1:
+        raise BagError(f"{path}: topics of different serialization formats ({', '.join(formats)})")
+    if formats and formats != ["cdr"]:
+        raise BagError(f"{path}: serialization format {formats[0]}: wire-sim reads cdr")
+    if str(info["storage_identifier"]) != "mcap":
+        raise BagError(f"{path}: storage_identifier {info['storage_identifier']}: wire-sim reads mcap bags")
+    if str(info.get("compression_mode", "")).upper() not in ("", "NONE"):
+        raise BagError(f"{path}: compression_mode {info['compression_mode']}: wire-sim reads uncompressed bags")
+    names = [str(name) for name in info["relative_file_paths"]]
+    if not names:
+        raise BagError(f"{path}: relative_file_paths is empty: the bag has no file to read")
+    if len(names) > 1:
+        raise BagError(f"{path}: relative_file_paths names {len(names)} files: wire-sim reads a bag of one file")
+    # rosbag2 resolves the names against the bag directory (its parent before version 4)
+    file = (directory if version >= 4 else directory.parent) / names[0]
+    if not file.is_file():
+        raise BagError(f"{path}: relative_file_paths names {names[0]}, and {file} is not there")
+    return info, file
+
+
+def _records(file: Path, until=None):
+    """The records of the file in order, streaming (works on a file cut short by a crash), up to
+    the first for which ``until(record)`` holds; returns (records, error text or None)."""
     records = []
     with open(file, "rb") as stream:
         try:
             for record in StreamReader(stream, skip_magic=False).records:
                 records.append(record)
-        except (McapError, ValueError, EOFError, struct.error) as error:
+                if until is not None and until(record):
+                    break
+        except (EOFError, struct.error):
+            return records, "cut short"
+        except (McapError, ValueError) as error:
             return records, str(error) or type(error).__name__
     return records, None
 
 
+def cut_short(file: Path, readable: int, reason: str) -> BagError:
+    """The one line for a file whose end is missing, with the one count every command gives: the
+    messages of its complete chunks, on every topic."""
+    return BagError(f"{file}: not a complete MCAP bag ({reason}): {readable} messages readable from its "
+                    "complete chunks")
+
+
 def bag_info(path) -> dict:
     """Topics with types and counts, start, duration and size of a bag (from the MCAP summary)."""
-    file = _mcap_file(path)
+    file = bag_file(path)
     with open(file, "rb") as stream:
         try:
             summary = make_reader(stream).get_summary()
-        except (McapError, ValueError, EOFError, struct.error) as error:
-            summary, reason = None, str(error)
+        except (McapError, ValueError, EOFError, struct.error):
+            summary = None
         if summary is None or summary.statistics is None:
-            messages, reason = read_messages_list(file)
-            raise BagError(f"{file}: not a complete MCAP bag (no summary: truncated, or not MCAP); "
-                           f"{len(messages)} messages readable from its complete chunks")
+            _, readable, error = _read(file)
+            raise cut_short(file, readable, error or "no summary section")
         counts = summary.statistics.channel_message_counts
         topics = [TopicInfo(channel.topic, summary.schemas[channel.schema_id].name, counts.get(channel_id, 0))
                   for channel_id, channel in sorted(summary.channels.items())]
@@ -272,44 +397,55 @@ def bag_info(path) -> dict:
             "message_count": summary.statistics.message_count, "topics": topics}
 
 
-def read_messages_list(path, topics=None):
-    """([(topic, type, log time ns, serialized data)] in log-time order, error or None): every message
-    of the complete chunks, also of a file cut short by a crash."""
-    file = _mcap_file(path)
+def _read(file: Path, topics=None):
+    """(messages of ``topics`` in log-time order, messages readable on every topic, error or None)."""
     records, error = _records(file)
     if not records:
         raise BagError(f"{file}: not an MCAP file ({error})")
-    schemas, channels, messages = {}, {}, []
+    schemas, channels, messages, readable = {}, {}, [], 0
     for record in records:
         if isinstance(record, Schema):
             schemas[record.id] = record.name
         elif isinstance(record, Channel):
             channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
-        elif isinstance(record, Message) and record.channel_id in channels:
-            topic, type_name = channels[record.channel_id]
-            if topics is None or topic in topics:
+        elif isinstance(record, Message):
+            readable += 1
+            topic, type_name = channels.get(record.channel_id, (None, ""))
+            if topic is not None and (topics is None or topic in topics):
                 messages.append((topic, type_name, record.log_time, record.data))
     messages.sort(key=lambda entry: entry[2])  # stable: arrival order within a tick is kept
+    return messages, readable, error
+
+
+def read_messages_list(path, topics=None):
+    """([(topic, type, log time ns, serialized data)] in log-time order, error or None): every message
+    of the complete chunks, also of a file cut short by a crash."""
+    messages, _, error = _read(bag_file(path), topics)
     return messages, error
 
 
 def read_messages(path, topics=None):
-    """Messages in log-time order; after those of a truncated file, BagError says it was cut short."""
-    messages, error = read_messages_list(path, topics)
+    """Messages in log-time order; after those of a truncated file, BagError says it was cut short
+    (``cut_short``)."""
+    file = bag_file(path)
+    messages, readable, error = _read(file, topics)
     yield from messages
     if error:
-        raise BagError(f"{_mcap_file(path)}: cut short after {len(messages)} messages ({error})")
+        raise cut_short(file, readable, error)
 
 
 def read_metadata(path) -> dict:
-    """The run description wire-sim stores in the bag (MCAP metadata record ``wire_sim``)."""
-    file = _mcap_file(path)
-    records, error = _records(file)
-    for record in records:
-        if isinstance(record, Metadata) and record.name == "wire_sim":
-            return dict(record.metadata)
+    """The run description wire-sim stores in the bag (MCAP metadata record ``wire_sim``, written
+    before the first chunk: the file is read up to it); {} if it has none, ``cut_short`` if it may
+    have been in the part that is missing."""
+    file = bag_file(path)
+    records, error = _records(file, until=lambda record: isinstance(record, Metadata) and record.name == "wire_sim")
     if not records:
         raise BagError(f"{file}: not an MCAP file ({error})")
+    if isinstance(records[-1], Metadata) and records[-1].name == "wire_sim":
+        return dict(records[-1].metadata)
+    if error:
+        raise cut_short(file, sum(isinstance(record, Message) for record in records), error)
     return {}
 
 

@@ -5,17 +5,22 @@ tick 0) and to controller/status, /diagnostics and /parameter_events, writes eac
 received (serialized), and counts what it received against the publishers' sequence numbers.
 It stops by itself once it has every message of ``expected_ticks`` ticks, or on SIGINT/SIGTERM;
 either way the bag is closed and complete.
+
+A parameter event is logged at the tick from whose integration on its change applies: the
+stamp of the last /clock published before it (by their source timestamps; the plant changes its
+parameters between publishing tick k and integrating it), so that a replay can apply it there.
 """
 
+from collections import deque
 import json
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_parameter_events, QoSProfile
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
@@ -24,11 +29,17 @@ from wire_core.validation import ConfigError
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import refuse
 from wire_graph.pump import SubscriptionPump
+from wire_graph.runtime import stop_on_signals
 from wire_graph.tally import LockstepTally
 
 from .bagfile import BackgroundBagWriter, stamp_ns
 
 STATUS_QOS = QoSProfile(depth=10)
+# /clock stamps kept with their source timestamps to place parameter events: 10,000 ticks (2 s
+# simulated), far more than a lockstep observer can fall behind the plant
+CLOCK_HISTORY = 10_000
+# the run description's note on the log times of /parameter_events (a replay relies on it)
+EVENT_TIMES_KEY, EVENT_TIMES = "parameter_event_times", "the tick each change applies from"
 TOPICS = [(contract.CLOCK, Clock, contract.LOCKSTEP_QOS),
           (contract.JOINT_STATES, JointState, contract.LOCKSTEP_QOS),
           (contract.ADC, AdcSample, contract.LOCKSTEP_QOS),
@@ -55,9 +66,10 @@ class Recorder(Node):
             raise ConfigError("bag: a bag path is required")
         self.expected_ticks = self.declare_parameter("expected_ticks", 0).value
         description = json.loads(self.declare_parameter("run_description", "{}").value or "{}")
-        self.bag = BackgroundBagWriter(path, description)
+        self.bag = BackgroundBagWriter(path, {**description, EVENT_TIMES_KEY: EVENT_TIMES})
         self.tally = LockstepTally()
-        self.clock_ns = 0
+        self.clocks = deque(maxlen=CLOCK_HISTORY)   # (source timestamp, stamp) of the last /clock messages
+        self.pending_events = []                    # (source timestamp, data) published after the last /clock
         self.received, self.lost, self.next_sequence = {}, {}, {}
         for topic, message_type, qos in TOPICS:
             resolved = self.resolve_topic_name(topic)
@@ -72,21 +84,19 @@ class Recorder(Node):
 
     def recorder_for(self, topic: str, message_type):
         single_publisher = topic not in (diagnostics.TOPIC, "/parameter_events")
-        # parameter events carry their node's clock (the plant's is the wall clock): log them at
-        # the simulated time of the last /clock instead
-        on_sim_clock = topic != "/parameter_events"
 
         def record(data: bytes, info: dict):
-            time = stamp_ns(data) if on_sim_clock else self.clock_ns
-            if topic == "/clock":
-                self.clock_ns = time
-            self.bag.write(topic, data, time)
+            if topic == "/parameter_events":
+                self.parameter_event(data, info["source_timestamp"])
+            else:
+                self.bag.write(topic, data, stamp_ns(data))
             self.received[topic] += 1
             sequence = info.get("publication_sequence_number")
             if single_publisher and sequence:
                 self.lost[topic] += max(0, sequence - self.next_sequence[topic])
                 self.next_sequence[topic] = sequence + 1
             if topic == "/clock":
+                self.clock(info["source_timestamp"], stamp_ns(data))
                 self.tally.clock()
             elif topic.endswith(contract.MEASURED_JOINT_STATES):
                 self.tally.measurement()
@@ -100,7 +110,32 @@ class Recorder(Node):
                 self.tally.pwm(stamp_ns(data), wire_format.decode_pwm(data)[5])
         return record
 
+    def clock(self, published: int, stamp: int) -> None:
+        """A /clock published at ``published`` (ns, wall clock): the pending events published
+        before it are placed at the previous tick."""
+        previous = self.clocks[-1][1] if self.clocks else 0
+        self.clocks.append((published, stamp))
+        later = []
+        for source, data in self.pending_events:
+            if source < published:
+                self.bag.write("/parameter_events", data, previous)
+            else:
+                later.append((source, data))
+        self.pending_events = later
+
+    def parameter_event(self, data: bytes, published: int) -> None:
+        """Log at the stamp of the last /clock published before the event (0 before the first);
+        if no /clock published after it has arrived yet, once one has."""
+        if not self.clocks or self.clocks[-1][0] <= published:
+            self.pending_events.append((published, data))
+            return
+        earlier = [stamp for source, stamp in self.clocks if source <= published]
+        self.bag.write("/parameter_events", data, earlier[-1] if earlier else self.clocks[0][1])
+
     def close(self) -> None:
+        for _, data in self.pending_events:
+            self.bag.write("/parameter_events", data, self.clocks[-1][1] if self.clocks else 0)
+        self.pending_events = []
         self.bag.close({"received": json.dumps(self.received, sort_keys=True),
                         "lost": json.dumps(self.lost, sort_keys=True)})
         lost = {topic: count for topic, count in self.lost.items() if count}
@@ -109,20 +144,26 @@ class Recorder(Node):
 
 
 def main(argv=None):
-    rclpy.init(args=sys.argv if argv is None else argv)
     recorder = None
-    try:
+    stopped = False
+
+    def stop():
+        nonlocal stopped
+        stopped = True
+
+    with stop_on_signals(stop):   # a signal ends the loop: no KeyboardInterrupt inside a take or the close
+        rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
         try:
-            recorder = Recorder()
-        except ConfigError as error:
-            refuse(Recorder.NODE_NAME, error)
-        expected = recorder.expected_ticks
-        while rclpy.ok() and not (expected and recorder.tally.complete(expected)):
-            recorder.pump.pump(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if recorder is not None:
-            recorder.close()
-            recorder.destroy_node()
-        rclpy.try_shutdown()
+            try:
+                recorder = Recorder()
+            except ConfigError as error:
+                refuse(Recorder.NODE_NAME, error)
+            expected = recorder.expected_ticks
+            while not stopped and not (expected and recorder.tally.complete(expected)):
+                recorder.pump.pump(timeout_sec=0.1)
+            recorder.drain()   # what came until the stop
+        finally:
+            if recorder is not None:
+                recorder.close()
+                recorder.destroy_node()
+            rclpy.try_shutdown()
