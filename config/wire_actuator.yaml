@@ -52,7 +52,7 @@ dsp_bridge:
 wire_controller:
   ros__parameters:
     law: pd
-    controllers_dir: config/controllers
+    controllers_dir: controllers   # the folder next to this file (relative paths: docs/contract.md)
     switch_schedule: ""        # e.g. "1.0:hinf,2.0:smc"
     bumpless_time_constant: 0.02   # s
     reference:

@@ -1,6 +1,7 @@
 """What a new user types: every command's help, and mistakes answered in one line before any work."""
 
 import argparse
+import json
 import subprocess
 
 import pytest
@@ -29,8 +30,12 @@ def test_every_command_has_a_help(words, capsys):
     assert capsys.readouterr().out.startswith(f"usage: wire-sim {' '.join(words)}")
 
 
-def wire_sim(env, *args):
-    return subprocess.run(["wire-sim", *args], env=env, capture_output=True, text=True, timeout=120)
+def wire_sim(env, *args, cwd=None):
+    return subprocess.run(["wire-sim", *args], env=env, capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def files_under(folder):
+    return sorted(path.relative_to(folder).as_posix() for path in folder.rglob("*"))
 
 
 def test_an_existing_bag_is_refused_and_left_as_it_was(tmp_path, ros_env):
@@ -73,7 +78,6 @@ def test_a_bad_coefficient_file_is_named_with_its_reason(tmp_path, ros_env):
 
 
 def test_duration_zero_runs_until_ctrl_c(ros_env):
-    import json
     import signal
     import time
     from conftest import LiveRun
@@ -124,3 +128,143 @@ def test_a_taken_viewer_port_is_one_line(ros_env):
     assert result.returncode == 2 and result.stderr == (
         f"wire-sim: --rerun-serve: port {WEB_VIEWER_PORT} on 127.0.0.1 is taken (another viewer?); "
         "stop it, or use --rrd FILE\n")
+
+
+AMPLITUDE_LINE = ("wire-sim: wire_controller: reference.amplitude: must be in [0, 11.788] rad, so that offset 0.5 "
+                  "+- amplitude stays within the load sensor's +-12.288 rad (got 1000000000.0)\n")
+FREQUENCY_LINE = ("wire-sim: wire_controller: reference.frequency: must be in (0, 2500) Hz, below the Nyquist "
+                  "frequency of the DSP's 200 us sampling (got 1000000.0)\n")
+
+
+@pytest.mark.parametrize("args, parameters, line", [
+    (["--amplitude", "1e9"], None, AMPLITUDE_LINE),
+    ([], {"amplitude": 1e9}, AMPLITUDE_LINE),
+    (["--frequency", "1e6"], None, FREQUENCY_LINE),
+    ([], {"frequency": 1e6}, FREQUENCY_LINE),
+    (["--offset", "20"], None, "wire-sim: wire_controller: reference.offset: must be in [-12.288, 12.288] rad, "
+                               "the load sensor's range (got 20.0)\n"),
+], ids=["--amplitude", "amplitude in --params", "--frequency", "frequency in --params", "--offset"])
+def test_a_reference_the_dsp_cannot_measure_or_sample_is_one_line_before_anything_starts(
+        tmp_path, ros_env, args, parameters, line):
+    if parameters is not None:
+        (tmp_path / "graph.yaml").write_text(yaml.safe_dump(
+            {"wire_controller": {"ros__parameters": {"reference": parameters}}}))
+        args = ["--params", "graph.yaml"]
+    before = files_under(tmp_path)
+    result = wire_sim(ros_env, "run", "--duration", "0.1", *args, cwd=tmp_path)
+    assert result.returncode == 2 and result.stderr == line and not result.stdout
+    assert files_under(tmp_path) == before          # no log folder, nothing else
+
+
+def test_a_reference_near_the_nyquist_frequency_gives_numbers(tmp_path, ros_env):
+    """2400 Hz: plateaus of about one sample; every metric a number (or n/a), no numpy warning."""
+    result = wire_sim(ros_env, "run", "--frequency", "2400", "--duration", "0.2", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "nan" not in result.stdout and "Warning" not in result.stderr, (result.stdout, result.stderr)
+    steady = next(line for line in result.stdout.splitlines() if "steady-state error" in line)
+    assert float(steady.split()[-2]) >= 0.0
+
+
+PARAMETER_FILE = """wire_plant:
+  ros__parameters:
+    motor_mass: 0.6
+    coulomb_friction: 6.0
+wire_controller:
+  ros__parameters:
+    law: pd
+"""
+
+
+@pytest.mark.parametrize("number, edit", [
+    (3, lambda line: line.replace("motor_mass:", "motor_mass")),            # missing colon, first key
+    (4, lambda line: line.replace("friction:", "friction")),                # missing colon, last key
+    (6, lambda line: line.replace("ros__parameters:", "ros__parameters")),  # missing colon, opening a mapping
+    (4, lambda line: " " + line),                                           # indented too deep
+    (7, lambda line: line.replace("pd", "[pd")),                            # unclosed bracket
+    (4, lambda line: "\t" + line.lstrip()),                                 # a tab
+], ids=["colon first key", "colon last key", "colon mapping", "indentation", "bracket", "tab"])
+def test_a_malformed_parameter_file_names_the_line_of_the_mistake(tmp_path, ros_env, number, edit):
+    lines = PARAMETER_FILE.splitlines(keepends=True)
+    lines[number - 1] = edit(lines[number - 1])
+    params = tmp_path / "graph.yaml"
+    params.write_text("".join(lines))
+    result = wire_sim(ros_env, "run", "--params", "graph.yaml", cwd=tmp_path)
+    assert result.returncode == 2 and result.stderr == f"wire-sim: graph.yaml: malformed YAML at line {number}\n"
+    assert files_under(tmp_path) == ["graph.yaml"]
+
+
+def pd_laws(folder, broken=False):
+    """pd.yaml and pd_soft.yaml (kp 3) in folder, or two malformed files of those names."""
+    folder.mkdir(parents=True)
+    for name, kp in (("pd", 6.0), ("pd_soft", 3.0)):
+        document = yaml.safe_load((REPO / "config/controllers/pd.yaml").read_text())
+        document["coefficients"]["kp"] = kp
+        (folder / f"{name}.yaml").write_text("law: [\n" if broken else yaml.safe_dump(document))
+
+
+def test_relative_paths_in_a_parameter_file_are_relative_to_its_folder(tmp_path, ros_env):
+    """From a working directory holding a config/controllers/ of its own (malformed files), a
+    parameter file's controllers_dir is read next to the file, and the shipped file's is the
+    project's config/controllers."""
+    pd_laws(tmp_path / "experiment/laws")
+    (tmp_path / "experiment/graph.yaml").write_text(yaml.safe_dump(
+        {"wire_controller": {"ros__parameters": {"controllers_dir": "laws", "law": "pd_soft"}}}))
+    work = tmp_path / "work"
+    pd_laws(work / "config/controllers", broken=True)
+    own = wire_sim(ros_env, "run", "--params", "../experiment/graph.yaml", "--duration", "0.1", "--json",
+                   "--log-dir", str(tmp_path / "logs"), cwd=work)
+    assert own.returncode == 0, own.stderr
+    assert set(json.loads(own.stdout)["laws"]) == {"pd_soft"} and "warning" not in own.stderr
+    shipped = wire_sim(ros_env, "run", "--params", str(REPO / "config/wire_actuator.yaml"), "--duration", "0.1",
+                       "--json", "--log-dir", str(tmp_path / "logs2"), cwd=work)
+    assert shipped.returncode == 0, shipped.stderr
+    assert set(json.loads(shipped.stdout)["laws"]) == {"pd"} and "warning" not in shipped.stderr
+    assert files_under(work) == ["config", "config/controllers", "config/controllers/pd.yaml",
+                                 "config/controllers/pd_soft.yaml"]
+
+
+def controller_node(env, cwd, *ros_args):
+    from ament_index_python.packages import get_package_prefix
+    executable = f"{get_package_prefix('wire_controller_node')}/lib/wire_controller_node/wire_controller_node"
+    return subprocess.run([executable, "--ros-args", *ros_args], env=env, cwd=cwd, capture_output=True,
+                          text=True, timeout=60)
+
+
+def test_a_node_reads_a_relative_controllers_dir_in_the_config_folder(tmp_path, ros_env):
+    """ros2 run (the executable itself) with the shipped parameter file, from another working
+    directory: controllers_dir "controllers" is $WIRE_SIM_CONFIG/controllers; without
+    WIRE_SIM_CONFIG, ./config/controllers. Asked for a law that is in neither, the node names
+    the folder it read and the laws it found there."""
+    pd_laws(tmp_path / "config/controllers")
+    shipped = controller_node(ros_env, tmp_path, "--params-file", str(REPO / "config/wire_actuator.yaml"),
+                              "-p", "law:=nolaw")
+    laws = ", ".join(sorted(path.stem for path in (REPO / "config/controllers").glob("*.yaml")))
+    assert shipped.returncode == 2 and shipped.stderr == (
+        f"wire_controller: law: no coefficient file {REPO}/config/controllers/nolaw.yaml (loaded: {laws})\n")
+    bare = {key: value for key, value in ros_env.items() if key != "WIRE_SIM_CONFIG"}
+    local = controller_node(bare, tmp_path, "-p", "law:=nolaw")
+    assert local.returncode == 2 and local.stderr == (
+        f"wire_controller: law: no coefficient file {tmp_path}/config/controllers/nolaw.yaml (loaded: pd, pd_soft)\n")
+
+
+def test_relative_out_paths_are_relative_to_the_working_directory(tmp_path, ros_env):
+    """tune and design write a relative --out (and --figures) under the working directory, like
+    every other command; the files are the committed ones (the designs are deterministic)."""
+    folder = tmp_path.name   # a name the repository root does not hold
+    for args, written, committed in [
+            (["tune", "smc", "--out", f"{folder}/smc.yaml"], "smc.yaml", "smc.yaml"),
+            (["design", "hinf_paper", "--out", f"{folder}/paper.yaml"], "paper.yaml", "hinf_paper.yaml"),
+            (["design", "hinf", "--out", f"{folder}/hinf.yaml", "--figures", f"{folder}/figures"],
+             "hinf.yaml", "hinf.yaml")]:
+        result = wire_sim(ros_env, *args, cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+        assert (tmp_path / folder / written).read_bytes() == (REPO / "config/controllers" / committed).read_bytes()
+    assert sorted(path.suffix for path in (tmp_path / folder / "figures").iterdir()) == [".png", ".png"]
+    assert not (REPO / folder).exists()
+
+
+def test_the_text_summary_names_the_rrd(tmp_path, ros_env):
+    result = wire_sim(ros_env, "run", "--duration", "0.1", "--rrd", "dashboard.rrd", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "  rrd                  dashboard.rrd" in result.stdout.splitlines()
+    assert (tmp_path / "dashboard.rrd").stat().st_size > 0

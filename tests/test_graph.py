@@ -89,6 +89,14 @@ def test_no_node_left_after_runs(square_runs, ros_env):
     ("dsp_bridge_node", "faults.command_loss:=1.5", "faults.command_loss: must be in [0, 1] (got 1.5)"),
     ("wire_plant_node", "faults.friction_spike:=-1.0", "faults.friction_spike: must be >= 0"),
     ("wire_plant_node", "faults.duration:=.inf", "faults.duration: must be finite (got inf)"),
+    ("wire_plant_node", "motor_mass:=.inf", "motor_mass: must be finite (got inf)"),          # a descriptor range
+    ("wire_plant_node", "backlash:=1", "backlash: must be in [0, 0.01] (got 1.0)"),
+    ("wire_controller_node", "reference.amplitude:=1e9", "reference.amplitude: must be in [0, 11.788] rad"),
+    ("wire_controller_node", "reference.frequency:=1e6", "reference.frequency: must be in (0, 2500) Hz"),
+    ("wire_controller_node", "law:=5", "law: must be a string (got 5)"),                      # static types
+    ("wire_controller_node", "controllers_dir:=5", "controllers_dir: must be a string (got 5)"),
+    ("wire_plant_node", "duration:=5", "duration: must be a floating-point number (got 5)"),
+    ("dsp_bridge_node", "lockstep_observers:=one", "lockstep_observers: must be a whole number (got 'one')"),
 ])
 def test_bad_parameter_is_refused_with_one_line(ros_env, package, argument, parameter):
     from ament_index_python.packages import get_package_prefix
@@ -97,7 +105,7 @@ def test_bad_parameter_is_refused_with_one_line(ros_env, package, argument, para
                             text=True, timeout=30)
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert result.returncode == 2
-    assert len(lines) == 1 and parameter in lines[0], result.stderr
+    assert len(lines) == 1 and lines[0].startswith(f"{package.removesuffix('_node')}: {parameter}"), result.stderr
 
 
 def test_cli_refuses_unknown_reference_shape(ros_env):

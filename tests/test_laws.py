@@ -74,6 +74,38 @@ def test_malformed_yaml_names_the_file_and_line(tmp_path):
         load_law_file(path)
 
 
+# Typical mistakes, each made on one line of the shipped pd.yaml (numbered from 1): the line named
+# must be that one, not the one where PyYAML noticed (often the next).
+PD_LINES = (REPO / "config/controllers/pd.yaml").read_text().splitlines(keepends=True)
+MISTAKES = {
+    "missing colon, top-level key": (5, lambda line: line.replace("sample_period:", "sample_period")),
+    "missing colon, key opening a mapping": (6, lambda line: line.replace("coefficients:", "coefficients")),
+    "missing colon, first nested key": (7, lambda line: line.replace("kp:", "kp")),
+    "missing colon, middle nested key": (8, lambda line: line.replace("kd:", "kd")),
+    "missing colon, last key": (9, lambda line: line.replace("constant:", "constant")),
+    "indented too deep": (8, lambda line: " " + line),
+    "indented too little": (8, lambda line: line[1:]),
+    "unclosed bracket": (7, lambda line: line.replace("6.0", "[6.0, 1")),
+    "unclosed brace": (7, lambda line: line.replace("6.0", "{a: 6.0")),
+    "unclosed quote": (4, lambda line: line.replace("pd", "'pd")),
+    "tab indentation": (8, lambda line: "\t" + line.lstrip()),
+}
+
+
+@pytest.mark.parametrize("comments", [True, False], ids=["with comments", "without"])
+@pytest.mark.parametrize("mistake", list(MISTAKES))
+def test_malformed_yaml_names_the_line_of_the_mistake(tmp_path, mistake, comments):
+    number, edit = MISTAKES[mistake]
+    lines = [line if comments or line.startswith("#") else line.split("#")[0].rstrip() + "\n"
+             for line in PD_LINES]
+    lines[number - 1] = edit(lines[number - 1])
+    path = tmp_path / "broken.yaml"
+    path.write_text("".join(lines))
+    with pytest.raises(ConfigError) as error:
+        load_law_file(path)
+    assert str(error.value) == f"{path}: malformed YAML at line {number}"
+
+
 def test_yaml_is_loaded_safely(tmp_path):
     path = tmp_path / "code.yaml"
     path.write_text("law: !!python/object/apply:os.system ['true']\nsample_period: 0.0002\ncoefficients: {}\n")

@@ -1,12 +1,14 @@
 """Tracking metrics against analytic responses."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 
 from wire_core.metrics import tracking_metrics
 from wire_core.reference import Reference
+from wire_core.validation import ConfigError
 
 
 def second_order_step(t, zeta, omega):
@@ -42,3 +44,55 @@ def test_sine_metrics_give_the_peak_error_of_the_last_period():
     assert metrics["overshoot_percent"] is None
     assert metrics["steady_state_error"] == pytest.approx(0.01, rel=1e-3)
     assert metrics["rms_error"] == pytest.approx(0.01 / math.sqrt(2), rel=2e-2)
+
+
+def test_reference_stays_within_what_the_dsp_measures_and_samples():
+    """The paper's DSP (section 5.1): the output angle sensor reads +-12.288 rad, and a 200 us
+    sample gives a 2500 Hz Nyquist frequency. Offset +- amplitude may reach the sensor's range,
+    not pass it; the frequency stays below Nyquist. A refusal names the parameter."""
+    for accepted in (Reference(amplitude=12.288, offset=0.0), Reference(amplitude=2.288, offset=-10.0),
+                     Reference(amplitude=0.0, offset=12.288), Reference("sine", frequency=2499.0)):
+        assert abs(accepted.offset) + accepted.amplitude <= 12.288 and accepted.frequency < 2500.0
+    refused = {"reference.amplitude": [dict(amplitude=1e9), dict(amplitude=12.3, offset=0.0),
+                                       dict(amplitude=2.3, offset=-10.0), dict(amplitude=-0.1)],
+               "reference.offset": [dict(offset=12.3, amplitude=0.0), dict(offset=-math.inf)],
+               "reference.frequency": [dict(frequency=1e6), dict(frequency=2500.0), dict(frequency=0.0)]}
+    for name, changes in refused.items():
+        for change in changes:
+            with pytest.raises(ConfigError) as error:
+                Reference(**change)
+            assert str(error.value).startswith(f"{name}: must be"), (change, error.value)
+            assert str(error.value).endswith(f"(got {list(change.values())[0]!r})")
+    with pytest.raises(ConfigError, match=r"reference.amplitude: must be in \[0, 11.788\] rad, so that offset 0.5 "):
+        Reference(amplitude=1e9)
+
+
+@pytest.mark.parametrize("shape", ["square", "sine", "step"])
+@pytest.mark.parametrize("frequency", [2499.9, 1250.0, 0.5, 1e-13])
+@pytest.mark.parametrize("amplitude, offset", [(0.5, 0.5), (0.0, 0.0), (12.288, 0.0)])
+def test_every_accepted_reference_gives_finite_metrics_and_no_warning(shape, frequency, amplitude, offset):
+    """A tracking lag of 0.01 rad: the errors are 0.01 rad, the metrics numbers or None (never nan),
+    and numpy warns of nothing, however short a plateau is (near Nyquist: one sample or none)."""
+    reference = Reference(shape, frequency=frequency, amplitude=amplitude, offset=offset)
+    t = np.arange(0, 0.05, 2e-4)
+    r = np.array([reference(x) for x in t])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        metrics = tracking_metrics(t, r, r - 0.01, reference)
+    assert metrics["rms_error"] == pytest.approx(0.01) and metrics["max_abs_error"] == pytest.approx(0.01)
+    assert all(value is None or math.isfinite(value) for value in metrics.values()), metrics
+    assert metrics["steady_state_error"] is not None
+
+
+def test_a_square_slower_than_the_run_is_measured_as_the_step():
+    """A square wave whose first half period outlasts the run is a step at offset + amplitude."""
+    t = np.arange(0, 1.0, 1e-4)
+    output = 0.9 * second_order_step(t, 0.3, 40.0)
+    square, step = Reference(frequency=1e-13), Reference("step")
+    assert tracking_metrics(t, np.ones_like(t), output, square) == tracking_metrics(t, np.ones_like(t), output, step)
+    assert tracking_metrics(t, np.ones_like(t), output, step)["overshoot_percent"] is not None
+
+
+def test_no_sample_gives_no_metric():
+    """A run stopped before its first tick: every metric None (n/a), no error."""
+    assert set(tracking_metrics([], [], [], Reference()).values()) == {None}

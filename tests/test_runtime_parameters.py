@@ -2,9 +2,11 @@
 
 import json
 import shutil
+import signal
 import subprocess
 import time
 
+import numpy as np
 import yaml
 
 from wire_bringup.bagfile import read_messages_list
@@ -52,17 +54,20 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
             (laws / "pd_soft.yaml").write_text("law: pd\ncoefficients: {kp: [1, 2\n")
             assert "pd_soft.yaml: malformed YAML" in client.set("wire_controller", "reload", "pd_soft")
             assert client.set("wire_plant", "coulomb_friction", 3.0) is None
-            refused = {("wire_plant", "coulomb_friction", -1.0): "coulomb_friction",
+            refused = {("wire_plant", "coulomb_friction", -1.0): "coulomb_friction: must be in [0, 100] (got -1.0)",
+                       ("wire_plant", "backlash", float("inf")): "backlash: must be finite (got inf)",
+                       ("wire_plant", "frictoin", 1.0): "frictoin: unknown parameter of wire_plant",
                        ("wire_controller", "reference.shape", "triangle"): "reference.shape",
+                       ("wire_controller", "law", 5): "law: must be a string (got 5)",
                        ("wire_plant", "tick", 1e-4): "tick: fixed at start-up",
                        ("wire_plant", "real_time_factor", 1.0): "real_time_factor: fixed at start-up",
                        ("wire_controller", "bumpless_time_constant", 0.5): "bumpless_time_constant: fixed at start-up",
                        ("dsp_bridge", "sample_period", 1e-3): "sample_period: fixed at start-up",
                        ("dsp_bridge", "faults.command_loss", 1.5): "faults.command_loss: must be in [0, 1]"}
-            before = {key: client.get(key[0], key[1]) for key in refused}
+            before = {key: client.get(key[0], key[1]) for key in refused if key[1] != "frictoin"}
             for (node, name, value), reason in refused.items():
-                assert reason in client.set(node, name, value)
-            assert {key: client.get(key[0], key[1]) for key in refused} == before
+                assert client.set(node, name, value).startswith(reason)
+            assert {key: client.get(key[0], key[1]) for key in before} == before
             assert before[("wire_plant", "coulomb_friction", -1.0)] == 3.0     # the last good value
             assert client.get("wire_controller", "law") == "pd_soft"
         stdout, stderr = run.communicate(timeout=300)
@@ -108,3 +113,60 @@ def test_graph_parameter_file_matches_the_node_defaults():
         for name in ("full_scale", "resolution", "bits"):
             assert bridge[sensor][name] == getattr(getattr(defaults, sensor), name), (sensor, name)
     assert document["wire_controller"]["ros__parameters"]["reference"] == asdict(Reference())
+
+
+REFUSED_AT_RUN_TIME = [("wire_controller", "reference.amplitude", "1e9"),
+                       ("wire_controller", "reference.frequency", "1e6"),
+                       ("wire_plant", "motor_mass", ".inf"), ("wire_plant", "motor_mass", "1000.0"),
+                       ("wire_controller", "gain", "2.0"), ("wire_controller", "law", "5")]
+
+
+def nested(name: str, value) -> dict:
+    """{"a": {"b": value}} for the ROS parameter name "a.b"."""
+    head, _, rest = name.partition(".")
+    return {head: nested(rest, value) if rest else value}
+
+
+def test_run_time_refusals_read_as_the_start_up_ones(tmp_path, ros_env):
+    """`wire-sim param NODE NAME VALUE` against a running graph gets, for each bad value, exactly
+    the line `wire-sim run --params` gets for it at start-up, exit 2, whether the core refuses it
+    (the reference), the descriptor's range (motor_mass), the name (undeclared) or the type (law);
+    and the graph keeps every value: its samples are the offline loop's with the defaults."""
+    from wire_core.controller import Controller
+    from wire_core.dsp import Dsp, DspConfig
+    from wire_core.laws import load_law_file
+    from wire_core.plant import PlantParameters, WirePlant
+    from wire_core.reference import Reference
+    from wire_core.simulation import simulate
+    from wire_core.validation import load_yaml
+    start_up = {}
+    for node, name, value in REFUSED_AT_RUN_TIME:
+        params = tmp_path / f"{node}-{name}-{value}.yaml"
+        params.write_text(yaml.safe_dump({node: {"ros__parameters": nested(name, load_yaml(value))}}))
+        result = call(ros_env, "run", "--params", str(params), "--duration", "0.1", "--log-dir", str(tmp_path / "refused"))
+        assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
+        start_up[node, name, value] = result.stderr
+    assert start_up[REFUSED_AT_RUN_TIME[0]].startswith("wire-sim: wire_controller: reference.amplitude: must be in")
+    trace = tmp_path / "trace.csv"
+    run = LiveRun(ros_env, "--duration", "0", "--real-time-factor", "1", "--json", "--trace", str(trace),
+                  "--log-dir", str(tmp_path / "logs"), "--domain-id", ros_env["ROS_DOMAIN_ID"])
+    try:
+        run.wait_running()
+        for node, name, value in REFUSED_AT_RUN_TIME:
+            result = call(ros_env, "param", node, name, value)
+            assert (result.returncode, result.stderr, result.stdout) == (2, start_up[node, name, value], "")
+        with ParameterClient(int(ros_env["ROS_DOMAIN_ID"])) as client:
+            assert [client.get("wire_controller", f"reference.{name}") for name in ("amplitude", "frequency")] == [0.5, 0.5]
+            assert client.get("wire_plant", "motor_mass") == PlantParameters.identified().motor_mass
+        run.send_signal(signal.SIGINT)
+        stdout, stderr = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode == 130, stderr
+    samples = np.genfromtxt(trace, delimiter=",", names=True)
+    assert json.loads(stdout)["ticks"] == len(samples) > 5000
+    offline = simulate(WirePlant(PlantParameters.identified(), tick=200e-6), Dsp(DspConfig(), 200e-6),
+                       Controller(load_law_file(REPO / "config/controllers/pd.yaml"), Reference()), ticks=len(samples))
+    for name in samples.dtype.names:
+        assert np.array_equal(samples[name], getattr(offline, name)), name

@@ -29,11 +29,11 @@ from wire_core.dsp import Dsp, DspConfig
 from wire_core.simulation import JOINT_NAMES
 from wire_core.validation import ConfigError, positive
 from wire_graph import contract, diagnostics, wire_format
-from wire_graph.parameters import config_with, declare_config
+from wire_graph.parameters import OneLineRefusals, config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
 
 
-class DspBridgeNode(LockstepNode):
+class DspBridgeNode(OneLineRefusals, LockstepNode):
     NODE_NAME = contract.NODE_NAMES["bridge"]
     RUN_TIME = ("faults.",)
 

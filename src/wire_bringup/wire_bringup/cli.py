@@ -21,6 +21,7 @@ import yaml
 
 from wire_core.validation import ConfigError, load_yaml, non_negative, read_yaml
 from wire_graph import contract
+from wire_graph.parameters import config_dir
 
 from . import bag_commands, compare, design, sweep, tune
 from .domains import own_domain_id, running_graph_domain
@@ -31,11 +32,7 @@ from .errors import BagError, GraphError
 
 TICK = 200e-6
 ROLES = {name: role for role, name in contract.NODE_NAMES.items()}
-
-
-def config_dir() -> Path:
-    """The project's config/ folder: $WIRE_SIM_CONFIG (set by setup.bash) or ./config."""
-    return Path(os.environ.get("WIRE_SIM_CONFIG", "config")).resolve()
+PATH_PARAMETERS = {"controller": ("controllers_dir",)}   # relative to the parameter file's folder
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -106,7 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def read_parameter_file(path: Path) -> dict:
-    """{role: {name: value}} from a ROS parameters file; one-line errors name the file."""
+    """{role: {name: value}} from a ROS parameters file; one-line errors name the file. A relative
+    path in it (PATH_PARAMETERS) is relative to the file's folder, and made absolute here."""
     document = read_yaml(path)
     if not isinstance(document, dict):
         raise ConfigError(f"{path}: expected node names at the top level")
@@ -117,7 +115,10 @@ def read_parameter_file(path: Path) -> dict:
         if not isinstance(body, dict) or set(body) != {"ros__parameters"} or not isinstance(
                 body["ros__parameters"], dict):
             raise ConfigError(f"{path}: {node}: expected one key ros__parameters with a mapping")
-        parameters[ROLES[node]] = flatten(body["ros__parameters"])
+        values = parameters[ROLES[node]] = flatten(body["ros__parameters"])
+        for name in PATH_PARAMETERS.get(ROLES[node], ()):
+            if isinstance(values.get(name), str):
+                values[name] = os.path.abspath(path.parent / values[name])
     return parameters
 
 
@@ -150,10 +151,10 @@ def graph_parameters(args) -> dict:
              "reference.offset": args.offset}
     controller.update({key: value for key, value in given.items() if value is not None})
     if args.duration is not None:
-        plant["duration"] = non_negative("duration", args.duration)
+        plant["duration"] = args.duration
+    non_negative("duration", plant.setdefault("duration", 4.0))
     if args.real_time_factor is not None:
         plant["real_time_factor"] = args.real_time_factor
-    plant.setdefault("duration", 4.0)
     return parameters
 
 
@@ -167,10 +168,13 @@ def run_command(args) -> int:
     parameters = graph_parameters(args)
     controller = parameters["controller"]
     defaults = Reference()
-    reference = Reference(*(controller.get(f"reference.{f.name}", getattr(defaults, f.name))
-                            for f in fields(Reference)))
+    try:   # checked here, before anything starts, in the controller's words
+        reference = Reference(*(controller.get(f"reference.{f.name}", getattr(defaults, f.name))
+                                for f in fields(Reference)))
+    except ConfigError as error:
+        raise ConfigError(f"{contract.NODE_NAMES['controller']}: {error}") from None
     parse_schedule(controller.get("switch_schedule", ""))
-    duration = non_negative("duration", parameters["plant"]["duration"])
+    duration = parameters["plant"]["duration"]
     if args.bag and bag_paths(args.bag)[0].exists():
         raise ConfigError(f"--bag: {bag_paths(args.bag)[0]} exists already; name a new bag or remove that one")
     if args.log_dir is None:
@@ -264,11 +268,13 @@ def law_summary(monitor) -> dict:
 
 
 def parameter_command(domain_id, role: str, name: str, value) -> int:
+    """Set one parameter of a running node. A refusal is ``NODE: the node's reason``, the very
+    line the same value gives at start-up (``wire-sim: wire_controller: reference.amplitude: ...``)."""
     from .parameters_client import set_parameter
     domain = running_graph_domain(domain_id)
     reason = set_parameter(domain, contract.NODE_NAMES[role], name, value)
     if reason is not None:
-        raise ConfigError(f"{contract.NODE_NAMES[role]} refused {name}={value!r}: {reason}")
+        raise ConfigError(f"{contract.NODE_NAMES[role]}: {reason}")
     print(f"{contract.NODE_NAMES[role]}: {name} = {value!r}")
     return 0
 
@@ -286,8 +292,10 @@ def format_summary(summary: dict) -> str:
     def number(value, unit, digits=4):
         return "n/a" if value is None else f"{value:.{digits}g} {unit}".strip()
     speed = summary["sim_seconds_per_wall_second"]
+    simulated = summary["ticks"] * TICK
+    asked = "until stopped" if summary["duration"] == 0 else f"of {summary['duration']:g} s asked"
     lines = [f"wire-sim run: law {summary['law']}, {summary['reference']} at {summary['frequency']:g} Hz, "
-             f"{summary['duration']:g} s simulated",
+             f"{simulated:g} s simulated" + (f" ({asked})" if summary["interrupted"] or not summary["duration"] else ""),
              f"  overshoot            {number(summary['overshoot_percent'], '%')}",
              f"  settling time (2 %)  {number(summary['settling_time'], 's')}",
              f"  steady-state error   {number(summary['steady_state_error'], 'rad')}",
@@ -315,6 +323,8 @@ def format_summary(summary: dict) -> str:
                      "the controller was silent (see the bridge's log)")
     if "trace" in summary:
         lines.append(f"  trace                {summary['trace']}")
+    if "rrd" in summary:
+        lines.append(f"  rrd                  {summary['rrd']}")
     if "bag" in summary:
         lines.append(f"  bag                  {summary['bag']} ({summary['recorded_messages']} messages, "
                      f"{summary['lost_messages']} lost)")

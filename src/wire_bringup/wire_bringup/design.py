@@ -4,26 +4,23 @@
     wire-sim design hinf_paper [--out config/controllers/hinf_paper.yaml]
 
 ``hinf`` runs wire_core.hinf.design on the design inputs; ``hinf_paper`` writes the paper's own
-controller, eq. (21), bilinear-discretized, with the finding of where it is stable. Relative
-paths are resolved against the repository root: $WIRE_SIM_CONFIG/.. (as cli.config_dir()).
+controller, eq. (21), bilinear-discretized, with the finding of where it is stable. The defaults
+are the project's files (in config_dir() and its parent, the repository root); a relative path
+given on the command line is relative to the working directory, as for every wire-sim command.
 """
 
-import os
 from pathlib import Path
 import sys
+
+from wire_graph.parameters import config_dir
 
 DEFAULT_WEIGHTS = "config/design/hinf.yaml"
 DEFAULT_OUT = {"hinf": "config/controllers/hinf.yaml", "hinf_paper": "config/controllers/hinf_paper.yaml"}
 
 
 def repo_root() -> Path:
-    """The folder holding config/: $WIRE_SIM_CONFIG/.. (set by setup.bash), else the working directory."""
-    return Path(os.environ.get("WIRE_SIM_CONFIG", "config")).resolve().parent
-
-
-def resolve(path) -> Path:
-    path = Path(path)
-    return path if path.is_absolute() else repo_root() / path
+    """The folder holding the project's config/ (config_dir(): $WIRE_SIM_CONFIG, else ./config)."""
+    return config_dir().parent
 
 
 def label(path: Path) -> str:
@@ -39,13 +36,13 @@ def add_parser(commands) -> None:
     design = commands.add_parser("design", help="run a controller design and write its coefficient file")
     design.add_argument("target", choices=sorted(DEFAULT_OUT),
                         help="hinf: the H-infinity pipeline; hinf_paper: the paper's eq. (21)")
-    design.add_argument("--weights", default=DEFAULT_WEIGHTS,
-                        help=f"design inputs (default {DEFAULT_WEIGHTS}; relative to the repository root)")
-    design.add_argument("--out", default=None,
-                        help="coefficient file to write (default config/controllers/TARGET.yaml)")
-    design.add_argument("--figures", default="docs",
-                        help="folder for the Figure 8/9-like PNGs (default docs; relative to the repository root)")
-    design.add_argument("--rrd", default=None, help="also save the Bode plots as a Rerun recording")
+    design.add_argument("--weights", type=Path, default=None,
+                        help=f"design inputs (default: the project's {DEFAULT_WEIGHTS})")
+    design.add_argument("--out", type=Path, default=None,
+                        help="coefficient file to write (default: the project's config/controllers/TARGET.yaml)")
+    design.add_argument("--figures", type=Path, default=None,
+                        help="folder for the Figure 8/9-like PNGs (default: the project's docs)")
+    design.add_argument("--rrd", type=Path, default=None, help="also save the Bode plots as a Rerun recording")
     design.set_defaults(func=run)
 
 
@@ -72,7 +69,7 @@ def run(args) -> int:
     from wire_core import hinf
     from wire_core.validation import ConfigError
 
-    out = resolve(args.out or DEFAULT_OUT[args.target])
+    out = args.out or repo_root() / DEFAULT_OUT[args.target]
     if args.target == "hinf_paper":
         document = hinf.paper_document()
         if not _write(hinf, document, out, hinf.PAPER_HEADER):
@@ -86,7 +83,7 @@ def run(args) -> int:
                   f"(max Re = {data['closed_loop_max_real_part']:.4g} 1/s); {_margin_line(data['continuous'])}")
         print(f"  written               {out}")
         return 0
-    weights = resolve(args.weights)
+    weights = args.weights or repo_root() / DEFAULT_WEIGHTS
     try:
         inputs = hinf.load_design(weights)
     except ConfigError as error:
@@ -109,12 +106,12 @@ def run(args) -> int:
     print(f"  margins, sampled      {_margin_line(analysis['discrete'])} (ZOH plant, {inputs.sample_period:g} s)")
     print(f"  closed loop, sampled  max |z| = {analysis['closed_loop_discrete_max_modulus']:.6f}")
     print(f"  written               {out}")
-    for figure in hinf.plot_design(result, resolve(args.figures)):
+    for figure in hinf.plot_design(result, args.figures or repo_root() / "docs"):
         print(f"  figure                {figure}")
     if args.rrd:
         from .dashboard import log_design, open_stream
-        stream, _ = open_stream(save=resolve(args.rrd))
+        stream, _ = open_stream(save=args.rrd)
         log_design(stream, hinf.design_curves(result))
         stream.flush()
-        print(f"  recording             {resolve(args.rrd)}")
+        print(f"  recording             {args.rrd}")
     return 0

@@ -3,8 +3,9 @@
     wire-sim tune observer [--out config/controllers/observer.yaml]
     wire-sim tune smc [--out config/controllers/smc.yaml]
 
-Runs wire_core.tuning and writes the law's coefficient file (with its provenance). Relative
-paths are resolved against the repository root, the parent of cli.config_dir().
+Runs wire_core.tuning and writes the law's coefficient file (with its provenance): by default
+the project's, config_dir()/controllers/LAW.yaml; a relative --out is relative to the working
+directory, as for every wire-sim command.
 """
 
 from pathlib import Path
@@ -19,21 +20,9 @@ def add_parser(commands) -> None:
     tune = commands.add_parser("tune", help="tune the observer law or design the sliding-mode law, "
                                             "and write its coefficient file")
     tune.add_argument("law", choices=LAWS, help="observer: gain search; smc: LQG hyperplane and Kalman design")
-    tune.add_argument("--out", default=None,
-                      help="coefficient file to write (default config/controllers/LAW.yaml; "
-                           "relative to the repository root)")
+    tune.add_argument("--out", type=Path, default=None,
+                      help="coefficient file to write (default: the project's config/controllers/LAW.yaml)")
     tune.set_defaults(func=run)
-
-
-def repo_root() -> Path:
-    from .cli import config_dir  # imported here: cli imports this module
-
-    return config_dir().parent
-
-
-def resolve(path) -> Path:
-    path = Path(path)
-    return path if path.is_absolute() else repo_root() / path
 
 
 class Progress:
@@ -93,8 +82,9 @@ def describe(document: dict) -> list[str]:
 
 def run(args) -> int:
     from wire_core import tuning
+    from wire_graph.parameters import config_dir
 
-    out = resolve(args.out or f"config/controllers/{args.law}.yaml")
+    out = args.out or config_dir() / "controllers" / f"{args.law}.yaml"
     progress = Progress(args.law)
     try:
         document = tuning.tune(args.law, progress=progress)

@@ -1,6 +1,7 @@
 """wire_controller node: hosts the control laws and runs the active one on each DSP sample.
 
-Loads every coefficient file ``<controllers_dir>/*.yaml`` (a law is named by its file's stem),
+Loads every coefficient file ``<controllers_dir>/*.yaml`` (a law is named by its file's stem; a
+relative controllers_dir is inside the project's config folder, ``wire_graph.parameters.config_path``),
 subscribes to the DSP's measurement (dsp/measured_joint_states), evaluates the reference at the
 sample instant and publishes the saturated command (controller/command) stamped with the same
 instant. Parameter ``law`` switches laws at run time (on the next sample, bumpless);
@@ -8,7 +9,6 @@ instant. Parameter ``law`` switches laws at run time (on the next sample, bumple
 (SetParametersResult.successful = false, with the reason) and the running law stays.
 """
 
-from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
@@ -21,21 +21,21 @@ from wire_core.reference import Reference
 from wire_core.simulation import JOINT_NAMES
 from wire_core.validation import ConfigError, non_negative
 from wire_graph import contract, diagnostics, wire_format
-from wire_graph.parameters import config_with, declare_config
+from wire_graph.parameters import OneLineRefusals, config_path, config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
 
 STATUS = "controller/status"
 DSP_BUDGET = 200e-6  # s: the paper's sample time, the compute budget of one update
 
 
-class WireControllerNode(LockstepNode):
+class WireControllerNode(OneLineRefusals, LockstepNode):
     NODE_NAME = contract.NODE_NAMES["controller"]
     RUN_TIME = ("law", "reload", "reference.")
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
         law_name = self.declare_parameter("law", "pd").value
-        self.directory = Path(self.declare_parameter("controllers_dir", "config/controllers").value)
+        self.directory = config_path(self.declare_parameter("controllers_dir", "controllers").value)
         self.declare_parameter("reload", "")
         schedule = parse_schedule(self.declare_parameter("switch_schedule", "").value)
         bumpless = non_negative("bumpless_time_constant",

@@ -18,8 +18,13 @@ def tracking_metrics(time, reference_signal, output, reference: Reference) -> di
     steady-state error = mean |r - y| over the plateau's last 10 %; the worst overshoot
     and settling time and the mean steady-state error are reported. Sine: steady-state
     error = peak |r - y| over the last period; overshoot and settling do not apply.
+    A plateau shorter than its tail's 10 % (a wave near the Nyquist frequency) uses its last
+    sample; a plateau no sample falls in is skipped; no sample at all gives no metric (None).
     """
     time, reference_signal, output = (np.asarray(a, dtype=float) for a in (time, reference_signal, output))
+    if len(time) == 0:
+        return dict.fromkeys(("rms_error", "max_abs_error", "overshoot_percent", "settling_time",
+                              "steady_state_error"))
     error = reference_signal - output
     duration = float(time[-1] - time[0]) + (float(time[1] - time[0]) if len(time) > 1 else 0.0)
     result = {"rms_error": float(np.sqrt(np.mean(error ** 2))),
@@ -33,12 +38,12 @@ def tracking_metrics(time, reference_signal, output, reference: Reference) -> di
     overshoots, settlings, steady = [], [], []
     previous_level = float(output[0])
     for start, end, level in plateaus:
-        inside = (time >= start) & (time < end)
+        first, stop = np.searchsorted(time, (start, end))   # the samples start <= t < end
         step = level - previous_level
         previous_level = level
-        if not inside.any() or step == 0.0:
+        if first == stop or step == 0.0:
             continue
-        t, y = time[inside], output[inside]
+        t, y = time[first:stop], output[first:stop]
         overshoots.append(100.0 * max(0.0, float(np.max((y - level) * math.copysign(1.0, step)))) / abs(step))
         outside = np.nonzero(np.abs(y - level) > SETTLING_BAND * abs(step))[0]
         if len(outside) == 0:
@@ -47,8 +52,8 @@ def tracking_metrics(time, reference_signal, output, reference: Reference) -> di
             settlings.append(float(t[outside[-1] + 1] - start))
         else:
             settlings.append(math.inf)
-        tail = t >= end - STEADY_STATE_TAIL * (end - start)
-        steady.append(float(np.mean(np.abs(level - y[tail]))))
+        tail = np.searchsorted(t, min(t[-1], end - STEADY_STATE_TAIL * (end - start)))
+        steady.append(float(np.mean(np.abs(level - y[tail:]))))
     settling = max(settlings) if settlings else None
     result.update(overshoot_percent=max(overshoots) if overshoots else None,
                   settling_time=None if settling is None or math.isinf(settling) else settling,

@@ -10,9 +10,13 @@ import math
 
 from numba import njit
 
-from .validation import finite, non_negative, one_of, positive
+from .dsp import DspConfig
+from .validation import ConfigError, finite, one_of
 
 SHAPES = ("square", "sine", "step")
+_DSP = DspConfig()
+SENSOR_RANGE = _DSP.load_sensor.full_scale   # rad: the output angle sensor reads +-12.288 rad
+NYQUIST = 0.5 / _DSP.sample_period           # Hz: 2500 at the DSP's 200 us sample
 
 
 @njit(cache=True)
@@ -34,10 +38,23 @@ class Reference:
     offset: float = 0.5      # rad
 
     def __post_init__(self):
+        """Only a reference the DSP can measure and sample: offset +- amplitude within the load
+        sensor's range (beyond it the ADC clips, and the loop would chase an angle it cannot
+        see), and a frequency below the Nyquist frequency of its 200 us sampling (above it the
+        sampled wave is another, slower one)."""
         one_of("reference.shape", self.shape, SHAPES)
-        positive("reference.frequency", self.frequency)
-        non_negative("reference.amplitude", self.amplitude)
-        finite("reference.offset", self.offset)
+        if not 0.0 < finite("reference.frequency", self.frequency) < NYQUIST:
+            raise ConfigError(f"reference.frequency: must be in (0, {NYQUIST:g}) Hz, below the Nyquist frequency "
+                              f"of the DSP's {_DSP.sample_period * 1e6:g} us sampling (got {self.frequency!r})")
+        offset = finite("reference.offset", self.offset)
+        if not -SENSOR_RANGE <= offset <= SENSOR_RANGE:
+            raise ConfigError(f"reference.offset: must be in [{-SENSOR_RANGE:g}, {SENSOR_RANGE:g}] rad, "
+                              f"the load sensor's range (got {self.offset!r})")
+        room = SENSOR_RANGE - abs(offset)
+        if not 0.0 <= finite("reference.amplitude", self.amplitude) <= room:
+            raise ConfigError(f"reference.amplitude: must be in [0, {room:g}] rad, so that offset {offset:g} "
+                              f"+- amplitude stays within the load sensor's +-{SENSOR_RANGE:g} rad "
+                              f"(got {self.amplitude!r})")
 
     def __call__(self, t: float) -> float:
         """Reference output angle (rad) at time t (s)."""
@@ -55,5 +72,5 @@ class Reference:
         if self.shape == "step":
             return [(0.0, duration, self(0.0))]
         half = 0.5 / self.frequency
-        count = math.ceil(duration / half - 1e-12)
+        count = max(1, math.ceil(duration / half - 1e-12))
         return [(i * half, min((i + 1) * half, duration), self(i * half)) for i in range(count)]

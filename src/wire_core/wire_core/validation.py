@@ -82,12 +82,57 @@ def load_yaml(text: str):
 
 def read_yaml(path):
     """The document of a YAML file, loaded safely (nothing is evaluated as code); a file that
-    cannot be read or parsed raises ConfigError naming the file (and the line)."""
+    cannot be read or parsed raises ConfigError naming the file (and the line of the mistake)."""
     path = Path(path)
     try:
-        return load_yaml(path.read_text())
+        text = path.read_text()
+        return load_yaml(text)
     except OSError as error:
         raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
     except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        raise ConfigError(f"{path}: malformed YAML{f' at line {mark.line + 1}' if mark else ''}") from None
+        line = mistake_line(text, error)
+        raise ConfigError(f"{path}: malformed YAML{f' at line {line}' if line else ''}") from None
+
+
+def mistake_line(text: str, error: yaml.YAMLError) -> int | None:
+    """The line (from 1) of the mistake PyYAML reports, which is often not its problem_mark: that
+    is where the parser noticed, frequently the next line.
+
+    - An unclosed quote or bracket, or a key without its colon: the context_mark, where the
+      quoted scalar, the flow collection or the key began.
+    - A mapping where none may start ("mapping values are not allowed here", "expected <block
+      end>, but found '<block mapping start>'") after a scalar that begins its line: that
+      scalar's line, a key without its colon. After a value running on over lines: its second
+      line, indented too deep, which continues the value.
+    - Anything else (a tab, a bad indentation, an unknown tag): the problem_mark.
+    """
+    problem, context = getattr(error, "problem_mark", None), getattr(error, "context_mark", None)
+    if context is not None and (error.context == "while scanning a simple key"
+                                or error.context.startswith("while parsing a flow")
+                                or error.problem == "found unexpected end of stream"):
+        return context.line + 1
+    if problem is None:
+        return None
+    misplaced_value = error.problem == "mapping values are not allowed here"
+    if misplaced_value or error.problem == "expected <block end>, but found '<block mapping start>'":
+        scalar = _scalar_before(text, problem.index)
+        if scalar is not None and scalar.line < problem.line:
+            if not text.splitlines()[scalar.line][:scalar.column].strip(" -"):
+                return scalar.line + 1
+            if misplaced_value:
+                return scalar.line + 2
+    return problem.line + 1
+
+
+def _scalar_before(text: str, index: int):
+    """The start mark of the last scalar token that begins before ``index`` (None if none)."""
+    last = None
+    try:
+        for token in yaml.scan(text, Loader=NumberLoader):
+            if token.start_mark.index >= index:
+                break
+            if isinstance(token, yaml.ScalarToken):
+                last = token.start_mark
+    except yaml.YAMLError:
+        pass
+    return last

@@ -1,12 +1,27 @@
-"""ROS parameters from the core's configuration dataclasses, validated by the core itself."""
+"""ROS parameters from the core's configuration dataclasses, validated by the core itself, and
+refused in the project's words (``NAME: reason (got VALUE)``) at start-up and at run time alike."""
 
 from dataclasses import fields, is_dataclass, replace
+import os
+from pathlib import Path
 import sys
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.exceptions import InvalidParameterValueException
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.parameter import Parameter
 
-from wire_core.validation import ConfigError
+from wire_core.validation import ConfigError, within
+
+
+def config_dir() -> Path:
+    """The project's config/ folder: $WIRE_SIM_CONFIG (set by setup.bash), else ./config."""
+    return Path(os.environ.get("WIRE_SIM_CONFIG", "config")).resolve()
+
+
+def config_path(value: str) -> Path:
+    """A path parameter's folder or file: as given when absolute, else inside the project's config
+    folder (``controllers`` is config_dir()/controllers from any working directory, as the shipped
+    parameter file means it; ROS itself resolves nothing)."""
+    return config_dir() / value
 
 
 def declare_config(node, defaults, prefix: str = "", ranges: dict | None = None):
@@ -14,7 +29,7 @@ def declare_config(node, defaults, prefix: str = "", ranges: dict | None = None)
     and return a new instance built from their values; the dataclass validates it.
 
     ``ranges`` maps parameter names to (low, high): a FloatingPointRange in the descriptor,
-    which the parameter services enforce on every later set. A field with
+    checked at start-up and on every later set (OneLineRefusals, in the core's words). A field with
     ``metadata={"parameter": False}`` is not exposed.
     """
     ranges = ranges or {}
@@ -30,12 +45,7 @@ def declare_config(node, defaults, prefix: str = "", ranges: dict | None = None)
         if name in ranges:
             low, high = ranges[name]
             descriptor.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
-        try:
-            value = node.declare_parameter(name, default, descriptor).value
-        except InvalidParameterValueException:
-            low, high = ranges[name]
-            given = node._parameter_overrides[name].value
-            raise ConfigError(f"{name}: must be in [{low:g}, {high:g}] (got {given!r})") from None
+        value = node.declare_parameter(name, default, descriptor).value
         changes[spec.name] = _coerce(name, value, default)
     try:
         return replace(defaults, **changes)
@@ -75,6 +85,67 @@ def _coerce(name, value, default):
     if isinstance(default, str) and not isinstance(value, str):
         raise ConfigError(f"{name}: must be a string (got {value!r})")
     return value
+
+
+TYPE_WORDS = {Parameter.Type.BOOL: "a boolean (true or false)", Parameter.Type.INTEGER: "a whole number",
+              Parameter.Type.DOUBLE: "a floating-point number", Parameter.Type.STRING: "a string"}
+
+
+def check_type(parameter: Parameter, expected: Parameter.Type) -> None:
+    """Raise ConfigError unless a statically typed parameter gets a value of its type (ROS's
+    rule: 5 is no floating-point number, 5.0 is)."""
+    if parameter.type_ != expected:
+        words = TYPE_WORDS.get(expected, f"of type {expected.name.lower()}")
+        raise ConfigError(f"{parameter.name}: must be {words} (got {parameter.value!r})")
+
+
+def check_range(parameter: Parameter, descriptor: ParameterDescriptor) -> None:
+    """Raise ConfigError, in validation.within's words (the core's), if a number is outside the
+    descriptor's FloatingPointRange (an int counts as the float it stands for)."""
+    if descriptor.floating_point_range and parameter.type_ in (Parameter.Type.INTEGER, Parameter.Type.DOUBLE):
+        span = descriptor.floating_point_range[0]
+        within(parameter.name, float(parameter.value), span.from_value, span.to_value)
+
+
+class OneLineRefusals:
+    """For a LockstepNode class (listed before it): every refusal of a parameter, at start-up and
+    at run time, in the project's words, ``NAME: reason (got VALUE)``.
+
+    rclpy checks a few things before the node's own callbacks see a value, and words them its
+    way: an undeclared name ("Invalid access to undeclared parameter(s): []"), a value outside
+    the descriptor's range ("Parameter NAME out of range Min: ..."), a value of another type for
+    a statically typed parameter (a traceback at start-up, "Wrong parameter type ..." at run
+    time). They are checked here first, with the messages start-up gives: ``NAME: unknown
+    parameter of NODE``, ``NAME: fixed at start-up``, ``NAME: must be in [LOW, HIGH] (got
+    VALUE)``, ``NAME: must be a string (got 5)``. The descriptors keep their ranges (tools read
+    them). Both parameter services, set_parameters and set_parameters_atomically, call
+    ``set_parameters_atomically``; every node's declaration calls ``declare_parameter``."""
+
+    def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False):
+        given = None if ignore_override else self._parameter_overrides.get(name)
+        if given is not None:   # a ConfigError here stops the node with one line (runtime.run)
+            if descriptor is None or not descriptor.dynamic_typing:
+                check_type(given, Parameter.Type.from_parameter_value(value))
+            if descriptor is not None:
+                check_range(given, descriptor)
+        return super().declare_parameter(name, value, descriptor, ignore_override)
+
+    def set_parameters_atomically(self, parameter_list) -> SetParametersResult:
+        unknown = [parameter.name for parameter in parameter_list if not self.has_parameter(parameter.name)]
+        if unknown:
+            return SetParametersResult(successful=False, reason=f"{unknown[0]}: unknown parameter of {self.get_name()}")
+        refusal = self.fixed_refusal(parameter_list)
+        if refusal:
+            return refusal
+        try:
+            for parameter in parameter_list:
+                descriptor = self.describe_parameter(parameter.name)
+                if not descriptor.dynamic_typing:
+                    check_type(parameter, Parameter.Type(descriptor.type))
+                check_range(parameter, descriptor)
+        except ConfigError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return super().set_parameters_atomically(parameter_list)
 
 
 def refuse(node_name: str, error: Exception) -> None:

@@ -22,14 +22,13 @@ from wire_core.plant import RANGES, PlantParameters, WirePlant
 from wire_core.simulation import JOINT_NAMES, joint_state
 from wire_core.validation import ConfigError, non_negative, positive
 from wire_graph import contract, diagnostics, wire_format
-from wire_graph.parameters import config_with, declare_config
+from wire_graph.parameters import OneLineRefusals, config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
 
 FINAL_ACK_TIMEOUT = 60.0  # s of wall time the plant waits for every reader to acknowledge its last messages
 
 
-
-class WirePlantNode(LockstepNode):
+class WirePlantNode(OneLineRefusals, LockstepNode):
     NODE_NAME = contract.NODE_NAMES["plant"]
     RUN_TIME = (*RANGES, "faults.")
 
