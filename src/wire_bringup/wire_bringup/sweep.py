@@ -4,9 +4,10 @@
 
 Chunks of runs go to a pool of processes, one per core (``--workers``), or to a Dask cluster
 (``--dask tcp://HOST:PORT``); a progress bar counts the runs. Writes DIR/sweep.json (settings,
-samples, every run's metrics, the summary), DIR/sweep.md (a table), DIR/sweep-map.png
-(steady-state error over two varied parameters, per law) and DIR/sweep-metrics.png
-(distributions and stability rate).
+samples, every run's findings and metrics, the summary), DIR/sweep.md (the findings "stable"
+and "tracks" with their definitions, and the metric distributions with their n),
+DIR/sweep-map.png (steady-state error over two varied parameters, per law) and
+DIR/sweep-metrics.png (the findings and the distributions).
 """
 
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -40,6 +41,9 @@ def add_parser(commands, config_dir) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
     parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run (default 4)")
     parser.add_argument("--reference", default="square", help="reference shape: square, sine or step (default square)")
+    parser.add_argument("--tolerance", type=float, default=None, metavar="RAD",
+                        help="a stable law tracks when its steady-state error is at most this many rad "
+                             "(default 0.05: 5%% of the 1 rad wave)")
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: one per core)")
     parser.add_argument("--dask", metavar="ADDRESS", default=None,
                         help="run the chunks on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786")
@@ -91,12 +95,14 @@ def run(args, config: Path) -> int:
     from wire_core.laws import load_law_file
     from wire_core.plant import PlantParameters
     from wire_core.reference import Reference
-    from wire_core.sweep import draw_samples, parse_variations, plants, summarize
+    from wire_core.sweep import TOLERANCE, draw_samples, parse_variations, plants, summarize
+    from wire_core.validation import positive
     Reference(shape=args.reference)     # a bad shape is refused in one line before any work
     base = PlantParameters.identified()
     variations = parse_variations(args.vary, base)
     if not args.duration > 0.0:
         raise ConfigError(f"--duration: must be > 0 (got {args.duration})")
+    tolerance = TOLERANCE if args.tolerance is None else positive("--tolerance", args.tolerance)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers: must be >= 1 (got {args.workers})")
     laws = [name for name in args.laws.split(",") if name]
@@ -111,7 +117,7 @@ def run(args, config: Path) -> int:
     plant_dicts = plants(base, variations, samples)
     reference = {"shape": args.reference}
     map_axes = _map_axes(args.map, variations)
-    tasks = [(name, documents[name], reference, args.duration, plant_dicts[start:start + CHUNK])
+    tasks = [(name, documents[name], reference, args.duration, plant_dicts[start:start + CHUNK], tolerance)
              for name in laws for start in range(0, len(plant_dicts), CHUNK)]
     per_task = {}
     for index, results in _run_chunks(tasks, args.workers, args.dask, len(laws) * len(plant_dicts)):
@@ -123,13 +129,13 @@ def run(args, config: Path) -> int:
     out = args.out or Path("sweeps") / f"sweep-{datetime.now():%Y%m%d-%H%M%S}"
     out.mkdir(parents=True, exist_ok=True)
     settings = {"laws": laws, "vary": [vars(v) for v in variations], "n": args.n, "seed": args.seed,
-                "duration": args.duration, "reference": reference, "tick": TICK,
+                "duration": args.duration, "reference": reference, "tolerance": tolerance, "tick": TICK,
                 "nominal_plant": vars(base)}
     (out / "sweep.json").write_text(json.dumps(
         {"settings": settings, "samples": samples.tolist(), "runs": results, "summary": summary}, indent=1))
-    (out / "sweep.md").write_text(_markdown(settings, variations, summary))
-    _map_figure(out / "sweep-map.png", variations, samples, results, map_axes)
-    _metrics_figure(out / "sweep-metrics.png", summary, results)
+    (out / "sweep.md").write_text(markdown(settings, variations, summary))
+    map_figure(variations, samples, results, map_axes, tolerance).savefig(out / "sweep-map.png", dpi=110)
+    metrics_figure(summary, results, base).savefig(out / "sweep-metrics.png", dpi=110)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -151,80 +157,126 @@ def _map_axes(text, variations) -> tuple[int, int | None]:
     return 0, (1 if len(names) > 1 else None)
 
 
-def _cell(summary_metric, scale=1.0, digits=3):
-    if summary_metric is None:
-        return "n/a"
-    return (f"{summary_metric['p50'] * scale:.{digits}g} "
-            f"[{summary_metric['p5'] * scale:.{digits}g}, {summary_metric['p95'] * scale:.{digits}g}]")
+# How each metric is shown, the same in sweep.md and sweep-metrics.png: words, unit, display value per SI value.
+METRIC_DISPLAY = {"steady_state_error": ("steady-state error", "mrad", 1e3),
+                  "overshoot_percent": ("overshoot", "%", 1.0),
+                  "settling_time": ("settling time", "s", 1.0),
+                  "hf_command_rms": ("HF command RMS", "u", 1.0)}
+WHISKERS = "box: 25th to 75th percentile, line: median, whiskers: 5th to 95th percentile"
 
 
-def _markdown(settings, variations, summary) -> str:
+def _cell(summary_metric, runs, scale):
+    """'162 [26.9, 500], n = 100 of 100': median [5th, 95th percentile] over the n plants where it is defined."""
+    n = summary_metric["n"]
+    if n == 0:
+        return f"n/a, n = 0 of {runs}"
+    p5, p50, p95 = (summary_metric[f"p{p}"] * scale for p in (5, 50, 95))
+    return f"{p50:.3g} [{p5:.3g}, {p95:.3g}], n = {n} of {runs}"
+
+
+def markdown(settings, variations, summary) -> str:
+    """sweep.md: the findings per law with their definitions, and the metric distributions with their n."""
+    from wire_core.experiment import DIVERGED, HIGH_FREQUENCY
+    from wire_core.metrics import SETTLING_BAND, STEADY_STATE_TAIL
+    from wire_core.plant import PlantParameters
+    from wire_core.sweep import DRIFT_TAIL
+    tolerance = settings["tolerance"]
+    k_f = PlantParameters(**settings["nominal_plant"]).force_constant
     lines = [f"# Robustness sweep: {settings['n']} plants per law, {settings['duration']:g} s of "
              f"{settings['reference']['shape']} wave each (seed {settings['seed']})", "",
-             "Varied uniformly: " + ", ".join(v.label() for v in variations) + ". Other parameters nominal.",
-             "Metrics over the stable runs: median [5 %, 95 %].", "",
-             "| law | stable | steady-state error (mrad) | overshoot (%) | settling (s) | HF command RMS |",
-             "|---|---|---|---|---|---|"]
+             "Varied uniformly: " + ", ".join(v.describe() for v in variations) + ". Other parameters nominal.",
+             "", "Two findings per plant:", "",
+             f"- **stable**: the output stayed bounded: finite, within +-{DIVERGED:g} rad, and over the last "
+             f"{100 * DRIFT_TAIL:g} % of the run within one reference width of the range of the reference and the "
+             "start (-1 to 2 rad for the paper's 0 to 1 rad waves). A law that never moves the load is stable.",
+             f"- **tracks**: stable, and the steady-state error is at most {1e3 * tolerance:g} mrad (`--tolerance "
+             f"{tolerance:g}`). Steady-state error: square and step, mean |r - y| over the last "
+             f"{100 * STEADY_STATE_TAIL:g} % of each plateau; sine, peak |r - y| over the last period.", "",
+             "Metric cells: median [5th, 95th percentile] over the n plants where the metric is defined: the stable "
+             f"ones, and for the settling time (to within {100 * SETTLING_BAND:g} % of each step, worst step) only "
+             "those where every step settled. Overshoot: worst step. HF command RMS: RMS of the command u "
+             f"above {HIGH_FREQUENCY:g} Hz; u is in [-1, 1] and u = 1 is {k_f:g} N.", "",
+             "| law | stable | tracks | "
+             + " | ".join(f"{words} ({unit})" for words, unit, _ in METRIC_DISPLAY.values()) + " |", "|---|---|---|" + "---|" * len(METRIC_DISPLAY)]
     for name, s in summary.items():
-        lines.append(f"| {name} | {100 * s['stable_rate']:.1f} % | {_cell(s['steady_state_error'], 1e3)} | "
-                     f"{_cell(s['overshoot_percent'])} | {_cell(s['settling_time'])} | {_cell(s['hf_command_rms'])} |")
+        cells = [_cell(s[metric], s["runs"], scale) for metric, (_, _, scale) in METRIC_DISPLAY.items()]
+        lines.append(f"| {name} | {s['stable']} of {s['runs']} | {s['tracks']} of {s['runs']} | "
+                     + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def _map_figure(path, variations, samples, results, axes):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def map_figure(variations, samples, results, axes, tolerance):
+    """Per law, the steady-state error of each plant over two varied parameters; the findings as markers."""
     from matplotlib.colors import LogNorm
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
     laws = list(results)
-    fig, grid = plt.subplots(1, len(laws), figsize=(4.2 * len(laws), 3.8), squeeze=False, sharey=True,
-                             layout="constrained")
+    fig = Figure(figsize=(4.2 * len(laws) + 1.0, 4.2), layout="constrained")
+    grid = fig.subplots(1, len(laws), squeeze=False, sharey=True)[0]
     x_index, y_index = axes
-    x = samples[:, x_index]
-    y = samples[:, y_index] if y_index is not None else np.zeros(len(samples))
-    def steady_state_error(run):
-        value = run.get("steady_state_error") if run["stable"] else None
-        return np.nan if value is None else value
-    errors = {name: np.array([steady_state_error(r) for r in runs], dtype=float) for name, runs in results.items()}
-    finite = np.concatenate([e[np.isfinite(e) & (e > 0)] for e in errors.values()])
-    norm = LogNorm(vmin=max(finite.min(), 1e-5), vmax=max(finite.max(), 2e-5)) if len(finite) else None
-    for ax, name in zip(grid[0], laws):
+    x = samples[:, x_index] * variations[x_index].scale
+    y = samples[:, y_index] * variations[y_index].scale if y_index is not None else np.zeros(len(samples))
+    errors = {name: np.array([r["steady_state_error"] if r["stable"] else np.nan for r in runs], dtype=float)
+              for name, runs in results.items()}
+    floor = 1e-5   # rad: a zero error is drawn at 0.01 mrad on the log scale
+    finite = np.concatenate([e[np.isfinite(e)] for e in errors.values()])
+    norm = (LogNorm(vmin=1e3 * max(finite.min(), floor), vmax=1e3 * max(finite.max(), 2 * floor))
+            if len(finite) else None)
+    points = None
+    for ax, name in zip(grid, laws):
         stable = np.array([r["stable"] for r in results[name]])
-        shown = stable & np.isfinite(errors[name])
-        points = ax.scatter(x[shown], y[shown], c=np.clip(errors[name][shown], 1e-5, None), s=10,
-                            cmap="viridis", norm=norm)
-        ax.scatter(x[~stable], y[~stable], marker="x", color="red", s=14, label="unstable")
-        ax.set_title(f"{name}: {100 * stable.mean():.0f} % stable")
+        tracks = np.array([r["tracks"] for r in results[name]])
+        shown = 1e3 * np.clip(errors[name], floor, None)
+        for subset, marker in ((tracks, "o"), (stable & ~tracks, "^")):
+            if subset.any():
+                points = ax.scatter(x[subset], y[subset], c=shown[subset], s=14, marker=marker, cmap="viridis",
+                                    norm=norm)
+        ax.scatter(x[~stable], y[~stable], marker="x", color="red", s=18)
+        ax.set_title(f"{name}: {stable.sum()} of {len(stable)} stable, {tracks.sum()} track", fontsize=10)
         ax.set_xlabel(variations[x_index].label())
-        if y_index is not None:
+        if y_index is not None and ax is grid[0]:
             ax.set_ylabel(variations[y_index].label())
-        if (~stable).any():
-            ax.legend(loc="upper right", fontsize=7)
-    if norm is not None:
-        fig.colorbar(points, ax=grid[0].tolist(), label="steady-state error (rad)")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    handles = [Line2D([], [], ls="", marker="o", color="0.4",
+                      label=f"tracks (error \u2264 {1e3 * tolerance:g} mrad)"),
+               Line2D([], [], ls="", marker="^", color="0.4", label="stable, does not track"),
+               Line2D([], [], ls="", marker="x", color="red", label="unstable")]
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=9)
+    if points is not None:
+        bar = fig.colorbar(points, ax=grid.tolist(), label="steady-state error [mrad]", fraction=0.03, pad=0.01)
+        bar.ax.axhline(1e3 * tolerance, color="red", lw=2)
+        bar.ax.text(-0.3, 1e3 * tolerance, "tolerance", color="red", ha="right", va="center", fontsize=8,
+                    transform=bar.ax.get_yaxis_transform())
+    return fig
 
 
-def _metrics_figure(path, summary, results):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def metrics_figure(summary, results, base):
+    """The findings per law, and the distribution of each metric over the plants where it is defined."""
+    from matplotlib.figure import Figure
+    from wire_core.sweep import defined_values
 
     laws = list(results)
-    shown = ("steady_state_error", "overshoot_percent", "hf_command_rms")
-    fig, grid = plt.subplots(1, len(shown) + 1, figsize=(4.0 * (len(shown) + 1), 3.6))
-    grid[0].bar(laws, [100 * summary[name]["stable_rate"] for name in laws], color="tab:green")
-    grid[0].set_ylabel("stable runs (%)")
-    grid[0].set_ylim(0, 105)
-    for ax, metric in zip(grid[1:], shown):
-        data = [[r[metric] for r in results[name] if r["stable"] and r.get(metric) is not None] for name in laws]
-        ax.boxplot([d if d else [np.nan] for d in data], tick_labels=laws, whis=(5, 95), showfliers=False)
-        ax.set_title(metric.replace("_", " "))
+    fig = Figure(figsize=(4.0 * (len(METRIC_DISPLAY) + 1), 4.0), layout="constrained")
+    grid = fig.subplots(1, len(METRIC_DISPLAY) + 1)
+    runs = {name: summary[name]["runs"] for name in laws}
+    where = np.arange(len(laws))
+    for offset, finding, color in ((-0.2, "stable", "tab:green"), (0.2, "tracks", "tab:blue")):
+        grid[0].bar(where + offset, [100 * summary[name][finding] / runs[name] for name in laws], width=0.4,
+                    color=color, label=finding)
+    grid[0].set_xticks(where, [f"{name}\nN = {runs[name]}" for name in laws])
+    grid[0].set_ylabel("plants [% of N]")
+    grid[0].set_ylim(0, 119)
+    grid[0].set_title("findings")
+    grid[0].legend(loc="upper right", ncols=2, fontsize=8)
+    for ax, (metric, (words, unit, scale)) in zip(grid[1:], METRIC_DISPLAY.items()):
+        data = [scale * np.array(defined_values(results[name], metric), dtype=float) for name in laws]
+        boxes = [(position, np.percentile(d, (5, 25, 50, 75, 95))) for position, d in zip(where, data) if len(d)]
+        ax.bxp([{"whislo": p[0], "q1": p[1], "med": p[2], "q3": p[3], "whishi": p[4]} for _, p in boxes],
+               positions=[position for position, _ in boxes], showfliers=False)   # whiskers: the summary's p5, p95
+        ax.set_xticks(where, [f"{name}\nn = {len(d)}" for name, d in zip(laws, data)])
+        ax.set_title(f"{words} [{unit}]")
         if metric == "steady_state_error":
             ax.set_yscale("log")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
+    fig.suptitle(f"{WHISKERS}, over the n stable plants where the metric is defined (settling time: those that "
+                 f"settled); u = 1 is {base.force_constant:g} N", fontsize=9)
+    return fig
