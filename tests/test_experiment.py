@@ -117,3 +117,45 @@ def test_every_shipped_law_is_stable_on_the_nominal_linear_plant(law):
     loop = linear_loop(load_law_file(REPO / f"config/controllers/{law}.yaml"))
     assert loop.pole_radius < 1.0
     assert loop.gain_margin_db > 3.0 and loop.phase_margin_deg > 30.0 and loop.crossover > 0
+
+
+def test_the_results_figure_says_what_u_is_and_zooms_on_the_first_step(paper_comparison):
+    """docs/results.png: u = 1 is the motor's 17 N (paper section 5.1: "about 17N"); the last column
+    shows the square wave's first step, from rest to 1 rad, where its overshoot and settling time
+    (here from the trace itself: peak beyond 1 rad; first sample after the last one outside +-2 %)
+    and the error r - y can be seen."""
+    from wire_core.report import ZOOM, figure
+    fig = figure(list(paper_comparison.values()))
+    assert "command u: u = 1 is 17 N" in [text.get_text() for text in fig.legends[0].get_texts()]
+    laws = list(dict.fromkeys(law for law, _ in paper_comparison))
+    grid = np.array(fig.axes).reshape(2 * len(laws), 3)
+    assert [ax.get_title() for ax in grid[0]] == [f"{laws[0]}, square", f"{laws[0]}, sine",
+                                                  f"{laws[0]}, square: zoom on the first step"]
+    seen = set()
+    for row, law in enumerate(laws):
+        zoom, error = grid[2 * row, 2], grid[2 * row + 1, 2]
+        trace = paper_comparison[law, "square"].trace
+        plateau = trace.time < 1.0
+        t, y = trace.time[plateau], trace.load_angle[plateau]
+        overshoot = 100.0 * max(0.0, y.max() - 1.0)
+        last_outside = np.nonzero(np.abs(y - 1.0) > 0.02)[0][-1]
+        settled = t[last_outside + 1] if last_outside + 1 < len(t) else None
+        texts = " ".join(text.get_text() for text in zoom.texts)
+        assert zoom.get_xlim() == (0.0, ZOOM)
+        band = zoom.patches[0]
+        assert (band.get_y(), band.get_y() + band.get_height()) == pytest.approx((0.98, 1.02))
+        if overshoot > 0.0:
+            assert f"overshoot {overshoot:.3g} %" in texts and zoom.get_ylim()[1] > y.max()
+        else:
+            assert "no overshoot" in texts
+        dashed = [line.get_xdata()[0] for line in zoom.lines if line.get_linestyle() == "--"]
+        if settled is None:
+            assert "not within 2 % by the end of the plateau" in texts and dashed == []
+        else:
+            assert f"settled within 2 % after {settled:.3g} s" in texts and dashed == [pytest.approx(settled)]
+        shown = trace.time <= ZOOM
+        drawn = next(line for line in error.lines if line.get_color() == "C3")
+        assert np.array_equal(drawn.get_ydata(), 1e3 * (trace.reference[shown] - trace.load_angle[shown]))
+        assert error.get_ylabel() == "r - y [mrad]"
+        seen.add((overshoot > 0.0, settled is not None))
+    assert {(True, True), (True, False), (False, False)} <= seen     # hinf, observer, smc

@@ -43,7 +43,7 @@ def run_faults(args, config: Path) -> int:
     results = fault_study.study(files, args.duration, progress=progress)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(fault_study.markdown(results, args.duration))
-    fault_study.figure(results, out.with_suffix(".png"))
+    fault_study.figure(results).savefig(out.with_suffix(".png"), dpi=85)
     print(f"wrote {out} and {out.with_suffix('.png')}")
     return 0
 
@@ -61,6 +61,6 @@ def run(args, config: Path) -> int:
     results = compare(files, shapes, args.duration, progress=progress)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(markdown(results, args.duration))
-    figure(results, out.with_suffix(".png"))
+    figure(results).savefig(out.with_suffix(".png"), dpi=90)
     print(f"wrote {out} and {out.with_suffix('.png')}")
     return 0

@@ -11,14 +11,14 @@ import numpy as np
 
 from .controller import Controller
 from .dsp import Dsp, DspConfig
-from .experiment import TICK
+from .experiment import DIVERGED, TICK
 from .faults import DspFaults, PlantFaults
 from .laws import load_law_file
 from .plant import PlantParameters, WirePlant
 from .reference import Reference
 from .report import in_parallel
 from .simulation import simulate
-from .sweep import run_metrics
+from .sweep import DRIFT_TAIL, run_metrics
 
 FAULT_TIME = 1.2  # s: inside the second plateau, after the loop has settled once
 
@@ -70,6 +70,7 @@ def _cell(value, scale=1.0):
 
 def markdown(results: list, duration: float) -> str:
     laws = list(dict.fromkeys(r.law for r in results))
+    force = PlantParameters.identified().force_constant
     lines = ["# The laws under injected faults", "",
              f"Offline runs of {duration:g} s, the default plant, the 0.5 Hz square wave (1 rad wide);",
              f"faults that start do so at t = {FAULT_TIME:g} s, inside the second plateau. The same faults",
@@ -79,7 +80,9 @@ def markdown(results: list, duration: float) -> str:
              "would lose them; the loop's own topics stay reliable, so that a run stays repeatable and the",
              "bridge can tell a lost command from a silent controller (its watchdog).",
              "Cells: steady-state error (mrad) / largest |r - y| after the fault",
-             "time (rad) / high-frequency command RMS; **unstable** when the output left +-20 rad.", "",
+             f"time (rad) / high-frequency command RMS (u; u = 1 is {force:g} N); **unstable** when the output",
+             f"did not stay bounded: it left +-{DIVERGED:g} rad, or over the last {100 * DRIFT_TAIL:g} % of the run",
+             "it was more than 1 rad outside the wave's 0 to 1 rad (a steady drift away, as with the loop open).", "",
              "Regenerate with `wire-sim faults`.", "",
              "| fault | " + " | ".join(laws) + " |", "|---|" + "---|" * len(laws)]
     for scenario in dict.fromkeys(r.scenario for r in results):
@@ -102,31 +105,47 @@ def markdown(results: list, duration: float) -> str:
     return "\n".join(lines)
 
 
-def figure(results: list, path: Path) -> None:
-    """One row per fault, one column per law: output and reference, the fault time marked."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def figure(results: list):
+    """One block per fault, one column per law: the output against the reference over the
+    command, the fault's onset marked, the unstable runs (``sweep.bounded``) labelled."""
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
     laws = list(dict.fromkeys(r.law for r in results))
     scenarios = list(dict.fromkeys(r.scenario for r in results))
-    fig, axes = plt.subplots(len(scenarios), len(laws), figsize=(3.6 * len(laws), 1.9 * len(scenarios)),
-                             sharex=True, sharey=True, squeeze=False)
+    force = PlantParameters.identified().force_constant
+    fig = Figure(figsize=(3.6 * len(laws), 2.5 * len(scenarios) + 0.6), layout="constrained")
+    grid = fig.subplots(2 * len(scenarios), len(laws), sharex=True, squeeze=False,
+                        height_ratios=[2, 1] * len(scenarios))
     for result in results:
-        ax = axes[scenarios.index(result.scenario)][laws.index(result.law)]
-        trace = result.trace
-        ax.plot(trace.time, trace.reference, color="0.6", lw=0.8)
-        ax.plot(trace.time, np.clip(trace.load_angle, -0.5, 1.5), color="C0", lw=0.8)
+        row, column, trace = 2 * scenarios.index(result.scenario), laws.index(result.law), result.trace
+        response, command = grid[row][column], grid[row + 1][column]
+        response.plot(trace.time, trace.reference, color="0.6", lw=0.9)
+        response.plot(trace.time, np.clip(trace.load_angle, -0.5, 1.5), color="C0", lw=0.9)
+        response.set_ylim(-0.5, 1.5)
+        if not result.metrics["stable"]:
+            response.text(0.5, 0.5, "unstable", transform=response.transAxes, ha="center", va="center",
+                          color="C3", fontsize=12, fontweight="bold", bbox={"facecolor": "white", "alpha": 0.8})
+        command.plot(trace.time, trace.command, color="C1", lw=0.6)
+        for level in (-1.0, 1.0):
+            command.axhline(level, color="black", lw=0.7, ls=":")
+        command.set_ylim(-1.3, 1.3)
         if result.scenario != "no fault":
-            ax.axvline(FAULT_TIME, color="C3", lw=0.6, ls="--")
-        ax.set_ylim(-0.5, 1.5)
+            for ax in (response, command):
+                ax.axvline(FAULT_TIME, color="C3", lw=0.9, ls="--")
         if result.scenario == scenarios[0]:
-            ax.set_title(result.law)
-        if result.law == laws[0]:
-            ax.set_ylabel(result.scenario, fontsize=7)
-    for ax in axes[-1]:
-        ax.set_xlabel("time (s)")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=85)
-    plt.close(fig)
+            response.annotate(result.law, (0.5, 1.0), xycoords="axes fraction", xytext=(0, 22),
+                              textcoords="offset points", ha="center", fontsize=12)   # above the fault's name
+        if column == 0:
+            response.set_title(result.scenario, loc="left", fontsize=11, fontweight="bold")
+            response.set_ylabel("angle [rad]")
+            command.set_ylabel("u")
+        if result.scenario == scenarios[-1]:
+            command.set_xlabel("time [s]")
+    fig.legend(handles=[Line2D([], [], color="0.6", label="reference r"),
+                        Line2D([], [], color="C0", label="output y (drawn within -0.5 to 1.5 rad)"),
+                        Line2D([], [], color="C3", ls="--", label=f"fault onset, t = {FAULT_TIME:g} s"),
+                        Line2D([], [], color="C1", lw=0.8, label=f"command u (u = 1 is {force:g} N)"),
+                        Line2D([], [], color="black", ls=":", label=f"saturation u = \u00b11 (\u00b1{force:g} N)")],
+               loc="outside upper center", ncols=5, fontsize=9)
+    return fig

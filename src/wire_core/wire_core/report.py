@@ -11,8 +11,12 @@ import numpy as np
 
 from .experiment import linear_loop, offline_run
 from .laws import load_law_file
+from .metrics import SETTLING_BAND, tracking_metrics
+from .plant import PlantParameters
 from .reference import Reference
 from .sweep import run_metrics
+
+ZOOM = 0.4   # s after the square wave's first step shown by the figure's zoom column
 
 
 @dataclass
@@ -70,6 +74,7 @@ def _cell(value, digits=3, unit=""):
 
 def markdown(results: list, duration: float) -> str:
     """docs/results.md: one table per reference."""
+    force = PlantParameters.identified().force_constant
     lines = ["# Comparison of the control laws", "",
              f"Offline runs of {duration:g} s on the nonlinear plant (backlash 0.3 mm, Coulomb friction 6 N,",
              "17 N saturation) through the emulated DSP (14-bit ADC, 12-bit DAC, PWM + SIGN, 10 us",
@@ -97,40 +102,98 @@ def markdown(results: list, duration: float) -> str:
                          f"{_cell(m['steady_state_error'])} | {_cell(m['rms_error'])} | "
                          f"{_cell(m['hf_command_rms'])} | {margins} |")
         lines.append("")
-    lines += ["![Responses and commands](results.png)", ""]
+    lines += [f"The figure: per law the response and the command u (u = 1 is {force:g} N). The last column",
+              "zooms on the square wave's first step: the output with the "
+              f"+-{100 * SETTLING_BAND:g} % settling band, that step's",
+              "overshoot and settling time, and the error r - y.", "",
+              "![Responses and commands](results.png)", ""]
     return "\n".join(lines)
 
 
-def figure(results: list, path: Path) -> None:
-    """Figure-12-style grid: per law a response row and a command row, one column per reference."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def step_metrics(trace, end: float) -> dict:
+    """The metrics (``metrics.tracking_metrics``) of the square wave's first step, from rest at
+    t = 0 to its top level, over the first plateau [0, end) s."""
+    inside = trace.time < end
+    return tracking_metrics(trace.time[inside], trace.reference[inside], trace.load_angle[inside], Reference("step"))
+
+
+def figure(results: list):
+    """Figure-12-style grid: per law a response row over a command row, one column per reference;
+    with the square wave, a last column zooms on its first step: the output with the settling band,
+    overshoot and settling time marked, over the error r - y."""
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
     laws = list(dict.fromkeys(r.law for r in results))
     shapes = list(dict.fromkeys(r.reference for r in results))
-    fig, axes = plt.subplots(2 * len(laws), len(shapes), figsize=(6 * len(shapes), 2.6 * len(laws)),
-                             sharex=True, squeeze=False,
-                             gridspec_kw={"height_ratios": [2, 1] * len(laws)})
+    zoom = "square" in shapes
+    force = PlantParameters.identified().force_constant
+    fig = Figure(figsize=(6 * len(shapes) + 4.5 * zoom, 2.7 * len(laws) + 0.5), layout="constrained")
+    axes = fig.subplots(2 * len(laws), len(shapes) + zoom, sharex="col", squeeze=False,
+                        height_ratios=[2, 1] * len(laws), width_ratios=[6] * len(shapes) + [4.5] * zoom)
     for result in results:
         row, column = 2 * laws.index(result.law), shapes.index(result.reference)
         trace, response, command = result.trace, axes[row][column], axes[row + 1][column]
-        response.plot(trace.time, trace.reference, color="0.6", lw=1, label="reference")
+        response.plot(trace.time, trace.reference, color="0.6", lw=1)
         if result.stable:
-            response.plot(trace.time, trace.load_angle, color="C0", lw=1, label="output y")
+            response.plot(trace.time, trace.load_angle, color="C0", lw=1)
         else:
             response.text(0.5, 0.5, "unstable on the plant", transform=response.transAxes, ha="center",
                           color="C3")
         response.set_ylim(-0.3, 1.3)
-        response.set_ylabel(f"{result.law}\nangle (rad)")
+        response.set_ylabel(f"{result.law}\nangle [rad]")
         response.set_title(f"{result.law}, {result.reference}", fontsize=9)
         command.plot(trace.time, np.clip(trace.command, -1, 1), color="C1", lw=0.6)
         command.set_ylim(-1.1, 1.1)
         command.set_ylabel("u")
-    axes[0][0].legend(loc="lower right", fontsize=8)
-    for column in range(len(shapes)):
-        axes[-1][column].set_xlabel("time (s)")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+        if zoom and result.reference == "square":
+            _zoom_on_the_first_step(result, axes[row][-1], axes[row + 1][-1])
+    for column in range(len(shapes) + zoom):
+        axes[-1][column].set_xlabel("time [s]")
+    handles = [Line2D([], [], color="0.6", label="reference r"), Line2D([], [], color="C0", label="output y"),
+               Line2D([], [], color="C1", lw=0.8, label=f"command u: u = 1 is {force:g} N")]
+    if zoom:
+        handles += [Patch(color="C2", alpha=0.25, label=f"\u00b1{100 * SETTLING_BAND:g} % of the step"),
+                    Line2D([], [], color="C3", lw=0.8, label="error r - y (zoom)")]
+    fig.legend(handles=handles, loc="outside upper center", ncols=len(handles), fontsize=9)
+    return fig
+
+
+def _zoom_on_the_first_step(result, response, error_axes) -> None:
+    """The square wave's first ZOOM s: the output in the settling band, with that step's overshoot,
+    settling time and steady-state error (``step_metrics``), over the error r - y."""
+    trace, shown = result.trace, result.trace.time <= ZOOM
+    response.set_title(f"{result.law}, square: zoom on the first step", fontsize=9)
+    response.set_xlim(0.0, ZOOM)
+    error_axes.set_ylabel("r - y [mrad]")
+    if not result.stable:
+        response.text(0.5, 0.5, "unstable on the plant", transform=response.transAxes, ha="center", color="C3")
+        return
+    level, step = float(trace.reference[0]), float(trace.reference[0] - trace.load_angle[0])
+    band = SETTLING_BAND * abs(step)
+    m = step_metrics(trace, 0.5 / Reference().frequency)
+    response.axhspan(level - band, level + band, color="C2", alpha=0.25, lw=0)
+    response.plot(trace.time[shown], trace.reference[shown], color="0.6", lw=1)
+    response.plot(trace.time[shown], trace.load_angle[shown], color="C0", lw=1)
+    response.set_ylim(level - 0.4 * abs(step), level + 0.35 * abs(step))
+    if m["overshoot_percent"] > 0:
+        peak = int(np.argmax(trace.load_angle[shown] * math.copysign(1.0, step)))
+        response.annotate(f"overshoot {m['overshoot_percent']:.3g} %", (trace.time[peak], trace.load_angle[peak]),
+                          xytext=(12, 4), textcoords="offset points", fontsize=9, color="C0",
+                          arrowprops={"arrowstyle": "-", "color": "C0"})
+    else:
+        response.text(0.98, 0.92, "no overshoot", transform=response.transAxes, ha="right", fontsize=9, color="C0")
+    settled = m["settling_time"]
+    if settled is None:
+        label = f"not within {100 * SETTLING_BAND:g} % by the end of the plateau"
+    else:
+        label = f"settled within {100 * SETTLING_BAND:g} % after {settled:.3g} s"
+        for ax in (response, error_axes):
+            ax.axvline(settled, color="C2", lw=1, ls="--")
+    response.text(0.98, 0.04, f"{label}\nsteady-state error {1e3 * m['steady_state_error']:.3g} mrad",
+                  transform=response.transAxes, ha="right", va="bottom", fontsize=9, color="C2")
+    error_axes.axhspan(-1e3 * band, 1e3 * band, color="C2", alpha=0.25, lw=0)
+    error_axes.plot(trace.time[shown], 1e3 * (trace.reference[shown] - trace.load_angle[shown]), color="C3", lw=0.8)
+    error_axes.axhline(0.0, color="0.6", lw=0.6)
+    error_axes.set_ylim(-5e3 * band, 10e3 * band)
