@@ -1,6 +1,7 @@
 """Headless Chromium driven over the DevTools protocol: open a page, wait, take a screenshot."""
 
 import base64
+from contextlib import contextmanager
 import json
 import socket
 import subprocess
@@ -19,8 +20,10 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
-def screenshot(url: str, path, wait: float = 25.0, size=(1400, 1000)) -> None:
-    """Load ``url`` in headless Chromium (WebGL on SwiftShader), wait ``wait`` s, save a PNG."""
+@contextmanager
+def page(url: str, size=(1400, 1000)):
+    """A tab of headless Chromium (WebGL on SwiftShader, DevTools on 127.0.0.1) showing ``url``;
+    yields call(method, **params) for DevTools commands; the browser is closed on leaving."""
     port = free_port()
     with tempfile.TemporaryDirectory() as profile:
         browser = subprocess.Popen([CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu-sandbox",
@@ -51,11 +54,17 @@ def screenshot(url: str, path, wait: float = 25.0, size=(1400, 1000)) -> None:
             call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1], deviceScaleFactor=1,
                  mobile=False)
             call("Page.navigate", url=url)
-            time.sleep(wait)
-            data = call("Page.captureScreenshot", format="png")["data"]
-            with open(path, "wb") as out:
-                out.write(base64.b64decode(data))
+            yield call
             connection.close()
         finally:
             browser.terminate()
             browser.wait(timeout=30)
+
+
+def screenshot(url: str, path, wait: float = 25.0, size=(1400, 1000)) -> None:
+    """Load ``url`` in headless Chromium, wait ``wait`` s, save a PNG."""
+    with page(url, size) as call:
+        time.sleep(wait)
+        data = call("Page.captureScreenshot", format="png")["data"]
+    with open(path, "wb") as out:
+        out.write(base64.b64decode(data))

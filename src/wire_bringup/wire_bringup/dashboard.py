@@ -9,6 +9,8 @@ Entities, all on the ``sim_time`` timeline, one sample per plant tick:
 - diagnostics/compute_time (s per law update, from controller/status), events (law switches)
 
 Data go in columns (``send_columns``), a batch of ticks at a time, not one call per sample.
+A live viewer and the saved .rrd file get a stream each (one recording): a viewer that goes away
+mid-run is dropped with one warning, and the run and its file go on.
 """
 
 from dataclasses import dataclass
@@ -17,14 +19,26 @@ from pathlib import Path
 import signal
 import socket
 import subprocess
+import sys
+import time
 from urllib.parse import urlsplit
+import uuid
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
+
+# Read by rerun once, at import. A viewer gone mid-run makes rerun log a failed gRPC write and a
+# failed flush of the dropped sink: the dashboard's one warning says it instead. A user's RUST_LOG wins.
+os.environ.setdefault("RUST_LOG", "warn,re_grpc_client=off,re_sdk::recording_stream=off")
+import rerun as rr  # noqa: E402
+import rerun.blueprint as rrb  # noqa: E402
 
 TIMELINE = "sim_time"
-GRPC_PORT, WEB_VIEWER_PORT = 9876, 9090  # of the web viewer served on 127.0.0.1
+GRPC_PORT, WEB_VIEWER_PORT = 9876, 9090  # of the spawned viewer and of the web viewer, on 127.0.0.1
+VIEWER_START_TIMEOUT = 30.0  # s for a started viewer to listen (the `rerun` launcher is a Python script)
+VIEWER_FLUSH_TIMEOUT = 10.0  # s for a live viewer to take a batch; longer, and it counts as gone
+# rerun's spawn() with its gRPC server on 127.0.0.1 (spawn() itself passes no --bind: 0.0.0.0)
+SPAWN_COMMAND = ["rerun", "--bind", "127.0.0.1", f"--port={GRPC_PORT}", "--memory-limit=75%",
+                 "--server-memory-limit=1GiB", "--expect-data-soon"]
 APPLICATION = "wire_actuator"
 SERIES = {  # entity: (display name, colour)
     "tracking/reference": ("reference", [150, 150, 150]),
@@ -95,15 +109,69 @@ def ticks_from_messages(states, commands: dict, pwm: dict, load_pulley_radius: f
     return Ticks(*columns, laws)
 
 
+@dataclass
+class Viewer:
+    """A live viewer: the stream to it, where it listens, and its process when this run started it."""
+
+    stream: rr.RecordingStream
+    address: str                              # host:port of its gRPC server
+    process: subprocess.Popen | None = None
+    served: bool = False                      # a web viewer served for this run (stopped with it)
+
+
+def warn_gone(address: str, at: float, reason: str, saved) -> None:
+    """One line: the viewer at ``address`` is gone from simulated time ``at`` (s) on; the run goes on."""
+    print(f"wire-sim: warning: the Rerun viewer at {address} went away at t = {at:.2f} s ({reason}); the run "
+          "goes on" + (", recording to the .rrd file" if saved is not None else " without it"),
+          file=sys.stderr, flush=True)
+
+
+class DashboardStream:
+    """The dashboard's recording, saved to an .rrd file and/or live in a viewer, a stream each (one
+    recording id): a viewer that goes away mid-run is dropped with one warning; the file goes on."""
+
+    def __init__(self, saved: rr.RecordingStream | None = None, viewer: Viewer | None = None):
+        self.saved, self.viewer = saved, viewer
+        self.last_tick = 0.0   # s simulated, the last tick sent
+
+    def each(self, method: str, *args, **kwargs) -> None:
+        """``RecordingStream.method(*args, **kwargs)`` on every stream."""
+        for stream in (self.saved, self.viewer and self.viewer.stream):
+            if stream is not None:
+                getattr(stream, method)(*args, **kwargs)
+
+    def push(self, last_tick: float | None = None) -> None:
+        """Wait until the live viewer has taken what was sent (up to ``last_tick``, s); a viewer that
+        does not (closed, killed, its port dropped) is dropped with one warning."""
+        self.last_tick = self.last_tick if last_tick is None else last_tick
+        if self.viewer is None:
+            return
+        try:
+            self.viewer.stream.flush(timeout_sec=VIEWER_FLUSH_TIMEOUT)
+        except RuntimeError as error:  # rerun's reason, e.g. "gRPC connection severed: ..., uri: ..."
+            warn_gone(self.viewer.address, self.last_tick, str(error).split(":")[0].split(", uri")[0], self.saved)
+            self.viewer.stream.disconnect()
+            if self.viewer.served:
+                stop_served(self.viewer.process)
+            self.viewer = None
+
+    def flush(self) -> None:
+        """Everything sent, into the viewer (if it is still there) and the .rrd file."""
+        self.push()
+        if self.saved is not None:
+            self.saved.flush()
+
+
 class Dashboard:
-    def __init__(self, stream: rr.RecordingStream):
+    def __init__(self, stream: DashboardStream):
         self.stream = stream
         self.law = None
         for entity, (name, color) in SERIES.items():
-            stream.log(entity, rr.SeriesLines(names=name, colors=[color]), static=True)
+            stream.each("log", entity, rr.SeriesLines(names=name, colors=[color]), static=True)
 
     def send(self, ticks: Ticks) -> None:
-        """One send_columns call per entity for the whole batch; law changes as text events."""
+        """One send_columns call per entity and stream for the whole batch; law changes as text events;
+        then the batch is pushed to the live viewer."""
         if len(ticks.time) == 0:
             return
         index = [rr.TimeColumn(TIMELINE, duration=ticks.time)]
@@ -114,18 +182,20 @@ class Dashboard:
                   "actuator/wire_force": ticks.wire_force, "dsp/command": ticks.command, "dsp/duty": ticks.duty,
                   "dsp/sign": ticks.sign}
         for entity, column in values.items():
-            self.stream.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=column))
-        for time, law in zip(ticks.time, ticks.laws):
+            self.stream.each("send_columns", entity, indexes=index, columns=rr.Scalars.columns(scalars=column))
+        for stamp, law in zip(ticks.time, ticks.laws):
             if law != self.law:
-                self.stream.set_time(TIMELINE, duration=float(time))
-                self.stream.log("events", rr.TextLog(f"law {law}" if self.law is None else f"switch {self.law} -> {law}"))
+                self.stream.each("set_time", TIMELINE, duration=float(stamp))
+                self.stream.each("log", "events",
+                                 rr.TextLog(f"law {law}" if self.law is None else f"switch {self.law} -> {law}"))
                 self.law = law
+        self.stream.push(float(ticks.time[-1]))
 
     def compute_time(self, times, values) -> None:
         if len(times):
-            self.stream.send_columns("diagnostics/compute_time",
-                                     indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times, dtype=float))],
-                                     columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+            self.stream.each("send_columns", "diagnostics/compute_time",
+                             indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times, dtype=float))],
+                             columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
 
 
 def stop_served(process) -> None:
@@ -133,11 +203,20 @@ def stop_served(process) -> None:
     try:
         os.killpg(process.pid, signal.SIGTERM)
         process.wait(timeout=10)
-    except ProcessLookupError:
-        pass
+    except ProcessLookupError:  # gone already
+        process.wait()
     except subprocess.TimeoutExpired:
         os.killpg(process.pid, signal.SIGKILL)
         process.wait()
+
+
+def answers(host: str, port: int) -> bool:
+    """Whether something accepts TCP connections at host:port."""
+    try:
+        socket.create_connection((host, port), timeout=2.0).close()
+        return True
+    except OSError:
+        return False
 
 
 def viewer_problem(spawn: bool = False, connect: str | None = None, serve: bool = False) -> str | None:
@@ -170,42 +249,68 @@ def viewer_problem(spawn: bool = False, connect: str | None = None, serve: bool 
     return None
 
 
-def open_stream(spawn: bool = False, connect: str | None = None, serve: bool = False,
-                save: Path | None = None, serve_ports: tuple[int, int] = (GRPC_PORT, WEB_VIEWER_PORT)):
-    """A recording stream to a spawned viewer, a viewer at ``connect``, a web viewer served on
-    127.0.0.1 (returns its process), and/or an .rrd file; (stream, served viewer process or None)."""
-    stream = rr.RecordingStream(APPLICATION)
-    served = None
-    sinks = []
+def start_viewer(command: list[str], port: int) -> tuple[subprocess.Popen | None, str]:
+    """``command``, a `rerun` to listen on 127.0.0.1:``port``, in a session of its own (it outlives the
+    run, as rerun's own spawn does), once it listens there: (process, "") or (None, why it does not)."""
+    process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, start_new_session=True,
+                               env=dict(os.environ, RERUN_APP_ONLY="true"))  # no analytics notice
+    deadline = time.monotonic() + VIEWER_START_TIMEOUT
+    while process.poll() is None and time.monotonic() < deadline:
+        if answers("127.0.0.1", port):
+            return process, ""
+        time.sleep(0.1)
+    status = process.poll()
+    stop_served(process)
+    return None, (f"not listening after {VIEWER_START_TIMEOUT:g} s" if status is None
+                  else f"exited with status {status} at start-up")
+
+
+def recording(sink, recording_id: str) -> rr.RecordingStream:
+    """A stream of the dashboard's recording into ``sink``, with the dashboard's blueprint."""
+    stream = rr.RecordingStream(APPLICATION, recording_id=recording_id)
+    stream.set_sinks(sink, default_blueprint=blueprint())
+    return stream
+
+
+def open_stream(spawn: bool = False, connect: str | None = None, serve: bool = False, save: Path | None = None,
+                serve_ports: tuple[int, int] = (GRPC_PORT, WEB_VIEWER_PORT)):
+    """The dashboard's stream to an .rrd file at ``save`` and/or a live viewer: a web viewer served on
+    127.0.0.1, else the viewer at ``connect``, else a spawned one (its gRPC server on 127.0.0.1, where
+    rerun's own spawn() binds 0.0.0.0); (stream, the served viewer's process or None)."""
+    recording_id = str(uuid.uuid4())
+    viewer, process, failure = None, None, ""
     if serve:
         grpc_port, web_port = serve_ports
-        served = subprocess.Popen(["rerun", "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc_port),
-                                   "--web-viewer-port", str(web_port), "--expect-data-soon"],
-                                  stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                  start_new_session=True)
-        connect = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
-    if spawn:
-        stream.spawn(default_blueprint=blueprint(), connect=False)
-        connect = connect or "rerun+http://127.0.0.1:9876/proxy"
-    if connect:
-        sinks.append(rr.GrpcSink(connect))
+        url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+        process, failure = start_viewer(["rerun", "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc_port),
+                                         "--web-viewer-port", str(web_port), "--expect-data-soon"], grpc_port)
+    elif connect:
+        url = connect
+    elif spawn:
+        url = f"rerun+http://127.0.0.1:{GRPC_PORT}/proxy"
+        if not answers("127.0.0.1", GRPC_PORT):  # else a viewer listens there already: rerun's spawn() uses it
+            process, failure = start_viewer(SPAWN_COMMAND, GRPC_PORT)
+    if (serve or connect or spawn) and not failure:
+        viewer = Viewer(recording(rr.GrpcSink(url), recording_id), urlsplit(url).netloc, process, served=serve)
+    saved = None
     if save:
         Path(save).parent.mkdir(parents=True, exist_ok=True)
-        sinks.append(rr.FileSink(str(save)))
-    if sinks:
-        stream.set_sinks(*sinks, default_blueprint=blueprint())
-    return stream, served
+        saved = recording(rr.FileSink(str(save)), recording_id)
+    if failure:
+        warn_gone(urlsplit(url).netloc, 0.0, failure, saved)
+    return DashboardStream(saved, viewer), process if serve else None
 
 
-def log_design(stream: rr.RecordingStream, curves: dict) -> None:
+def log_design(stream: DashboardStream, curves: dict) -> None:
     """Bode magnitudes as line plots: x = log10(frequency in rad/s), y = gain in dB; one 2D view for
     the mixed-sensitivity curves (Figure 8) and one for the controllers (Figure 9)."""
     colors = [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75]]
     for index, (name, (w, values)) in enumerate(curves.items()):
         group = "design/controller" if name.startswith("controller") else "design/sensitivity"
         points = np.column_stack([np.log10(w), 20.0 * np.log10(np.abs(values))])
-        stream.log(f"{group}/{name.replace('/', '_').replace(' ', '_')}",
-                   rr.LineStrips2D([points], colors=[colors[index % len(colors)]], labels=[name]), static=True)
-    stream.send_blueprint(rrb.Blueprint(rrb.Vertical(
+        stream.each("log", f"{group}/{name.replace('/', '_').replace(' ', '_')}",
+                    rr.LineStrips2D([points], colors=[colors[index % len(colors)]], labels=[name]), static=True)
+    stream.each("send_blueprint", rrb.Blueprint(rrb.Vertical(
         rrb.Spatial2DView(origin="/design/sensitivity", name="S, T, 1/W_S, 1/W_T (dB over log10 rad/s)"),
         rrb.Spatial2DView(origin="/design/controller", name="Controller gain (dB over log10 rad/s)"))))
