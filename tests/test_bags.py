@@ -1,11 +1,15 @@
 """Recording to MCAP and replaying bags, checked with independent readers (rosbags, rerun)."""
 
+import io
 import json
 import os
+import shutil
 import signal
 import subprocess
 import time
 
+from mcap.exceptions import EndOfFile
+from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 import pytest
@@ -256,3 +260,131 @@ def test_sigkill_of_a_node_stops_the_run_with_a_complete_bag(tmp_path, ros_env, 
     messages, error = read_messages_list(bag)        # the recorder was stopped, not killed: complete
     assert error is None
     assert_every_tick_up_to_the_last_chunk(messages)
+
+
+def messages_in_complete_chunks(file, cut: int) -> int:
+    """From the complete file's chunk index (its summary): the messages of the chunks that end
+    within the first ``cut`` bytes, read chunk by chunk."""
+    with open(file, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    data = file.read_bytes()
+    count = 0
+    for index in summary.chunk_indexes:
+        end = index.chunk_start_offset + index.chunk_length
+        if end <= cut:
+            try:
+                for record in StreamReader(io.BytesIO(data[index.chunk_start_offset:end]), skip_magic=True).records:
+                    count += isinstance(record, Message)
+            except EndOfFile:   # the chunk alone: no footer follows
+                pass
+    return count
+
+
+@pytest.mark.parametrize("layout", ["file", "directory"])
+def test_a_truncated_bag_gets_one_count_from_every_command(recorded, tmp_path, ros_env, layout):
+    """Cut in the middle: bag info, replay (both ways) and rrd say the same line, with the messages of
+    the complete chunks on every topic, and leave nothing behind."""
+    bag, summary = recorded
+    whole = bag / "square_0.mcap"
+    cut = whole.stat().st_size // 2
+    target = tmp_path / ("cut.mcap" if layout == "file" else "square")
+    file = target if layout == "file" else target / "square_0.mcap"
+    if layout == "directory":
+        target.mkdir()
+        shutil.copy(bag / "metadata.yaml", target / "metadata.yaml")
+    file.write_bytes(whole.read_bytes()[:cut])
+    readable = messages_in_complete_chunks(whole, cut)
+    assert 0 < readable < summary["recorded_messages"]
+    before = sorted(tmp_path.rglob("*"))
+    line = f"wire-sim: {file}: not a complete MCAP bag (cut short): {readable} messages readable from its complete chunks\n"
+    for args in (("bag", "info", str(target)), ("replay", str(target), "--law", "pd"), ("rrd", str(target)),
+                 ("replay", str(target))):
+        result = wire_sim(ros_env, *args)
+        assert (result.returncode, result.stderr) == (2, line), args
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def bag_with_metadata(source, folder, edit):
+    """A copy of ``source`` with its rosbag2_bagfile_information edited (``edit(info)``)."""
+    folder.mkdir()
+    shutil.copy(source / "square_0.mcap", folder / "square_0.mcap")
+    document = yaml.safe_load((source / "metadata.yaml").read_text())
+    edit(document["rosbag2_bagfile_information"])
+    (folder / "metadata.yaml").write_text(yaml.safe_dump(document, sort_keys=False))
+    return folder
+
+
+def first_topic(info):
+    return info["topics_with_message_count"][0]
+
+
+# What rosbag2 (Jazzy) refuses: its decoder (rosbag2_storage yaml.hpp) requires every field of the
+# file's version, counts as uint64 and texts as strings; its reader (SequentialReader::open) needs
+# the files relative_file_paths names, one serialization format, a storage plugin for the
+# storage_identifier. rosbags, a lenient reader, refuses some of these too (True).
+REFUSED_METADATA = {
+    "storage": (lambda info: info.update(storage_identifier="sqlite3"),
+                "storage_identifier sqlite3: wire-sim reads mcap bags", True),
+    "file missing": (lambda info: info.update(relative_file_paths=["other_0.mcap"]),
+                     "relative_file_paths names other_0.mcap, and {folder}/other_0.mcap is not there", True),
+    "no duration": (lambda info: info.pop("duration"), "duration.nanoseconds: missing", True),
+    "version": (lambda info: info.update(version="nine"), "version: must be a whole number (got 'nine')", True),
+    "formats": (lambda info: first_topic(info)["topic_metadata"].update(serialization_format="json"),
+                "topics of different serialization formats (cdr, json)", True),
+    "negative count": (lambda info: first_topic(info).update(message_count=-1),
+                       "topics_with_message_count[0].message_count: must be a whole number >= 0 (got -1)", False),
+    "no type hash": (lambda info: first_topic(info)["topic_metadata"].pop("type_description_hash"),
+                     "topics_with_message_count[0].topic_metadata.type_description_hash: missing", False),
+    "no files": (lambda info: info.pop("files"), "files: missing", False),
+    "no file named": (lambda info: info.update(relative_file_paths=[]),
+                      "relative_file_paths is empty: the bag has no file to read", False),
+}
+
+
+@pytest.mark.parametrize("case", REFUSED_METADATA)
+def test_a_bag_directory_rosbag2_refuses_is_refused_in_one_line(recorded, tmp_path, ros_env, case):
+    from rosbags.rosbag2 import Reader
+    edit, reason, lenient_refuses = REFUSED_METADATA[case]
+    folder = bag_with_metadata(recorded[0], tmp_path / "edited", edit)
+    for args in (("bag", "info", str(folder)), ("replay", str(folder), "--law", "pd"), ("rrd", str(folder))):
+        result = wire_sim(ros_env, *args)
+        assert (result.returncode, result.stderr) == (
+            2, f"wire-sim: {folder / 'metadata.yaml'}: {reason.format(folder=folder)}\n"), args
+    assert sorted(path.name for path in folder.iterdir()) == ["metadata.yaml", "square_0.mcap"]
+    if lenient_refuses:
+        with pytest.raises(Exception):
+            Reader(folder).open()
+
+
+def test_a_folder_without_metadata_is_refused_and_its_file_read_alone(recorded, tmp_path, ros_env):
+    from rosbags.rosbag2 import Reader
+    folder = tmp_path / "crashed"
+    folder.mkdir()
+    shutil.copy(recorded[0] / "square_0.mcap", folder / "square_0.mcap")
+    result = wire_sim(ros_env, "bag", "info", str(folder))
+    assert (result.returncode, result.stderr) == (2, f"wire-sim: {folder}: no metadata.yaml, not a rosbag2 bag (a "
+                                                     f"recording cut short leaves none: give {folder / 'square_0.mcap'} itself)\n")
+    with pytest.raises(FileNotFoundError):
+        Reader(folder)
+    alone = wire_sim(ros_env, "bag", "info", str(folder / "square_0.mcap"), "--json")
+    assert alone.returncode == 0 and json.loads(alone.stdout)["message_count"] == recorded[1]["recorded_messages"]
+
+
+@pytest.mark.parametrize("version", [8, 9])
+def test_bags_written_by_another_rosbag2_writer_are_read(tmp_path, ros_env, version):
+    """rosbags' writer: metadata.yaml version 8 (QoS as a YAML string) and 9 (QoS as a list)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    clock, stamp = store.types["rosgraph_msgs/msg/Clock"], store.types["builtin_interfaces/msg/Time"]
+    folder = tmp_path / f"v{version}"
+    with Writer(folder, version=version, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection("/clock", "rosgraph_msgs/msg/Clock", typestore=store)
+        for k in range(10):
+            writer.write(connection, k * 200_000, store.serialize_cdr(clock(clock=stamp(sec=0, nanosec=k * 200_000)),
+                                                                      "rosgraph_msgs/msg/Clock"))
+    result = wire_sim(ros_env, "bag", "info", str(folder), "--json")
+    assert result.returncode == 0, result.stderr
+    info = json.loads(result.stdout)
+    assert info["message_count"] == 10 and info["duration_ns"] == 9 * 200_000
+    assert [(topic["topic"], topic["count"]) for topic in info["topics"]] == [("/clock", 10)]

@@ -33,7 +33,9 @@ def add_parser(commands, config_dir) -> None:
     replay.add_argument("--loop", action="store_true", help="start again at the end (until Ctrl-C)")
     replay.add_argument("--topics", nargs="+", help="only these topics")
     replay.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to publish on")
-    replay.add_argument("--law", help="instead: re-run the recorded reference through LAW offline and compare")
+    replay.add_argument("--law", help="instead: re-run the recorded run offline through LAW (<the run's "
+                                      "controllers_dir>/LAW.yaml) on its recorded reference, plant and plant "
+                                      "changes, and compare")
     replay.add_argument("--out", type=Path, help="comparison plot (default BAG/replay-LAW.png)")
     replay.add_argument("--json", action="store_true")
     replay.set_defaults(func=lambda args: replay_command(args, config_dir()))
@@ -86,8 +88,9 @@ def read_run(bag, with_dsp: bool = False, with_events: bool = False) -> dict:
     from rcl_interfaces.msg import ParameterEvent
     from rclpy.parameter import parameter_value_to_python
     from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
-    from wire_interfaces.msg import ActuatorCommand, ControllerStatus, PwmCommand
+    from wire_core.simulation import JOINT_NAMES
+    from wire_graph import contract, wire_format
+    from wire_interfaces.msg import ControllerStatus
     run = {"states": [], "commands": {}, "pwm": {}, "compute": [], "events": []}
     wanted = (["/wire/joint_states", "/controller/command"] + (["/dsp/pwm", "/controller/status"] if with_dsp else [])
               + (["/parameter_events"] if with_events else []))
@@ -95,16 +98,14 @@ def read_run(bag, with_dsp: bool = False, with_events: bool = False) -> dict:
     for topic, type_name, log_time, data in read_messages(file, topics=wanted):
         if type_name != EXPECTED_TYPES[topic]:
             raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
-        if topic == "/wire/joint_states":
-            message = deserialize_message(data, JointState)
-            run["states"].append((log_time, tuple(message.position), tuple(message.velocity),
-                                  tuple(message.effort)))
+        if topic == "/wire/joint_states":   # the graph's codecs (other shapes through rclpy)
+            run["states"].append((log_time, *wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)[1:]))
         elif topic == "/controller/command":
-            message = deserialize_message(data, ActuatorCommand)
-            run["commands"][log_time] = (message.reference, message.command, message.law)
+            _, command, reference, law, _, _ = wire_format.decode_command(data)
+            run["commands"][log_time] = (reference, command, law)
         elif topic == "/dsp/pwm":
-            message = deserialize_message(data, PwmCommand)
-            run["pwm"][log_time] = (message.duty, message.sign)
+            _, _, duty, sign, _, _ = wire_format.decode_pwm(data)
+            run["pwm"][log_time] = (duty, sign)
         elif topic == "/controller/status":
             run["compute"].append((log_time * 1e-9, deserialize_message(data, ControllerStatus).compute_time_mean))
         else:
@@ -235,10 +236,12 @@ def rerun_with_law(args, config: Path) -> int:
                                             for t, name, value in conditions["applied"]],
                           "law_file": str(path), "plot": str(out)}))
         return 0
+    def number(value, unit):
+        return "n/a" if value is None else f"{value:.4g} {unit}"
     width = max(map(len, results))
     for name, metrics in results.items():
-        print(f"{name:<{width}}  RMS error {metrics['rms_error']:.4g} rad, steady-state error "
-              f"{metrics['steady_state_error'] or 0:.4g} rad, overshoot {metrics['overshoot_percent'] or 0:.4g} %")
+        print(f"{name:<{width}}  RMS error {number(metrics['rms_error'], 'rad')}, steady-state error "
+              f"{number(metrics['steady_state_error'], 'rad')}, overshoot {number(metrics['overshoot_percent'], '%')}")
     print("recorded laws  " + ", ".join(f"{name} from {t:.4g} s" for t, name in switches))
     for t, name, value in conditions["applied"]:
         print(f"plant change   {name} = {value!r} from {t:.4f} s (applied in the re-run)")
@@ -257,10 +260,10 @@ def overlay_plot(recorded: "Trace", rerun: "Trace", recorded_label: str, law: st
     fig, (response, command) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     response.plot(recorded.time, recorded.reference, color="0.6", lw=1, label="reference (recorded)")
     response.plot(recorded.time, recorded.load_angle, lw=1, label=f"{recorded_label} (recorded)")
-    response.plot(rerun.time, rerun.load_angle, lw=1, label=f"{law} (re-run)")
+    response.plot(rerun.time, rerun.load_angle, lw=1, ls="--", label=f"{law} (re-run)")
     response.set_ylabel("output angle (rad)")
     command.plot(recorded.time, np.clip(recorded.command, -1, 1), lw=0.6, label=f"{recorded_label} (recorded)")
-    command.plot(rerun.time, np.clip(rerun.command, -1, 1), lw=0.6, label=f"{law} (re-run)")
+    command.plot(rerun.time, np.clip(rerun.command, -1, 1), lw=0.6, ls="--", label=f"{law} (re-run)")
     command.set_ylabel("command u")
     command.set_xlabel("time (s)")
     marks = response.get_xaxis_transform()

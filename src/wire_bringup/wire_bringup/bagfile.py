@@ -15,7 +15,7 @@ import subprocess
 import sys
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
@@ -354,21 +354,21 @@ def bag_metadata(directory: Path) -> tuple[dict, Path]:
     return info, file
 
 
-def _records(file: Path, until=None):
-    """The records of the file in order, streaming (works on a file cut short by a crash), up to
-    the first for which ``until(record)`` holds; returns (records, error text or None)."""
-    records = []
+def _stream(file: Path, visit) -> tuple[int, str | None]:
+    """Pass each record of the file in order to ``visit`` until it returns True, streaming (a file
+    cut short by a crash too); returns (records read, error text or None)."""
+    read = 0
     with open(file, "rb") as stream:
         try:
             for record in StreamReader(stream, skip_magic=False).records:
-                records.append(record)
-                if until is not None and until(record):
+                read += 1
+                if visit(record):
                     break
-        except (EOFError, struct.error):
-            return records, "cut short"
+        except (EndOfFile, EOFError, struct.error):
+            return read, "cut short"
         except (McapError, ValueError) as error:
-            return records, str(error) or type(error).__name__
-    return records, None
+            return read, str(error) or type(error).__name__
+    return read, None
 
 
 def cut_short(file: Path, readable: int, reason: str) -> BagError:
@@ -399,20 +399,22 @@ def bag_info(path) -> dict:
 
 def _read(file: Path, topics=None):
     """(messages of ``topics`` in log-time order, messages readable on every topic, error or None)."""
-    records, error = _records(file)
-    if not records:
-        raise BagError(f"{file}: not an MCAP file ({error})")
     schemas, channels, messages, readable = {}, {}, [], 0
-    for record in records:
-        if isinstance(record, Schema):
-            schemas[record.id] = record.name
-        elif isinstance(record, Channel):
-            channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
-        elif isinstance(record, Message):
+
+    def visit(record) -> None:
+        nonlocal readable
+        if isinstance(record, Message):
             readable += 1
             topic, type_name = channels.get(record.channel_id, (None, ""))
             if topic is not None and (topics is None or topic in topics):
                 messages.append((topic, type_name, record.log_time, record.data))
+        elif isinstance(record, Schema):
+            schemas[record.id] = record.name
+        elif isinstance(record, Channel):
+            channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
+    read, error = _stream(file, visit)
+    if not read:
+        raise BagError(f"{file}: not an MCAP file ({error})")
     messages.sort(key=lambda entry: entry[2])  # stable: arrival order within a tick is kept
     return messages, readable, error
 
@@ -439,13 +441,21 @@ def read_metadata(path) -> dict:
     before the first chunk: the file is read up to it); {} if it has none, ``cut_short`` if it may
     have been in the part that is missing."""
     file = bag_file(path)
-    records, error = _records(file, until=lambda record: isinstance(record, Metadata) and record.name == "wire_sim")
-    if not records:
+    found, messages = [], 0
+
+    def visit(record) -> bool:
+        nonlocal messages
+        messages += isinstance(record, Message)
+        if isinstance(record, Metadata) and record.name == "wire_sim":
+            found.append(dict(record.metadata))
+        return bool(found)
+    read, error = _stream(file, visit)
+    if not read:
         raise BagError(f"{file}: not an MCAP file ({error})")
-    if isinstance(records[-1], Metadata) and records[-1].name == "wire_sim":
-        return dict(records[-1].metadata)
+    if found:
+        return found[0]
     if error:
-        raise cut_short(file, sum(isinstance(record, Message) for record in records), error)
+        raise cut_short(file, messages, error)
     return {}
 
 
