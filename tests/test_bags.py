@@ -296,7 +296,8 @@ def test_a_truncated_bag_gets_one_count_from_every_command(recorded, tmp_path, r
     readable = messages_in_complete_chunks(whole, cut)
     assert 0 < readable < summary["recorded_messages"]
     before = sorted(tmp_path.rglob("*"))
-    line = f"wire-sim: {file}: not a complete MCAP bag (cut short): {readable} messages readable from its complete chunks\n"
+    line = (f"wire-sim: {file}: not a complete MCAP bag (cut short): {readable} messages readable from its "
+            "complete chunks\n")
     for args in (("bag", "info", str(target)), ("replay", str(target), "--law", "pd"), ("rrd", str(target)),
                  ("replay", str(target))):
         result = wire_sim(ros_env, *args)
@@ -362,8 +363,9 @@ def test_a_folder_without_metadata_is_refused_and_its_file_read_alone(recorded, 
     folder.mkdir()
     shutil.copy(recorded[0] / "square_0.mcap", folder / "square_0.mcap")
     result = wire_sim(ros_env, "bag", "info", str(folder))
-    assert (result.returncode, result.stderr) == (2, f"wire-sim: {folder}: no metadata.yaml, not a rosbag2 bag (a "
-                                                     f"recording cut short leaves none: give {folder / 'square_0.mcap'} itself)\n")
+    assert (result.returncode, result.stderr) == (
+        2, f"wire-sim: {folder}: no metadata.yaml, not a rosbag2 bag (a recording cut short leaves none: give "
+           f"{folder / 'square_0.mcap'} itself)\n")
     with pytest.raises(FileNotFoundError):
         Reader(folder)
     alone = wire_sim(ros_env, "bag", "info", str(folder / "square_0.mcap"), "--json")

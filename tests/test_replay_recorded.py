@@ -16,14 +16,17 @@ from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, Paramet
 from rosbags.highlevel import AnyReader
 import yaml
 
-from wire_bringup.bagfile import BagWriter, read_messages_list, read_metadata
+from wire_bringup.bagfile import EVENT_TIMES_KEY, BagWriter, read_messages_list, read_metadata
 from wire_bringup.parameters_client import ParameterClient
-from wire_core.dsp import DspConfig
+from wire_core.controller import Controller
+from wire_core.dsp import Dsp, DspConfig
 from wire_core.faults import PlantFaults
 from wire_core.laws import load_law_file
-from wire_core.plant import PlantParameters
+from wire_core.metrics import tracking_metrics
+from wire_core.plant import PlantParameters, WirePlant
 from wire_core.recorded_run import RecordedReference, rerun
 from wire_core.reference import Reference
+from wire_core.simulation import simulate
 from wire_graph.contract import LOCKSTEP_QOS
 
 from conftest import REPO, LiveRun, ros_environment
@@ -108,14 +111,14 @@ def test_replay_through_the_recorded_law_reproduces_a_run_changed_while_it_ran(c
     law = load_law_file(laws / "pd_run.yaml")
     identified, changed = PlantParameters.identified(), PlantParameters.identified().replace(coulomb_friction=9.0)
     per_tick = RecordedReference([references[k * TICK_NS] for k in range(ticks)], TICK_NS * 1e-9, 2.0, sine=True)
-    exact = rerun(law, per_tick, ticks, identified, PlantFaults(), DspConfig(), {friction_tick: (changed, PlantFaults())})
+    at_its_tick = {friction_tick: (changed, PlantFaults())}
+    exact = rerun(law, per_tick, ticks, identified, PlantFaults(), DspConfig(), at_its_tick)
     assert np.array_equal(exact.load_angle, angles)
     unchanged_plant = rerun(law, per_tick, ticks, identified, PlantFaults(), DspConfig(), {})
     assert not np.array_equal(unchanged_plant.load_angle, angles)
-    start_up = RecordedReference([Reference("sine", 2.0)(k * TICK_NS * 1e-9) for k in range(ticks)], TICK_NS * 1e-9, 2.0,
-                                 sine=True)
-    start_up_reference = rerun(law, start_up, ticks, identified, PlantFaults(), DspConfig(),
-                               {friction_tick: (changed, PlantFaults())})
+    start_up = RecordedReference([Reference("sine", 2.0)(k * TICK_NS * 1e-9) for k in range(ticks)],
+                                 TICK_NS * 1e-9, 2.0, sine=True)
+    start_up_reference = rerun(law, start_up, ticks, identified, PlantFaults(), DspConfig(), at_its_tick)
     assert not np.array_equal(start_up_reference.load_angle, angles)
 
 
@@ -125,7 +128,8 @@ def test_a_law_file_the_run_did_not_have_is_named(changed_run, ros_env):
     assert (REPO / "config/controllers/hinf.yaml").is_file()
     result = wire_sim(ros_env, "replay", str(bag), "--law", "hinf")
     assert result.returncode == 2
-    assert result.stderr == f"wire-sim: --law: no coefficient file {laws / 'hinf.yaml'} (the recorded run's controllers_dir)\n"
+    assert result.stderr == (f"wire-sim: --law: no coefficient file {laws / 'hinf.yaml'} "
+                             "(the recorded run's controllers_dir)\n")
     assert not (bag / "replay-hinf.png").exists()
 
 
@@ -186,7 +190,7 @@ def test_a_change_the_re_run_cannot_reproduce_is_refused_in_one_line(switched_ru
                                                                      keep_marker, reason):
     description = read_metadata(switched_run)
     if not keep_marker:
-        description.pop("parameter_event_times")
+        description.pop(EVENT_TIMES_KEY)
     bag = tmp_path / "changed"
     copy_with_event(switched_run, bag, node, name, 0.01 if name.startswith("faults.") else 9.0, 500 * TICK_NS,
                     description)
@@ -194,3 +198,22 @@ def test_a_change_the_re_run_cannot_reproduce_is_refused_in_one_line(switched_ru
     assert result.returncode == 2
     assert result.stderr == f"wire-sim: {bag / 'changed_0.mcap'}: {reason}\n"
     assert sorted(path.name for path in bag.iterdir()) == ["changed_0.mcap", "metadata.yaml"]   # no plot
+
+
+def test_a_plant_fault_set_while_the_run_ran_is_applied_from_its_tick(switched_run, tmp_path, ros_env):
+    """A friction spike set during the rise (faults.friction_spike 5 N at tick 100): the re-run is the
+    core's step-by-step loop with that fault among its start-up parameters, acting from tick 100."""
+    bag = tmp_path / "spiked"
+    copy_with_event(switched_run, bag, "wire_plant", "faults.friction_spike", 5.0, 100 * TICK_NS,
+                    read_metadata(switched_run))
+    result = wire_sim(ros_env, "replay", str(bag), "--law", "pd", "--json")
+    assert result.returncode == 0, result.stderr
+    replay = json.loads(result.stdout)
+    assert replay["plant_changes"] == [{"time": 100 * TICK_NS * 1e-9, "name": "faults.friction_spike", "value": 5.0}]
+    tick = TICK_NS * 1e-9
+    plant = WirePlant(PlantParameters.identified(), tick=tick, faults=PlantFaults(friction_spike=5.0, start=99.5 * tick))
+    law = load_law_file(REPO / "config/controllers/pd.yaml")
+    trace = simulate(plant, Dsp(DspConfig(), tick), Controller(law, Reference()), 3000)
+    expected = tracking_metrics(trace.time, trace.reference, trace.load_angle, Reference())
+    assert replay["metrics"]["pd (re-run)"] == expected
+    assert replay["metrics"]["pd->hinf->smc (recorded)"] != expected     # the spike changed the run

@@ -7,7 +7,7 @@ import sys
 
 from wire_core.validation import ConfigError
 
-from .bagfile import BagError, bag_file, bag_info, read_messages, read_metadata
+from .bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, read_messages, read_metadata
 from .domains import own_domain_id
 
 # The heavier modules (rclpy messages, the offline core, Rerun, matplotlib) are imported by the
@@ -99,7 +99,8 @@ def read_run(bag, with_dsp: bool = False, with_events: bool = False) -> dict:
         if type_name != EXPECTED_TYPES[topic]:
             raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
         if topic == "/wire/joint_states":   # the graph's codecs (other shapes through rclpy)
-            run["states"].append((log_time, *wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)[1:]))
+            _, positions, velocities, efforts = wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)
+            run["states"].append((log_time, positions, velocities, efforts))
         elif topic == "/controller/command":
             _, command, reference, law, _, _ = wire_format.decode_command(data)
             run["commands"][log_time] = (reference, command, law)
@@ -166,16 +167,16 @@ def recorded_conditions(file: Path, description: dict, parameters: dict, events:
     from wire_graph.contract import NODE_NAMES
     from wire_graph.parameters import config_with
 
-    from .recorder import EVENT_TIMES, EVENT_TIMES_KEY
-
     def split(values: dict) -> tuple[dict, dict]:
         return ({name: value for name, value in values.items() if name in RANGES},
                 {name.removeprefix("faults."): value for name, value in values.items() if name.startswith("faults.")})
     plant, bridge = parameters.get("plant", {}), parameters.get("bridge", {})
-    changes, faults_changes = split(plant)
-    params, faults = config_with(PlantParameters.identified(), changes), config_with(PlantFaults(), faults_changes, "faults.")
+    plant_values, fault_values = split(plant)
+    params = config_with(PlantParameters.identified(), plant_values)
+    faults = config_with(PlantFaults(), fault_values, "faults.")
     dsp_fields = {spec.name for spec in fields(DspConfig)}
-    dsp = config_with(DspConfig(), {name: value for name, value in bridge.items() if name.partition(".")[0] in dsp_fields})
+    dsp = config_with(DspConfig(), {name: value for name, value in bridge.items()
+                                    if name.partition(".")[0] in dsp_fields})
     reference = json.loads(description["reference"])
     sine, frequency = reference["shape"] == "sine", reference["frequency"]
     start = {"params": params, "faults": faults, "dsp": dsp}
@@ -190,14 +191,15 @@ def recorded_conditions(file: Path, description: dict, parameters: dict, events:
             frequency = values.get("reference.frequency", frequency)
         if node != NODE_NAMES["plant"]:
             continue
-        changes, faults_changes = split(values)
-        unknown = sorted(set(values) - set(changes) - {f"faults.{name}" for name in faults_changes})
+        plant_values, fault_values = split(values)
+        unknown = sorted(set(values) - set(plant_values) - {f"faults.{name}" for name in fault_values})
         if unknown:
-            raise BagError(f"{file}: {node} changed {', '.join(unknown)} {when}: the offline re-run cannot reproduce it")
+            raise BagError(f"{file}: {node} changed {', '.join(unknown)} {when}: the offline re-run cannot "
+                           "reproduce it")
         if description.get(EVENT_TIMES_KEY) != EVENT_TIMES:
             raise BagError(f"{file}: {node} changed {', '.join(values)} {when}, in a bag recorded before "
                            "changes were logged at their ticks: the re-run cannot place it")
-        params, faults = config_with(params, changes), config_with(faults, faults_changes, "faults.")
+        params, faults = config_with(params, plant_values), config_with(faults, fault_values, "faults.")
         by_tick[log_time // round(tick * 1e9)] = (params, faults)
         applied += [(log_time * 1e-9, name, value) for name, value in values.items()]
     return {**start, "changes": by_tick, "applied": applied, "sine": sine, "frequency": frequency}

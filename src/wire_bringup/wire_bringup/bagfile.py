@@ -1,5 +1,8 @@
 """Bags in the rosbag2 layout: a directory with ``<name>_0.mcap`` and ``metadata.yaml``.
 
+A directory is read as rosbag2 reads it, through its metadata.yaml (``bag_metadata``: what
+rosbag2 refuses is refused in one line); a lone .mcap file is read from its own records.
+
 The MCAP file has profile ``ros2``, ``ros2msg`` schemas with their dependencies, ``cdr``
 messages, channel metadata ``offered_qos_profiles``, zstd chunks, message indexes and a
 summary, as ``ros2 bag record -s mcap`` writes them; log and publish times are simulated time.
@@ -27,6 +30,9 @@ from wire_core.validation import ConfigError, read_yaml
 from .errors import BagError
 
 CHUNK_SIZE = 256 * 1024  # bytes: after a SIGKILL at most one chunk (~0.1 s of a run) is lost
+# The run description's note that /parameter_events are logged at the tick from which each change
+# applies (the recorder's rule; a replay needs it to apply them there)
+EVENT_TIMES_KEY, EVENT_TIMES = "parameter_event_times", "the tick each change applies from"
 SEPARATOR = "=" * 80 + "\n"
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
               "uint32", "int64", "uint64", "string", "wstring"}
@@ -258,12 +264,12 @@ def _is_count(value) -> bool:
     return isinstance(value, int) and not isinstance(value, bool) and value >= 0
 
 
-MISSING = object()
+_MISSING = object()
 
 
 def _field(mapping, dotted: str):
     for key in dotted.split("."):
-        mapping = mapping.get(key, MISSING) if isinstance(mapping, dict) else MISSING
+        mapping = mapping.get(key, _MISSING) if isinstance(mapping, dict) else _MISSING
     return mapping
 
 
@@ -289,15 +295,28 @@ FILE_FIELDS = [(0, "path", *TEXT), (0, "starting_time.nanoseconds_since_epoch", 
                (0, "duration.nanoseconds", *COUNT), (0, "message_count", *COUNT)]
 
 
-def _field_problem(entry, rules, version: int, prefix: str = "") -> str | None:
+def _field_problems(entry, rules, version: int, prefix: str = ""):
     for since, name, check, wanted in rules:
         if version >= since:
             value = _field(entry, name)
-            if value is MISSING:
-                return f"{prefix}{name}: missing"
-            if not check(value):
-                return f"{prefix}{name}: must be {wanted} (got {value!r})"
-    return None
+            if value is _MISSING:
+                yield f"{prefix}{name}: missing"
+            elif not check(value):
+                yield f"{prefix}{name}: must be {wanted} (got {value!r})"
+
+
+def _metadata_problems(info: dict, version: int):
+    """What rosbag2's decoder cannot read in rosbag2_bagfile_information, in the order it reads it."""
+    yield from _field_problems(info, BAG_FIELDS, version)
+    if next(_field_problems(info, BAG_FIELDS, version), None):
+        return
+    for index, topic in enumerate(info["topics_with_message_count"]):
+        yield from _field_problems(topic, TOPIC_FIELDS, version, f"topics_with_message_count[{index}].")
+    for index, entry in enumerate(info["files"] if version >= 5 else []):
+        yield from _field_problems(entry, FILE_FIELDS, version, f"files[{index}].")
+    for key, value in (info["custom_data"] or {}).items() if version >= 6 else ():
+        if not (_is_scalar(key) and _is_scalar(value)):
+            yield f"custom_data: {key!r}: must be a string (got {value!r})"
 
 
 def bag_metadata(directory: Path) -> tuple[dict, Path]:
@@ -320,16 +339,7 @@ def bag_metadata(directory: Path) -> tuple[dict, Path]:
     version = info.get("version")
     if not _is_count(version):
         raise BagError(f"{path}: version: must be a whole number (got {version!r})")
-    problem = _field_problem(info, BAG_FIELDS, version)
-    if problem:
-        raise BagError(f"{path}: {problem}")
-    for index, topic in enumerate(info["topics_with_message_count"]):
-        problem = problem or _field_problem(topic, TOPIC_FIELDS, version, f"topics_with_message_count[{index}].")
-    for index, entry in enumerate(info["files"] if version >= 5 else []):
-        problem = problem or _field_problem(entry, FILE_FIELDS, version, f"files[{index}].")
-    for key, value in (info["custom_data"] or {}).items() if version >= 6 else ():
-        if not (_is_scalar(key) and _is_scalar(value)):
-            problem = problem or f"custom_data: {key!r}: must be a string (got {value!r})"
+    problem = next(_metadata_problems(info, version), None)
     if problem:
         raise BagError(f"{path}: {problem}")
     formats = sorted({str(topic["topic_metadata"]["serialization_format"])

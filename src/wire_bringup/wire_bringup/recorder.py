@@ -32,14 +32,12 @@ from wire_graph.pump import SubscriptionPump
 from wire_graph.runtime import stop_on_signals
 from wire_graph.tally import LockstepTally
 
-from .bagfile import BackgroundBagWriter, stamp_ns
+from .bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BackgroundBagWriter, stamp_ns
 
 STATUS_QOS = QoSProfile(depth=10)
 # /clock stamps kept with their source timestamps to place parameter events: 10,000 ticks (2 s
 # simulated), far more than a lockstep observer can fall behind the plant
 CLOCK_HISTORY = 10_000
-# the run description's note on the log times of /parameter_events (a replay relies on it)
-EVENT_TIMES_KEY, EVENT_TIMES = "parameter_event_times", "the tick each change applies from"
 TOPICS = [(contract.CLOCK, Clock, contract.LOCKSTEP_QOS),
           (contract.JOINT_STATES, JointState, contract.LOCKSTEP_QOS),
           (contract.ADC, AdcSample, contract.LOCKSTEP_QOS),
