@@ -194,3 +194,19 @@ def test_a_dropped_served_viewer_leaves_the_run_whole(tmp_path, ros_env):
     went_away = assert_whole(tmp_path, stdout, stderr, run.returncode)
     assert f"at 127.0.0.1:{GRPC_PORT} went away" in stderr and 0 < went_away < 3
     assert "keeps serving" not in stderr  # it does not
+
+
+def test_a_spawned_viewer_that_exits_at_start_up_is_one_warning(tmp_path, ros_env):
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "rerun").write_text("#!/bin/sh\nexit 3\n")  # a viewer that cannot start (no GPU, say)
+    (bin_dir / "rerun").chmod(0o755)
+    env = {**ros_env, "DISPLAY": ":0", "PATH": f"{bin_dir}:{ros_env['PATH']}"}
+    result = subprocess.run(["wire-sim", "run", "--duration", "0.3", "--rerun", "--rrd", str(tmp_path / "live.rrd"),
+                             "--json"], env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["ticks"] == TICKS
+    assert [line for line in result.stderr.splitlines() if "warning" in line] == [
+        f"wire-sim: warning: the Rerun viewer at 127.0.0.1:{GRPC_PORT} went away at t = 0.00 s (exited with status 3 "
+        "at start-up); the run goes on, recording to the .rrd file"]
+    verify(tmp_path / "live.rrd")
