@@ -370,6 +370,12 @@ def test_a_folder_without_metadata_is_refused_and_its_file_read_alone(recorded, 
         Reader(folder)
     alone = wire_sim(ros_env, "bag", "info", str(folder / "square_0.mcap"), "--json")
     assert alone.returncode == 0 and json.loads(alone.stdout)["message_count"] == recorded[1]["recorded_messages"]
+    (folder / "metadata.yaml").write_text("rosbag2_bagfile_information: [\n")
+    result = wire_sim(ros_env, "bag", "info", str(folder))
+    assert (result.returncode, result.stderr) == (2, f"wire-sim: {folder / 'metadata.yaml'}: malformed YAML at line 2\n")
+    result = wire_sim(ros_env, "bag", "info", str(tmp_path / "nothing"))
+    assert (result.returncode, result.stderr) == (
+        2, f"wire-sim: {tmp_path / 'nothing'}: no such bag (neither an MCAP file nor a bag directory)\n")
 
 
 @pytest.mark.parametrize("version", [8, 9])
