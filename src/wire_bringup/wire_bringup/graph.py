@@ -9,7 +9,10 @@ Two ways, the same nodes and the same samples (to the bit):
   index and exec PREFIX/lib/PKG/EXE), one process per node and for the recorder, watched by the
   monitor in this process.
 
-Either way the nodes are on one ROS_DOMAIN_ID with discovery limited to localhost.
+Either way the nodes are on one ROS_DOMAIN_ID with discovery limited to localhost, and SIGINT or
+SIGTERM (Ctrl-C) at any moment of the run, also while it starts or closes the bag, and also a
+second time, ends it early with every node stopped, the bag closed complete and ``interrupted``
+set: the monitor then holds what was received so far.
 """
 
 from dataclasses import dataclass, field
@@ -36,6 +39,7 @@ from wire_core.simulation import JOINT_NAMES, RunLog, Trace
 from wire_core.validation import ConfigError
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.pump import SubscriptionPump
+from wire_graph.runtime import STOP_SIGNALS, stop_on_signals
 from wire_graph.tally import LockstepTally
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
@@ -82,7 +86,8 @@ class GraphRun:
     processes: dict = field(default_factory=dict)
     node_figures: dict = field(default_factory=dict)  # node name -> {figure: value} at the end
     misses: int | None = None     # composed: passes of the schedule that had to wait
-    interrupted: bool = False     # composed: stopped by SIGINT/SIGTERM before the end
+    interrupted: bool = False     # a SIGINT/SIGTERM came during the run: it ended there
+    container: object = None      # composed: the Container, once it exists
     outside_subscribers: dict = field(default_factory=dict)  # Monitor.outside_subscribers at the end
     monitor: object = None        # the run's Monitor, once it exists
 
@@ -113,8 +118,11 @@ class GraphRun:
         return path
 
     def run(self) -> "Monitor":
-        """Start the nodes, record every tick until the plant finishes; return the monitor."""
-        with tempfile.TemporaryDirectory(prefix="wire-sim-") as scratch:
+        """Start the nodes, record every tick until the plant finishes or a SIGINT/SIGTERM
+        (``interrupted``); return the monitor. After an interrupt, later ones are ignored for good:
+        the summary still to be printed is not cut short."""
+        with stop_on_signals(self._interrupt, ignore_once_stopped=True), \
+                tempfile.TemporaryDirectory(prefix="wire-sim-") as scratch:
             directory = Path(self.log_dir or scratch)
             directory.mkdir(parents=True, exist_ok=True)
             parameter_file = self.parameter_file(directory)
@@ -123,8 +131,8 @@ class GraphRun:
             return self.run_processes(parameter_file, directory)
 
     def run_composed(self, parameter_file: Path, directory: Path) -> "Monitor":
-        """Every node in this process; SIGINT/SIGTERM end the run at the next batch (the bag is
-        closed complete either way)."""
+        """Every node in this process; an interrupt ends the run at the next batch, or before the
+        first one, and the bag is closed complete either way."""
         from wire_graph.composition import Container
 
         from .recorder import Recorder
@@ -132,8 +140,7 @@ class GraphRun:
         rclpy.init(args=["wire-sim", "--ros-args", "--params-file", str(parameter_file),
                          "--log-file-name", LOG_NAME, "--disable-stdout-logs"],
                    domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        monitor = recorder = container = None
-        handlers = {}
+        monitor = recorder = None
         try:
             monitor = self.monitor = Monitor()
             observers = [monitor]
@@ -144,13 +151,13 @@ class GraphRun:
                     raise GraphError(f"{Recorder.NODE_NAME}: {error}") from None
                 observers.append(recorder)
             try:
-                container = Container(node_classes(), observers)
+                self.container = container = Container(node_classes(), observers)
             except ConfigError as error:
                 raise GraphError(str(error)) from None
+            if self.interrupted:   # before the container existed
+                container.stop()
             for reason in container.nodes["controller"].skipped.values():
                 print(f"wire-sim: warning: {contract.NODE_NAMES['controller']} skipped {reason}", file=sys.stderr)
-            for signum in (signal.SIGINT, signal.SIGTERM):
-                handlers[signum] = signal.signal(signum, self._interrupt(container))
             watch = self.watcher(monitor)
             container.run(on_batch=lambda: watch(container.plant.finished))
             self.misses = container.schedule.misses if container.schedule else None
@@ -162,22 +169,20 @@ class GraphRun:
             watch(True)
             return monitor
         finally:
-            for signum, handler in handlers.items():
-                signal.signal(signum, handler)
             if recorder is not None:
                 recorder.close()
                 recorder.destroy_node()
-            if container is not None:
-                container.destroy()
+            if self.container is not None:
+                self.container.destroy()
             if monitor is not None:
                 monitor.destroy_node()
             rclpy.try_shutdown()
 
-    def _interrupt(self, container):
-        def handler(_signum, _frame):
-            self.interrupted = True
-            container.stop()
-        return handler
+    def _interrupt(self) -> None:
+        """SIGINT/SIGTERM during the run (a signal handler: it only sets flags)."""
+        self.interrupted = True
+        if self.container is not None:
+            self.container.stop()
 
     def watcher(self, monitor: "Monitor"):
         """watch(final): progress, live dashboard and the wall-clock limit, called between batches."""
@@ -209,9 +214,9 @@ class GraphRun:
         return watch
 
     def run_processes(self, parameter_file: Path, directory: Path) -> "Monitor":
-        """One process per node; the monitor here, in a context of its own."""
+        """One process per node; the monitor here, in a context of its own. An interrupt stops the
+        nodes, then the recorder (which closes its bag), the monitor taking what still comes."""
         context = rclpy.Context()
-        # Signals stay Python's (KeyboardInterrupt), so that stop() always runs.
         rclpy.init(context=context, domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
         monitor = self.monitor = Monitor(context)
         try:
@@ -219,6 +224,8 @@ class GraphRun:
                 self.start(role, parameter_file, directory)
             self.watch(monitor, directory)
             self.outside_subscribers = monitor.outside_subscribers()
+            if self.interrupted:
+                self.stop(monitor)
             if self.bag:
                 self.wait_for_recorder(directory)
             self.node_figures = monitor.diagnostics
@@ -232,16 +239,22 @@ class GraphRun:
         package, executable = EXECUTABLES[role]
         path = Path(get_package_prefix(package)) / "lib" / package / executable
         log = open(directory / f"{role}.log", "w")
-        self.processes[role] = subprocess.Popen(
-            [str(path), "--ros-args", "--params-file", str(parameter_file)],
-            env=self.environment(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-            start_new_session=True, pass_fds=held_descriptors(self.domain_id))  # the domain stays
+        # The child starts with SIGINT and SIGTERM blocked, until its stop_on_signals: one sent while
+        # it still imports waits for it instead of killing it (the recorder before it has a bag).
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            self.processes[role] = subprocess.Popen(
+                [str(path), "--ros-args", "--params-file", str(parameter_file)],
+                env=self.environment(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                start_new_session=True, pass_fds=held_descriptors(self.domain_id))  # the domain stays
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
     def watch(self, monitor: "Monitor", directory: Path) -> "Monitor":
         expected = round(self.duration / self.tick)
         watch = self.watcher(monitor)
         plant_done_at = None
-        while not (expected and monitor.tally.complete(expected)):   # 0 ticks: until stopped
+        while not self.interrupted and not (expected and monitor.tally.complete(expected)):  # 0: until stopped
             received = monitor.pump.pump(timeout_sec=0.05)
             if self.processes["plant"].poll() == 0:   # the run is over (with samples the watchdog
                 if received or plant_done_at is None:  # answered, or cut short): drain until quiet
@@ -257,12 +270,14 @@ class GraphRun:
             watch()
         status_deadline = time.monotonic() + 1.0
         while (monitor.status is None or contract.NODE_NAMES["plant"] not in monitor.diagnostics) \
-                and time.monotonic() < status_deadline:
+                and time.monotonic() < status_deadline and not self.interrupted:
             monitor.pump.pump(timeout_sec=0.05)
         watch(True)
         return monitor
+
     def wait_for_recorder(self, directory: Path) -> None:
-        """The recorder stops by itself once it has every message; a failure is the run's failure."""
+        """The recorder stops by itself once it has every message (or once stopped); a failure is
+        the run's failure."""
         try:
             code = self.processes["recorder"].wait(timeout=RECORDER_DRAIN)
         except subprocess.TimeoutExpired:
@@ -270,18 +285,25 @@ class GraphRun:
         if code != 0:
             raise GraphError(failure_line("recorder", directory))
 
-    def stop(self) -> None:
-        """SIGINT every node, SIGKILL what is still there after the grace period."""
-        for process in self.processes.values():
-            if process.poll() is None:
+    def stop(self, monitor: "Monitor | None" = None) -> None:
+        """SIGINT the nodes, then the recorder (it writes what it has and closes the bag); SIGKILL a
+        node still there after STOP_GRACE, the recorder after RECORDER_DRAIN. ``monitor`` (the run
+        stopped early) takes what still comes meanwhile."""
+        for roles, grace in ((("controller", "bridge", "plant"), STOP_GRACE), (("recorder",), RECORDER_DRAIN)):
+            running = [self.processes[role] for role in roles
+                       if role in self.processes and self.processes[role].poll() is None]
+            for process in running:
                 os.killpg(process.pid, signal.SIGINT)
-        deadline = time.monotonic() + STOP_GRACE
-        for process in self.processes.values():
-            try:
-                process.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait()
+            deadline = time.monotonic() + grace
+            while any(process.poll() is None for process in running) and time.monotonic() < deadline:
+                if monitor is None:
+                    time.sleep(0.02)
+                else:
+                    monitor.pump.pump(timeout_sec=0.02)
+            for process in running:
+                if process.poll() is None:
+                    os.killpg(process.pid, signal.SIGKILL)
+                    process.wait()
 
 
 def failure_line(role: str, directory: Path) -> str:

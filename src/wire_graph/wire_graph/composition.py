@@ -91,12 +91,17 @@ class Container:
         return self.nodes["plant"]
 
     def stop(self) -> None:
-        """End the run at the next batch boundary (a signal handler may call it)."""
+        """End the run at the next batch boundary, or at once while it waits for a message (a
+        signal handler may call it: it only sets flags)."""
         self.stop_requested = True
+        for node in self.nodes.values():
+            node.stopping = True
 
     def run(self, on_batch=None) -> None:
         """Start each node once its peers match, then tick until the plant finishes, ``stop`` or
         rclpy shuts down. ``on_batch()`` runs after every drain (progress, dashboard, limits)."""
+        if self.stopping():   # stopped before the start: not even the kernels
+            return
         load_kernels()
         executor = SingleThreadedExecutor(context=self.plant.context)
         for node in [*self.nodes.values(), *self.observers]:
@@ -128,6 +133,8 @@ class Container:
             if not schedule.run_pass(SERVICE_PERIOD):
                 for node in nodes:
                     node.poll()
+                if self.stopping():
+                    break
             countdown -= 1
             if countdown:
                 continue

@@ -3,16 +3,24 @@
 Start-up rule that makes the first tick safe: a node subscribes to its inputs only once
 its outputs have matched their subscribers. The controller is then ready before the
 bridge listens, the bridge before the plant publishes tick 0, and no message is lost.
+
+Stop rule: SIGINT and SIGTERM only ask the loop to stop (``stop_on_signals``); the loop ends at
+its next pass and cleans up. No KeyboardInterrupt: raised inside rclpy's C++ (taking or
+converting a message) it comes out as a RuntimeError ("Unable to convert call argument"), and
+raised while a bag is being closed it loses the bag.
 """
 
+from contextlib import contextmanager
+import signal
 import sys
 import time
 
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from wire_core.kernels import load_kernels
 from wire_core.validation import ConfigError
@@ -22,6 +30,30 @@ from .pump import SubscriptionPump
 
 SERVICE_PERIOD = 0.05  # s of wall time between executor passes for services and timers
 PUBLISH_BLOCKED = 1e-3  # s: a publish that took longer (normally ~5 us) blocked on a reader
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextmanager
+def stop_on_signals(stop, ignore_once_stopped: bool = False):
+    """While in effect, SIGINT and SIGTERM call ``stop()`` and raise nothing (``stop`` only sets
+    flags: it may run inside any bytecode, a second signal inside the first one's ``stop``). A
+    signal that came while they were blocked (a process wire-sim starts, until it gets here) is
+    taken now. ``ignore_once_stopped``: after a signal, later ones are ignored for good (the
+    process is ending, and a second signal must not cut short what is left of it, its exit
+    included: Python's own handlers are gone by then)."""
+    signalled = False
+
+    def on_signal(_signum, _frame):
+        nonlocal signalled
+        signalled = True
+        stop()
+    previous = {signum: signal.signal(signum, on_signal) for signum in STOP_SIGNALS}
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, signal.SIG_IGN if ignore_once_stopped and signalled else handler)
 
 
 class LockstepNode(Node):
@@ -36,14 +68,16 @@ class LockstepNode(Node):
         self.observers = self.declare_parameter("lockstep_observers", 0).value
         self.publish_waits = 0        # publishes that blocked (over PUBLISH_BLOCKED) on a slow reader
         self.publish_wait_time = 0.0  # s of wall time they took
+        self.stopping = False         # the run is being stopped: a blocked publish gives up
 
     def send(self, publisher, data: bytes) -> None:
         """Publish a lockstep message (CDR bytes). A reliable keep-all reader that does not keep up
         fills the writer's history: publish then blocks until it acknowledges, and Fast DDS gives
         up after its blocking time (RCLError "cannot publish data"); the node tries again. So a
         slow subscriber slows the loop down but never makes a node fail or lose a message; the
-        time publishes spent blocked is counted. (The guard against a concurrent destroy is left
-        out, as in the pump: the loop owns the node.)"""
+        time publishes spent blocked is counted. Once the run is ``stopping`` a blocked message is
+        dropped instead, so that a reader that stopped reading cannot hold the stop. (The guard
+        against a concurrent destroy is left out, as in the pump: the loop owns the node.)"""
         started = time.perf_counter()
         while True:
             try:   # the handle's publish, without Publisher.publish's type checks and destroy guard
@@ -52,6 +86,8 @@ class LockstepNode(Node):
             except _rclpy.RCLError:
                 if not rclpy.ok(context=self.context):
                     raise
+                if self.stopping:
+                    break
         blocked = time.perf_counter() - started
         if blocked > PUBLISH_BLOCKED:
             self.publish_waits += 1
@@ -93,35 +129,44 @@ class LockstepNode(Node):
 
 
 def run(node_class, argv=None) -> None:
-    """Construct, wait for peers, start, spin until finished or signalled (SIGINT/SIGTERM)."""
-    rclpy.init(args=sys.argv if argv is None else argv)
+    """Construct, wait for peers, start, pump until finished or until SIGINT/SIGTERM."""
     node = None
-    try:
-        try:
-            node = node_class()
-            node.refuse_unknown_overrides()
-        except ConfigError as error:
-            refuse(node_class.NODE_NAME, error)
-        load_kernels()   # before the peers can match: no compile stall inside the loop
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not node.peers_matched():
-            executor.spin_once(timeout_sec=0.01)
-        node.get_logger().info("peers matched, starting")
-        node.start()
-        # Lockstep messages go through the lean pump; services and timers (parameters) through
-        # the executor every SERVICE_PERIOD of wall time.
-        pump = SubscriptionPump(node.context, node.subscriptions)
-        next_service = 0.0
-        while rclpy.ok() and not node.finished:
-            pump.pump(timeout_sec=SERVICE_PERIOD)
-            node.poll()
-            if time.monotonic() >= next_service:
-                executor.spin_once(timeout_sec=0.0)
-                next_service = time.monotonic() + SERVICE_PERIOD
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
+    stopped = False
+
+    def stop():
+        nonlocal stopped
+        stopped = True
         if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+            node.stopping = True
+
+    with stop_on_signals(stop):
+        rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            try:
+                node = node_class()
+                node.refuse_unknown_overrides()
+            except ConfigError as error:
+                refuse(node_class.NODE_NAME, error)
+            load_kernels()   # before the peers can match: no compile stall inside the loop
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            while not stopped and not node.peers_matched():
+                executor.spin_once(timeout_sec=0.01)
+            if stopped:
+                return
+            node.get_logger().info("peers matched, starting")
+            node.start()
+            # Lockstep messages go through the lean pump; services and timers (parameters) through
+            # the executor every SERVICE_PERIOD of wall time.
+            pump = SubscriptionPump(node.context, node.subscriptions)
+            next_service = 0.0
+            while not stopped and not node.finished:
+                pump.pump(timeout_sec=SERVICE_PERIOD)
+                node.poll()
+                if time.monotonic() >= next_service:
+                    executor.spin_once(timeout_sec=0.0)
+                    next_service = time.monotonic() + SERVICE_PERIOD
+        finally:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()

@@ -1,0 +1,189 @@
+"""Ctrl-C at random moments of recorded runs (issue 14), in both deployments.
+
+Each ``wire-sim run --bag`` is started as a user starts it and sent SIGINT at a seeded random
+moment between the start of its run (its parameter file written) and the closing of its bag:
+during start-up before the first tick, while it ticks, near the end; every third one gets a
+second signal (SIGINT or SIGTERM) while it stops. Every one must exit 130 without a traceback,
+print the summary of what it ran naming the bag, and leave a complete bag that holds exactly the
+messages the summary counts, every tick from tick 0 on, read back by the project's reader and by
+the mcap library's own.
+"""
+
+import random
+import re
+import signal
+import time
+
+from mcap.reader import make_reader
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from wire_interfaces.msg import PwmCommand
+
+from wire_bringup.bagfile import bag_info, read_messages_list
+
+from conftest import LiveRun, claim_domain, ros_environment, running_nodes
+
+SEED = 14
+TICK_NS = 200_000
+POLL = 0.002   # s between two looks at a run's files
+# flags, simulated seconds, interrupts counted from: the start, "graph running", the bag at
+# ENDING of its final size (the last ticks, the drain, the bag's closing), the bag closed (the
+# plant's final acknowledgement wait, the nodes stopping); 16 + 8 runs, about two minutes
+MODES = {"composed": ([], 1.0, {"start": 6, "running": 7, "ending": 3}),
+         "processes": (["--processes"], 0.3, {"start": 3, "running": 3, "closed": 2})}
+ENDING = 0.8
+CLOSED_MOMENTS = 0.1   # s after the bag closed: well inside the stop of the nodes (0.3 s and more)
+TICK_TOPICS = {"/clock": (Clock, lambda message: message.clock),
+               "/wire/joint_states": (JointState, lambda message: message.header.stamp),
+               "/dsp/pwm": (PwmCommand, lambda message: message.header.stamp)}
+SUMMARY_BAG = re.compile(r"^  bag +(\S+) \((\d+) messages, (\d+) lost\)$", re.MULTILINE)
+SUMMARY_TICKS = re.compile(r"^  ticks +(\d+)$", re.MULTILINE)
+
+
+class RecordedRun:
+    """One ``wire-sim run --bag`` on a domain of its own, and what the test saw of it."""
+
+    def __init__(self, directory, flags, duration):
+        self.bag, self.logs = directory / "bag", directory / "logs"
+        self.claim = claim_domain()
+        self.live = LiveRun(ros_environment(self.claim), "--duration", str(duration), "--bag", str(self.bag),
+                            "--log-dir", str(self.logs), *flags)
+        self.started = self.wait_for_start()
+
+    def wait_for_start(self) -> float:
+        """The moment the run began: wire-sim wrote the graph's parameter file."""
+        path = self.logs / "graph_parameters.yaml"
+        while not path.exists():
+            assert self.live.poll() is None, self.finish()
+            time.sleep(POLL)
+        return time.monotonic()
+
+    def closed(self) -> bool:
+        return (self.bag / "metadata.yaml").exists()
+
+    def bag_size(self) -> int:
+        file = self.bag / "bag_0.mcap"
+        return file.stat().st_size if file.exists() else 0
+
+    def finish(self) -> tuple[str, str]:
+        try:
+            return self.live.communicate(timeout=120)
+        finally:
+            self.claim.release()
+
+
+def reference_times(run: RecordedRun) -> tuple[float, float, tuple]:
+    """Of an uninterrupted run: (s from its start to "graph running", to its bag closed, output)."""
+    running = closed = None
+    while run.live.poll() is None:
+        now = time.monotonic() - run.started
+        if running is None and run.live.running.is_set():
+            running = now
+        if closed is None and run.closed():
+            closed = now
+        time.sleep(POLL)
+    return running, closed, run.finish()
+
+
+def read_back(bag) -> list:
+    """Every message of a closed bag as (topic, log time, data), the same by the project's reader
+    and by the mcap library's (summary, statistics and CRCs included)."""
+    info = bag_info(bag)                        # refuses a bag without its summary section
+    ours, error = read_messages_list(bag)
+    assert error is None
+    with open(info["file"], "rb") as stream:
+        reader = make_reader(stream, validate_crcs=True)
+        statistics = reader.get_summary().statistics
+        theirs = [(channel.topic, message.log_time, message.data)
+                  for _, channel, message in reader.iter_messages(log_time_order=True)]
+    assert statistics.message_count == info["message_count"] == len(theirs)
+    assert sorted(theirs) == sorted((topic, log_time, data) for topic, _, log_time, data in ours)
+    return theirs
+
+
+def check_bag(bag, summary: str, mode: str) -> int:
+    """The bag holds the messages the summary counts, every tick from 0 on; returns its ticks."""
+    line = SUMMARY_BAG.search(summary)
+    assert line and line.group(1) == str(bag), summary
+    messages = read_back(bag)
+    assert len(messages) == int(line.group(2)) and line.group(3) == "0"
+    ticks = {}
+    for topic, (message_type, stamp_of) in TICK_TOPICS.items():
+        stamps = []
+        for _, _, data in (entry for entry in messages if entry[0] == topic):
+            stamp = stamp_of(deserialize_message(data, message_type))
+            stamps.append(stamp.sec * 1_000_000_000 + stamp.nanosec)
+        assert stamps == [k * TICK_NS for k in range(len(stamps))], topic
+        ticks[topic] = len(stamps)
+    if mode == "composed":   # monitor and recorder take the same messages in one process
+        assert int(SUMMARY_TICKS.search(summary).group(1)) == ticks["/wire/joint_states"], summary
+    return ticks["/wire/joint_states"]
+
+
+def anchor_time(run: RecordedRun, anchor: str, final_size: int) -> float:
+    """When the run reached ``anchor`` (MODES); ``final_size``: the reference's bag, bytes."""
+    reached = {"start": lambda: True, "running": run.live.running.is_set, "closed": run.closed,
+               "ending": lambda: run.bag_size() >= ENDING * final_size}[anchor]
+    while not reached():
+        assert run.live.poll() is None, run.finish()
+        time.sleep(POLL)
+    return run.started if anchor == "start" else time.monotonic()
+
+
+def interrupt(run: RecordedRun, anchor: str, moment: float, second, final_size: int) -> dict | None:
+    """SIGINT ``moment`` s after ``anchor``, then ``second`` (delay, signal) if any; None if the
+    run had closed its bag by then (unless counting from that: no signal sent)."""
+    time.sleep(max(0.0, anchor_time(run, anchor, final_size) + moment - time.monotonic()))
+    if anchor != "closed" and run.closed():
+        run.finish()
+        return None
+    before_running = not run.live.running.is_set()
+    run.live.send_signal(signal.SIGINT)
+    if second is not None:
+        delay, signum = second
+        time.sleep(delay)
+        if run.live.poll() is None:
+            run.live.send_signal(signum)
+    stdout, stderr = run.finish()
+    return {"before_running": before_running, "returncode": run.live.returncode, "stdout": stdout, "stderr": stderr}
+
+
+def moments(pick: random.Random, counts: dict, running: float, closed: float) -> list:
+    """(anchor, s after it), spread evenly (one in each n-th) over start-up and the run of the
+    reference (``running`` and ``closed``: s from its start)."""
+    spans = {"start": running, "running": closed - running, "ending": (1.0 - ENDING) * (closed - running),
+             "closed": CLOSED_MOMENTS}
+    return [(anchor, spans[anchor] * (index + pick.random()) / count)
+            for anchor, count in counts.items() for index in range(count)]
+
+
+def test_ctrl_c_at_random_moments_leaves_a_summary_and_a_complete_bag(tmp_path, ros_env):
+    pick = random.Random(SEED)
+    landed = []
+    for mode, (flags, duration, counts) in MODES.items():
+        expected = round(duration * 1e9 / TICK_NS)
+        reference = RecordedRun(tmp_path / f"{mode}-reference", flags, duration)
+        running, closed, (stdout, stderr) = reference_times(reference)
+        assert reference.live.returncode == 0 and "Traceback" not in stderr, stderr
+        assert check_bag(reference.bag, stdout, mode) == expected
+        final_size = reference.bag_size()
+        for index, (anchor, moment) in enumerate(moments(pick, counts, running, closed)):
+            second = (pick.uniform(0.0, 0.2), pick.choice([signal.SIGINT, signal.SIGTERM])) if index % 3 == 2 else None
+            for attempt in range(5):   # None: this run was faster than the reference, try earlier
+                run = RecordedRun(tmp_path / f"{mode}-{index}-{attempt}", flags, duration)
+                outcome = interrupt(run, anchor, moment * 0.8 ** attempt, second, final_size)
+                if outcome is not None:
+                    break
+            stdout, stderr = outcome["stdout"], outcome["stderr"]
+            where = (f"{mode} #{index}, {moment * 0.8 ** attempt:.3f} s after {anchor} (reference: running at "
+                     f"{running:.2f} s, closed at {closed:.2f} s), second signal {second}:\n{stdout}{stderr}")
+            assert outcome["returncode"] == 130, where
+            assert "Traceback" not in stderr and stderr.splitlines()[-1] == "wire-sim: interrupted; nodes stopped", where
+            ticks = check_bag(run.bag, stdout, mode)
+            assert ticks <= expected, where
+            assert not running_nodes(), where
+            landed.append((mode, anchor, outcome["before_running"], ticks))
+    for mode in MODES:   # some came before the first tick, some while it ran
+        assert {before for kind, _, before, _ in landed if kind == mode} == {True, False}, landed
+    print(f"{len(landed)} interrupts (mode, counted from, before 'graph running', ticks recorded): {landed}")
