@@ -7,6 +7,12 @@ file), and released by the kernel when the last of them exits, even if it is kil
 the ROS default, is left to other software. The lock file says who holds it: ``run`` for a
 ``wire-sim run`` (which ``wire-sim switch`` and ``param`` look for), ``replay``, ``bench`` or
 ``test``, and the process id.
+
+A run's DDS participants announce themselves every 0.2 s (``DISCOVERY_PROFILE``, Fast DDS's
+default is 3 s). Fast DDS 2.14 sends a new participant's first announcement before it listens
+(``RTPSParticipantImpl::enable``), so the immediate answer of a participant already there is lost
+about every other time on this machine, and the newcomer (``wire-sim switch``, a node started
+later) hears of it only at its next periodic announcement: 0-3 s by default, 0-0.2 s here.
 """
 
 import fcntl
@@ -18,6 +24,8 @@ from wire_core.validation import ConfigError
 DOMAINS = range(1, 102)   # 1..101: ROS_DOMAIN_IDs whose DDS ports stay below Linux's ephemeral ones
 VALID = range(0, 233)     # what ROS 2 accepts at all
 _HELD = []                # claims kept for the rest of this process (own_domain_id)
+DISCOVERY_PROFILE = Path(__file__).with_name("fastdds_discovery.xml")   # announcements every 0.2 s
+PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"   # Fast DDS 2.x reads its default profile from it
 
 
 def lock_dir() -> Path:
@@ -104,22 +112,27 @@ def claim(purpose: str, first: int | None = None) -> DomainClaim:
                        f"(lock files in {lock_dir()})")
 
 
+def holder(domain_id: int) -> list[str] | None:
+    """What the lock file of a held domain says (``[purpose, pid]``, ``[]`` if it cannot be read),
+    None if nobody holds domain_id (domains outside DOMAINS are never claimed)."""
+    if domain_id not in DOMAINS or not _lock_file(domain_id).exists():
+        return None
+    handle = _try_lock(domain_id)
+    if handle is not None:          # nobody holds it
+        handle.close()
+        return None
+    try:
+        return _lock_file(domain_id).read_text().split()
+    except OSError:
+        return []
+
+
 def claimed(purpose: str) -> list[int]:
     """The domains other processes hold for ``purpose`` now."""
     found = []
     for domain_id in DOMAINS:
-        path = _lock_file(domain_id)
-        if not path.exists():
-            continue
-        handle = _try_lock(domain_id)
-        if handle is not None:          # nobody holds it
-            handle.close()
-            continue
-        try:
-            holder = path.read_text().split()
-        except OSError:
-            continue
-        if holder[:1] == [purpose] and holder[1:2] != [str(os.getpid())]:
+        words = holder(domain_id)
+        if words is not None and words[:1] == [purpose] and words[1:2] != [str(os.getpid())]:
             found.append(domain_id)
     return found
 
@@ -142,10 +155,19 @@ def _explicit(explicit: int | None) -> int | None:
     return explicit
 
 
+def announce_often() -> None:
+    """The DDS participants this process and its children create from now on announce themselves
+    every 0.2 s (DISCOVERY_PROFILE), unless the user chose a Fast DDS profile of their own."""
+    if DISCOVERY_PROFILE.is_file():
+        os.environ.setdefault(PROFILE_VARIABLE, str(DISCOVERY_PROFILE))
+
+
 def own_domain_id(explicit: int | None = None, purpose: str = "run") -> int:
     """The domain a run publishes on: ``explicit`` (--domain-id), else $ROS_DOMAIN_ID, else a free
     one. Either is claimed for the rest of this process if nobody holds it (a test session that
-    chose the domain holds it already)."""
+    chose the domain holds it already), and the run's participants will announce themselves
+    often there (announce_often), so that a ``wire-sim switch`` finds them at once."""
+    announce_often()
     domain_id = _explicit(explicit)
     if domain_id is not None:
         held = _hold(domain_id, purpose) if domain_id in DOMAINS else None

@@ -1,5 +1,16 @@
 """Setting and reading parameters of running nodes through their standard SetParameters and
-GetParameters services (what ``ros2 param set|get /NODE NAME [VALUE]`` do)."""
+GetParameters services (what ``ros2 param set|get /NODE NAME [VALUE]`` do).
+
+A call's time is DDS discovery more than anything: the client's participant has to hear of the
+node's. A run's participants announce themselves every 0.2 s (``domains.announce_often``), and the
+client looks for the node's service every POLL instead of rclpy's 0.25 s sleeps, so a call that
+finds its node costs the interpreter's start, one participant and a few milliseconds. It waits
+FIND_TIMEOUT for the node on a domain that a process of this machine holds (a run, a test: the
+graph may still be starting), and UNCLAIMED_FIND_TIMEOUT (four announcements of a run) on a domain
+nobody here holds, where only a graph elsewhere can be.
+"""
+
+import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -9,33 +20,55 @@ from rclpy.signals import SignalHandlerOptions
 
 from wire_core.validation import ConfigError
 
-TIMEOUT = 10.0  # s to find the node and get its answer
+from . import domains
+
+FIND_TIMEOUT = 5.0            # s to find a node on a domain held by a process of this machine
+UNCLAIMED_FIND_TIMEOUT = 0.8  # s to find it on a domain nobody here holds
+ANSWER_TIMEOUT = 5.0          # s for a found node to answer
+POLL = 0.01                   # s between two looks for the node's service
 
 
 class ParameterClient:
-    """Parameter calls to the nodes of one domain through one node of its own (discovery once)."""
+    """Parameter calls to the nodes of one domain through one node of its own (discovery once).
+    The node has no parameter services and no /rosout publisher: fewer endpoints to discover."""
 
-    def __init__(self, domain_id: int):
+    def __init__(self, domain_id: int, find_timeout: float | None = None):
         self.domain_id = domain_id
+        self.find_timeout = find_timeout if find_timeout is not None else (
+            FIND_TIMEOUT if domains.holder(domain_id) is not None else UNCLAIMED_FIND_TIMEOUT)
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("wire_sim_parameters", context=self.context)
+        self.node = rclpy.create_node("wire_sim_parameters", context=self.context,
+                                      start_parameter_services=False, enable_rosout=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.clients = {}
 
-    def call(self, node_name: str, service_type, service: str, request):
-        """One call of /node_name/service; the response."""
+    def found(self, client) -> bool:
+        """True once ``client``'s service is there, False after find_timeout."""
+        deadline = time.monotonic() + self.find_timeout
+        while not client.service_is_ready():
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(POLL)
+        return True
+
+    def service(self, node_name: str, service_type, service: str):
+        """The client of /node_name/service once the node is found (ConfigError if it is not)."""
         key = (node_name, service)
         if key not in self.clients:
-            self.clients[key] = self.node.create_client(service_type, f"/{node_name}/{service}")
-        client = self.clients[key]
-        if not client.wait_for_service(timeout_sec=TIMEOUT):
-            raise ConfigError(f"/{node_name} not found on ROS_DOMAIN_ID {self.domain_id}")
-        future = client.call_async(request)
-        self.executor.spin_until_future_complete(future, timeout_sec=TIMEOUT)
+            client = self.node.create_client(service_type, f"/{node_name}/{service}")
+            if not self.found(client):
+                raise ConfigError(f"no {node_name} on ROS_DOMAIN_ID {self.domain_id} (is wire-sim run going?)")
+            self.clients[key] = client
+        return self.clients[key]
+
+    def call(self, node_name: str, service_type, service: str, request):
+        """One call of /node_name/service; the response."""
+        future = self.service(node_name, service_type, service).call_async(request)
+        self.executor.spin_until_future_complete(future, timeout_sec=ANSWER_TIMEOUT)
         if not future.done():
-            raise ConfigError(f"/{node_name} did not answer within {TIMEOUT:g} s")
+            raise ConfigError(f"{node_name} did not answer within {ANSWER_TIMEOUT:g} s")
         return future.result()
 
     def set(self, node_name: str, name: str, value) -> str | None:
@@ -50,6 +83,7 @@ class ParameterClient:
         return parameter_value_to_python(values[0]) if values else None
 
     def close(self) -> None:
+        """Destroys the participant (the graph's participants are told it is gone)."""
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)

@@ -1,0 +1,62 @@
+"""`wire-sim switch` and `wire-sim param` as a user runs them, against a running graph composed and
+in processes: the switch shows in the law of every recorded tick from some tick on, the parameter
+in the node's own value read back through GetParameters; with no graph, one line and exit status 2."""
+
+import json
+import os
+import subprocess
+
+import pytest
+
+from wire_bringup.parameters_client import ParameterClient
+
+from conftest import LiveRun
+
+# long enough for both calls and the read-back while the graph runs (processes: about 0.2x real time)
+MODES = {"composed": ["--real-time-factor", "1", "--duration", "8"], "processes": ["--processes", "--duration", "3"]}
+
+
+def wire_sim(env, *args):
+    return subprocess.run(["wire-sim", *args], env=env, capture_output=True, text=True, timeout=60)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_switch_and_param_take_effect_in_the_running_graph(ros_env, tmp_path, mode):
+    domain = ros_env["ROS_DOMAIN_ID"]
+    run = LiveRun(ros_env, *MODES[mode], "--json", "--domain-id", domain, "--log-dir", str(tmp_path / "logs"))
+    try:
+        run.wait_running()
+        switched = wire_sim(ros_env, "switch", "hinf", "--domain-id", domain)
+        assert (switched.returncode, switched.stdout) == (0, "wire_controller: law = 'hinf'\n"), switched.stderr
+        changed = wire_sim(ros_env, "param", "wire_plant", "coulomb_friction", "3.5")   # domain: $ROS_DOMAIN_ID
+        assert (changed.returncode, changed.stdout) == (0, "wire_plant: coulomb_friction = 3.5\n"), changed.stderr
+        with ParameterClient(int(domain)) as client:
+            assert client.get("wire_plant", "coulomb_friction") == 3.5          # default 6.0
+            assert client.get("wire_controller", "law") == "hinf"
+        stdout, stderr = run.communicate(timeout=300)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode == 0, stderr
+    summary = json.loads(stdout)
+    laws = summary["laws"]
+    assert set(laws) == {"pd", "hinf"} and laws["pd"]["first_tick"] == 0
+    hinf_ticks = round(laws["hinf"]["tick_share"] * summary["ticks"])
+    assert 0 < laws["hinf"]["first_tick"] and laws["hinf"]["first_tick"] + hinf_ticks == summary["ticks"]
+
+
+def test_param_with_no_run_going_says_so_in_one_line(tmp_path):
+    env = dict(os.environ, WIRE_SIM_DOMAIN_LOCKS=str(tmp_path / "locks"))   # no claim anywhere
+    env.pop("ROS_DOMAIN_ID", None)
+    result = wire_sim(env, "param", "wire_plant", "coulomb_friction", "3.5")
+    assert (result.returncode, result.stdout, result.stderr) == (
+        2, "", "wire-sim: --domain-id: needed, as none is going on this machine\n")
+
+
+@pytest.mark.parametrize("held", [False, True], ids=["domain nobody holds", "domain this test holds"])
+def test_switch_on_a_domain_with_no_graph_says_so_in_one_line(ros_env, tmp_path, held):
+    domain = ros_env["ROS_DOMAIN_ID"]
+    env = dict(ros_env) if held else dict(ros_env, WIRE_SIM_DOMAIN_LOCKS=str(tmp_path / "locks"))
+    result = wire_sim(env, "switch", "hinf", "--domain-id", domain)
+    assert (result.returncode, result.stdout, result.stderr) == (
+        2, "", f"wire-sim: no wire_controller on ROS_DOMAIN_ID {domain} (is wire-sim run going?)\n")
