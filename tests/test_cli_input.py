@@ -266,5 +266,7 @@ def test_relative_out_paths_are_relative_to_the_working_directory(tmp_path, ros_
 def test_the_text_summary_names_the_rrd(tmp_path, ros_env):
     result = wire_sim(ros_env, "run", "--duration", "0.1", "--rrd", "dashboard.rrd", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert "  rrd                  dashboard.rrd" in result.stdout.splitlines()
+    lines = result.stdout.splitlines()
+    assert lines[0] == "wire-sim run: law pd, square at 0.5 Hz, 0.1 s simulated"     # 500 ticks of 200 us
+    assert "  rrd                  dashboard.rrd" in lines
     assert (tmp_path / "dashboard.rrd").stat().st_size > 0

@@ -292,10 +292,12 @@ def format_summary(summary: dict) -> str:
     def number(value, unit, digits=4):
         return "n/a" if value is None else f"{value:.{digits}g} {unit}".strip()
     speed = summary["sim_seconds_per_wall_second"]
-    simulated = summary["ticks"] * TICK
-    asked = "until stopped" if summary["duration"] == 0 else f"of {summary['duration']:g} s asked"
-    lines = [f"wire-sim run: law {summary['law']}, {summary['reference']} at {summary['frequency']:g} Hz, "
-             f"{simulated:g} s simulated" + (f" ({asked})" if summary["interrupted"] or not summary["duration"] else ""),
+    simulated = f"{summary['ticks'] * TICK:g} s simulated"
+    if not summary["duration"]:
+        simulated += " (until stopped)"
+    elif summary["interrupted"]:
+        simulated += f" of {summary['duration']:g}"
+    lines = [f"wire-sim run: law {summary['law']}, {summary['reference']} at {summary['frequency']:g} Hz, {simulated}",
              f"  overshoot            {number(summary['overshoot_percent'], '%')}",
              f"  settling time (2 %)  {number(summary['settling_time'], 's')}",
              f"  steady-state error   {number(summary['steady_state_error'], 'rad')}",

@@ -87,7 +87,7 @@ def _coerce(name, value, default):
     return value
 
 
-TYPE_WORDS = {Parameter.Type.BOOL: "a boolean (true or false)", Parameter.Type.INTEGER: "a whole number",
+TYPE_WORDS = {Parameter.Type.BOOL: "true or false", Parameter.Type.INTEGER: "a whole number",
               Parameter.Type.DOUBLE: "a floating-point number", Parameter.Type.STRING: "a string"}
 
 
