@@ -11,12 +11,13 @@ import platform
 import design_time
 import loop_rate
 import offline_speed
+import param_latency
 import python_control
 import startup
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
-BENCHMARKS = {"startup": startup, "loop_rate": loop_rate, "offline_speed": offline_speed,
-              "python_control": python_control, "design_time": design_time}
+BENCHMARKS = {"startup": startup, "param_latency": param_latency, "loop_rate": loop_rate,
+              "offline_speed": offline_speed, "python_control": python_control, "design_time": design_time}
 ARGUMENTS = {"startup": ["--make-run"]}
 
 
