@@ -124,20 +124,24 @@ def check_bag(bag, summary: str, mode: str) -> int:
 def anchor_time(run: RecordedRun, anchor: str, final_size: int) -> float:
     """When the run reached ``anchor`` (MODES); ``final_size``: the reference's bag, bytes."""
     reached = {"start": lambda: True, "running": run.live.running.is_set, "closed": run.closed,
-               "ending": lambda: run.bag_size() >= ENDING * final_size}[anchor]
+               "ending": lambda: run.bag_size() >= ENDING * final_size or run.closed()}[anchor]
     while not reached():
         assert run.live.poll() is None, run.finish()
         time.sleep(POLL)
     return run.started if anchor == "start" else time.monotonic()
 
 
-def interrupt(run: RecordedRun, anchor: str, moment: float, second, final_size: int) -> dict | None:
-    """SIGINT ``moment`` s after ``anchor``, then ``second`` (delay, signal) if any; None if the
-    run had closed its bag by then (unless counting from that: no signal sent)."""
-    time.sleep(max(0.0, anchor_time(run, anchor, final_size) + moment - time.monotonic()))
-    if anchor != "closed" and run.closed():
-        run.finish()
-        return None
+def interrupt(run: RecordedRun, anchor: str, moment: float, second, final_size: int) -> tuple:
+    """SIGINT ``moment`` s after ``anchor``, then ``second`` (delay, signal) if any: (outcome, None);
+    or, if the run closed its bag before (counting from anything but that), no signal and
+    (None, s from the anchor to the bag closed)."""
+    anchored = anchor_time(run, anchor, final_size)
+    while time.monotonic() < anchored + moment:
+        if anchor != "closed" and run.closed():
+            closed_after = time.monotonic() - anchored
+            run.finish()
+            return None, closed_after
+        time.sleep(POLL)
     before_running = not run.live.running.is_set()
     run.live.send_signal(signal.SIGINT)
     if second is not None:
@@ -146,15 +150,18 @@ def interrupt(run: RecordedRun, anchor: str, moment: float, second, final_size: 
         if run.live.poll() is None:
             run.live.send_signal(signum)
     stdout, stderr = run.finish()
-    return {"before_running": before_running, "returncode": run.live.returncode, "stdout": stdout, "stderr": stderr}
+    return {"before_running": before_running, "returncode": run.live.returncode, "stdout": stdout,
+            "stderr": stderr}, None
 
 
 def moments(pick: random.Random, counts: dict, running: float, closed: float) -> list:
-    """(anchor, s after it), spread evenly (one in each n-th) over start-up and the run of the
-    reference (``running`` and ``closed``: s from its start)."""
-    spans = {"start": running, "running": closed - running, "ending": (1.0 - ENDING) * (closed - running),
-             "closed": CLOSED_MOMENTS}
-    return [(anchor, spans[anchor] * (index + pick.random()) / count)
+    """(anchor, span, fraction): SIGINT ``fraction * span`` s after the anchor, ``span`` being the
+    reference's time from the anchor to its bag closed (CLOSED_MOMENTS after that), the fractions
+    spread evenly, one in each n-th of start-up (up to "graph running") or of the rest of the way;
+    ``running`` and ``closed``: s from the reference's start."""
+    reach = {"start": (closed, running / closed), "running": (closed - running, 1.0),
+             "ending": ((1.0 - ENDING) * (closed - running), 1.0), "closed": (CLOSED_MOMENTS, 1.0)}
+    return [(anchor, reach[anchor][0], reach[anchor][1] * (index + pick.random()) / count)
             for anchor, count in counts.items() for index in range(count)]
 
 
@@ -168,15 +175,17 @@ def test_ctrl_c_at_random_moments_leaves_a_summary_and_a_complete_bag(tmp_path, 
         assert reference.live.returncode == 0 and "Traceback" not in stderr, stderr
         assert check_bag(reference.bag, stdout, mode) == expected
         final_size = reference.bag_size()
-        for index, (anchor, moment) in enumerate(moments(pick, counts, running, closed)):
+        for index, (anchor, span, fraction) in enumerate(moments(pick, counts, running, closed)):
             second = (pick.uniform(0.0, 0.2), pick.choice([signal.SIGINT, signal.SIGTERM])) if index % 3 == 2 else None
-            for attempt in range(5):   # None: this run was faster than the reference, try earlier
+            for attempt in range(5):   # a run faster than the last one closed its bag first: again, in its time
                 run = RecordedRun(tmp_path / f"{mode}-{index}-{attempt}", flags, duration)
-                outcome = interrupt(run, anchor, moment * 0.8 ** attempt, second, final_size)
+                outcome, closed_after = interrupt(run, anchor, fraction * span, second, final_size)
                 if outcome is not None:
                     break
+                span = 0.9 * closed_after
+            assert outcome is not None, f"{mode} #{index}: every run closed its bag before {fraction:.2f} of the way"
             stdout, stderr = outcome["stdout"], outcome["stderr"]
-            where = (f"{mode} #{index}, {moment * 0.8 ** attempt:.3f} s after {anchor} (reference: running at "
+            where = (f"{mode} #{index}, {fraction * span:.3f} s after {anchor} (reference: running at "
                      f"{running:.2f} s, closed at {closed:.2f} s), second signal {second}:\n{stdout}{stderr}")
             assert outcome["returncode"] == 130, where
             assert "Traceback" not in stderr and stderr.splitlines()[-1] == "wire-sim: interrupted; nodes stopped", where
