@@ -347,7 +347,7 @@ def cli(argv) -> int:
 def test_tuning_reruns_byte_identical_to_the_committed_files(tmp_path, monkeypatch, capsys):
     """Both tunings rerun from scratch through `wire-sim tune` into temporary files: the same bytes
     as the committed files (and the smc design twice: the same bytes again)."""
-    monkeypatch.setattr(tune_cli, "repo_root", lambda: tmp_path)   # relative --out under the "repo"
+    monkeypatch.chdir(tmp_path)   # a relative --out is relative to the working directory
     assert cli(["tune", "observer", "--out", "fresh/observer.yaml"]) == 0
     assert (tmp_path / "fresh/observer.yaml").read_bytes() == (CONTROLLERS / "observer.yaml").read_bytes()
     for attempt in ("a", "b"):

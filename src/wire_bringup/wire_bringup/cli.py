@@ -160,10 +160,9 @@ def graph_parameters(args) -> dict:
 
 def run_command(args) -> int:
     from wire_core.controller import parse_schedule
-    from wire_core.metrics import tracking_metrics
     from wire_core.reference import Reference
 
-    from .bagfile import bag_paths, recorder_counts
+    from .bagfile import bag_paths
     from .graph import GraphRun
     parameters = graph_parameters(args)
     controller = parameters["controller"]
@@ -200,6 +199,20 @@ def run_command(args) -> int:
                                   "reference": json.dumps(asdict(reference)),
                                   "parameters": json.dumps(parameters, sort_keys=True)},
                      dashboard=dashboard, composed=not args.processes)
+    try:
+        return report_run(args, graph, parameters, reference, dashboard, served)
+    finally:
+        if served:
+            stop_served(served)
+
+
+def report_run(args, graph, parameters: dict, reference, dashboard, served) -> int:
+    """Run the graph, print its summary (the summary so far when interrupted); 130 if interrupted.
+    A served web viewer keeps serving after a complete run until Ctrl-C."""
+    from wire_core.metrics import tracking_metrics
+
+    from .bagfile import bag_paths, recorder_counts
+    controller, duration = parameters["controller"], parameters["plant"]["duration"]
     monitor = graph.run()
     if dashboard is not None:
         dashboard.stream.flush()
@@ -231,12 +244,9 @@ def run_command(args) -> int:
     if graph.interrupted:
         print("wire-sim: interrupted; nodes stopped", file=sys.stderr)
         return 130
-    if served:
+    if served and served.poll() is None:  # not dropped mid-run (gone, and warned about)
         print("wire-sim: run complete; the web viewer keeps serving until Ctrl-C", file=sys.stderr)
-        try:
-            served.wait()
-        finally:
-            stop_served(served)
+        served.wait()
     return 0
 
 
