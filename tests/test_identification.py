@@ -308,6 +308,17 @@ def test_a_triangle_record_without_two_sweeps_is_refused():
         lambda: friction_and_backlash(short, SLOW, 95.0, 6000.0, 0.1))
 
 
+def test_identify_refuses_a_saturated_loop_and_a_record_without_its_excitation():
+    excitation, slow = records(DEFAULT)
+    saturated = Recording(excitation.time, np.clip(5.0 * excitation.command, -1.0, 1.0), excitation.motor_position,
+                          excitation.output_angle, excitation.excitation)
+    share = np.mean(np.abs(saturated.command) >= 1.0 - 1.0 / 2048)
+    assert f"the command is at the actuator's limit in {share:.0%} of the excitation record" in message(
+        lambda: identify(saturated, MULTISINE, slow, SLOW, sweep=SWEEP))
+    bare = Recording(excitation.time, excitation.command, excitation.motor_position, excitation.output_angle)
+    assert "has no excitation r" in message(lambda: identify(bare, MULTISINE, slow, SLOW, sweep=SWEEP))
+
+
 @pytest.mark.parametrize("change, text", [
     (dict(command=np.zeros(10)), "command: must be one value per sample like time (20) (got shape (10,))"),
     (dict(time=np.arange(20) * TICK + np.r_[np.zeros(10), np.full(10, 0.5 * TICK)]),

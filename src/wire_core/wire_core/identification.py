@@ -41,6 +41,8 @@ RELATIVE_ERROR_FLOOR = 1e-3  # relative standard error below which a response po
 FIT_COHERENCE = 0.5         # points of the response with less coherence are left out of the fit
 BOOTSTRAP_BLOCK = 0.1       # s: block length of the bootstrap (residuals are correlated over ms)
 BOOTSTRAP_REPLICATES = 200
+SATURATED = 1.0 - 1.0 / 2048  # |u| at or above this is the actuator's limit (the 12-bit DAC's last code)
+SATURATED_SHARE = 0.5        # identify refuses a record saturated longer than this share of it
 
 
 def _fail(reason: str):
@@ -428,6 +430,7 @@ class _TwoMassData:
         self.load_acceleration = _second(y_p, k, period)
         self.k, self.delta_all = k, y_m - y_p
         self.delta, self.stretch_rate = self.delta_all[k], _first(self.delta_all, k, period)
+        self.rate_all = np.gradient(self.delta_all, period)   # for the clamp's sign only
         self.motor_sign, self.motor_sliding = self._sliding(y_m, k)
         self.load_sign, self.load_sliding = self._sliding(y_p, k)
         self.period = period
@@ -440,35 +443,40 @@ class _TwoMassData:
         return steps[k], (steps[k] != 0) & _unchanged(steps, k, REACH, REACH - 1)
 
     def rows(self, backlash: float, wire=None):
-        """(motor rows, motor right-hand side, load rows, mask of motor rows, mask of load rows)
-        with the columns of TWO_MASS but the backlash replaced by c = k_j b/2. wire = (k_j, d_j):
-        also the tension-only clamp (a taut wire whose force would push is slack)."""
+        """(motor rows, their right-hand side, load rows, sample index of each motor row, of each
+        load row): the equations where the mass slides one way and the wire stays in one mode, in
+        the columns of TWO_MASS with the backlash replaced by c = k_j b/2. wire = (k_j, d_j): also
+        the tension-only clamp (a taut wire whose force would push is slack)."""
         half = 0.5 * backlash
         side = np.sign(self.delta_all)
         taut = np.abs(self.delta_all) > half
         if wire is not None:
-            rate = np.gradient(self.delta_all, self.period)
-            taut &= (wire[0] * (self.delta_all - side * half) + wire[1] * rate) * side > 0
-        label = np.where(taut, side, 0.0)
-        steady = _unchanged(label, self.k, REACH, REACH)
-        t = taut[self.k].astype(float)
-        sign = side[self.k] * t
-        zero = np.zeros(len(self.k))
-        motor = np.column_stack([self.motor_acceleration, zero, self.motor_velocity, self.delta * t,
-                                 self.stretch_rate * t, self.motor_sign, zero, -sign])
-        load = np.column_stack([zero, self.load_acceleration, zero, -self.delta * t, -self.stretch_rate * t,
-                                zero, self.load_sign, sign])
-        return motor, self.force, load, self.motor_sliding & steady, self.load_sliding & steady
+            taut &= (wire[0] * (self.delta_all - side * half) + wire[1] * self.rate_all) * side > 0
+        steady = _unchanged(np.where(taut, side, 0.0), self.k, REACH, REACH)
+        taut, side = taut[self.k], side[self.k]
+
+        def columns(at, inertia, friction, mass, sign):
+            t = taut[at].astype(float)
+            zero = np.zeros(len(at))
+            wire_columns = [sign * self.delta[at] * t, sign * self.stretch_rate[at] * t]
+            inertias = [inertia[at], zero] if mass == 0 else [zero, inertia[at]]
+            frictions = [friction[at], zero] if mass == 0 else [zero, friction[at]]
+            damping = self.motor_velocity[at] if mass == 0 else zero
+            return np.column_stack([*inertias, damping, *wire_columns, *frictions, -sign * side[at] * t])
+
+        motor_at = np.nonzero(self.motor_sliding & steady)[0]
+        load_at = np.nonzero(self.load_sliding & steady)[0]
+        motor = columns(motor_at, self.motor_acceleration, self.motor_sign, 0, 1.0)
+        load = columns(load_at, self.load_acceleration, self.load_sign, 1, -1.0)
+        return motor, self.force[motor_at], load, motor_at, load_at
 
 
-def _solve(motor, force, load, motor_mask, load_mask, backlash=None):
+def _solve(motor, force, load, backlash=None):
     """Least squares of the stacked equations (N each), by the normal equations of the
     column-scaled rows; with ``backlash`` fixed, c = k_j b/2 is folded into the stiffness column.
     Returns (theta of 8 with c last, mean squared residual), or (None, inf) if undetermined."""
-    rows, rhs = motor[motor_mask], force[motor_mask]
-    loads = load[load_mask]
-    gram = rows.T @ rows + loads.T @ loads
-    moment, total, count = rows.T @ rhs, float(rhs @ rhs), len(rhs) + len(loads)
+    gram = motor.T @ motor + load.T @ load
+    moment, total, count = motor.T @ force, float(force @ force), len(force) + len(load)
     if backlash is not None:       # k_j (delta - sign b/2): column 3 + b/2 column 7
         fold = np.eye(8)[:, :7]
         fold[7, 3] = 0.5 * backlash
@@ -509,24 +517,22 @@ def fit_two_mass(recording: Recording, force_constant: float = FORCE_CONSTANT, b
     data = _TwoMassData(recording, force_constant)
     limit = backlash_range if backlash_range is not None else 2.0 * float(np.max(np.abs(data.delta_all)))
     candidates = np.linspace(0.0, max(limit, 1e-9), grid)
-    costs = [_solve(*data.rows(b), backlash=b)[1] for b in candidates]
+    costs = [_solve(*data.rows(b)[:3], backlash=b)[1] for b in candidates]
     backlash = float(candidates[int(np.argmin(costs))])
-    theta = _solve(*data.rows(backlash), backlash=backlash)[0]
+    theta = _solve(*data.rows(backlash)[:3], backlash=backlash)[0]
     if theta is None:
         _too_little(data, backlash)
     for _ in range(20):
-        rows = data.rows(backlash, wire=(theta[3], theta[4]))
-        theta, _ = _solve(*rows)
+        theta, _ = _solve(*data.rows(backlash, wire=(theta[3], theta[4]))[:3])
         if theta is None or theta[3] <= 0.0:
             _too_little(data, backlash)
         previous, backlash = backlash, max(2.0 * theta[7] / theta[3], 0.0)
         if abs(backlash - previous) <= 1e-9:
             break
-    motor, force, load, motor_mask, load_mask = data.rows(backlash, wire=(theta[3], theta[4]))
-    if np.count_nonzero(motor_mask) < 100 or np.count_nonzero(load_mask) < 100:
+    motor, force, load, motor_at, load_at = data.rows(backlash, wire=(theta[3], theta[4]))
+    if len(motor_at) < 100 or len(load_at) < 100:
         _too_little(data, backlash)
-    residual = (float(np.sqrt(np.mean((force - motor @ theta)[motor_mask] ** 2))),
-                float(np.sqrt(np.mean((load @ theta)[load_mask] ** 2))))
+    residual = (float(np.sqrt(np.mean((force - motor @ theta) ** 2))), float(np.sqrt(np.mean((load @ theta) ** 2))))
     values = dict(zip(TWO_MASS, (*theta[:7], backlash)))
     if min(values[name] for name in TWO_MASS[:5]) <= 0.0:
         _fail("the two-mass fit gives a non-positive mass, damping or stiffness "
@@ -534,9 +540,8 @@ def fit_two_mass(recording: Recording, force_constant: float = FORCE_CONSTANT, b
     # a friction or backlash that the fit puts a hair below zero is zero
     parameters = PlantParameters(**{name: max(float(values[name]), 0.0) for name in TWO_MASS},
                                  force_constant=force_constant, load_pulley_radius=1.0 / recording.k_t)
-    errors = _bootstrap(data, motor, force, load, motor_mask, load_mask, seed)
-    return TwoMassFit(parameters, errors, int(np.count_nonzero(motor_mask)), int(np.count_nonzero(load_mask)),
-                      residual)
+    errors = _bootstrap(data, motor, force, load, motor_at, load_at, seed)
+    return TwoMassFit(parameters, errors, len(motor_at), len(load_at), residual)
 
 
 def _too_little(data, backlash):
@@ -546,18 +551,18 @@ def _too_little(data, backlash):
           "not quantized sensor readings, and an excitation that moves both masses")
 
 
-def _bootstrap(data, motor, force, load, motor_mask, load_mask, seed) -> dict:
+def _bootstrap(data, motor, force, load, motor_at, load_at, seed) -> dict:
     """Standard errors of TWO_MASS and the resonance: the normal equations of each block of
     BOOTSTRAP_BLOCK s, resampled with replacement."""
     block = max(1, round(BOOTSTRAP_BLOCK / data.period))
     blocks = int(data.k[-1] // block) + 1
     grams = np.zeros((blocks, 8, 8))
     moments = np.zeros((blocks, 8))
-    for rows, rhs, mask in ((motor, force, motor_mask), (load, np.zeros(len(force)), load_mask)):
-        owner = data.k[mask] // block
-        selected, target = rows[mask], rhs[mask]
-        np.add.at(grams, owner, selected[:, :, None] * selected[:, None, :])
-        np.add.at(moments, owner, selected * target[:, None])
+    for rows, rhs, at in ((motor, force, motor_at), (load, np.zeros(len(load)), load_at)):
+        bounds = np.searchsorted(data.k[at] // block, np.arange(blocks + 1))   # rows come in time order
+        for number, (first, last) in enumerate(zip(bounds[:-1], bounds[1:])):
+            grams[number] += rows[first:last].T @ rows[first:last]
+            moments[number] += rows[first:last].T @ rhs[first:last]
     rng = np.random.default_rng(seed)
     draws = rng.integers(0, blocks, size=(BOOTSTRAP_REPLICATES, blocks))
     samples = []
@@ -617,9 +622,9 @@ def sweep_windows(recording: Recording, triangle: Triangle, settle: float = 0.2)
     half = 0.5 * triangle.period
     sweeps = _sweeps(recording, triangle)
     if len(sweeps) < 2:
-        _fail(f"the triangle record holds {len(sweeps)} sweep(s) between turns of the motor; "
-              f"need at least 2 (one each way: about {triangle.period / 4 + 2 * half:g} s of the "
-              f"{triangle.period:g} s triangle, plus the loop's lag at each turn)")
+        _fail(f"the triangle record holds {len(sweeps)} sweep(s) between turns of the motor; need at "
+              f"least 2, one each way: {triangle.period / 4 + 2 * half:g} s or more of this "
+              f"{triangle.period:g} s triangle, plus the loop's lag at each turn")
     t, windows = recording.time, []
     for first, last in sweeps:
         window = np.arange(first, last + 1)
@@ -681,7 +686,17 @@ def steady_mask(recording: Recording, sweep: Triangle, settle: float = 0.1) -> n
 def identify(excitation_record: Recording, signal, triangle_record: Recording, triangle: Triangle,
              sweep: Triangle | None = None, force_constant: float = FORCE_CONSTANT) -> Identification:
     """The paper's identification: the response (over the steady parts of ``sweep`` when the
-    excitation rode on one) and its eq. (2) fit, the two-mass fit, friction and backlash."""
+    excitation rode on one) and its eq. (2) fit, the two-mass fit, friction and backlash.
+    Refused: an excitation record without its excitation (the closed loop needs it as the
+    instrument) and a record whose command is at the actuator's limit in more than
+    SATURATED_SHARE of the samples (the loop did not apply the excitation)."""
+    if excitation_record.excitation is None:
+        _fail("the excitation record has no excitation r: the closed-loop estimate needs it as its instrument")
+    for name, record in (("excitation", excitation_record), ("triangle", triangle_record)):
+        share = float(np.mean(np.abs(record.command) >= SATURATED))
+        if share > SATURATED_SHARE:
+            _fail(f"the command is at the actuator's limit in {share:.0%} of the {name} record: the loop was "
+                  "saturated; lower the excitation amplitude or the speed")
     keep = None if sweep is None else steady_mask(excitation_record, sweep)
     response = excitation_response(excitation_record, signal, keep=keep)
     linear_fit = fit_transfer_function(response, force_constant)
