@@ -4,7 +4,8 @@ GetParameters services (what ``ros2 param set|get /NODE NAME [VALUE]`` do).
 A call's time is DDS discovery more than anything: the client's participant has to hear of the
 node's. A run's participants announce themselves every 0.2 s (``domains.announce_often``), and the
 client looks for the node's service every POLL instead of rclpy's 0.25 s sleeps, so a call that
-finds its node costs the interpreter's start, one participant and a few milliseconds. It waits
+finds its node costs the interpreter's start, one participant and the exchange of endpoints
+(0.1-0.2 s: Fast DDS answers a request for discovery data after 100 ms). It waits
 FIND_TIMEOUT for the node on a domain that a process of this machine holds (a run, a test: the
 graph may still be starting), and UNCLAIMED_FIND_TIMEOUT (four announcements of a run) on a domain
 nobody here holds, where only a graph elsewhere can be.
@@ -32,10 +33,9 @@ class ParameterClient:
     """Parameter calls to the nodes of one domain through one node of its own (discovery once).
     The node has no parameter services and no /rosout publisher: fewer endpoints to discover."""
 
-    def __init__(self, domain_id: int, find_timeout: float | None = None):
+    def __init__(self, domain_id: int):
         self.domain_id = domain_id
-        self.find_timeout = find_timeout if find_timeout is not None else (
-            FIND_TIMEOUT if domains.holder(domain_id) is not None else UNCLAIMED_FIND_TIMEOUT)
+        self.find_timeout = FIND_TIMEOUT if domains.holder(domain_id) is not None else UNCLAIMED_FIND_TIMEOUT
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("wire_sim_parameters", context=self.context,
