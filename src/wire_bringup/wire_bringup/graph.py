@@ -121,7 +121,7 @@ class GraphRun:
         """Start the nodes, record every tick until the plant finishes or a SIGINT/SIGTERM
         (``interrupted``); return the monitor. After an interrupt, later ones are ignored for good:
         the summary still to be printed is not cut short."""
-        with stop_on_signals(self._interrupt, ignore_once_stopped=True), \
+        with stop_on_signals(self.interrupt, ignore_once_stopped=True), \
                 tempfile.TemporaryDirectory(prefix="wire-sim-") as scratch:
             directory = Path(self.log_dir or scratch)
             directory.mkdir(parents=True, exist_ok=True)
@@ -178,8 +178,8 @@ class GraphRun:
                 monitor.destroy_node()
             rclpy.try_shutdown()
 
-    def _interrupt(self) -> None:
-        """SIGINT/SIGTERM during the run (a signal handler: it only sets flags)."""
+    def interrupt(self) -> None:
+        """Stop the run as SIGINT/SIGTERM do (it only sets flags: a signal handler calls it)."""
         self.interrupted = True
         if self.container is not None:
             self.container.stop()
