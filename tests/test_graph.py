@@ -81,7 +81,7 @@ def test_no_node_left_after_runs(square_runs, ros_env):
     ("wire_plant_node", "motor_mass:=-1.0", "motor_mass: must be in [0.001, 100] (got -1.0)"),
     ("wire_plant_node", "tick:=0.0", "tick"),
     ("dsp_bridge_node", "load_sensor.resolution:=0.0", "load_sensor.resolution"),
-    ("wire_controller_node", "reference.shape:=triangle", "reference.shape"),
+    ("wire_controller_node", "reference.shape:=sawtooth", "reference.shape"),
     ("wire_plant_node", "motor_mass:=heavy", "motor_mass: must be a number"),          # wrong type
     ("dsp_bridge_node", "watchdog_timeout:=-1.0", "watchdog_timeout: must be > 0"),
     ("dsp_bridge_node", "faults.sensor:=frozen", "faults.sensor: must be one of"),
@@ -109,7 +109,7 @@ def test_bad_parameter_is_refused_with_one_line(ros_env, package, argument, para
 
 
 def test_cli_refuses_unknown_reference_shape(ros_env):
-    result = wire_sim(ros_env, "run", "--reference", "triangle", timeout=30)
+    result = wire_sim(ros_env, "run", "--reference", "sawtooth", timeout=30)
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0 and "reference.shape" in result.stderr
 

@@ -23,7 +23,7 @@ from wire_core.validation import ConfigError, load_yaml, non_negative, read_yaml
 from wire_graph import contract
 from wire_graph.parameters import config_dir
 
-from . import bag_commands, compare, design, sweep, tune
+from . import bag_commands, compare, design, identify, sweep, tune
 from .domains import own_domain_id, running_graph_domain
 from .errors import BagError, GraphError
 
@@ -99,6 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     design.add_parser(commands)
     tune.add_parser(commands)
     sweep.add_parser(commands, config_dir)
+    identify.add_parser(commands, config_dir)
     return parser
 
 
@@ -209,11 +210,27 @@ def run_command(args) -> int:
 def report_run(args, graph, parameters: dict, reference, dashboard, served) -> int:
     """Run the graph, print its summary (the summary so far when interrupted); 130 if interrupted.
     A served web viewer keeps serving after a complete run until Ctrl-C."""
+    from wire_graph.runtime import stop_on_signals
+
+    with stop_on_signals(graph.interrupt, ignore_once_stopped=True):   # a Ctrl-C just after the run: a summary still
+        monitor = graph.run()
+        summary = run_summary(args, graph, monitor, parameters, reference, dashboard)
+        print(json.dumps(summary) if args.json else format_summary(summary), flush=True)
+    if graph.interrupted:
+        print("wire-sim: interrupted; nodes stopped", file=sys.stderr)
+        return 130
+    if served and served.poll() is None:  # not dropped mid-run (gone, and warned about)
+        print("wire-sim: run complete; the web viewer keeps serving until Ctrl-C", file=sys.stderr)
+        served.wait()
+    return 0
+
+
+def run_summary(args, graph, monitor, parameters: dict, reference, dashboard) -> dict:
+    """The summary of a run (of what it ran, when interrupted): metrics, laws, pace, files."""
     from wire_core.metrics import tracking_metrics
 
     from .bagfile import bag_paths, recorder_counts
     controller, duration = parameters["controller"], parameters["plant"]["duration"]
-    monitor = graph.run()
     if dashboard is not None:
         dashboard.stream.flush()
     trace, wall = monitor.trace(), monitor.wall_seconds()
@@ -240,14 +257,7 @@ def report_run(args, graph, parameters: dict, reference, dashboard, served) -> i
     if args.trace:
         write_trace(trace, args.trace)
         summary["trace"] = str(args.trace)
-    print(json.dumps(summary) if args.json else format_summary(summary), flush=True)
-    if graph.interrupted:
-        print("wire-sim: interrupted; nodes stopped", file=sys.stderr)
-        return 130
-    if served and served.poll() is None:  # not dropped mid-run (gone, and warned about)
-        print("wire-sim: run complete; the web viewer keeps serving until Ctrl-C", file=sys.stderr)
-        served.wait()
-    return 0
+    return summary
 
 
 def run_figures(node_figures: dict) -> dict:
@@ -353,13 +363,20 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, interrupt)  # SIGTERM stops the nodes like Ctrl-C does
     signal.signal(signal.SIGINT, signal.default_int_handler)   # even when started with SIGINT ignored
     try:
-        return args.func(args)
+        code = args.func(args)
     except (ConfigError, GraphError, BagError) as error:
         print(f"wire-sim: {error}", file=sys.stderr)
-        return 2
+        code = 2
     except KeyboardInterrupt:
         print("wire-sim: interrupted; nodes stopped", file=sys.stderr)
-        return 130
+        code = 130
+    if argv is None and args.command in ("switch", "param"):
+        # The client has closed its participant; skip the interpreter's exit, where Fast DDS's
+        # atexit shutdown sleeps 2 x 100 ms (bench/param_latency.py).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 if __name__ == "__main__":

@@ -11,29 +11,39 @@ other processes are declared as usual with ``lockstep_observers``.
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 
 from wire_core.validation import ConfigError
 from wire_graph.composition import Container
+from wire_graph.runtime import stop_on_signals
 
 from .graph import node_classes
 
 
 def main(argv=None) -> None:
-    rclpy.init(args=sys.argv if argv is None else argv)
     container = None
-    try:
-        container = Container(node_classes())
-        container.run()
-    except ConfigError as error:
-        print(error, file=sys.stderr, flush=True)
-        sys.exit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
+    stopped = False
+
+    def stop():
+        nonlocal stopped
+        stopped = True
         if container is not None:
-            container.destroy()
-        rclpy.try_shutdown()
+            container.stop()
+
+    with stop_on_signals(stop):   # no KeyboardInterrupt inside rclpy's C++
+        rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            container = Container(node_classes())
+            if stopped:
+                container.stop()
+            container.run()
+        except ConfigError as error:
+            print(error, file=sys.stderr, flush=True)
+            sys.exit(2)
+        finally:
+            if container is not None:
+                container.destroy()
+            rclpy.try_shutdown()
 
 
 if __name__ == "__main__":
