@@ -21,10 +21,13 @@ from wire_core.excitation import Chirp, ExcitedLaw, Multisine, Prbs, Triangle
 from wire_core.identification import (Recording, excitation_response, fit_transfer_function, fit_two_mass,
                                       frequency_response, friction_and_backlash, identify, resonance,
                                       steady_mask)
-from wire_core.laws import Measurement, build_law
+from wire_core.laws import Measurement, build_law, load_law_file
+from wire_core.reference import Reference
 from wire_core.plant import PlantParameters, WirePlant
 from wire_core.simulation import simulate
 from wire_core.validation import ConfigError
+
+from conftest import REPO
 
 TICK = 200e-6
 # the stabilizing loop: crossover about 36 rad/s, 13.5 dB gain margin on eq. (2)
@@ -162,6 +165,58 @@ def test_excited_law_adds_the_excitation_at_the_actuator_input():
         plain.track(0.5)
         excited.track(0.5 + (excitation[k] if k < 3 else 0.0))
         assert np.allclose(excited.law.x, plain.x)
+
+
+def test_the_triangle_reference_is_the_excitation_triangle():
+    """Reference shape triangle at frequency speed / (4 amplitude) is ``Triangle``'s wave, sample
+    by sample (the compiled reference_value against the numpy one)."""
+    triangle = Triangle(amplitude=10.0, speed=8.0, offset=-0.5, cycles=2)
+    reference = Reference("triangle", 8.0 / 40.0, 10.0, -0.5)
+    times = np.arange(0, round(triangle.duration / TICK)) * TICK
+    assert np.allclose([reference(t) for t in times], triangle(times), rtol=0, atol=1e-12)
+    assert reference.plateaus(4.0) == []
+    with pytest.raises(ConfigError, match=r"reference.amplitude: must be in \[0, 2.288\] rad"):
+        Reference("triangle", 0.2, 2.5, 10.0)
+
+
+def test_the_shipped_identify_law_is_its_stabilizer_plus_the_excitation():
+    """config/controllers/identify.yaml: the PD of identify_triangle.yaml plus the multisine
+    delayed by ``start``; the excitation's peak and the stabilizer's output on the sweep stay
+    inside the 17 N limit (the offline loop, as the graph runs it)."""
+    law = load_law_file(REPO / "config/controllers/identify.yaml")
+    plain = load_law_file(REPO / "config/controllers/identify_triangle.yaml")
+    assert law.signal == MULTISINE and law.start == 0.5
+    start = round(0.5 / TICK)
+    expected = np.concatenate([np.zeros(start), MULTISINE.samples(TICK)])
+    assert np.array_equal(law.excitation, expected)
+    rng = np.random.default_rng(3)
+    for k in range(start + 50):
+        measurement = Measurement(float(rng.normal(0, 1e-3)), float(rng.normal(0, 0.05)))
+        assert law.update(measurement, 0.1) == pytest.approx(plain.update(measurement, 0.1) + expected[k], abs=1e-14)
+    reference = Reference("triangle", SWEEP.speed / (4 * SWEEP.amplitude), SWEEP.amplitude, 0.0)
+    trace = simulate(WirePlant(DEFAULT, tick=TICK), Dsp(DspConfig(), TICK),
+                     Controller({"identify": load_law_file(REPO / "config/controllers/identify.yaml")}, reference),
+                     len(expected))
+    assert np.max(np.abs(trace.command)) < 0.95
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"excitation": {"shape": "noise"}}, "coefficients.excitation.shape: must be one of chirp, multisine, prbs"),
+    ({"excitation": {"shape": "chirp", "f2": 3.0}}, "coefficients.excitation.f2: unknown field of a chirp"),
+    ({"excitation": {"shape": "chirp", "f1": 3000.0}}, "coefficients.excitation.f1: must be below the Nyquist"),
+    ({"start": -1.0}, "coefficients.start: must be >= 0"),
+    ({"stabilizer": {"law": "pd", "coefficients": {"kp": -1.0, "kd": 0.0, "derivative_time_constant": 0.003}}},
+     "coefficients.stabilizer: coefficients.kp: must be >= 0"),
+    ({"stabilizer": "pd"}, "coefficients.stabilizer: must be a mapping"),
+    ({"gain": 1.0}, "coefficients.gain: unknown coefficient for law identify"),
+])
+def test_bad_identify_files_are_one_line_errors(tmp_path, change, message):
+    document = {"law": "identify", "sample_period": TICK,
+                "coefficients": {"stabilizer": {k: v for k, v in STABILIZER.items() if k != "sample_period"},
+                                 "excitation": {"shape": "multisine"}, **change}}
+    with pytest.raises(ConfigError) as error:
+        build_law(document, "identify.yaml")
+    assert str(error.value).startswith(f"identify.yaml: {message}") and "\n" not in str(error.value)
 
 
 # ------------------------------------------------------------------------------------------

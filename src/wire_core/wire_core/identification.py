@@ -665,12 +665,13 @@ def friction_and_backlash(recording: Recording, triangle: Triangle, motor_dampin
 @dataclass(frozen=True)
 class Identification:
     """Everything ``identify`` estimated; ``plant`` is the identified plant: the two-mass fit, with
-    Coulomb friction and backlash from the triangle test."""
+    Coulomb friction and backlash from the triangle test when there was one (``friction`` None:
+    the two-mass fit's own)."""
 
     response: FrequencyResponse
     linear_fit: TransferFunctionFit
     two_mass: TwoMassFit
-    friction: FrictionBacklash
+    friction: FrictionBacklash | None
     plant: PlantParameters
 
 
@@ -683,7 +684,7 @@ def steady_mask(recording: Recording, sweep: Triangle, settle: float = 0.1) -> n
     return keep
 
 
-def identify(excitation_record: Recording, signal, triangle_record: Recording, triangle: Triangle,
+def identify(excitation_record: Recording, signal, triangle_record: Recording | None, triangle: Triangle | None,
              sweep: Triangle | None = None, force_constant: float = FORCE_CONSTANT) -> Identification:
     """The paper's identification: the response (over the steady parts of ``sweep`` when the
     excitation rode on one) and its eq. (2) fit, the two-mass fit, friction and backlash.
@@ -693,6 +694,8 @@ def identify(excitation_record: Recording, signal, triangle_record: Recording, t
     if excitation_record.excitation is None:
         _fail("the excitation record has no excitation r: the closed-loop estimate needs it as its instrument")
     for name, record in (("excitation", excitation_record), ("triangle", triangle_record)):
+        if record is None:
+            continue
         share = float(np.mean(np.abs(record.command) >= SATURATED))
         if share > SATURATED_SHARE:
             _fail(f"the command is at the actuator's limit in {share:.0%} of the {name} record: the loop was "
@@ -702,6 +705,8 @@ def identify(excitation_record: Recording, signal, triangle_record: Recording, t
     linear_fit = fit_transfer_function(response, force_constant)
     two_mass = fit_two_mass(excitation_record, force_constant)
     model = two_mass.parameters
+    if triangle_record is None:
+        return Identification(response, linear_fit, two_mass, None, model)
     friction = friction_and_backlash(triangle_record, triangle, model.motor_damping, model.wire_stiffness,
                                      model.load_coulomb_friction, force_constant)
     plant = model.replace(coulomb_friction=max(friction.coulomb_friction, 0.0),

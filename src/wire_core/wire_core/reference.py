@@ -1,8 +1,10 @@
-"""Reference signals of the paper's experiments (section 5.1): 0.5 Hz square and sine, 1 rad wide.
+"""Reference signals of the paper's experiments (section 5.1): 0.5 Hz square and sine, 1 rad wide,
+and the triangle of the identification experiment (docs/identification.md).
 
 Every shape swings between ``offset - amplitude`` and ``offset + amplitude``:
 the square starts at the top, the sine at the bottom (so a run from rest starts
-without a jump), the step is at the top for all t >= 0.
+without a jump), the step is at the top for all t >= 0, the triangle starts at the offset
+rising, at the constant speed 4 amplitude frequency (``excitation.Triangle``'s wave).
 """
 
 from dataclasses import dataclass
@@ -13,7 +15,7 @@ from numba import njit
 from .dsp import DspConfig
 from .validation import ConfigError, finite, one_of
 
-SHAPES = ("square", "sine", "step")
+SHAPES = ("square", "sine", "step", "triangle")
 _DSP = DspConfig()
 SENSOR_RANGE = _DSP.load_sensor.full_scale   # rad: the output angle sensor reads +-12.288 rad
 NYQUIST = 0.5 / _DSP.sample_period           # Hz: 2500 at the DSP's 200 us sample
@@ -24,6 +26,9 @@ def reference_value(shape, frequency, amplitude, offset, t):
     """Reference angle (rad) at t (s); shape is the index in SHAPES."""
     if shape == 2:
         return offset + amplitude
+    if shape == 3:
+        rising = (t * frequency + 0.25) % 1.0
+        return offset + amplitude * (1.0 - 4.0 * abs(rising - 0.5))
     phase = (t * frequency) % 1.0
     if shape == 0:
         return offset + (amplitude if phase < 0.5 else -amplitude)
@@ -66,8 +71,9 @@ class Reference:
         return (SHAPES.index(self.shape), float(self.frequency), float(self.amplitude), float(self.offset))
 
     def plateaus(self, duration: float) -> list[tuple[float, float, float]]:
-        """(start, end, level) of each constant stretch up to duration; empty for the sine."""
-        if self.shape == "sine":
+        """(start, end, level) of each constant stretch up to duration; empty for the sine and
+        the triangle."""
+        if self.shape in ("sine", "triangle"):
             return []
         if self.shape == "step":
             return [(0.0, duration, self(0.0))]
