@@ -1,0 +1,310 @@
+"""wire-sim identify BAG [--triangle BAG2] [--out FILE]: the plant from a recorded identification
+experiment (paper section 2; docs/identification.md).
+
+The record is rebuilt from the bag alone: the plant's exact positions every tick
+(/wire/joint_states), the command the DSP applied (/dsp/pwm: duty x SIGN, from stamp + delay)
+and, for the excitation record, the excitation r: deterministic, from the run's law file
+(``laws.identify``, named by the run description the bag holds) and the law's first tick on
+/controller/command. The triangle's and the sweep's timing come from the recorded reference.
+Writes FILE (``wire_plant: ros__parameters:``, for ``wire-sim run --params``), FILE.md and two
+PNGs next to it, all or nothing.
+"""
+
+from dataclasses import fields
+import json
+import math
+import os
+from pathlib import Path
+import sys
+
+import numpy as np
+
+from wire_core.validation import ConfigError
+
+from .bag_commands import EXPECTED_TYPES, law_file
+from .bagfile import BagError, bag_file, bag_info, read_messages, read_metadata
+
+TOPICS = ("/wire/joint_states", "/dsp/pwm", "/controller/command")
+WRITTEN = ("motor_mass", "load_mass", "motor_damping", "wire_stiffness", "wire_damping", "coulomb_friction",
+           "load_coulomb_friction", "backlash", "force_constant", "load_pulley_radius")
+UNITS = {"motor_mass": "kg", "load_mass": "kg", "motor_damping": "N s/m", "wire_stiffness": "N/m",
+         "wire_damping": "N s/m", "coulomb_friction": "N", "load_coulomb_friction": "N", "backlash": "m",
+         "resonance": "rad/s", "force_constant": "N per unit command", "load_pulley_radius": "m"}
+PROGRESS_EVERY = 20000   # messages between progress updates
+
+
+def add_parser(commands, config_dir) -> None:
+    parser = commands.add_parser("identify", help="identify the plant from a recorded experiment "
+                                 "(a plant parameter file + a report)")
+    parser.add_argument("bag", type=Path, help="the excitation run (wire-sim run --law identify ... --bag BAG)")
+    parser.add_argument("--triangle", type=Path, help="the slow triangle run, for Coulomb friction and backlash "
+                        "(default: the two-mass fit's own)")
+    parser.add_argument("--out", type=Path, help="plant parameter file (default: BAG-plant.yaml next to the bag); "
+                        "the report FILE.md and its PNGs next to it")
+    parser.set_defaults(func=lambda args: run(args, config_dir()))
+
+
+class Experiment:
+    """One recorded run rebuilt as an identification.Recording: ``law`` (the controller's law
+    object), ``reference`` (wire_core Reference), ``plant`` (the run's PlantParameters, for k_t and
+    k_f), ``recording``."""
+
+    def __init__(self, bag: Path, config: Path, progress: bool):
+        from wire_core.identification import Recording
+        from wire_core.laws import load_law_file
+        from wire_core.plant import PlantParameters
+        from wire_core.reference import Reference
+        from wire_core.simulation import JOINT_NAMES
+        from wire_graph import contract, wire_format
+        self.file = file = bag_file(bag)
+        description = read_metadata(file)
+        if "parameters" not in description or "reference" not in description:
+            raise BagError(f"{file}: no wire-sim run description: the excitation and the reference "
+                           "cannot be rebuilt (record the experiment with wire-sim run --bag)")
+        parameters = json.loads(description["parameters"])
+        recorded = parameters.get("plant", {})
+        self.plant = PlantParameters.identified().replace(
+            **{f.name: recorded[f.name] for f in fields(PlantParameters) if f.name in recorded})
+        self.reference = Reference(**json.loads(description["reference"]))
+        total = sum(topic.count for topic in bag_info(file)["topics"] if topic.topic in TOPICS)
+        states, pwm, laws, count = {}, {}, {}, 0
+        for topic, type_name, log_time, data in read_messages(file, topics=list(TOPICS)):
+            if type_name != EXPECTED_TYPES[topic]:
+                raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
+            if topic == TOPICS[0]:
+                _, positions, _, _ = wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)
+                states[log_time] = positions
+            elif topic == TOPICS[1]:
+                _, _, duty, sign, delay, _ = wire_format.decode_pwm(data)
+                pwm[log_time] = (duty if sign else -duty, delay)
+            else:
+                laws[log_time] = wire_format.decode_command(data)[3]
+            count += 1
+            if progress and count % PROGRESS_EVERY == 0:
+                print(f"\rwire-sim identify: reading {file.parent.name}: {count}/{total} messages",
+                      end="", file=sys.stderr, flush=True)
+        if progress and count >= PROGRESS_EVERY:
+            print(file=sys.stderr)
+        for topic, messages in zip(TOPICS, (states, pwm, laws)):
+            if not messages:
+                raise BagError(f"{file}: no {topic} messages: identify needs {', '.join(TOPICS)}")
+        stamps = np.array(sorted(states))
+        missing = [stamp for stamp in stamps if stamp not in pwm]
+        if missing:
+            raise BagError(f"{file}: /dsp/pwm is missing at {len(missing)} of {len(stamps)} ticks "
+                           f"(first at {missing[0] * 1e-9:.4f} s): the applied command is unknown there")
+        self.law_name = laws.get(stamps[0], description.get("law", ""))
+        stretch = np.array([laws.get(stamp) == self.law_name for stamp in stamps])
+        end = len(stamps) if stretch.all() else int(np.argmin(stretch))   # up to the first switch away
+        stamps = stamps[:end]
+        self.law = load_law_file(law_file(parameters, self.law_name, config))
+        excitation = getattr(self.law, "excitation", None)
+        if excitation is not None:
+            excitation = np.concatenate([excitation, np.zeros(max(0, len(stamps) - len(excitation)))])[:len(stamps)]
+        delays = {pwm[stamp][1] for stamp in stamps}
+        position = np.array([states[stamp] for stamp in stamps])
+        try:
+            self.recording = Recording(stamps * 1e-9, [pwm[stamp][0] for stamp in stamps], position[:, 0],
+                                       position[:, 1], excitation, command_delay=max(delays), k_t=self.plant.k_t)
+        except ConfigError as error:
+            raise BagError(f"{file}: {error}") from None
+
+    @property
+    def triangle(self):
+        """The recorded triangle reference as an excitation.Triangle, or None."""
+        from wire_core.excitation import Triangle
+        reference = self.reference
+        if reference.shape != "triangle" or reference.amplitude <= 0.0:
+            return None
+        period = 1.0 / reference.frequency
+        return Triangle(reference.amplitude, 4.0 * reference.amplitude * reference.frequency, reference.offset,
+                        max(1, math.ceil(self.recording.duration / period)))
+
+
+def response_coefficients(params) -> np.ndarray:
+    """(b1, b0, a2, a1, a0, c2) of eq. (1)-(2) for a plant (identification.COEFFICIENTS)."""
+    num, den = params.transfer_function()
+    return np.array([num[0], num[1], den[1], den[2], den[3], params.force_constant / params.motor_mass])
+
+
+def response_figure(result, truth_label: str):
+    """Bode magnitude and phase of both channels (u -> y_p, u -> y_m) with the coherence: the
+    measurement, the eq. (2)-structure fit, the identified plant and the paper's eq. (2)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from wire_core.identification import _models
+    from wire_core.plant import PlantParameters
+    response = result.response
+    omega = response.omega
+    dense = np.geomspace(omega[0], omega[-1], 600)
+    models = {"identified plant (two-mass fit)": (response_coefficients(result.plant), "C1", "-"),
+              "eq. (2) structure fitted to the response": (np.array(list(result.linear_fit.coefficients.values())),
+                                                          "C2", "--"),
+              "eq. (2) as printed (paper)": (response_coefficients(PlantParameters.identified()), "k", ":")}
+    figure, axes = plt.subplots(3, 2, figsize=(12, 9), sharex=True, gridspec_kw={"height_ratios": [3, 2, 1.2]})
+    for column, (name, measured, coherence, channel) in enumerate((
+            ("output y_p (m)", response.output, response.output_coherence, 0),
+            ("motor y_m (m)", response.motor, response.motor_coherence, 1))):
+        magnitude, phase, coherent = axes[0, column], axes[1, column], axes[2, column]
+        magnitude.loglog(omega, np.abs(measured), ".", color="C0", markersize=4, label=f"measured ({response.estimator})")
+        plant = _models(models["identified plant (two-mass fit)"][0], 1j * omega)[channel]
+        # the measured phase within +-180 deg of the identified plant's (unwrapping noisy points wanders)
+        phase.semilogx(omega, np.degrees(np.unwrap(np.angle(plant)) + np.angle(measured / plant)), ".",
+                       color="C0", markersize=4)
+        for label, (theta, color, style) in models.items():
+            model = _models(theta, 1j * dense)[channel]
+            magnitude.loglog(dense, np.abs(model), style, color=color, label=label)
+            phase.semilogx(dense, np.degrees(np.unwrap(np.angle(model))), style, color=color)
+        coherent.semilogx(omega, coherence, ".", color="C0", markersize=4)
+        magnitude.set_title(f"command u -> {name}")
+        magnitude.set_ylabel("|G| (m per unit command)")
+        phase.set_ylabel("phase (deg)")
+        coherent.set_ylabel("coherence")
+        coherent.set_ylim(0, 1.05)
+        coherent.set_xlabel("angular frequency (rad/s)")
+        for axis in (magnitude, phase, coherent):
+            axis.grid(True, which="both", alpha=0.3)
+    axes[0, 0].legend(fontsize=8, loc="lower left")
+    figure.suptitle(f"Frequency response of {truth_label}: measurement, fits and eq. (2)")
+    figure.tight_layout()
+    return figure
+
+
+def friction_figure(experiment, result):
+    """The triangle test: actuator force and wire stretch over time, each steady sweep's mean."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from wire_core.identification import sweep_windows
+    record, friction = experiment.recording, result.friction
+    force = result.plant.force_constant * record.command
+    stretch = (record.motor_position - record.load_position) * 1e3
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
+    top.plot(record.time, force, color="C0", linewidth=0.6, label="actuator force k_f u")
+    bottom.plot(record.time, stretch, color="C1", linewidth=0.6, label="wire stretch y_m - y_p")
+    for number, window in enumerate(sweep_windows(record, experiment.triangle)):
+        t = record.time[window]
+        top.plot([t[0], t[-1]], [friction.forces[number]] * 2, color="k", linewidth=2,
+                 label="mean over each steady sweep" if number == 0 else None)
+        bottom.plot([t[0], t[-1]], [friction.stretches[number] * 1e3] * 2, color="k", linewidth=2,
+                    label="mean over each steady sweep" if number == 0 else None)
+    top.set_ylabel("force (N)")
+    top.set_title(f"Coulomb friction {friction.coulomb_friction:.3g} N (the force beyond damping and the load's "
+                  f"friction at constant speed)")
+    bottom.set_ylabel("stretch (mm)")
+    bottom.set_xlabel("time (s)")
+    bottom.set_title(f"backlash {friction.backlash * 1e3:.3g} mm (the jump of the stretch between sweeps, "
+                     "less the load friction's share)")
+    for axis in (top, bottom):
+        axis.grid(True, alpha=0.3)
+        axis.legend(fontsize=8, loc="upper right")
+    figure.tight_layout()
+    return figure
+
+
+def plant_document(plant, sources: list[Path]) -> str:
+    lines = ["# Plant identified by wire-sim identify (docs/identification.md) from",
+             *(f"#   {source}" for source in sources),
+             "#   wire-sim run --params THIS_FILE",
+             "wire_plant:", "  ros__parameters:"]
+    for name in WRITTEN:
+        lines.append(f"    {name}: {float(getattr(plant, name))!r}   # {UNITS[name]}")
+    return "\n".join(lines) + "\n"
+
+
+def report(result, experiment, triangle, out: Path, figures: list[str]) -> str:
+    from wire_core.identification import resonance
+    from wire_core.plant import PlantParameters
+    plant, recorded = result.plant, experiment.plant
+    errors = dict(result.two_mass.standard_errors)
+    if result.friction is not None:
+        errors.update(coulomb_friction=result.friction.coulomb_friction_error, backlash=result.friction.backlash_error)
+    rows = []
+    for name in (*WRITTEN[:8], "resonance"):
+        value = resonance(plant) if name == "resonance" else getattr(plant, name)
+        run = resonance(recorded) if name == "resonance" else getattr(recorded, name)
+        paper = resonance(PlantParameters.identified()) if name == "resonance" else getattr(PlantParameters.identified(), name)
+        error = errors.get(name, math.nan)
+        rows.append(f"| {name} | {UNITS[name]} | {value:.5g} | {error:.2g} | {run:.5g} | "
+                    f"{100 * (value / run - 1) if run else math.nan:+.2f} % | {paper:.5g} |")
+    linear = result.linear_fit
+    lines = [f"# Identified plant: {out.name}", "",
+             f"From the excitation run `{experiment.file.parent}` (law `{experiment.law_name}`, "
+             f"{experiment.recording.duration:g} s, {len(experiment.recording.time)} ticks)"
+             + (f" and the triangle run `{triangle.file.parent}` ({triangle.recording.duration:g} s)." if triangle
+                else "; no triangle run: friction and backlash are the two-mass fit's."), "",
+             "k_f is the free scale (docs/plant-model.md): the recorded plant's "
+             f"{plant.force_constant:g} N per unit command.", "",
+             "| parameter | unit | identified | standard error | recorded run's plant | difference | eq. (2) |",
+             "|---|---|---|---|---|---|---|", *rows, "",
+             "Standard errors: block bootstrap of the two-mass fit; friction and backlash: spread over the "
+             "triangle's sweeps. The recorded run's plant is what the bag says the simulation ran on "
+             "(on hardware: unknown).", "",
+             f"## Frequency response ({result.response.estimator}, {result.response.averages} averages)", "",
+             f"![frequency response]({figures[0]})", "",
+             "The eq. (2)-structure fit to the response alone: "
+             + (", ".join(f"{n} {getattr(linear.parameters, n):.4g}" for n in WRITTEN[:5])
+                + f", resonance {resonance(linear.parameters):.4g} rad/s" if linear.parameters else linear.problem)
+             + f" (chi^2 per degree of freedom {linear.chi_square:.3g}). Coulomb friction and the backlash bias it "
+             "on the load side; the plant written is the time-domain two-mass fit.", ""]
+    if result.friction is not None:
+        lines += ["## Friction and backlash (triangle run)", "", f"![friction and backlash]({figures[1]})", "",
+                  "| sweep | motor speed (mm/s) | mean force (N) | mean stretch (mm) |", "|---|---|---|---|",
+                  *(f"| {i + 1} | {1e3 * v:.4g} | {f:.4g} | {1e3 * s:.4g} |" for i, (v, f, s) in enumerate(
+                      zip(result.friction.speeds, result.friction.forces, result.friction.stretches))), ""]
+    return "\n".join(lines)
+
+
+def write_all(outputs: dict) -> None:
+    """Write every {path: bytes or figure} or none: temporary files first, renamed at the end."""
+    temporary = {}
+    try:
+        for path, content in outputs.items():
+            scratch = path.with_name(f".{path.name}.partial")
+            temporary[scratch] = path
+            if isinstance(content, str):
+                scratch.write_text(content)
+            else:
+                content.savefig(scratch, dpi=110, format="png")
+        for scratch, path in temporary.items():
+            os.replace(scratch, path)
+    finally:
+        for scratch in temporary:
+            scratch.unlink(missing_ok=True)
+
+
+def run(args, config: Path) -> int:
+    from wire_core import identification
+    progress = sys.stderr.isatty()
+    experiment = Experiment(args.bag, config, progress)
+    if getattr(experiment.law, "excitation", None) is None:
+        raise BagError(f"{experiment.file}: the run's law {experiment.law_name} adds no excitation at the actuator "
+                       "input (record the experiment with --law identify: docs/identification.md)")
+    triangle = Experiment(args.triangle, config, progress) if args.triangle else None
+    if triangle is not None and triangle.triangle is None:
+        raise BagError(f"{triangle.file}: the triangle run's reference is {triangle.reference.shape}, not a "
+                       "triangle (--reference triangle)")
+    out = args.out or experiment.file.parent.with_name(experiment.file.parent.name + "-plant.yaml")
+    if not out.parent.is_dir():
+        raise ConfigError(f"--out: no folder {out.parent}")
+    if progress:
+        print(f"wire-sim identify: identifying {experiment.recording.duration:g} s"
+              + (f" and {triangle.recording.duration:g} s" if triangle else "") + " of record", file=sys.stderr)
+    try:
+        result = identification.identify(experiment.recording, experiment.law.signal,
+                                         triangle.recording if triangle else None,
+                                         triangle.triangle if triangle else None, sweep=experiment.triangle,
+                                         force_constant=experiment.plant.force_constant)
+    except ConfigError as error:
+        raise BagError(f"{experiment.file.parent}: {str(error).removeprefix('identification: ')}") from None
+    figures = [out.with_name(out.stem + "-response.png"), out.with_name(out.stem + "-friction.png")]
+    outputs = {out: plant_document(result.plant, [experiment.file.parent] + ([triangle.file.parent] if triangle else [])),
+               out.with_suffix(".md"): report(result, experiment, triangle, out, [f.name for f in figures]),
+               figures[0]: response_figure(result, experiment.file.parent.name)}
+    if triangle:
+        outputs[figures[1]] = friction_figure(triangle, result)
+    write_all(outputs)
+    print(f"wrote {out} (resonance {identification.resonance(result.plant):.2f} rad/s), {out.with_suffix('.md')}, "
+          + ", ".join(str(path) for path in outputs if path.suffix == ".png"))
+    return 0

@@ -1,0 +1,122 @@
+"""Identification through the graph (issue 15): the experiment recorded by `wire-sim run --law
+identify` (composed graph, DSP quantization in the loop), identified by `wire-sim identify`, on
+the default plant and on one that is not (wire stiffness -30 %, friction 3 N, backlash 0.5 mm).
+
+References: the true parameters the runs were given, the issue's tolerances; python-control's
+frequency response of the true linear plant for the measured motor channel (over the steady
+parts of the sweep the Coulomb frictions are constant forces; the backlash remains, near the
+resonance).
+"""
+
+import math
+import subprocess
+
+import control
+import numpy as np
+import pytest
+import yaml
+
+from wire_core.identification import resonance
+from wire_core.plant import PlantParameters
+
+from conftest import REPO, ros_environment
+
+DEFAULT = PlantParameters.identified()
+OTHER = {"wire_stiffness": 0.7 * DEFAULT.wire_stiffness, "coulomb_friction": 3.0, "backlash": 0.0005}
+EXCITATION = ["--law", "identify", "--reference", "triangle", "--amplitude", "10", "--offset", "0",
+              "--frequency", "0.2", "--duration", "10.5"]
+TRIANGLE = ["--law", "identify_triangle", "--reference", "triangle", "--amplitude", "1", "--offset", "0",
+            "--frequency", "0.25", "--duration", "8"]
+TOLERANCES = {"resonance": 0.01, "motor_mass": 0.05, "load_mass": 0.05, "wire_stiffness": 0.05,
+              "motor_damping": 0.15, "wire_damping": 0.15, "coulomb_friction": 0.10, "backlash": 0.10}
+
+
+def wire_sim(env, cwd, *args):
+    return subprocess.run(["wire-sim", *map(str, args)], env=env, cwd=cwd, capture_output=True, text=True,
+                          timeout=600)
+
+
+def plant_file(path, values):
+    path.write_text(yaml.safe_dump({"wire_plant": {"ros__parameters": values}}))
+    return path
+
+
+@pytest.fixture(scope="module", params=["default", "other"])
+def experiment(request, tmp_path_factory):
+    """(true plant, folder, identify's result) of the recorded experiment on one plant."""
+    folder = tmp_path_factory.mktemp(request.param)
+    env = ros_environment()
+    changes = OTHER if request.param == "other" else {}
+    params = ["--params", plant_file(folder / "true.yaml", changes)] if changes else []
+    for bag, args in (("ident", EXCITATION), ("triangle", TRIANGLE)):
+        result = wire_sim(env, folder, "run", *args, *params, "--bag", folder / bag)
+        assert result.returncode == 0, result.stderr
+    identified = wire_sim(env, folder, "identify", folder / "ident", "--triangle", folder / "triangle",
+                          "--out", folder / "plant.yaml")
+    return DEFAULT.replace(**changes), folder, identified
+
+
+def test_identify_finds_the_true_plant_within_the_issues_tolerances(experiment):
+    truth, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    assert sorted(path.name for path in folder.glob("plant*")) == [
+        "plant-friction.png", "plant-response.png", "plant.md", "plant.yaml"]
+    values = yaml.safe_load((folder / "plant.yaml").read_text())["wire_plant"]["ros__parameters"]
+    found = PlantParameters.identified().replace(**values)
+    for name, tolerance in TOLERANCES.items():
+        value = resonance(found) if name == "resonance" else getattr(found, name)
+        true = resonance(truth) if name == "resonance" else getattr(truth, name)
+        assert value == pytest.approx(true, rel=tolerance), name
+    # it identifies, and does not return the defaults: the stiffness, friction and backlash moved
+    if truth != DEFAULT:
+        for name in OTHER:
+            assert abs(getattr(found, name) / getattr(DEFAULT, name) - 1) > 0.25, name
+
+
+def test_the_measured_motor_response_is_the_true_linear_plant(experiment):
+    """The report's motor channel against python-control's response of the true eq. (1) (u -> y_m
+    = (L s^2 + d_j s + k_j) k_f / (s (M L s^3 + ...))): within 5 % in magnitude where coherent."""
+    from wire_bringup.identify import Experiment
+    from wire_core.identification import excitation_response, steady_mask
+    truth, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    run = Experiment(folder / "ident", REPO / "config", progress=False)
+    response = excitation_response(run.recording, run.law.signal, keep=steady_mask(run.recording, run.triangle))
+    M, L, k_a, k_j, d_j, k_f = (truth.motor_mass, truth.load_mass, truth.motor_damping, truth.wire_stiffness,
+                                truth.wire_damping, truth.force_constant)
+    motor = control.tf([k_f * L, k_f * d_j, k_f * k_j],
+                       np.polymul([M * L, (M + L) * d_j + L * k_a, (M + L) * k_j + k_a * d_j, k_a * k_j], [1, 0]))
+    true = control.frequency_response(motor, response.omega).complex.ravel()
+    coherent = response.motor_coherence > 0.9
+    assert np.count_nonzero(coherent) > 0.8 * len(coherent)
+    error = np.abs(np.abs(response.motor) / np.abs(true) - 1)
+    near = np.abs(np.log(response.omega / resonance(truth))) < np.log(2.0)
+    assert np.max(error[coherent & ~near]) < 0.05
+    # within an octave of the resonance the wire crosses its backlash every cycle: the measured
+    # curve is the best linear approximation, off by up to about 12 % on the default plant
+    assert np.max(error[coherent & near]) < 0.25
+    assert np.median(error[coherent]) < 0.01
+
+
+def test_the_written_plant_file_runs_the_graph(experiment, ros_env):
+    _, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    result = wire_sim(ros_env, folder, "run", "--params", folder / "plant.yaml", "--duration", "0.5", "--json")
+    assert result.returncode == 0, result.stderr
+    assert '"ticks": 2500' in result.stdout
+
+
+@pytest.mark.parametrize("case", ["no excitation", "missing bag", "no output folder"])
+def test_bad_input_is_one_line_and_leaves_nothing(experiment, case, tmp_path):
+    _, folder, _ = experiment
+    env = ros_environment()
+    out = tmp_path / "plant.yaml"
+    bags = {"no excitation": (folder / "triangle", out, "the run's law identify_triangle adds no excitation"),
+            "missing bag": (folder / "nothing", out, "nothing"),
+            "no output folder": (folder / "ident", tmp_path / "missing" / "plant.yaml", "--out: no folder")}
+    bag, out, words = bags[case]
+    result = wire_sim(env, tmp_path, "identify", bag, "--out", out)
+    assert result.returncode == 2
+    assert result.stderr.startswith("wire-sim: ") and result.stderr.count("\n") == 1 and words in result.stderr
+    assert "Traceback" not in result.stderr
+    assert list(tmp_path.iterdir()) == []
