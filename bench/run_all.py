@@ -9,6 +9,7 @@ from pathlib import Path
 import platform
 
 import design_time
+import identify_speed
 import loop_rate
 import offline_speed
 import param_latency
@@ -17,7 +18,8 @@ import startup
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
 BENCHMARKS = {"startup": startup, "param_latency": param_latency, "loop_rate": loop_rate,
-              "offline_speed": offline_speed, "python_control": python_control, "design_time": design_time}
+              "offline_speed": offline_speed, "python_control": python_control, "design_time": design_time,
+              "identify_speed": identify_speed}
 ARGUMENTS = {"startup": ["--make-run"]}
 
 
