@@ -70,8 +70,8 @@ def test_metadata_is_in_the_rosbag2_layout(recorded):
     assert info["storage_identifier"] == "mcap" and info["relative_file_paths"] == ["square_0.mcap"]
     by_topic = {entry["topic_metadata"]["name"]: entry for entry in info["topics_with_message_count"]}
     assert by_topic["/clock"]["message_count"] == TICKS
-    qos = yaml.safe_load(by_topic["/dsp/pwm"]["topic_metadata"]["offered_qos_profiles"])
-    assert qos[0]["reliability"] == 1 and qos[0]["history"] == 2  # reliable, keep all
+    qos = by_topic["/dsp/pwm"]["topic_metadata"]["offered_qos_profiles"]   # version 9: a sequence
+    assert qos[0]["reliability"] == "reliable" and qos[0]["history"] == "keep_all"
     # from tick 0 to the plant's closing /diagnostics report, at the end time TICKS * 200 us
     assert info["duration"]["nanoseconds"] == TICKS * 200_000
 

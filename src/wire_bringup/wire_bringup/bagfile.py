@@ -7,6 +7,9 @@ The MCAP file has profile ``ros2``, ``ros2msg`` schemas with their dependencies,
 messages, channel metadata ``offered_qos_profiles``, zstd chunks, message indexes and a
 summary, as ``ros2 bag record -s mcap`` writes them; log and publish times are simulated time.
 Messages are stored as received (serialized CDR), so nothing is re-encoded on the way.
+metadata.yaml is version 9 as rosbag2 Jazzy writes it: each topic's ``offered_qos_profiles`` a
+YAML sequence of profiles with the rmw policy names; the MCAP channel metadata holds the same
+sequence as YAML text (what rosbag2_storage_mcap writes and parses).
 """
 
 from dataclasses import dataclass
@@ -92,17 +95,24 @@ class _PlainDumper(yaml.SafeDumper):
         return True
 
 
-def qos_yaml(profile) -> str:
-    """offered_qos_profiles as rosbag2 writes it (one profile, Jazzy's field names)."""
-    def policy(value):
-        return int(value.value if hasattr(value, "value") else value)
-    infinite = {"sec": 2147483647, "nsec": 4294967295}
-    return yaml.dump([{
-        "history": policy(profile.history), "depth": int(profile.depth),
-        "reliability": policy(profile.reliability), "durability": policy(profile.durability),
-        "deadline": infinite, "lifespan": infinite, "liveliness": policy(profile.liveliness),
-        "liveliness_lease_duration": infinite, "avoid_ros_namespace_conventions": False}],
-        Dumper=_PlainDumper, sort_keys=False)
+def _plain_yaml(data) -> str:
+    return yaml.dump(data, Dumper=_PlainDumper, sort_keys=False)
+
+
+def offered_qos_profiles(profile) -> list[dict]:
+    """A publisher's QoSProfile as rosbag2 Jazzy records it (rosbag2_storage qos.cpp,
+    ``convert<rclcpp::QoS>::encode`` for version 9): policies by their rmw names
+    (``rmw_qos_*_policy_to_str``, which are rclpy's short keys), durations as {sec, nsec}
+    ({0, 0}: unspecified, the rmw default)."""
+    def duration(value) -> dict:
+        sec, nsec = divmod(value.nanoseconds, 1_000_000_000)
+        return {"sec": sec, "nsec": nsec}
+    return [{"history": profile.history.short_key, "depth": int(profile.depth),
+             "reliability": profile.reliability.short_key, "durability": profile.durability.short_key,
+             "deadline": duration(profile.deadline), "lifespan": duration(profile.lifespan),
+             "liveliness": profile.liveliness.short_key,
+             "liveliness_lease_duration": duration(profile.liveliness_lease_duration),
+             "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions)}]
 
 
 class BagWriter:
@@ -116,14 +126,14 @@ class BagWriter:
         self.writer.start(profile="ros2", library="wire_bringup")
         if metadata:
             self.writer.add_metadata("wire_sim", {key: str(value) for key, value in metadata.items()})
-        self.topics = {}  # topic -> [channel id, type, qos yaml, count, sequence]
+        self.topics = {}  # topic -> [channel id, type, offered QoS profiles, count]
         self.first = self.last = None
 
     def add_topic(self, topic: str, type_name: str, qos) -> None:
-        """``qos``: the offered QoSProfile, or its offered_qos_profiles text (qos_yaml)."""
+        """``qos``: the offered QoSProfile, or its offered_qos_profiles list."""
         schema = self.writer.register_schema(type_name, "ros2msg", message_definition(type_name).encode())
-        offered = qos if isinstance(qos, str) else qos_yaml(qos)
-        channel = self.writer.register_channel(topic, "cdr", schema, {"offered_qos_profiles": offered})
+        offered = qos if isinstance(qos, list) else offered_qos_profiles(qos)
+        channel = self.writer.register_channel(topic, "cdr", schema, {"offered_qos_profiles": _plain_yaml(offered)})
         self.topics[topic] = [channel, type_name, offered, 0]
 
     def write(self, topic: str, data: bytes, log_time: int | None = None) -> None:
@@ -153,7 +163,7 @@ class BagWriter:
                        "duration": {"nanoseconds": end - start}, "message_count": total}],
             "custom_data": {key: str(value) for key, value in (custom_data or {}).items()},
             "ros_distro": "jazzy"}}
-        (self.directory / "metadata.yaml").write_text(yaml.safe_dump(info, sort_keys=False))
+        (self.directory / "metadata.yaml").write_text(_plain_yaml(info))
 
 
 class BackgroundBagWriter:
@@ -181,7 +191,7 @@ class BackgroundBagWriter:
             raise BagError(f"{self.file}: the bag writer process ended (exit status {self.process.poll()})") from None
 
     def add_topic(self, topic: str, type_name: str, qos) -> None:
-        self._send(("topic", topic, type_name, qos_yaml(qos)))
+        self._send(("topic", topic, type_name, offered_qos_profiles(qos)))
 
     def write(self, topic: str, data: bytes, log_time: int) -> None:
         self.pending.append((topic, data, log_time))
@@ -285,8 +295,8 @@ BAG_FIELDS = [(0, "storage_identifier", *TEXT), (0, "duration.nanoseconds", *COU
               (5, "files", lambda v: isinstance(v, list), "a list"),
               (6, "custom_data", lambda v: v is None or isinstance(v, dict), "a mapping"),
               (8, "ros_distro", *TEXT)]
-# offered_qos_profiles: a YAML string up to version 8, a list from version 9 (wire-sim's own
-# version 9 bags hold a string, read as well)
+# offered_qos_profiles: a YAML string up to version 8, a list from version 9 (wire-sim's version 9
+# bags written before it wrote the list hold a string: read as well, rosbag2 refuses them)
 TOPIC_FIELDS = [(0, "topic_metadata.name", *TEXT), (0, "topic_metadata.type", *TEXT),
                 (0, "topic_metadata.serialization_format", *TEXT),
                 (4, "topic_metadata.offered_qos_profiles", lambda v: isinstance(v, (str, list)), "a string or a list"),
