@@ -363,6 +363,18 @@ def test_a_triangle_record_without_two_sweeps_is_refused():
         lambda: friction_and_backlash(short, SLOW, 95.0, 6000.0, 0.1))
 
 
+def test_identify_names_the_record_too_short_for_its_sweep_or_triangle():
+    excitation, slow = records(DEFAULT)
+    cut = round(2.0 / TICK)
+    short = Recording(excitation.time[:cut], excitation.command[:cut], excitation.motor_position[:cut],
+                      excitation.output_angle[:cut], excitation.excitation[:cut])
+    assert message(lambda: identify(short, MULTISINE, slow, SLOW, sweep=SWEEP)).startswith(
+        "identification: the excitation record's sweep: the record holds 0 sweep(s) between turns of the motor")
+    short = Recording(slow.time[:cut], slow.command[:cut], slow.motor_position[:cut], slow.output_angle[:cut])
+    assert message(lambda: identify(excitation, MULTISINE, short, SLOW, sweep=SWEEP)).startswith(
+        "identification: the triangle record: the record holds 0 sweep(s)")
+
+
 def test_identify_refuses_a_saturated_loop_and_a_record_without_its_excitation():
     excitation, slow = records(DEFAULT)
     saturated = Recording(excitation.time, np.clip(5.0 * excitation.command, -1.0, 1.0), excitation.motor_position,

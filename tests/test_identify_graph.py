@@ -120,3 +120,17 @@ def test_bad_input_is_one_line_and_leaves_nothing(experiment, case, tmp_path):
     assert result.stderr.startswith("wire-sim: ") and result.stderr.count("\n") == 1 and words in result.stderr
     assert "Traceback" not in result.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_bag_too_short_for_its_sweep_is_one_line(ros_env, tmp_path):
+    """1.5 s of the experiment hold no sweep of the 5 s triangle between turns: refused, named."""
+    bag, out = tmp_path / "short", tmp_path / "out"
+    out.mkdir()
+    recorded = wire_sim(ros_env, tmp_path, "run", *EXCITATION[:-1], "1.5", "--bag", bag)
+    assert recorded.returncode == 0, recorded.stderr
+    result = wire_sim(ros_env, tmp_path, "identify", bag, "--out", out / "plant.yaml")
+    assert result.returncode == 2
+    assert result.stderr == (f"wire-sim: {bag}: the excitation record's sweep: the record holds 0 sweep(s) between "
+                             "turns of the motor; need at least 2, one each way: 6.25 s or more of this 5 s triangle, "
+                             "plus the loop's lag at each turn\n")
+    assert list(out.iterdir()) == []

@@ -299,7 +299,8 @@ def run(args, config: Path) -> int:
     except ConfigError as error:
         raise BagError(f"{experiment.file.parent}: {str(error).removeprefix('identification: ')}") from None
     figures = [out.with_name(out.stem + "-response.png"), out.with_name(out.stem + "-friction.png")]
-    outputs = {out: plant_document(result.plant, [experiment.file.parent] + ([triangle.file.parent] if triangle else [])),
+    sources = [run.file.parent.absolute() for run in (experiment, triangle) if run is not None]
+    outputs = {out: plant_document(result.plant, sources),
                out.with_suffix(".md"): report(result, experiment, triangle, out, [f.name for f in figures]),
                figures[0]: response_figure(result, experiment.file.parent.name)}
     if triangle:

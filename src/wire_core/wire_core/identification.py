@@ -622,7 +622,7 @@ def sweep_windows(recording: Recording, triangle: Triangle, settle: float = 0.2)
     half = 0.5 * triangle.period
     sweeps = _sweeps(recording, triangle)
     if len(sweeps) < 2:
-        _fail(f"the triangle record holds {len(sweeps)} sweep(s) between turns of the motor; need at "
+        _fail(f"the record holds {len(sweeps)} sweep(s) between turns of the motor; need at "
               f"least 2, one each way: {triangle.period / 4 + 2 * half:g} s or more of this "
               f"{triangle.period:g} s triangle, plus the loop's lag at each turn")
     t, windows = recording.time, []
@@ -684,6 +684,14 @@ def steady_mask(recording: Recording, sweep: Triangle, settle: float = 0.1) -> n
     return keep
 
 
+def _for_record(name: str, function, *args):
+    """function(*args), its refusal naming the record it was about."""
+    try:
+        return function(*args)
+    except ConfigError as error:
+        _fail(f"{name}: {str(error).removeprefix('identification: ')}")
+
+
 def identify(excitation_record: Recording, signal, triangle_record: Recording | None, triangle: Triangle | None,
              sweep: Triangle | None = None, force_constant: float = FORCE_CONSTANT) -> Identification:
     """The paper's identification: the response (over the steady parts of ``sweep`` when the
@@ -700,15 +708,15 @@ def identify(excitation_record: Recording, signal, triangle_record: Recording | 
         if share > SATURATED_SHARE:
             _fail(f"the command is at the actuator's limit in {share:.0%} of the {name} record: the loop was "
                   "saturated; lower the excitation amplitude or the speed")
-    keep = None if sweep is None else steady_mask(excitation_record, sweep)
+    keep = None if sweep is None else _for_record("the excitation record's sweep", steady_mask, excitation_record, sweep)
     response = excitation_response(excitation_record, signal, keep=keep)
     linear_fit = fit_transfer_function(response, force_constant)
     two_mass = fit_two_mass(excitation_record, force_constant)
     model = two_mass.parameters
     if triangle_record is None:
         return Identification(response, linear_fit, two_mass, None, model)
-    friction = friction_and_backlash(triangle_record, triangle, model.motor_damping, model.wire_stiffness,
-                                     model.load_coulomb_friction, force_constant)
+    friction = _for_record("the triangle record", friction_and_backlash, triangle_record, triangle, model.motor_damping,
+                           model.wire_stiffness, model.load_coulomb_friction, force_constant)
     plant = model.replace(coulomb_friction=max(friction.coulomb_friction, 0.0),
                           backlash=max(friction.backlash, 0.0))
     return Identification(response, linear_fit, two_mass, friction, plant)
