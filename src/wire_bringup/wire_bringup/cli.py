@@ -56,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run the three nodes in lockstep and print tracking metrics")
     run.add_argument("--law", help="control law: a file config/controllers/LAW.yaml (default pd)")
-    run.add_argument("--reference", help="square, sine or step (default square)")
+    run.add_argument("--reference", help="square, sine, step or triangle (default square)")
     run.add_argument("--frequency", type=float, help="reference frequency, Hz (default 0.5)")
     run.add_argument("--amplitude", type=float, help="half the peak-to-peak width, rad (default 0.5)")
     run.add_argument("--offset", type=float, help="centre of the wave, rad (default 0.5)")
