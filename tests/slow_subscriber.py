@@ -4,17 +4,18 @@ and sleeps in each callback. Runs until SIGINT/SIGTERM; prints how many messages
     python tests/slow_subscriber.py SECONDS_PER_MESSAGE
 """
 
-import signal
 import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
 from wire_graph import contract
+from wire_graph.runtime import stop_on_signals
 
 TOPICS = {contract.CLOCK: Clock, contract.JOINT_STATES: JointState, contract.ADC: AdcSample,
           contract.MEASURED_JOINT_STATES: JointState, contract.COMMAND: ActuatorCommand, contract.PWM: PwmCommand}
@@ -22,8 +23,8 @@ TOPICS = {contract.CLOCK: Clock, contract.JOINT_STATES: JointState, contract.ADC
 
 def main():
     pause = float(sys.argv[1])
-    rclpy.init()
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)   # a signal only sets a flag: one raised inside
+    stopped = []                                                  # rclpy's C++ is a traceback, not a stop
     node = rclpy.create_node("slow_subscriber")
     taken = []
 
@@ -34,11 +35,10 @@ def main():
         node.create_subscription(message_type, topic, slow, contract.LOCKSTEP_QOS)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    print("subscribed", flush=True)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    with stop_on_signals(lambda: stopped.append(True)):
+        print("subscribed", flush=True)
+        while not stopped:
+            executor.spin_once(timeout_sec=0.05)
     print(f"taken {len(taken)}", flush=True)
 
 
