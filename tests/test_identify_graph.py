@@ -8,7 +8,7 @@ parts of the sweep the Coulomb frictions are constant forces; the backlash remai
 resonance).
 """
 
-import math
+import json
 import subprocess
 
 import control
@@ -60,7 +60,7 @@ def test_identify_finds_the_true_plant_within_the_issues_tolerances(experiment):
     truth, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
     assert sorted(path.name for path in folder.glob("plant*")) == [
-        "plant-friction.png", "plant-response.png", "plant.md", "plant.yaml"]
+        "plant-figure3.png", "plant-friction.png", "plant-response.png", "plant.md", "plant.yaml"]
     values = yaml.safe_load((folder / "plant.yaml").read_text())["wire_plant"]["ros__parameters"]
     found = PlantParameters.identified().replace(**values)
     for name, tolerance in TOLERANCES.items():
@@ -104,6 +104,38 @@ def test_the_written_plant_file_runs_the_graph(experiment, ros_env):
     result = wire_sim(ros_env, folder, "run", "--params", folder / "plant.yaml", "--duration", "0.5", "--json")
     assert result.returncode == 0, result.stderr
     assert '"ticks": 2500' in result.stdout
+
+
+def test_the_papers_workflow_end_to_end(experiment, ros_env):
+    """Record, identify, design H-infinity on the identified plant (gamma < 1), run the new
+    controller in the graph on the true plant: stable, and its steady-state error on the paper's
+    square wave (0.5 Hz, 1 rad wide) within a factor of 2 of the controller designed on the true plant."""
+    truth, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    controllers = folder / "controllers"
+    true_plant = plant_file(folder / "truth.yaml", {name: getattr(truth, name) for name in OTHER})
+    for name, plant in (("identified", folder / "plant.yaml"), ("true", true_plant)):
+        designed = wire_sim(ros_env, folder, "design", "hinf", "--plant", plant, "--out", controllers / f"{name}.yaml")
+        assert designed.returncode == 0, designed.stderr
+        assert "WARNING" not in designed.stdout
+    document = yaml.safe_load((controllers / "identified.yaml").read_text())
+    assert document["provenance"]["plant"]["file"] == str(folder / "plant.yaml")
+    assert document["provenance"]["synthesis"]["gamma"] < 1.0
+    run_file = folder / "run.yaml"
+    run_file.write_text(yaml.safe_dump({
+        "wire_plant": {"ros__parameters": {name: getattr(truth, name) for name in OTHER}},
+        "wire_controller": {"ros__parameters": {"controllers_dir": "controllers", "reference": {
+            "shape": "square", "frequency": 0.5, "amplitude": 0.5, "offset": 0.0}}}}))
+    summaries = {}
+    for name in ("identified", "true"):
+        ran = wire_sim(ros_env, folder, "run", "--params", run_file, "--law", name, "--duration", "4", "--json")
+        assert ran.returncode == 0, ran.stderr
+        summaries[name] = json.loads(ran.stdout)
+    for summary in summaries.values():
+        assert summary["ticks"] == 20000 and summary["safe_state_samples"] == 0
+        assert summary["max_abs_error"] < 1.1                 # bounded: the 1 rad steps themselves
+        assert summary["steady_state_error"] < 0.01           # settles on every step (LSB 1.5 mrad)
+    assert summaries["identified"]["steady_state_error"] <= 2.0 * summaries["true"]["steady_state_error"]
 
 
 @pytest.mark.parametrize("case", ["no excitation", "missing bag", "no output folder"])

@@ -19,20 +19,19 @@ import time
 
 import yaml
 
-from wire_core.validation import ConfigError, load_yaml, non_negative, read_yaml
+from wire_core.validation import ConfigError, load_yaml, non_negative
 from wire_graph import contract
 from wire_graph.parameters import config_dir
 
 from . import bag_commands, compare, design, identify, sweep, tune
 from .domains import own_domain_id, running_graph_domain
 from .errors import BagError, GraphError
+from .parameter_files import ROLES, read_parameter_file
 
 # The graph, the compiled core and Rerun are imported by the commands that use them, so that
 # `wire-sim --help` and argument errors answer at once.
 
 TICK = 200e-6
-ROLES = {name: role for role, name in contract.NODE_NAMES.items()}
-PATH_PARAMETERS = {"controller": ("controllers_dir",)}   # relative to the parameter file's folder
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -101,37 +100,6 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_parser(commands, config_dir)
     identify.add_parser(commands, config_dir)
     return parser
-
-
-def read_parameter_file(path: Path) -> dict:
-    """{role: {name: value}} from a ROS parameters file; one-line errors name the file. A relative
-    path in it (PATH_PARAMETERS) is relative to the file's folder, and made absolute here."""
-    document = read_yaml(path)
-    if not isinstance(document, dict):
-        raise ConfigError(f"{path}: expected node names at the top level")
-    parameters = {}
-    for node, body in document.items():
-        if node not in ROLES:
-            raise ConfigError(f"{path}: {node}: unknown node (expected {', '.join(sorted(ROLES))})")
-        if not isinstance(body, dict) or set(body) != {"ros__parameters"} or not isinstance(
-                body["ros__parameters"], dict):
-            raise ConfigError(f"{path}: {node}: expected one key ros__parameters with a mapping")
-        values = parameters[ROLES[node]] = flatten(body["ros__parameters"])
-        for name in PATH_PARAMETERS.get(ROLES[node], ()):
-            if isinstance(values.get(name), str):
-                values[name] = os.path.abspath(path.parent / values[name])
-    return parameters
-
-
-def flatten(mapping: dict, prefix: str = "") -> dict:
-    """ROS nested parameter names: {a: {b: 1}} -> {'a.b': 1}."""
-    flat = {}
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            flat.update(flatten(value, f"{prefix}{key}."))
-        else:
-            flat[prefix + key] = value
-    return flat
 
 
 def graph_parameters(args) -> dict:

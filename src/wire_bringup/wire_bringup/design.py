@@ -1,18 +1,25 @@
 """wire-sim design: run the H-infinity design pipeline and write the lti coefficient file.
 
     wire-sim design hinf [--weights config/design/hinf.yaml] [--out config/controllers/hinf.yaml]
+    wire-sim design hinf --plant PLANT.yaml [--out PLANT-hinf.yaml]
     wire-sim design hinf_paper [--out config/controllers/hinf_paper.yaml]
 
-``hinf`` runs wire_core.hinf.design on the design inputs; ``hinf_paper`` writes the paper's own
-controller, eq. (21), bilinear-discretized, with the finding of where it is stable. The defaults
-are the project's files (in config_dir() and its parent, the repository root); a relative path
-given on the command line is relative to the working directory, as for every wire-sim command.
+``hinf`` runs wire_core.hinf.design on the design inputs; with ``--plant`` the plant is eq. (1) of
+a plant parameter file (``wire-sim identify`` writes one) instead of the design file's transfer
+function, the file and its figures go next to the plant file, and the provenance names it.
+``hinf_paper`` writes the paper's own controller, eq. (21), bilinear-discretized, with the finding
+of where it is stable. The defaults are the project's files (in config_dir() and its parent, the
+repository root); a relative path given on the command line is relative to the working
+directory, as for every wire-sim command.
 """
 
+import hashlib
 from pathlib import Path
 import sys
 
 from wire_graph.parameters import config_dir
+
+from .parameter_files import plant_file
 
 DEFAULT_WEIGHTS = "config/design/hinf.yaml"
 DEFAULT_OUT = {"hinf": "config/controllers/hinf.yaml", "hinf_paper": "config/controllers/hinf_paper.yaml"}
@@ -24,11 +31,12 @@ def repo_root() -> Path:
 
 
 def label(path: Path) -> str:
-    """The path relative to the repository root when it is inside it (what the provenance records)."""
+    """The path relative to the repository root when it is inside it, else absolute (what the
+    provenance records)."""
     try:
         return path.resolve().relative_to(repo_root()).as_posix()
     except ValueError:
-        return str(path)
+        return str(path.resolve())
 
 
 def add_parser(commands) -> None:
@@ -38,10 +46,15 @@ def add_parser(commands) -> None:
                         help="hinf: the H-infinity pipeline; hinf_paper: the paper's eq. (21)")
     design.add_argument("--weights", type=Path, default=None,
                         help=f"design inputs (default: the project's {DEFAULT_WEIGHTS})")
+    design.add_argument("--plant", type=Path, default=None,
+                        help="hinf on the plant of this parameter file (wire_plant: ros__parameters:, as "
+                             "wire-sim identify writes) instead of the design file's eq. (2)")
     design.add_argument("--out", type=Path, default=None,
-                        help="coefficient file to write (default: the project's config/controllers/TARGET.yaml)")
+                        help="coefficient file to write (default: the project's config/controllers/TARGET.yaml; "
+                             "with --plant, PLANT-hinf.yaml next to it)")
     design.add_argument("--figures", type=Path, default=None,
-                        help="folder for the Figure 8/9-like PNGs (default: the project's docs)")
+                        help="folder for the Figure 8/9-like PNGs (default: the project's docs; with --plant, "
+                             "the coefficient file's folder)")
     design.add_argument("--rrd", type=Path, default=None, help="also save the Bode plots as a Rerun recording")
     design.set_defaults(func=run)
 
@@ -69,7 +82,10 @@ def run(args) -> int:
     from wire_core import hinf
     from wire_core.validation import ConfigError
 
-    out = args.out or repo_root() / DEFAULT_OUT[args.target]
+    if args.plant is not None and args.target != "hinf":
+        raise ConfigError(f"--plant: only for hinf ({args.target} is the paper's fixed controller)")
+    out = args.out or (args.plant.with_name(args.plant.stem + "-hinf.yaml") if args.plant
+                       else repo_root() / DEFAULT_OUT[args.target])
     if args.target == "hinf_paper":
         document = hinf.paper_document()
         if not _write(hinf, document, out, hinf.PAPER_HEADER):
@@ -89,13 +105,25 @@ def run(args) -> int:
     except ConfigError as error:
         print(f"{error}", file=sys.stderr)   # already "<file>: <key>: <reason>"
         return 2
-    result = hinf.design(inputs)
-    document = hinf.controller_document(result, label(weights))
-    if not _write(hinf, document, out, hinf.HEADER.format(source=label(weights))):
+    plant_source, source = None, label(weights)
+    if args.plant is not None:
+        plant = plant_file(args.plant)
+        plant_source = {"file": label(args.plant), "sha256": hashlib.sha256(args.plant.read_bytes()).hexdigest(),
+                        "parameters": {name: float(value) for name, value in vars(plant).items()}}
+        numerator, denominator = plant.transfer_function()
+        inputs = inputs.replace(plant_numerator=tuple(float(c) for c in numerator),
+                                plant_denominator=tuple(float(c) for c in denominator), output_gain=plant.k_t)
+        source = f"{label(weights)} on the plant of {label(args.plant)}"
+    try:
+        result = hinf.design(inputs)
+    except ConfigError as error:
+        raise ConfigError(f"{source}: {error}") from None
+    document = hinf.controller_document(result, label(weights), plant_source)
+    if not _write(hinf, document, out, hinf.HEADER.format(source=source)):
         return 2
     analysis, reduction = result.analysis, result.reduction
     error = analysis["gain_error"]
-    print(f"wire-sim design hinf: {label(weights)}")
+    print(f"wire-sim design hinf: {source}")
     print(f"  gamma                 {result.gamma:.4g} (control.hinfsyn; control weight {inputs.control_weight:g})")
     print(f"  orders                {result.full.nstates} (hinfsyn) -> {reduction.intermediate_order} "
           f"(residualized |p| > {inputs.fast_mode_limit:g} rad/s) -> {result.reduced.nstates} (balanced truncation)")
@@ -106,7 +134,13 @@ def run(args) -> int:
     print(f"  margins, sampled      {_margin_line(analysis['discrete'])} (ZOH plant, {inputs.sample_period:g} s)")
     print(f"  closed loop, sampled  max |z| = {analysis['closed_loop_discrete_max_modulus']:.6f}")
     print(f"  written               {out}")
-    for figure in hinf.plot_design(result, args.figures or repo_root() / "docs"):
+    if result.gamma >= 1.0:
+        print(f"  WARNING               gamma {result.gamma:.4g} >= 1: the specification (4), "
+              "||W_S S; W_T T||_inf < 1, is not met on this plant")
+    if analysis["closed_loop_discrete_max_modulus"] >= 1.0:
+        print("  WARNING               the sampled closed loop on the linear plant is unstable (max |z| >= 1)")
+    figures = args.figures or (out.parent if plant_source else repo_root() / "docs")
+    for figure in hinf.plot_design(result, figures, out.stem if plant_source else "hinf"):
         print(f"  figure                {figure}")
     if args.rrd:
         from .dashboard import log_design, open_stream

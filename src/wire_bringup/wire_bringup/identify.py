@@ -171,6 +171,47 @@ def response_figure(result, truth_label: str):
     return figure
 
 
+def paper_figure(result):
+    """The paper's Figure 3 redrawn: the Bode diagram of u -> y_p (gain in dB, phase in degrees,
+    rad/s on a log axis) of the measured points and the identified plant, with eq. (2) for the
+    comparison, the resonance marked and the friction and backlash of section 2's sentence."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from wire_core.identification import _models, resonance
+    from wire_core.plant import PlantParameters
+    response, plant = result.response, result.plant
+    omega = response.omega
+    dense = np.geomspace(10.0, 1e4, 800)
+    db = lambda values: 20.0 * np.log10(np.abs(values))
+    identified = _models(response_coefficients(plant), 1j * dense)[0]
+    printed = _models(response_coefficients(PlantParameters.identified()), 1j * dense)[0]
+    at_points = _models(response_coefficients(plant), 1j * omega)[0]
+    figure, (gain, phase) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True)
+    gain.semilogx(omega, db(response.output), ".", color="C0", markersize=4, label="measured")
+    gain.semilogx(dense, db(identified), "-", color="C1", label="identified 2-mass model")
+    gain.semilogx(dense, db(printed), ":", color="k", label="eq. (2) as printed")
+    unwrapped = np.unwrap(np.angle(identified))
+    phase.semilogx(omega, np.degrees(np.unwrap(np.angle(at_points)) + np.angle(response.output / at_points)), ".",
+                   color="C0", markersize=4)
+    phase.semilogx(dense, np.degrees(unwrapped), "-", color="C1")
+    phase.semilogx(dense, np.degrees(np.unwrap(np.angle(printed))), ":", color="k")
+    peak = resonance(plant)
+    for axis in (gain, phase):
+        axis.axvline(peak, color="grey", linewidth=0.8, linestyle="--")
+        axis.grid(True, which="both", alpha=0.3)
+    gain.annotate(f"resonance {peak:.0f} rad/s", (peak, float(db(_models(response_coefficients(plant),
+                  np.array([1j * peak]))[0])[0])), xytext=(12, 18), textcoords="offset points", fontsize=9)
+    gain.set(ylabel="gain (dB, m per unit command)", xlim=(10.0, 1e4),
+             title="Frequency response of the wire-driven system (paper's Figure 3), u -> y_p")
+    phase.set(xlabel="frequency (rad/s)", ylabel="phase (deg)")
+    gain.legend(fontsize=8, loc="lower left")
+    friction = f"Coulomb friction {plant.coulomb_friction:.3g} N, backlash {plant.backlash * 1e3:.3g} mm"
+    phase.text(0.02, 0.05, friction, transform=phase.transAxes, fontsize=9)
+    figure.tight_layout()
+    return figure
+
+
 def friction_figure(experiment, result):
     """The triangle test: actuator force and wire stretch over time, each steady sweep's mean."""
     import matplotlib
@@ -247,7 +288,8 @@ def report(result, experiment, triangle, out: Path, figures: list[str]) -> str:
              + (", ".join(f"{n} {getattr(linear.parameters, n):.4g}" for n in WRITTEN[:5])
                 + f", resonance {resonance(linear.parameters):.4g} rad/s" if linear.parameters else linear.problem)
              + f" (chi^2 per degree of freedom {linear.chi_square:.3g}). Coulomb friction and the backlash bias it "
-             "on the load side; the plant written is the time-domain two-mass fit.", ""]
+             "on the load side; the plant written is the time-domain two-mass fit.", "",
+             "## The paper's Figure 3, redrawn", "", f"![Figure 3]({figures[2]})", ""]
     if result.friction is not None:
         lines += ["## Friction and backlash (triangle run)", "", f"![friction and backlash]({figures[1]})", "",
                   "| sweep | motor speed (mm/s) | mean force (N) | mean stretch (mm) |", "|---|---|---|---|",
@@ -298,11 +340,11 @@ def run(args, config: Path) -> int:
                                          force_constant=experiment.plant.force_constant)
     except ConfigError as error:
         raise BagError(f"{experiment.file.parent}: {str(error).removeprefix('identification: ')}") from None
-    figures = [out.with_name(out.stem + "-response.png"), out.with_name(out.stem + "-friction.png")]
+    figures = [out.with_name(out.stem + suffix) for suffix in ("-response.png", "-friction.png", "-figure3.png")]
     sources = [run.file.parent.absolute() for run in (experiment, triangle) if run is not None]
     outputs = {out: plant_document(result.plant, sources),
                out.with_suffix(".md"): report(result, experiment, triangle, out, [f.name for f in figures]),
-               figures[0]: response_figure(result, experiment.file.parent.name)}
+               figures[0]: response_figure(result, experiment.file.parent.name), figures[2]: paper_figure(result)}
     if triangle:
         outputs[figures[1]] = friction_figure(triangle, result)
     write_all(outputs)

@@ -528,12 +528,23 @@ def single_threaded_slycot():
 
 
 def design(inputs: DesignInputs) -> DesignResult:
-    """Run the whole pipeline; timings (s) of synthesis, reduction and discretization included."""
+    """Run the whole pipeline; timings (s) of synthesis, reduction and discretization included.
+    ConfigError when SB10AD finds no controller (the plant has to have one integrator, which P2
+    takes over, and no other pole or zero on the imaginary axis)."""
+    from slycot.exceptions import SlycotError
+    if len(inputs.plant_denominator) < 2 or inputs.plant_denominator[-2] == 0.0:
+        raise ConfigError("the plant has more than one integrator (a double pole at s = 0: no motor damping "
+                          "k_a?); P2 = (s + a)/s takes over exactly one")
     parts = blocks(inputs)
     G = generalized_plant(parts)
     with single_threaded_slycot():
         started = time.perf_counter()
-        K, _, gamma, _ = ct.hinfsyn(G, 1, 1)
+        try:
+            K, _, gamma, _ = ct.hinfsyn(G, 1, 1)
+        except SlycotError as error:
+            reason = " ".join(str(error).replace("::", "").split())
+            raise ConfigError(f"hinfsyn (SLICOT SB10AD) finds no controller for this plant and these weights: "
+                              f"{reason}") from None
         synthesis = time.perf_counter() - started
     started = time.perf_counter()
     reduction = reduce_controller(K, inputs.reduced_order, inputs.slow_mode_limit, inputs.fast_mode_limit)
@@ -615,16 +626,21 @@ def _poles(values) -> list:
     return [[float(complex(p).real), float(complex(p).imag)] for p in values]
 
 
-def controller_document(result: DesignResult, design_file: str | None = None) -> dict:
-    """The lti coefficient file of a design: discrete 4th-order controller e_m -> u, provenance."""
+def controller_document(result: DesignResult, design_file: str | None = None, plant_source: dict | None = None) -> dict:
+    """The lti coefficient file of a design: discrete 4th-order controller e_m -> u, provenance.
+    ``plant_source``: {file, sha256, parameters} of the plant parameter file the design's plant
+    came from (eq. (1) of its 2-mass parameters) instead of the design file's transfer function."""
     inputs, analysis = result.inputs, result.analysis
     A, B, C, D = result.discrete
+    plant = {"numerator": list(inputs.plant_numerator), "denominator": list(inputs.plant_denominator),
+             "input": "u, normalized command (1 = 17 N)", "output": "y_p, wire position (m)",
+             "output_gain_rad_per_m": inputs.output_gain}
+    if plant_source is not None:
+        plant = {**plant_source, "transfer_function": "eq. (1) of the file's 2-mass parameters", **plant}
     provenance = {
         "generator": "wire-sim design hinf (wire_core.hinf.design)",
         "design_file": design_file,
-        "plant": {"numerator": list(inputs.plant_numerator), "denominator": list(inputs.plant_denominator),
-                  "input": "u, normalized command (1 = 17 N)", "output": "y_p, wire position (m)",
-                  "output_gain_rad_per_m": inputs.output_gain},
+        "plant": plant,
         "factorization": {"a": inputs.a, "P2": "(s + a)/s", "P1": "P/P2"},
         "weights": {"rho": inputs.rho, "sensitivity": "W_S = rho / prod(s - p) * P2",
                     "sensitivity_poles": list(inputs.sensitivity_poles),
@@ -649,7 +665,7 @@ def controller_document(result: DesignResult, design_file: str | None = None) ->
                       "continuous_zeros": _poles(sorted(np.asarray(result.reduced.zeros()).tolist(),
                                                         key=lambda p: (abs(p), p.imag)))},
         "discretization": {"method": inputs.discretization_method, "sample_period": inputs.sample_period},
-        "loop": {"plant": "linear nominal plant, eq. (2)",
+        "loop": {"plant": "linear nominal plant, eq. (2)" if plant_source is None else f"linear plant of {plant_source['file']}",
                  "continuous": _margins_doc(analysis["continuous"]),
                  "discrete_zoh_plant": _margins_doc(analysis["discrete"]),
                  "closed_loop_discrete_max_modulus": analysis["closed_loop_discrete_max_modulus"],
@@ -775,9 +791,10 @@ def design_curves(result: DesignResult, w=None) -> dict:
             f"controller {result.reduced.nstates} states": (w, frequency_function(result.reduced)(s))}
 
 
-def plot_design(result: DesignResult, folder) -> list:
-    """Two PNGs like the paper's Figures 8 and 9: |S|, |T| against 1/|W_S|, 1/|W_T|,
-    and the Bode diagram of the full-order and the reduced controller. Returns the paths."""
+def plot_design(result: DesignResult, folder, stem: str = "hinf") -> list:
+    """Two PNGs like the paper's Figures 8 and 9, STEM-sensitivity.png (|S|, |T| against 1/|W_S|,
+    1/|W_T|) and STEM-controller.png (Bode diagram of the full-order and the reduced controller).
+    Returns the paths."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -795,7 +812,7 @@ def plot_design(result: DesignResult, folder) -> list:
              title=f"Mixed sensitivity, full-order controller (γ = {result.gamma:.3f})")
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(loc="lower left", fontsize=8)
-    first = folder / "hinf-sensitivity.png"
+    first = folder / f"{stem}-sensitivity.png"
     figure.tight_layout()
     figure.savefig(first, dpi=100)
     plt.close(figure)
@@ -812,7 +829,7 @@ def plot_design(result: DesignResult, folder) -> list:
     gain.set(ylabel="gain (dB, u per m)", title="H∞ controller, e_m (m) -> u")
     phase.set(xlabel="frequency (rad/s)", ylabel="phase (deg)")
     gain.legend(fontsize=8)
-    second = folder / "hinf-controller.png"
+    second = folder / f"{stem}-controller.png"
     figure.tight_layout()
     figure.savefig(second, dpi=100)
     plt.close(figure)
