@@ -1,6 +1,6 @@
 # Build infrastructure of the wire actuator testbed (ROS 2 Jazzy from PyPI wheels).
 #
-#   make setup      pinned venv (.venv), wheel CMake fix-up, colcon build of src/
+#   make setup      pinned venv (.venv), wheel CMake fix-up, colcon build of src/, example law package
 #   make run        wire-sim run
 #   make test       pytest tests   (PYTEST_ARGS="-k foo -x" to pass options)
 #   make bench      python bench/run_all.py
@@ -60,10 +60,10 @@ COLCON_ARGS ?= --symlink-install --base-paths src --event-handlers desktop_notif
 .PHONY: setup run test bench clean distclean
 
 setup:
-	@if $(MAKE) --no-print-directory -q -f $(ROOT)/Makefile $(BUILD_STAMP) 2>/dev/null; then \
+	@if $(MAKE) --no-print-directory -q -f $(ROOT)/Makefile $(BUILD_STAMP) $(EXAMPLE_STAMP) 2>/dev/null; then \
 	  echo "setup: up to date"; \
 	else \
-	  $(MAKE) --no-print-directory -f $(ROOT)/Makefile $(BUILD_STAMP) && echo "setup: done"; \
+	  $(MAKE) --no-print-directory -f $(ROOT)/Makefile $(BUILD_STAMP) $(EXAMPLE_STAMP) && echo "setup: done"; \
 	fi
 
 $(VENV_STAMP):
@@ -90,6 +90,17 @@ $(BUILD_STAMP): $(PATCH_STAMP) $(SRC_LIST) $(addprefix $(ROOT)/,$(SRC_FILES))
 	@cd $(ROOT) && $(VENV_ENV) $(COLCON_ENV) colcon build $(COLCON_ARGS)
 	@echo "setup: compiling the numba kernels into their cache…"
 	@cd $(ROOT) && . ./setup.bash && python -m wire_core.kernels
+	@touch $@
+
+# The example plug-in law package (docs/plugins.md), editable: only its entry points (pyproject.toml)
+# need a reinstall. No build isolation: the venv's setuptools builds it, with the pinned wheel.
+EXAMPLE_LAWS  := $(ROOT)/examples/wire_sim_example_laws
+EXAMPLE_STAMP := $(STAMPS)/example-laws
+$(EXAMPLE_STAMP): $(PIP_STAMP) $(EXAMPLE_LAWS)/pyproject.toml
+	@echo "setup: installing the example law package (examples/wire_sim_example_laws)…"
+	@$(VENV_ENV) $(VPY) -m pip install -q --disable-pip-version-check wheel==0.45.1
+	@$(VENV_ENV) $(VPY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation \
+	  -e $(EXAMPLE_LAWS)
 	@touch $@
 
 run: setup

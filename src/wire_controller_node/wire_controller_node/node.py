@@ -86,6 +86,8 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
             if "law" in changes:
                 name = changes["law"]
                 if name not in self.controller.laws and not (reloaded and reloaded[0] == name):
+                    if name in self.skipped:   # its file (or its plug-in) failed at start-up: say why
+                        raise ConfigError(f"law: {self.skipped[name]}")
                     raise ConfigError(f"law: unknown law {name!r} (loaded: {', '.join(sorted(self.controller.laws))})")
             reference_changes = {k.removeprefix("reference."): v for k, v in changes.items()
                                  if k.startswith("reference.")}

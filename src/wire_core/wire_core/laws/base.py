@@ -151,12 +151,18 @@ class ControlLaw:
         self.configure(**{key: (float(v) if v.ndim == 0 else v) for key, v in self.coefficients.items()})
 
     def configure(self, **coefficients) -> None:
-        """Build ``self.form`` (a LawForm) from validated coefficients; the state starts at rest (x = 0)."""
+        """Build ``self.form`` (a LawForm) from validated coefficients; the state starts at rest (x = 0).
+        A law without a LawForm keeps what its own ``update`` and ``track`` need instead."""
         raise NotImplementedError
 
     @property
     def form(self) -> LawForm:
-        return self._form
+        """The LawForm the compiled loops run; a law whose update is Python only has none."""
+        try:
+            return self._form
+        except AttributeError:
+            raise ConfigError(f"law {self.name}: no LawForm (its update is Python only), so no compiled loop; "
+                              "run it step by step (simulation.simulate) or in the graph") from None
 
     @form.setter
     def form(self, form: LawForm) -> None:
@@ -190,4 +196,4 @@ class ControlLaw:
     def linear_model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of the law in its linear region, discrete at ``sample_period``:
         x+ = A x + B [r, y_m, y],  u = C x + D [r, y_m, y] (reference rad, motor position m, angle rad)."""
-        return self._form.linear_model()
+        return self.form.linear_model()

@@ -1,0 +1,1 @@
+"""Example plug-in laws for wire-sim (docs/plugins.md)."""

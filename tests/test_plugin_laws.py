@@ -1,0 +1,288 @@
+"""Laws from other packages (entry points of the group wire_sim.laws, docs/plugins.md): the
+example package's two laws (examples/wire_sim_example_laws, installed by make setup) offline and
+in the graph, switched to and from at run time; broken plug-ins refused in one line each."""
+
+import json
+import shutil
+import subprocess
+import time
+from dataclasses import fields
+
+import numpy as np
+import pytest
+import yaml
+
+from wire_bringup.bagfile import read_messages_list
+from wire_core import closed_loop
+from wire_core.closed_loop import LoopSetup
+from wire_core.controller import Controller, parse_schedule
+from wire_core.dsp import Dsp, DspConfig
+from wire_core.laws import Measurement, build_law, known_laws, load_law_file
+from wire_core.plant import PlantParameters, WirePlant
+from wire_core.reference import Reference
+from wire_core.simulation import simulate
+from wire_core.validation import ConfigError
+from wire_graph import wire_format
+
+from conftest import REPO, LiveRun, node_logs
+
+TICK = 200e-6
+EXAMPLE_LAWS = REPO / "examples/wire_sim_example_laws/controllers"
+PLUG_INS = ("example_pid", "example_adaptive")
+BROKEN = {   # law -> (entry point, what the one line says)
+    "broken_import": ("wire_sim_broken_laws.imports:MissingLaw",
+                      "does not import: ModuleNotFoundError: No module named 'wire_sim_no_such_module'"),
+    "broken_schema": ("wire_sim_broken_laws.laws:NoSchemaLaw", "has no schema"),
+    "broken_update": ("wire_sim_broken_laws.laws:RaisingLaw", "update raised RuntimeError: estimate diverged"),
+}
+BROKEN_LAWS = '''
+import numpy as np
+from wire_core.laws import ControlLaw
+from wire_core.laws.pd import PdLaw
+
+
+class NoSchemaLaw(ControlLaw):
+    name = "broken_schema"
+
+    def configure(self):
+        pass
+
+
+class RaisingLaw(PdLaw):
+    name = "broken_update"
+
+    def update(self, measurement, reference):
+        raise RuntimeError("estimate\\ndiverged")
+'''
+
+
+def law_files(directory, *names):
+    """``names`` (built-in or example laws) copied into ``directory``: a controllers_dir."""
+    directory.mkdir(exist_ok=True)
+    for name in names:
+        source = EXAMPLE_LAWS if name in PLUG_INS else REPO / "config/controllers"
+        shutil.copy(source / f"{name}.yaml", directory / f"{name}.yaml")
+    return directory
+
+
+@pytest.fixture
+def broken_package(tmp_path, monkeypatch):
+    """A package wire-sim-broken-laws on sys.path (a .dist-info importlib.metadata reads, as pip
+    writes it) declaring the three broken laws, and a coefficient file for each."""
+    site = tmp_path / "site"
+    (site / "wire_sim_broken_laws").mkdir(parents=True)
+    (site / "wire_sim_broken_laws/__init__.py").write_text("")
+    (site / "wire_sim_broken_laws/imports.py").write_text("import wire_sim_no_such_module\n")
+    (site / "wire_sim_broken_laws/laws.py").write_text(BROKEN_LAWS)
+    info = site / "wire_sim_broken_laws-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: wire-sim-broken-laws\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(
+        "[wire_sim.laws]\n" + "".join(f"{law} = {point}\n" for law, (point, _) in BROKEN.items()))
+    files = tmp_path / "broken"
+    files.mkdir()
+    pd = yaml.safe_load((REPO / "config/controllers/pd.yaml").read_text())
+    for law in BROKEN:
+        coefficients = pd["coefficients"] if law == "broken_update" else {}
+        (files / f"{law}.yaml").write_text(yaml.safe_dump({"law": law, "sample_period": TICK,
+                                                           "coefficients": coefficients}))
+    monkeypatch.syspath_prepend(str(site))
+    return site, files
+
+
+def stepwise(laws, ticks, active=None, schedule=""):
+    controller = Controller(laws, Reference(), active=active, schedule=parse_schedule(schedule))
+    return simulate(WirePlant(PlantParameters.identified(), tick=TICK), Dsp(DspConfig(), TICK), controller, ticks)
+
+
+def assert_same_trace(trace, expected):
+    for field in fields(expected):
+        assert np.array_equal(trace[field.name] if isinstance(trace, np.ndarray) else getattr(trace, field.name),
+                              getattr(expected, field.name)), field.name
+
+
+def graph_files(tmp_path, *names, extra=None):
+    laws = law_files(tmp_path / "controllers", *names)
+    for path in (extra.glob("*.yaml") if extra else []):
+        shutil.copy(path, laws / path.name)
+    params = tmp_path / "graph.yaml"
+    params.write_text(yaml.safe_dump({"wire_controller": {"ros__parameters": {"controllers_dir": str(laws)}}}))
+    return params
+
+
+def graph_run(env, tmp_path, params, *args):
+    trace = tmp_path / "trace.csv"
+    result = subprocess.run(["wire-sim", "run", "--json", "--params", str(params), "--trace", str(trace), *args],
+                            env=env, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout), np.genfromtxt(trace, delimiter=",", names=True)
+
+
+def test_the_example_package_is_installed_as_plug_ins():
+    assert {"example_pid", "example_adaptive", "pd", "observer"} <= set(known_laws())
+    with pytest.raises(ConfigError, match="unknown law 'fuzzy' .*example_adaptive, example_pid"):
+        build_law({"law": "fuzzy", "sample_period": TICK, "coefficients": {}})
+    with pytest.raises(ConfigError, match="coefficients.ki: must be > 0"):
+        build_law({"law": "example_pid", "sample_period": TICK, "coefficients": {
+            "kp": 1.0, "ki": 0.0, "kd": 0.0, "derivative_time_constant": 1e-3, "tracking_time_constant": 0.1}})
+    with pytest.raises(ConfigError, match="coefficients.max_gain: missing for law example_adaptive"):
+        build_law({"law": "example_adaptive", "sample_period": TICK, "coefficients": {"kp": 1.0}})
+
+
+def test_pid_form_is_the_pid_recurrence_with_back_calculation():
+    """The example PID's LawForm against the PID written out sample by sample, through saturation."""
+    law = load_law_file(EXAMPLE_LAWS / "example_pid.yaml")
+    c = {key: float(value) for key, value in law.coefficients.items()}
+    T, tau = law.sample_period, c["derivative_time_constant"]
+    rng = np.random.default_rng(3)
+    angles, references = rng.normal(0.0, 0.3, 400), np.repeat(rng.uniform(-1.0, 1.0, 8), 50)
+    integral = derivative = previous = 0.0
+    saturated = 0
+    for y, r in zip(angles, references):
+        derivative = ((2 * tau - T) * derivative + 2.0 * (y - previous)) / (2 * tau + T)
+        expected = c["kp"] * (r - y) + c["ki"] * integral - c["kd"] * derivative
+        u = law.update(Measurement(0.0, y), r)
+        assert u == pytest.approx(expected, rel=1e-12, abs=1e-12)
+        applied = min(max(u, -1.0), 1.0)
+        law.track(applied)
+        saturated += applied != u
+        integral += T * (r - y) + T / c["tracking_time_constant"] * (applied - u) / c["ki"]
+        previous = y
+    assert saturated > 50       # the anti-windup path ran
+
+
+def test_adaptive_gain_follows_its_rule_and_stops_on_saturation():
+    law = load_law_file(EXAMPLE_LAWS / "example_adaptive.yaml")
+    c = {key: float(value) for key, value in law.coefficients.items()}
+    T, tau = law.sample_period, c["derivative_time_constant"]
+    rng = np.random.default_rng(4)
+    gain, derivative, previous, saturated = c["kp"], 0.0, 0.0, 0
+    for y, r in zip(rng.normal(0.0, 0.2, 400), np.repeat(rng.uniform(-0.8, 0.8, 8), 50)):
+        derivative = ((2 * tau - T) * derivative + 2.0 * (y - previous)) / (2 * tau + T)
+        previous = y
+        u = law.update(Measurement(0.0, y), r)
+        assert u == pytest.approx(gain * (r - y) - c["kd"] * derivative, rel=1e-12, abs=1e-12)
+        applied = min(max(u, -1.0), 1.0)
+        law.track(applied)
+        if applied == u:
+            step = T * (c["adaptation_rate"] * (r - y) ** 2 - c["leakage"] * (gain - c["kp"]))
+            gain = min(max(gain + step, c["kp"]), c["max_gain"])
+        saturated += applied != u
+        assert law.gain == pytest.approx(gain, rel=1e-12)
+    assert saturated > 20 and c["kp"] < gain
+
+
+def test_a_law_form_plug_in_runs_compiled_the_same_to_the_bit_and_an_update_only_one_does_not():
+    pid = load_law_file(EXAMPLE_LAWS / "example_pid.yaml")
+    expected = stepwise(load_law_file(EXAMPLE_LAWS / "example_pid.yaml"), 4000)
+    assert_same_trace(closed_loop.run(LoopSetup.of(pid, Reference()), PlantParameters.identified(), 4000), expected)
+    assert np.max(np.abs(expected.command)) == 1.0        # the edge saturates: the anti-windup ran
+    with pytest.raises(ConfigError, match="law example_adaptive: no LawForm") as refused:
+        LoopSetup.of(load_law_file(EXAMPLE_LAWS / "example_adaptive.yaml"), Reference())
+    assert "\n" not in str(refused.value)
+
+
+@pytest.mark.parametrize("law", PLUG_INS)
+def test_plug_in_in_the_graph_equals_the_offline_loop(law, ros_env, tmp_path):
+    """Compiled (example_pid) and step by step (both): the graph adds transport only."""
+    params = graph_files(tmp_path, "pd", law)
+    summary, trace = graph_run(ros_env, tmp_path, params, "--law", law, "--duration", "0.4")
+    assert summary["laws"][law]["tick_share"] == 1.0
+    assert_same_trace(trace, stepwise(load_law_file(EXAMPLE_LAWS / f"{law}.yaml"), len(trace)))
+    if law == "example_pid":
+        compiled = closed_loop.run(LoopSetup.of(load_law_file(EXAMPLE_LAWS / f"{law}.yaml"), Reference()),
+                                   PlantParameters.identified(), len(trace))
+        assert_same_trace(trace, compiled)
+
+
+def test_scheduled_switches_to_and_from_plug_ins(ros_env, tmp_path):
+    names = ("pd", "smc", *PLUG_INS)
+    params = graph_files(tmp_path, *names)
+    schedule = "0.5:example_adaptive,1.0:example_pid,1.5:smc,2.0:example_pid,2.5:pd"
+    summary, trace = graph_run(ros_env, tmp_path, params, "--law", "pd", "--switch", schedule, "--duration", "3.0")
+    assert {name: law["first_tick"] for name, law in summary["laws"].items()} == {
+        "pd": 0, "example_adaptive": 2500, "example_pid": 5000, "smc": 7500}
+    laws = {name: load_law_file((EXAMPLE_LAWS if name in PLUG_INS else REPO / "config/controllers") / f"{name}.yaml")
+            for name in names}
+    assert_same_trace(trace, stepwise(laws, len(trace), "pd", schedule))
+    command = trace["command"]
+    for tick in (2500, 5000, 7500, 10000, 12500):      # bumpless: no step larger than those just before
+        before = np.max(np.abs(np.diff(command[tick - 50:tick])))
+        assert abs(command[tick] - command[tick - 1]) <= max(before, 0.05), tick
+    assert np.max(np.abs(trace["load_angle"])) < 1.5
+
+
+@pytest.mark.parametrize("law", BROKEN)
+def test_a_broken_plug_in_is_one_line_naming_package_and_law(law, broken_package):
+    site, files = broken_package
+    with pytest.raises(ConfigError) as refused:
+        load_law_file(files / f"{law}.yaml")
+    message = str(refused.value)
+    assert "\n" not in message
+    assert message.startswith(f"{files / law}.yaml: law: plug-in law '{law}' (package wire-sim-broken-laws, "
+                              f"entry point {law} = {BROKEN[law][0]}): {BROKEN[law][1]}")
+    assert {"example_pid", *BROKEN} <= set(known_laws())           # the others still load
+    assert load_law_file(EXAMPLE_LAWS / "example_pid.yaml").name == "example_pid"
+
+
+def test_a_broken_plug_in_at_start_up_is_one_line(ros_env, tmp_path, broken_package):
+    site, files = broken_package
+    env = dict(ros_env, PYTHONPATH=f"{site}:{ros_env['PYTHONPATH']}")
+    params = graph_files(tmp_path, "pd", extra=files)
+    result = subprocess.run(["wire-sim", "run", "--params", str(params), "--law", "broken_update",
+                             "--duration", "0.2"], env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert "plug-in law 'broken_update' (package wire-sim-broken-laws" in result.stderr
+    assert "update raised RuntimeError: estimate diverged" in result.stderr
+
+
+def call(env, *args):
+    return subprocess.run(["wire-sim", *args, "--domain-id", env["ROS_DOMAIN_ID"]], env=env,
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_run_time_switches_to_and_from_plug_ins_and_refused_broken_ones(ros_env, tmp_path, broken_package):
+    """Live switches through the parameter service: each plug-in comes in and hands back bumplessly,
+    the trace equals the offline loop switched on the same ticks; a switch to a broken plug-in
+    is one line naming it, and the running law stays."""
+    site, files = broken_package
+    env = dict(ros_env, PYTHONPATH=f"{site}:{ros_env['PYTHONPATH']}")
+    params = graph_files(tmp_path, "pd", *PLUG_INS, extra=files)
+    logs, bag, trace_file = tmp_path / "logs", tmp_path / "bag", tmp_path / "trace.csv"
+    run = LiveRun(env, "--params", str(params), "--duration", "20", "--json", "--real-time-factor", "1",
+                  "--log-dir", str(logs), "--bag", str(bag), "--trace", str(trace_file),
+                  "--domain-id", env["ROS_DOMAIN_ID"])
+    try:
+        run.wait_running()
+        for law in ("example_adaptive", "broken_update", "example_pid", "broken_import", "pd", "broken_schema"):
+            time.sleep(0.5)   # each call finds the graph anew: about a second apart
+            result = call(env, "switch", law)
+            if law in BROKEN:
+                assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
+                assert f"plug-in law '{law}' (package wire-sim-broken-laws" in result.stderr
+                assert BROKEN[law][1] in result.stderr
+            else:
+                assert result.returncode == 0, result.stderr
+        stdout, stderr = run.communicate(timeout=120)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode == 0, stderr
+    summary = json.loads(stdout)
+    assert set(summary["laws"]) == {"pd", *PLUG_INS}
+    skipped = [line for line in node_logs(logs).splitlines() if "skipped" in line]
+    assert len(skipped) == len(BROKEN)
+    for law, (point, reason) in BROKEN.items():
+        assert sum(f"plug-in law '{law}' (package wire-sim-broken-laws, entry point {law} = {point}): {reason}"
+                   in line for line in skipped) == 1
+    # the law of every tick's command, from the bag: a switch takes effect on a sample boundary
+    commands = [wire_format.decode_command(data) for topic, _, _, data in read_messages_list(bag)[0]
+                if topic == "/controller/command"]
+    in_charge = [law for _, _, _, law, _, _ in commands]
+    switches = [(i, law) for i, law in enumerate(in_charge) if i and law != in_charge[i - 1]]
+    assert [law for _, law in switches] == ["example_adaptive", "example_pid", "pd"]
+    trace = np.genfromtxt(trace_file, delimiter=",", names=True)
+    schedule = ",".join(f"{(commands[i][0] - 1000) * 1e-9!r}:{law}" for i, law in switches)   # 1 us before its sample
+    laws = {name: load_law_file((EXAMPLE_LAWS if name in PLUG_INS else REPO / "config/controllers") / f"{name}.yaml")
+            for name in ("pd", *PLUG_INS)}
+    assert_same_trace(trace, stepwise(laws, len(trace), "pd", schedule))
