@@ -13,13 +13,14 @@ import identify_speed
 import loop_rate
 import offline_speed
 import param_latency
+import plugin_law_speed
 import python_control
 import startup
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
 BENCHMARKS = {"startup": startup, "param_latency": param_latency, "loop_rate": loop_rate,
               "offline_speed": offline_speed, "python_control": python_control, "design_time": design_time,
-              "identify_speed": identify_speed}
+              "identify_speed": identify_speed, "plugin_law_speed": plugin_law_speed}
 ARGUMENTS = {"startup": ["--make-run"]}
 
 

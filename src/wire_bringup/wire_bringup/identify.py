@@ -285,8 +285,10 @@ def report(result, experiment, triangle, out: Path, figures: list[str]) -> str:
              f"## Frequency response ({result.response.estimator}, {result.response.averages} averages)", "",
              f"![frequency response]({figures[0]})", "",
              "The eq. (2)-structure fit to the response alone: "
-             + (", ".join(f"{n} {getattr(linear.parameters, n):.4g}" for n in WRITTEN[:5])
-                + f", resonance {resonance(linear.parameters):.4g} rad/s" if linear.parameters else linear.problem)
+             + (", ".join(f"{n} {getattr(linear.parameters, n):.4g} +- {linear.standard_errors[n]:.2g} {UNITS[n]}"
+                          for n in WRITTEN[:5])
+                + f", resonance {resonance(linear.parameters):.4g} +- {linear.standard_errors['resonance']:.2g} rad/s"
+                if linear.parameters else linear.problem)
              + f" (chi^2 per degree of freedom {linear.chi_square:.3g}). Coulomb friction and the backlash bias it "
              "on the load side; the plant written is the time-domain two-mass fit.", "",
              "## The paper's Figure 3, redrawn", "", f"![Figure 3]({figures[2]})", ""]
