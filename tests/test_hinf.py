@@ -7,6 +7,7 @@ discretization and the law), and the nonlinear plant in closed loop.
 """
 
 import math
+import subprocess
 import sys
 
 import control as ct
@@ -241,9 +242,11 @@ def test_bad_design_file_is_one_line_naming_the_file_exit_2(tmp_path, monkeypatc
     bad = tmp_path / "weights.yaml"
     bad.write_text(yaml.safe_dump(document))
     out = tmp_path / "never.yaml"
-    assert run_cli(["design", "hinf", "--weights", str(bad), "--out", str(out)]) == 2
-    error = capsys.readouterr().err
-    assert error.startswith(f"{bad}: ") and message in error and error.count("\n") == 1
+    done = subprocess.run(["wire-sim", "design", "hinf", "--weights", str(bad), "--out", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    error = done.stderr
+    assert error.startswith(f"wire-sim: {bad}: ") and message in error and error.count("\n") == 1
     assert not out.exists()
 
 

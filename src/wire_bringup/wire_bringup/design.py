@@ -13,15 +13,11 @@ repository root); a relative path given on the command line is relative to the w
 directory, as for every wire-sim command.
 """
 
-import hashlib
 from pathlib import Path
 import sys
 
 from wire_graph.parameters import config_dir
 
-from .parameter_files import plant_file
-
-DEFAULT_WEIGHTS = "config/design/hinf.yaml"
 DEFAULT_OUT = {"hinf": "config/controllers/hinf.yaml", "hinf_paper": "config/controllers/hinf_paper.yaml"}
 
 
@@ -30,22 +26,13 @@ def repo_root() -> Path:
     return config_dir().parent
 
 
-def label(path: Path) -> str:
-    """The path relative to the repository root when it is inside it, else absolute (what the
-    provenance records)."""
-    try:
-        return path.resolve().relative_to(repo_root()).as_posix()
-    except ValueError:
-        return str(path.resolve())
-
-
 def add_parser(commands) -> None:
     """Add ``design`` to wire-sim's subcommands (argparse subparsers object)."""
     design = commands.add_parser("design", help="run a controller design and write its coefficient file")
     design.add_argument("target", choices=sorted(DEFAULT_OUT),
                         help="hinf: the H-infinity pipeline; hinf_paper: the paper's eq. (21)")
     design.add_argument("--weights", type=Path, default=None,
-                        help=f"design inputs (default: the project's {DEFAULT_WEIGHTS})")
+                        help="design inputs (default: the project's config/design/hinf.yaml)")
     design.add_argument("--plant", type=Path, default=None,
                         help="hinf on the plant of this parameter file (wire_plant: ros__parameters:, as "
                              "wire-sim identify writes) instead of the design file's eq. (2)")
@@ -79,6 +66,7 @@ def _write(hinf, document, out: Path, header: str) -> bool:
 
 
 def run(args) -> int:
+    import wire_sim
     from wire_core import hinf
     from wire_core.validation import ConfigError
 
@@ -99,31 +87,13 @@ def run(args) -> int:
                   f"(max Re = {data['closed_loop_max_real_part']:.4g} 1/s); {_margin_line(data['continuous'])}")
         print(f"  written               {out}")
         return 0
-    weights = args.weights or repo_root() / DEFAULT_WEIGHTS
-    try:
-        inputs = hinf.load_design(weights)
-    except ConfigError as error:
-        print(f"{error}", file=sys.stderr)   # already "<file>: <key>: <reason>"
+    designed = wire_sim.design_hinf(args.plant, args.weights)   # ConfigError: "<file>: <key>: <reason>"
+    if not _write(hinf, designed.document, out, designed.header):
         return 2
-    plant_source, source = None, label(weights)
-    if args.plant is not None:
-        plant = plant_file(args.plant)
-        plant_source = {"file": label(args.plant), "sha256": hashlib.sha256(args.plant.read_bytes()).hexdigest(),
-                        "parameters": {name: float(value) for name, value in vars(plant).items()}}
-        numerator, denominator = plant.transfer_function()
-        inputs = inputs.replace(plant_numerator=tuple(float(c) for c in numerator),
-                                plant_denominator=tuple(float(c) for c in denominator), output_gain=plant.k_t)
-        source = f"{label(weights)} on the plant of {label(args.plant)}"
-    try:
-        result = hinf.design(inputs)
-    except ConfigError as error:
-        raise ConfigError(f"{source}: {error}") from None
-    document = hinf.controller_document(result, label(weights), plant_source)
-    if not _write(hinf, document, out, hinf.HEADER.format(source=source)):
-        return 2
-    analysis, reduction = result.analysis, result.reduction
+    result = designed.result
+    inputs, analysis, reduction = result.inputs, result.analysis, result.reduction
     error = analysis["gain_error"]
-    print(f"wire-sim design hinf: {source}")
+    print(f"wire-sim design hinf: {designed.source}")
     print(f"  gamma                 {result.gamma:.4g} (control.hinfsyn; control weight {inputs.control_weight:g})")
     print(f"  orders                {result.full.nstates} (hinfsyn) -> {reduction.intermediate_order} "
           f"(residualized |p| > {inputs.fast_mode_limit:g} rad/s) -> {result.reduced.nstates} (balanced truncation)")
@@ -139,8 +109,8 @@ def run(args) -> int:
               "||W_S S; W_T T||_inf < 1, is not met on this plant")
     if analysis["closed_loop_discrete_max_modulus"] >= 1.0:
         print("  WARNING               the sampled closed loop on the linear plant is unstable (max |z| >= 1)")
-    figures = args.figures or (out.parent if plant_source else repo_root() / "docs")
-    for figure in hinf.plot_design(result, figures, out.stem if plant_source else "hinf"):
+    figures = args.figures or (out.parent if args.plant else repo_root() / "docs")
+    for figure in hinf.plot_design(result, figures, out.stem if args.plant else "hinf"):
         print(f"  figure                {figure}")
     if args.rrd:
         from .dashboard import log_design, open_stream

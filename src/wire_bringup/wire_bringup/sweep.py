@@ -10,25 +10,21 @@ DIR/sweep-map.png (steady-state error over two varied parameters, per law) and
 DIR/sweep-metrics.png (the findings and the distributions).
 """
 
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from datetime import datetime
 import json
-from multiprocessing import get_context
-import os
 from pathlib import Path
 import sys
 
 import numpy as np
 from tqdm import tqdm
 
-from wire_core.validation import ConfigError, read_yaml
+from wire_core.validation import ConfigError
 
 # wire_core's compiled modules are imported by the functions that run a sweep, so that the CLI
 # starts without them.
 
 DEFAULT_LAWS = "pd,observer,smc,hinf"
 DEFAULT_VARY = "kj=-30%:+30%,friction=0:12,backlash=0:0.001"
-CHUNK = 20  # runs per task
 
 
 def add_parser(commands, config_dir) -> None:
@@ -54,90 +50,40 @@ def add_parser(commands, config_dir) -> None:
     parser.set_defaults(func=lambda args: run(args, config_dir()))
 
 
-def _init_worker():
-    import numba
-    numba.set_num_threads(1)   # one process per core already
-
-
-def _run_chunks(tasks, workers, address, total):
-    """Evaluate (law, chunk) tasks; yields (task index, results) as they finish."""
-    from wire_core.sweep import evaluate_chunk
-    bar = tqdm(total=total, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True)
-    try:
-        if address:
-            from distributed import Client, as_completed as dask_completed
-            try:
-                client = Client(address, timeout="10s")
-            except (OSError, TimeoutError) as error:
-                raise ConfigError(f"--dask: cannot reach the scheduler at {address} ({error})") from None
-            with client:
-                futures = [client.submit(evaluate_chunk, *task[1:], pure=False) for task in tasks]
-                index = {future.key: i for i, future in enumerate(futures)}
-                for future in dask_completed(futures):
-                    results = future.result()
-                    bar.update(len(results))
-                    yield index[future.key], results
-            return
-        # spawn, not fork: a forked child of a process that runs DDS threads can hang
-        with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=get_context("spawn"),
-                                 initializer=_init_worker) as pool:
-            futures = {pool.submit(evaluate_chunk, *task[1:]): i for i, task in enumerate(tasks)}
-            for future in as_completed(futures):
-                results = future.result()
-                bar.update(len(results))
-                yield futures[future], results
-    finally:
-        bar.close()
-
-
 def run(args, config: Path) -> int:
+    import wire_sim
     from wire_core.experiment import TICK
-    from wire_core.laws import load_law_file
     from wire_core.plant import PlantParameters
-    from wire_core.reference import Reference
-    from wire_core.sweep import TOLERANCE, draw_samples, parse_variations, plants, summarize
-    from wire_core.validation import positive
-    Reference(shape=args.reference)     # a bad shape is refused in one line before any work
+    from wire_core.sweep import parse_variations
     base = PlantParameters.identified()
-    variations = parse_variations(args.vary, base)
-    if not args.duration > 0.0:
-        raise ConfigError(f"--duration: must be > 0 (got {args.duration})")
-    tolerance = TOLERANCE if args.tolerance is None else positive("--tolerance", args.tolerance)
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers: must be >= 1 (got {args.workers})")
+    map_axes = _map_axes(args.map, parse_variations(args.vary, base))   # refused before any work
     laws = [name for name in args.laws.split(",") if name]
-    documents = {}
-    for name in laws:
-        path = config / "controllers" / f"{name}.yaml"
-        if not path.is_file():
-            raise ConfigError(f"--laws: no coefficient file {path} for law {name!r}")
-        load_law_file(path)                     # refuse a bad file before any work starts
-        documents[name] = read_yaml(path)
-    samples = draw_samples(variations, args.n, args.seed)
-    plant_dicts = plants(base, variations, samples)
-    reference = {"shape": args.reference}
-    map_axes = _map_axes(args.map, variations)
-    tasks = [(name, documents[name], reference, args.duration, plant_dicts[start:start + CHUNK], tolerance)
-             for name in laws for start in range(0, len(plant_dicts), CHUNK)]
-    per_task = {}
-    for index, results in _run_chunks(tasks, args.workers, args.dask, len(laws) * len(plant_dicts)):
-        per_task[index] = results
-    results = {name: [] for name in laws}
-    for index, task in enumerate(tasks):
-        results[task[0]].extend(per_task[index])
-    summary = {name: summarize(results[name]) for name in laws}
+    bars = []
+
+    def progress(done, total):      # the first call comes once every input is checked
+        if not bars:
+            bars.append(tqdm(total=total, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True))
+        bars[0].update(done - bars[0].n)
+    try:
+        result = wire_sim.sweep(laws, args.vary, args.n, args.seed, args.duration, args.reference, args.tolerance,
+                                args.workers, args.dask, progress, config / "controllers")
+    finally:
+        for bar in bars:
+            bar.close()
     out = args.out or Path("sweeps") / f"sweep-{datetime.now():%Y%m%d-%H%M%S}"
     out.mkdir(parents=True, exist_ok=True)
-    settings = {"laws": laws, "vary": [vars(v) for v in variations], "n": args.n, "seed": args.seed,
-                "duration": args.duration, "reference": reference, "tolerance": tolerance, "tick": TICK,
-                "nominal_plant": vars(base)}
+    settings = {"laws": laws, "vary": [vars(v) for v in result.variations], "n": args.n, "seed": args.seed,
+                "duration": args.duration, "reference": {"shape": args.reference}, "tolerance": result.tolerance,
+                "tick": TICK, "nominal_plant": vars(base)}
     (out / "sweep.json").write_text(json.dumps(
-        {"settings": settings, "samples": samples.tolist(), "runs": results, "summary": summary}, indent=1))
-    (out / "sweep.md").write_text(markdown(settings, variations, summary))
-    map_figure(variations, samples, results, map_axes, tolerance).savefig(out / "sweep-map.png", dpi=110)
-    metrics_figure(summary, results, base).savefig(out / "sweep-metrics.png", dpi=110)
+        {"settings": settings, "samples": result.samples.tolist(), "runs": result.runs, "summary": result.summary},
+        indent=1))
+    (out / "sweep.md").write_text(markdown(settings, result.variations, result.summary))
+    map_figure(result.variations, result.samples, result.runs, map_axes, result.tolerance).savefig(
+        out / "sweep-map.png", dpi=110)
+    metrics_figure(result.summary, result.runs, base).savefig(out / "sweep-metrics.png", dpi=110)
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(result.summary))
     else:
         print((out / "sweep.md").read_text(), end="")
     print(f"wrote {out}/sweep.json, sweep.md, sweep-map.png, sweep-metrics.png", file=sys.stderr)

@@ -628,8 +628,8 @@ def _poles(values) -> list:
 
 def controller_document(result: DesignResult, design_file: str | None = None, plant_source: dict | None = None) -> dict:
     """The lti coefficient file of a design: discrete 4th-order controller e_m -> u, provenance.
-    ``plant_source``: {file, sha256, parameters} of the plant parameter file the design's plant
-    came from (eq. (1) of its 2-mass parameters) instead of the design file's transfer function."""
+    ``plant_source``: {parameters} (and {file, sha256} of the plant parameter file) of the 2-mass
+    plant the design's plant is eq. (1) of, instead of the design file's transfer function."""
     inputs, analysis = result.inputs, result.analysis
     A, B, C, D = result.discrete
     plant = {"numerator": list(inputs.plant_numerator), "denominator": list(inputs.plant_denominator),
@@ -665,7 +665,8 @@ def controller_document(result: DesignResult, design_file: str | None = None, pl
                       "continuous_zeros": _poles(sorted(np.asarray(result.reduced.zeros()).tolist(),
                                                         key=lambda p: (abs(p), p.imag)))},
         "discretization": {"method": inputs.discretization_method, "sample_period": inputs.sample_period},
-        "loop": {"plant": "linear nominal plant, eq. (2)" if plant_source is None else f"linear plant of {plant_source['file']}",
+        "loop": {"plant": "linear nominal plant, eq. (2)" if plant_source is None else
+                 f"linear plant of {plant_source.get('file', 'the given 2-mass parameters')}",
                  "continuous": _margins_doc(analysis["continuous"]),
                  "discrete_zoh_plant": _margins_doc(analysis["discrete"]),
                  "closed_loop_discrete_max_modulus": analysis["closed_loop_discrete_max_modulus"],
