@@ -34,9 +34,11 @@ BROKEN = {   # law -> (entry point, what the one line says)
                       "does not import: ModuleNotFoundError: No module named 'wire_sim_no_such_module'"),
     "broken_schema": ("wire_sim_broken_laws.laws:NoSchemaLaw", "has no schema"),
     "broken_update": ("wire_sim_broken_laws.laws:RaisingLaw", "update raised RuntimeError: estimate diverged"),
+    "broken_kind": ("wire_sim_broken_laws.laws:design", "wire_sim_broken_laws.laws:design is not a ControlLaw subclass"),
+    "broken_name": ("wire_sim_broken_laws.laws:RaisingLaw", "the class's name is 'broken_update', not the entry point's"),
+    "broken_configure": ("wire_sim_broken_laws.laws:FailingDesignLaw", "configure raised ValueError: no solution"),
 }
 BROKEN_LAWS = '''
-import numpy as np
 from wire_core.laws import ControlLaw
 from wire_core.laws.pd import PdLaw
 
@@ -53,6 +55,17 @@ class RaisingLaw(PdLaw):
 
     def update(self, measurement, reference):
         raise RuntimeError("estimate\\ndiverged")
+
+
+class FailingDesignLaw(PdLaw):
+    name = "broken_configure"
+
+    def configure(self, **coefficients):
+        raise ValueError("no solution")
+
+
+def design():
+    return PdLaw
 '''
 
 
@@ -68,7 +81,7 @@ def law_files(directory, *names):
 @pytest.fixture
 def broken_package(tmp_path, monkeypatch):
     """A package wire-sim-broken-laws on sys.path (a .dist-info importlib.metadata reads, as pip
-    writes it) declaring the three broken laws, and a coefficient file for each."""
+    writes it) declaring the broken laws, and a coefficient file for each."""
     site = tmp_path / "site"
     (site / "wire_sim_broken_laws").mkdir(parents=True)
     (site / "wire_sim_broken_laws/__init__.py").write_text("")
@@ -83,9 +96,8 @@ def broken_package(tmp_path, monkeypatch):
     files.mkdir()
     pd = yaml.safe_load((REPO / "config/controllers/pd.yaml").read_text())
     for law in BROKEN:
-        coefficients = pd["coefficients"] if law == "broken_update" else {}
         (files / f"{law}.yaml").write_text(yaml.safe_dump({"law": law, "sample_period": TICK,
-                                                           "coefficients": coefficients}))
+                                                           "coefficients": pd["coefficients"]}))
     monkeypatch.syspath_prepend(str(site))
     return site, files
 
