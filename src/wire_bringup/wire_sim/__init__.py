@@ -245,7 +245,8 @@ def sweep(laws, vary=DEFAULT_VARY, n: int = 100, seed: int = 0, duration: float 
     tolerance : float, optional
         A stable run *tracks* when its steady-state error is at most this (rad; default 0.05).
     workers : int, optional
-        Local processes (default one per core).
+        Local processes (default one per core); 1 runs the chunks in this process. A script
+        that uses more needs its work under ``if __name__ == "__main__":`` (the pool spawns).
     dask : str, optional
         Address of a Dask scheduler to run the chunks on instead.
     progress : callable, optional
@@ -311,6 +312,10 @@ def _run_chunks(tasks, workers, address):
     from multiprocessing import get_context
     import os
     from wire_core.sweep import evaluate_chunk
+    if workers == 1 and not address:
+        for index, task in enumerate(tasks):
+            yield index, evaluate_chunk(*task[1:])
+        return
     if address:
         from distributed import Client, as_completed as dask_completed
         try:

@@ -1,0 +1,31 @@
+"""Two laws on the paper's square wave (0.5 Hz, 0 to 1 rad), offline, and a plot of both.
+
+    python examples/compare_laws.py [--laws pd,hinf] [--out compare_laws.png]
+"""
+
+import argparse
+
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+import wire_sim as ws
+
+parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+parser.add_argument("--laws", default="pd,hinf")
+parser.add_argument("--out", default="compare_laws.png")
+args = parser.parse_args()
+
+figure, axis = plt.subplots(figsize=(8, 4))
+for name in args.laws.split(","):
+    run = ws.simulate(ws.law(name), ws.reference("square"), duration=4.0)
+    metrics = run.metrics
+    print(f"{name:8s} steady-state error {1e3 * metrics['steady_state_error']:.2f} mrad, "
+          f"overshoot {metrics['overshoot_percent']:.1f} %, settling {metrics['settling_time']:.3f} s")
+    axis.plot(run.time, run.output, label=name)
+axis.plot(run.time, run.trace.reference, "k--", linewidth=0.8, label="reference")
+axis.set(xlabel="time (s)", ylabel="output angle y (rad)", title="Square wave, nonlinear plant, DSP in the loop")
+axis.legend()
+figure.tight_layout()
+figure.savefig(args.out, dpi=100)
+print(f"wrote {args.out}")

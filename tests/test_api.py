@@ -1,0 +1,133 @@
+"""The Python API (wire_sim) and the example scripts that use it (issue 16, part 2).
+
+References: the ROS graph's recorded bag of the same run (a second implementation of the loop,
+over DDS), the compiled loop's single-plant path against the sweep's many-plant path, the
+committed coefficient file of the CLI's design, the plant node's parameter defaults.
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+import wire_sim as ws
+from wire_core.plant import PlantParameters
+from wire_core.simulation import Trace
+
+from conftest import REPO
+
+EXAMPLES = REPO / "examples"
+
+
+def test_plant_defaults_files_and_changes(tmp_path):
+    assert ws.plant() == PlantParameters.identified()
+    changed = ws.plant(wire_stiffness=4000.0, backlash=0.5e-3)
+    assert (changed.wire_stiffness, changed.backlash, changed.motor_mass) == (4000.0, 0.5e-3,
+                                                                              PlantParameters.identified().motor_mass)
+    file = tmp_path / "plant.yaml"
+    file.write_text(yaml.safe_dump({"wire_plant": {"ros__parameters": {"coulomb_friction": 3.0, "duration": 2.0}}}))
+    assert ws.plant(file, backlash=0.0).coulomb_friction == 3.0 and ws.plant(file, backlash=0.0).backlash == 0.0
+    with pytest.raises(ws.ConfigError, match=r"^wire_stiffness: must be in \[1, 1e\+07\] \(got -1.0\)$"):
+        ws.plant(wire_stiffness=-1.0)
+    with pytest.raises(ws.ConfigError, match=r"^law 'fuzzy': no coefficient file .*fuzzy.yaml$"):
+        ws.law("fuzzy")
+
+
+def test_simulate_equals_the_graph_run_read_from_its_bag(tmp_path, ros_env):
+    """The offline run and the composed graph's recorded run of the same law, reference and plant,
+    read back with read_bag: the same trace, to the bit."""
+    bag = tmp_path / "bag"
+    plant = {"wire_stiffness": 4500.0, "coulomb_friction": 4.0}
+    params = tmp_path / "graph.yaml"
+    params.write_text(yaml.safe_dump({"wire_plant": {"ros__parameters": plant}}))
+    ran = subprocess.run(["wire-sim", "run", "--law", "smc", "--reference", "sine", "--duration", "1",
+                          "--params", str(params), "--bag", str(bag), "--json"], env=ros_env, capture_output=True,
+                         text=True, timeout=300)
+    assert ran.returncode == 0, ran.stderr
+    recorded = ws.read_bag(bag)
+    offline = ws.simulate(ws.law("smc"), ws.reference("sine"), duration=1.0, plant=ws.plant(**plant))
+    assert recorded.law == "smc" and recorded.reference == offline.reference and recorded.plant == offline.plant
+    for name, column in offline.arrays().items():
+        assert np.array_equal(recorded.arrays()[name], column), name
+    summary = json.loads(ran.stdout)
+    assert recorded.metrics["steady_state_error"] == pytest.approx(summary["steady_state_error"], rel=1e-12)
+
+
+def test_the_run_as_arrays_and_as_a_dataframe():
+    run = ws.simulate("pd", duration=0.2)
+    arrays = run.arrays()
+    assert list(arrays) == [f for f in Trace.__dataclass_fields__] and len(arrays["time"]) == 1000
+    assert np.array_equal(run.error, arrays["reference"] - arrays["load_angle"])
+    frame = run.dataframe()
+    assert frame.index.name == "time" and np.array_equal(frame.index.to_numpy(), arrays["time"])
+    assert np.array_equal(frame["command"].to_numpy(), arrays["command"])
+
+
+def test_sweep_in_process_and_on_a_pool_equal_single_runs():
+    """The sweep's many-plant kernel against one ws.simulate per plant (the single-plant kernel)."""
+    local = ws.sweep(["pd", "hinf"], vary={"wire_stiffness": (3000.0, 9000.0)}, n=3, seed=4, duration=1.0,
+                     workers=1)
+    pooled = ws.sweep(["pd", "hinf"], vary="kj=3000:9000", n=3, seed=4, duration=1.0, workers=2)
+    assert local.runs == pooled.runs and local.summary == pooled.summary
+    for name in ("pd", "hinf"):
+        for stiffness, result in zip(local.samples[:, 0], local.runs[name]):
+            single = ws.simulate(name, duration=1.0, plant=ws.plant(wire_stiffness=stiffness)).metrics
+            assert result["stable"] == single["stable"]
+            assert result["steady_state_error"] == pytest.approx(single["steady_state_error"], rel=1e-9, abs=1e-12)
+    with pytest.raises(ws.ConfigError, match="^--vary: unknown plant parameter 'stiffness'"):
+        ws.sweep(["pd"], vary="stiffness=1:2", n=2)
+
+
+def test_design_hinf_is_the_committed_design_and_takes_changes(tmp_path):
+    designed = ws.design_hinf()
+    written = designed.write(tmp_path / "hinf.yaml")
+    assert written.read_bytes() == (REPO / "config/controllers/hinf.yaml").read_bytes()
+    softer = ws.design_hinf(rho=800.0)
+    assert softer.document["provenance"]["weights"]["rho"] == 800.0 and softer.gamma < designed.gamma < 1.0
+    assert ws.linear_loop(softer.law()).stable
+    on_plant = ws.design_hinf(plant=ws.plant(wire_stiffness=4226.0))
+    assert on_plant.document["provenance"]["plant"]["parameters"]["wire_stiffness"] == 4226.0
+    assert on_plant.document["provenance"]["loop"]["plant"] == "linear plant of the given 2-mass parameters"
+    with pytest.raises(ws.ConfigError, match="^rhoo: not a design input"):
+        ws.design_hinf(rhoo=1.0)
+
+
+def run_example(name, *args, cwd, env=None):
+    done = subprocess.run([sys.executable, str(EXAMPLES / name), *map(str, args)], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def test_example_compare_laws(tmp_path):
+    out = run_example("compare_laws.py", "--laws", "pd,hinf", cwd=tmp_path)
+    assert (tmp_path / "compare_laws.png").stat().st_size > 10_000
+    for name in ("pd", "hinf"):
+        error = ws.simulate(name).metrics["steady_state_error"]
+        assert f"{name:8s} steady-state error {1e3 * error:.2f} mrad" in out
+
+
+def test_example_design_rho(tmp_path):
+    out = run_example("design_rho.py", "--rho", "800", "--out", "rho.png", cwd=tmp_path)
+    assert (tmp_path / "rho.png").stat().st_size > 10_000
+    assert f"rho 800: gamma {ws.design_hinf(rho=800.0).gamma:.3f}" in out
+
+
+def test_example_monte_carlo(tmp_path):
+    out = run_example("monte_carlo.py", "--laws", "hinf", "--n", "6", cwd=tmp_path)
+    assert (tmp_path / "monte_carlo.png").stat().st_size > 10_000
+    assert "hinf     stable 6/6, tracks 6/6" in out
+
+
+def test_example_bag_tracking_error(tmp_path, ros_env):
+    bag = tmp_path / "bag"
+    ran = subprocess.run(["wire-sim", "run", "--law", "observer", "--duration", "1", "--bag", str(bag)], env=ros_env,
+                         capture_output=True, text=True, timeout=300)
+    assert ran.returncode == 0, ran.stderr
+    out = run_example("bag_tracking_error.py", bag, cwd=tmp_path, env=ros_env)
+    assert (tmp_path / "bag_tracking_error.png").stat().st_size > 10_000
+    rms = np.sqrt(np.mean(ws.read_bag(bag).error ** 2))
+    assert out.startswith(f"{bag}: law observer, 5000 ticks, RMS error {rms:.4f} rad")
