@@ -5,6 +5,7 @@ over DDS), the compiled loop's single-plant path against the sweep's many-plant 
 committed coefficient file of the CLI's design, the plant node's parameter defaults.
 """
 
+import doctest
 import json
 import subprocess
 import sys
@@ -131,3 +132,13 @@ def test_example_bag_tracking_error(tmp_path, ros_env):
     assert (tmp_path / "bag_tracking_error.png").stat().st_size > 10_000
     rms = np.sqrt(np.mean(ws.read_bag(bag).error ** 2))
     assert out.startswith(f"{bag}: law observer, 5000 ticks, RMS error {rms:.4f} rad")
+
+
+def test_the_api_reference_is_generated_from_the_current_docstrings_and_its_example_runs():
+    done = subprocess.run([sys.executable, str(REPO / "tools/api_docs.py"), "--check"], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    tried = doctest.testmod(ws)
+    assert tried.attempted >= 3 and tried.failed == 0
+    documented = (REPO / "docs/api.md").read_text()
+    assert all(f"`{name}" in documented for name in ws.__all__)

@@ -109,6 +109,12 @@ class Run:
 
     Attributes
     ----------
+    law : str
+        The law's name (a recorded run's first law).
+    reference : Reference
+        The reference the run followed.
+    plant : PlantParameters
+        The plant it ran on.
     trace : wire_core.simulation.Trace
         One row per plant tick (200 us): ``time`` (s), ``motor_position`` (m), ``load_angle``
         (rad, the output y), ``motor_velocity`` (m/s), ``load_rate`` (rad/s), ``motor_force``
