@@ -93,12 +93,11 @@ $(BUILD_STAMP): $(PATCH_STAMP) $(SRC_LIST) $(addprefix $(ROOT)/,$(SRC_FILES))
 	@touch $@
 
 # The example plug-in law package (docs/plugins.md), editable: only its entry points (pyproject.toml)
-# need a reinstall. No build isolation: the venv's setuptools builds it, with the pinned wheel.
+# need a reinstall. No build isolation: the venv's setuptools builds it, with wheel from requirements.txt.
 EXAMPLE_LAWS  := $(ROOT)/examples/wire_sim_example_laws
 EXAMPLE_STAMP := $(STAMPS)/example-laws
 $(EXAMPLE_STAMP): $(PIP_STAMP) $(EXAMPLE_LAWS)/pyproject.toml
 	@echo "setup: installing the example law package (examples/wire_sim_example_laws)…"
-	@$(VENV_ENV) $(VPY) -m pip install -q --disable-pip-version-check wheel==0.45.1
 	@$(VENV_ENV) $(VPY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation \
 	  -e $(EXAMPLE_LAWS)
 	@touch $@
