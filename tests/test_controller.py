@@ -86,3 +86,54 @@ def test_the_output_carries_the_active_law_period():
 def test_bad_schedule_is_refused(text):
     with pytest.raises(ConfigError, match="^switch:"):
         parse_schedule(text)
+
+
+class Failing:
+    """A law that runs as ``law`` for ``good`` updates, then raises or returns ``bad``."""
+
+    def __init__(self, law, good, bad=None):
+        self.law, self.good, self.bad, self.updates = law, good, bad, 0
+
+    def __getattr__(self, name):
+        return getattr(self.law, name)
+
+    def update(self, measurement, reference):
+        self.updates += 1
+        if self.updates > self.good:
+            if self.bad is None:
+                raise RuntimeError("estimate diverged")
+            return self.bad
+        return self.law.update(measurement, reference)
+
+
+@pytest.mark.parametrize("bad, reason", [(None, "update raised RuntimeError: estimate diverged"),
+                                         (math.nan, "update returned nan, not a finite command")])
+def test_a_law_failing_mid_run_hands_the_same_sample_to_the_last_good_law(bad, reason):
+    """The reference: the last good law (soft) switched to bumplessly at that sample, as a
+    scheduled switch from stiff to soft at the same time would do."""
+    times = [k * 2e-4 for k in range(40)]
+    failing = Controller({"soft": pd(0.5), "stiff": Failing(pd(1.5), good=10, bad=bad)}, Reference("step"),
+                         active="soft", schedule=[(0.001, "stiff")])
+    reference = Controller({"soft": pd(0.5), "stiff": pd(1.5)}, Reference("step"), active="soft",
+                           schedule=[(0.001, "stiff"), (0.003, "soft")])
+    outputs, expected = run(failing, times), run(reference, times)
+    assert [o.law for o in outputs] == [o.law for o in expected] == ["soft"] * 5 + ["stiff"] * 10 + ["soft"] * 25
+    assert [o.command for o in outputs] == [o.command for o in expected]
+    assert [o.failure for o in outputs if o.failure] == [f"law stiff failed: {reason}; back to law soft at t = 0.0030 s"]
+    with pytest.raises(ConfigError, match=f"^law: law stiff failed: {reason} \\(reload its file to use it again\\)$"):
+        failing.request("stiff")
+    failing.replace(pd(1.5), "stiff")            # a reload makes it usable again
+    failing.request("stiff")
+    assert run(failing, [0.01])[0].law == "stiff"
+
+
+def test_a_failing_law_with_none_to_hand_back_to_commands_the_safe_state_until_a_switch():
+    controller = Controller({"first": Failing(pd(1.0), good=3), "other": pd(0.5)}, Reference("step"), active="first")
+    outputs = run(controller, [k * 2e-4 for k in range(8)])
+    assert [o.command for o in outputs[3:]] == [0.0] * 5 and outputs[2].command > 0.1
+    assert [o.failure for o in outputs if o.failure] == [
+        "law first failed: update raised RuntimeError: estimate diverged; command 0 (safe state) from t = 0.0006 s "
+        "until a switch to a good law"]
+    controller.request("other")
+    after = run(controller, [0.002, 0.0022])
+    assert [o.law for o in after] == ["other", "other"] and after[0].command == pytest.approx(0.0, abs=1e-12)

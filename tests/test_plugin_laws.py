@@ -57,6 +57,17 @@ class RaisingLaw(PdLaw):
         raise RuntimeError("estimate\\ndiverged")
 
 
+class LateRaisingLaw(PdLaw):
+    """Runs well for 1000 samples (0.2 s), then raises: a failure in the middle of a run."""
+    name = "broken_later"
+
+    def update(self, measurement, reference):
+        self.updates = getattr(self, "updates", 0) + 1
+        if self.updates > 1000:
+            raise RuntimeError("estimate diverged")
+        return super().update(measurement, reference)
+
+
 class FailingDesignLaw(PdLaw):
     name = "broken_configure"
 
@@ -91,11 +102,12 @@ def broken_package(tmp_path, monkeypatch):
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: wire-sim-broken-laws\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text(
-        "[wire_sim.laws]\n" + "".join(f"{law} = {point}\n" for law, (point, _) in BROKEN.items()))
+        "[wire_sim.laws]\n" + "".join(f"{law} = {point}\n" for law, (point, _) in BROKEN.items())
+        + "broken_later = wire_sim_broken_laws.laws:LateRaisingLaw\n")
     files = tmp_path / "broken"
     files.mkdir()
     pd = yaml.safe_load((REPO / "config/controllers/pd.yaml").read_text())
-    for law in BROKEN:
+    for law in (*BROKEN, "broken_later"):
         (files / f"{law}.yaml").write_text(yaml.safe_dump({"law": law, "sample_period": TICK,
                                                            "coefficients": pd["coefficients"]}))
     monkeypatch.syspath_prepend(str(site))
@@ -246,6 +258,29 @@ def test_a_broken_plug_in_at_start_up_is_one_line(ros_env, tmp_path, broken_pack
     assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
     assert "plug-in law 'broken_update' (package wire-sim-broken-laws" in result.stderr
     assert "update raised RuntimeError: estimate diverged" in result.stderr
+
+
+def test_a_law_that_fails_in_the_middle_of_a_run_hands_back_to_the_last_good_one(ros_env, tmp_path, broken_package):
+    """broken_later raises at its 1001st update: on that same sample pd takes over bumplessly, the
+    controller logs one line, the run goes on, and the graph equals the offline loop to the bit."""
+    site, files = broken_package
+    env = dict(ros_env, PYTHONPATH=f"{site}:{ros_env['PYTHONPATH']}")
+    params = graph_files(tmp_path, "pd", extra=files)
+    logs = tmp_path / "logs"
+    summary, trace = graph_run(env, tmp_path, params, "--law", "pd", "--switch", "0.3:broken_later",
+                               "--duration", "1.0", "--log-dir", str(logs))
+    assert {name: law["first_tick"] for name, law in summary["laws"].items()} == {"pd": 0, "broken_later": 1500}
+    failures = [line for line in node_logs(logs).splitlines() if "failed" in line]
+    assert len(failures) == 1, failures
+    assert failures[0].endswith("law broken_later failed: update raised RuntimeError: estimate diverged; "
+                                "back to law pd at t = 0.5000 s")
+    laws = {"pd": load_law_file(REPO / "config/controllers/pd.yaml"),
+            "broken_later": load_law_file(files / "broken_later.yaml")}
+    expected = stepwise(laws, len(trace), "pd", "0.3:broken_later")
+    assert_same_trace(trace, expected)
+    command = trace["command"]
+    assert abs(command[2500] - command[2499]) <= max(np.max(np.abs(np.diff(command[2450:2500]))), 0.05)
+    assert np.max(np.abs(trace["load_angle"])) < 1.5
 
 
 def call(env, *args):

@@ -118,6 +118,8 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
             self.get_logger().info(f"joining the running loop at t = {now:.4f} s from command 0 (bumpless)")
             self.controller.resume(0.0)
         output = self.controller.sample(now, Measurement(positions[0], positions[1]))
+        if output.failure:
+            self.get_logger().error(output.failure)
         self.send(self.command_publisher, wire_format.encode_command(
             now_ns, output.command, output.reference, output.law, output.sample_period, output.saturated))
         stats = self.period_stats

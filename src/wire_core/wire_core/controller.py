@@ -9,6 +9,12 @@ Bumpless transfer: the new law is reset from the last command (the first law of 
 from its configured rest state); whatever step remains between
 the last command and the new law's first output (a law without state to absorb it, such as PD)
 is carried as an offset that decays as exp(-t / bumpless_time_constant).
+
+A law that fails at a sample (its reset or update raises, or its command is not a finite number:
+a plug-in's bug, a diverging estimate) is marked failed with a one-line reason
+(``ControllerOutput.failure``) and the same sample is taken by the last law that ran well,
+activated bumplessly; with none, the command is 0 (the actuator's safe state) until a switch to
+a good law. A failed law is refused by ``request`` until ``replace`` installs it again.
 """
 
 from dataclasses import dataclass
@@ -28,6 +34,7 @@ class ControllerOutput:
     law: str              # name of the law that produced the command
     sample_period: float  # s until the next sample (the active law's period)
     compute_time: float   # s of wall time the law's update took (not part of the simulation)
+    failure: str = ""     # one line when a law failed at this sample (``Controller`` docstring)
 
 
 def parse_schedule(text: str) -> list[tuple[float, str]]:
@@ -63,6 +70,8 @@ class Controller:
         self._offset = 0.0
         self._offset_decay = 0.0
         self._resumed = False
+        self.failed: dict[str, str] = {}    # law name -> why it failed
+        self._good: list[str] = []          # laws that completed a sample, the most recent last
 
     @property
     def law(self) -> ControlLaw:
@@ -73,8 +82,11 @@ class Controller:
             raise ConfigError(f"law: unknown law {name!r} (loaded: {', '.join(sorted(self.laws))})")
 
     def request(self, name: str) -> None:
-        """Switch to ``name`` at the next sample; raises ConfigError (and changes nothing) if unknown."""
+        """Switch to ``name`` at the next sample; raises ConfigError (and changes nothing) if
+        unknown or failed."""
         self._known(name)
+        if name in self.failed:
+            raise ConfigError(f"law: {self.failed[name]} (reload its file to use it again)")
         self._pending = name
 
     def resume(self, command: float) -> None:
@@ -89,6 +101,7 @@ class Controller:
         """Install a reloaded law under ``name``; if it is the active one it is re-activated at the next sample."""
         name = name or law.name
         self.laws[name] = law
+        self.failed.pop(name, None)
         if name == self.active:
             self._pending = name
 
@@ -100,11 +113,24 @@ class Controller:
         started = wall.perf_counter()
         switched = self._pending is not None
         continuing = self.samples > 0 or self._resumed   # else: the first law starts from its rest state
+        news = []                                        # failures found at this sample
         if switched:
             self.active, self._pending = self._pending, None
-            if continuing:
-                self.law.reset(measurement, target, self.last_command)
-        raw = self.law.update(measurement, target)
+        raw = self._update(measurement, target, switched and continuing, news)
+        fallback = next((name for name in reversed(self._good) if name != self.active and name not in self.failed),
+                        None)
+        if raw is None and fallback is not None:
+            self.active, switched = fallback, True         # the last good law takes this sample
+            raw = self._update(measurement, target, continuing, news)
+            if raw is not None:
+                news.append(f"back to law {self.active} at t = {time:.4f} s")
+        if raw is None:
+            if news:
+                news.append(f"command 0 (safe state) from t = {time:.4f} s until a switch to a good law")
+            self._offset, self.last_command = 0.0, 0.0
+            self.samples += 1
+            return ControllerOutput(0.0, target, False, self.active, self.law.sample_period,
+                                    wall.perf_counter() - started, "; ".join(news))
         compute_time = wall.perf_counter() - started
         if switched:
             bumpless = continuing and self.bumpless_time_constant > 0
@@ -114,8 +140,38 @@ class Controller:
             self._offset *= self._offset_decay
         wanted = raw + self._offset
         command = min(max(wanted, -self.limit), self.limit)
-        self.law.track(command - self._offset)
+        try:
+            self.law.track(command - self._offset)
+        except Exception as error:                       # its state is suspect: the next sample falls back
+            news.append(self._fail(f"track raised {type(error).__name__}: {error}"))
+            self._pending = self.active
+        else:
+            if not self._good or self._good[-1] != self.active:
+                self._good = [name for name in self._good if name != self.active] + [self.active]
         self.last_command = command
         self.samples += 1
         return ControllerOutput(command, target, command != wanted, self.active, self.law.sample_period,
-                                compute_time)
+                                compute_time, "; ".join(news))
+
+    def _fail(self, reason: str) -> str:
+        self.failed[self.active] = message = f"law {self.active} failed: {reason}"
+        return message
+
+    def _update(self, measurement: Measurement, target: float, activate: bool, news: list) -> float | None:
+        """The active law's reset (when ``activate``) and update; None, with the law marked failed
+        and the reason added to ``news``, when either raises or the command is not finite (a failed
+        law is not run again)."""
+        if self.active in self.failed:
+            return None
+        try:
+            if activate:
+                self.law.reset(measurement, target, self.last_command)
+            raw = float(self.law.update(measurement, target))
+        except Exception as error:
+            news.append(self._fail(f"{'reset or update' if activate else 'update'} raised "
+                                   f"{type(error).__name__}: {error}"))
+            return None
+        if not math.isfinite(raw):
+            news.append(self._fail(f"update returned {raw!r}, not a finite command"))
+            return None
+        return raw
