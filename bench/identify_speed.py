@@ -15,7 +15,6 @@ import argparse
 import json
 from pathlib import Path
 import sys
-import time
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -32,6 +31,8 @@ from wire_core.laws import build_law
 from wire_core.plant import PlantParameters, WirePlant
 from wire_core.simulation import simulate
 
+from timing import best_of
+
 TICK = 200e-6
 STABILIZER = {"law": "pd", "sample_period": TICK,
               "coefficients": {"kp": 1.0, "kd": 0.01, "derivative_time_constant": 0.003}}
@@ -44,15 +45,6 @@ def record(params, reference, ticks, excitation=None):
         law = ExcitedLaw(law, excitation)
     trace = simulate(WirePlant(params, tick=TICK), Dsp(DspConfig(), TICK), Controller({"pd": law}, reference), ticks)
     return identification.Recording.from_trace(trace, excitation)
-
-
-def least(repeats, function):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main(argv=None) -> dict:
@@ -80,7 +72,7 @@ def main(argv=None) -> dict:
             slow, SLOW, model.motor_damping, model.wire_stiffness, model.load_coulomb_friction),
         "identify": lambda: identification.identify(excitation, signal, slow, SLOW, sweep=sweep),
     }
-    results = {f"{name}_s": least(args.repeats, function) for name, function in stages.items()}
+    results = {f"{name}_s": best_of(args.repeats, function) for name, function in stages.items()}
     plant = identification.identify(excitation, signal, slow, SLOW, sweep=sweep).plant
     results.update(experiment_s=sweep.duration, samples=len(excitation.time),
                    resonance_error=identification.resonance(plant) / identification.resonance(params) - 1.0)

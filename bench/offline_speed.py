@@ -12,7 +12,6 @@ import argparse
 import json
 from pathlib import Path
 import sys
-import time
 
 import numba
 import numpy as np
@@ -26,6 +25,8 @@ from wire_core.plant import PlantParameters, WirePlant, simulate_plants
 from wire_core.reference import Reference
 from wire_core.simulation import simulate
 
+from timing import best_of
+
 REPO = Path(__file__).resolve().parent.parent
 LAWS = ("pd", "observer", "smc", "hinf")
 TICK = 200e-6
@@ -33,16 +34,6 @@ TICK = 200e-6
 
 def law(name):
     return load_law_file(REPO / f"config/controllers/{name}.yaml")
-
-
-def best_of(repeats, function):
-    """Least wall time of `repeats` calls (the machine is shared: the least is the cleanest)."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main(argv=None) -> dict:

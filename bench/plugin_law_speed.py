@@ -17,7 +17,6 @@ from pathlib import Path
 import subprocess
 import sys
 import tempfile
-import time
 
 import yaml
 
@@ -31,22 +30,14 @@ from wire_core.plant import PlantParameters, WirePlant
 from wire_core.reference import Reference
 from wire_core.simulation import simulate
 
+from timing import best_of
+
 REPO = Path(__file__).resolve().parent.parent
 FILES = {"pd": REPO / "config/controllers/pd.yaml",
          "example_pid": REPO / "examples/wire_sim_example_laws/controllers/example_pid.yaml",
          "example_adaptive": REPO / "examples/wire_sim_example_laws/controllers/example_adaptive.yaml"}
 TICK = 200e-6
 UPDATES = 20000
-
-
-def best_of(repeats, function):
-    """Least wall time of `repeats` calls (the machine is shared: the least is the cleanest)."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def update_cost(name) -> float:

@@ -109,6 +109,15 @@ class LiveRun:
     def kill(self):
         self.process.kill()
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *_):
+        """Leaving the block: a run still going (the test failed on the way) is killed."""
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+
 
 def _read_with_timeout(process, timeout):
     result = {}

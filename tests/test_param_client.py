@@ -23,8 +23,7 @@ def wire_sim(env, *args):
 @pytest.mark.parametrize("mode", MODES)
 def test_switch_and_param_take_effect_in_the_running_graph(ros_env, tmp_path, mode):
     domain = ros_env["ROS_DOMAIN_ID"]
-    run = LiveRun(ros_env, *MODES[mode], "--json", "--domain-id", domain, "--log-dir", str(tmp_path / "logs"))
-    try:
+    with LiveRun(ros_env, *MODES[mode], "--json", "--domain-id", domain, "--log-dir", str(tmp_path / "logs")) as run:
         run.wait_running()
         switched = wire_sim(ros_env, "switch", "hinf", "--domain-id", domain)
         assert (switched.returncode, switched.stdout) == (0, "wire_controller: law = 'hinf'\n"), switched.stderr
@@ -34,9 +33,6 @@ def test_switch_and_param_take_effect_in_the_running_graph(ros_env, tmp_path, mo
             assert client.get("wire_plant", "coulomb_friction") == 3.5          # default 6.0
             assert client.get("wire_controller", "law") == "hinf"
         stdout, stderr = run.communicate(timeout=300)
-    finally:
-        if run.poll() is None:
-            run.kill()
     assert run.returncode == 0, stderr
     summary = json.loads(stdout)
     laws = summary["laws"]

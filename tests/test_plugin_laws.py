@@ -296,10 +296,9 @@ def test_run_time_switches_to_and_from_plug_ins_and_refused_broken_ones(ros_env,
     env = dict(ros_env, PYTHONPATH=f"{site}:{ros_env['PYTHONPATH']}")
     params = graph_files(tmp_path, "pd", *PLUG_INS, extra=files)
     logs, bag, trace_file = tmp_path / "logs", tmp_path / "bag", tmp_path / "trace.csv"
-    run = LiveRun(env, "--params", str(params), "--duration", "20", "--json", "--real-time-factor", "1",
-                  "--log-dir", str(logs), "--bag", str(bag), "--trace", str(trace_file),
-                  "--domain-id", env["ROS_DOMAIN_ID"])
-    try:
+    with LiveRun(env, "--params", str(params), "--duration", "20", "--json", "--real-time-factor", "1",
+                 "--log-dir", str(logs), "--bag", str(bag), "--trace", str(trace_file),
+                 "--domain-id", env["ROS_DOMAIN_ID"]) as run:
         run.wait_running()
         for law in ("example_adaptive", "broken_update", "example_pid", "broken_import", "pd", "broken_schema"):
             time.sleep(0.5)   # each call finds the graph anew: about a second apart
@@ -311,9 +310,6 @@ def test_run_time_switches_to_and_from_plug_ins_and_refused_broken_ones(ros_env,
             else:
                 assert result.returncode == 0, result.stderr
         stdout, stderr = run.communicate(timeout=120)
-    finally:
-        if run.poll() is None:
-            run.kill()
     assert run.returncode == 0, stderr
     summary = json.loads(stdout)
     assert set(summary["laws"]) == {"pd", *PLUG_INS}

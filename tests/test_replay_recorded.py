@@ -71,18 +71,14 @@ def changed_run(request, tmp_path_factory):
     parameters = folder / "graph.yaml"
     parameters.write_text(yaml.safe_dump({"wire_controller": {"ros__parameters": {"controllers_dir": str(laws)}}}))
     env, bag = ros_environment(), folder / "bag"
-    run = LiveRun(env, "--params", str(parameters), "--law", "pd_run", "--reference", "sine", "--frequency", "2",
-                  "--duration", "2", "--real-time-factor", "0.5", "--bag", str(bag), "--log-dir", str(folder / "logs"),
-                  *MODES[request.param])
-    try:
+    with LiveRun(env, "--params", str(parameters), "--law", "pd_run", "--reference", "sine", "--frequency", "2",
+                 "--duration", "2", "--real-time-factor", "0.5", "--bag", str(bag), "--log-dir", str(folder / "logs"),
+                 *MODES[request.param]) as run:
         run.wait_running()
         with ParameterClient(int(env["ROS_DOMAIN_ID"])) as client:
             assert client.set("wire_controller", "reference.amplitude", 0.3) is None
             assert client.set("wire_plant", "coulomb_friction", 9.0) is None
         _, stderr = run.communicate(timeout=300)
-    finally:
-        if run.poll() is None:
-            run.kill()
     assert run.returncode == 0, stderr
     return bag, laws
 

@@ -39,9 +39,8 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
     (read back through GetParameters), the running law, and a bag that loses nothing."""
     laws, params = graph_files(tmp_path)
     logs, bag = tmp_path / "logs", tmp_path / "bag"
-    run = LiveRun(ros_env, "--params", str(params), "--duration", "30", "--json", "--real-time-factor", "1",
-                  "--log-dir", str(logs), "--bag", str(bag), "--domain-id", ros_env["ROS_DOMAIN_ID"])
-    try:
+    with LiveRun(ros_env, "--params", str(params), "--duration", "30", "--json", "--real-time-factor", "1",
+                 "--log-dir", str(logs), "--bag", str(bag), "--domain-id", ros_env["ROS_DOMAIN_ID"]) as run:
         run.wait_running()
         time.sleep(1.0)  # the loop is ticking (in real time): the switch lands mid-run
         switched = call(ros_env, "switch", "pd_soft")
@@ -71,9 +70,6 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
             assert before[("wire_plant", "coulomb_friction", -1.0)] == 3.0     # the last good value
             assert client.get("wire_controller", "law") == "pd_soft"
         stdout, stderr = run.communicate(timeout=300)
-    finally:
-        if run.poll() is None:
-            run.kill()
     assert run.returncode == 0, stderr
     summary = json.loads(stdout)
     assert summary["ticks"] == 150000
@@ -148,9 +144,8 @@ def test_run_time_refusals_read_as_the_start_up_ones(tmp_path, ros_env):
         start_up[node, name, value] = result.stderr
     assert start_up[REFUSED_AT_RUN_TIME[0]].startswith("wire-sim: wire_controller: reference.amplitude: must be in")
     trace = tmp_path / "trace.csv"
-    run = LiveRun(ros_env, "--duration", "0", "--real-time-factor", "1", "--json", "--trace", str(trace),
-                  "--log-dir", str(tmp_path / "logs"), "--domain-id", ros_env["ROS_DOMAIN_ID"])
-    try:
+    with LiveRun(ros_env, "--duration", "0", "--real-time-factor", "1", "--json", "--trace", str(trace),
+                 "--log-dir", str(tmp_path / "logs"), "--domain-id", ros_env["ROS_DOMAIN_ID"]) as run:
         run.wait_running()
         for node, name, value in REFUSED_AT_RUN_TIME:
             result = call(ros_env, "param", node, name, value)
@@ -160,9 +155,6 @@ def test_run_time_refusals_read_as_the_start_up_ones(tmp_path, ros_env):
             assert client.get("wire_plant", "motor_mass") == PlantParameters.identified().motor_mass
         run.send_signal(signal.SIGINT)
         stdout, stderr = run.communicate(timeout=60)
-    finally:
-        if run.poll() is None:
-            run.kill()
     assert run.returncode == 130, stderr
     samples = np.genfromtxt(trace, delimiter=",", names=True)
     assert json.loads(stdout)["ticks"] == len(samples) > 5000
