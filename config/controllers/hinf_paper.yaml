@@ -19,7 +19,7 @@ coefficients:
   error_scale: 0.005
   discretization_period: 0.0002
 provenance:
-  generator: "wire-sim design hinf_paper (wire_core.hinf.paper_document)"
+  generator: "wire-sim design hinf_paper (wire_core.hinf_files.paper_document)"
   source: "paper eq. (21), continuous 4th-order H-infinity controller, e_m (m) -> u"
   numerator: [2183.5528, 852531.35, 722098600.0, 114823090000.0, 27193658000000.0]
   denominator: [1.0, 597.88482, 433674.55, 116623830.0, 2332305.0]

@@ -56,9 +56,10 @@ def _margin_line(m: dict) -> str:
     return f"{gm}, PM {_number(m['phase_margin_deg'], 'deg')} at crossover {_number(m['crossover_rad_s'], 'rad/s')}"
 
 
-def _write(hinf, document, out: Path, header: str) -> bool:
+def _write(document, out: Path, header: str) -> bool:
+    from wire_core.hinf_files import write_document
     try:
-        hinf.write_document(document, out, header)
+        write_document(document, out, header)
     except OSError as error:
         print(f"{out}: cannot write ({error.strerror})", file=sys.stderr)
         return False
@@ -67,7 +68,7 @@ def _write(hinf, document, out: Path, header: str) -> bool:
 
 def run(args) -> int:
     import wire_sim
-    from wire_core import hinf
+    from wire_core import hinf_figures, hinf_files
     from wire_core.validation import ConfigError
 
     if args.plant is not None and args.target != "hinf":
@@ -75,8 +76,8 @@ def run(args) -> int:
     out = args.out or (args.plant.with_name(args.plant.stem + "-hinf.yaml") if args.plant
                        else repo_root() / DEFAULT_OUT[args.target])
     if args.target == "hinf_paper":
-        document = hinf.paper_document()
-        if not _write(hinf, document, out, hinf.PAPER_HEADER):
+        document = hinf_files.paper_document()
+        if not _write(document, out, hinf_files.PAPER_HEADER):
             return 2
         finding = document["provenance"]["finding"]
         print("wire-sim design hinf_paper: the paper's eq. (21), bilinear at 200 us")
@@ -88,7 +89,7 @@ def run(args) -> int:
         print(f"  written               {out}")
         return 0
     designed = wire_sim.design_hinf(args.plant, args.weights)   # ConfigError: "<file>: <key>: <reason>"
-    if not _write(hinf, designed.document, out, designed.header):
+    if not _write(designed.document, out, designed.header):
         return 2
     result = designed.result
     inputs, analysis, reduction = result.inputs, result.analysis, result.reduction
@@ -110,12 +111,12 @@ def run(args) -> int:
     if analysis["closed_loop_discrete_max_modulus"] >= 1.0:
         print("  WARNING               the sampled closed loop on the linear plant is unstable (max |z| >= 1)")
     figures = args.figures or (out.parent if args.plant else repo_root() / "docs")
-    for figure in hinf.plot_design(result, figures, out.stem if args.plant else "hinf"):
+    for figure in hinf_figures.plot_design(result, figures, out.stem if args.plant else "hinf"):
         print(f"  figure                {figure}")
     if args.rrd:
         from .dashboard import log_design, open_stream
         stream, _ = open_stream(save=args.rrd)
-        log_design(stream, hinf.design_curves(result))
+        log_design(stream, hinf_figures.design_curves(result))
         stream.flush()
         print(f"  recording             {args.rrd}")
     return 0

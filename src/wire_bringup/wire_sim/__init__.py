@@ -363,8 +363,8 @@ class HinfDesign:
     @property
     def header(self) -> str:
         """The coefficient file's comment header."""
-        from wire_core import hinf
-        return hinf.HEADER.format(source=self.source)
+        from wire_core.hinf_files import HEADER
+        return HEADER.format(source=self.source)
 
     @property
     def gamma(self) -> float:
@@ -377,8 +377,8 @@ class HinfDesign:
 
     def write(self, path) -> Path:
         """Write the coefficient file (deterministic YAML) and return its path."""
-        from wire_core import hinf
-        return hinf.write_document(self.document, path, self.header)
+        from wire_core.hinf_files import write_document
+        return write_document(self.document, path, self.header)
 
 
 def design_hinf(plant=None, weights=None, **changes) -> HinfDesign:
@@ -400,6 +400,7 @@ def design_hinf(plant=None, weights=None, **changes) -> HinfDesign:
     HinfDesign
     """
     from wire_core import hinf
+    from wire_core.hinf_files import controller_document
     from wire_graph.parameters import config_dir
     weights = Path(weights) if weights is not None else config_dir() / "design" / "hinf.yaml"
     inputs = hinf.load_design(weights)
@@ -425,7 +426,7 @@ def design_hinf(plant=None, weights=None, **changes) -> HinfDesign:
         result = hinf.design(inputs.replace(**changes))
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
-    return HinfDesign(result, hinf.controller_document(result, label(weights), plant_source), source)
+    return HinfDesign(result, controller_document(result, label(weights), plant_source), source)
 
 
 def label(path: Path) -> str:

@@ -18,6 +18,7 @@ from . import closed_loop
 from .closed_loop import LoopSetup
 from .dsp import DspConfig
 from .laws import ControlLaw
+from .margins import loop_margins, state_space_function
 from .plant import PlantParameters
 from .reference import Reference
 from .simulation import Trace
@@ -57,8 +58,8 @@ class LoopAnalysis:
     """The discrete loop on the linear plant, broken at the actuator input."""
 
     pole_radius: float          # largest |z| of the closed loop
-    gain_margin_db: float       # inf when the phase never crosses -180 deg
-    phase_margin_deg: float
+    gain_margin_db: float       # the upper margin, else the lower one (< 0); inf when the phase never crosses -180 deg
+    phase_margin_deg: float     # inf when |L| never crosses 1
     crossover: float            # rad/s, gain crossover (nan when |L| never crosses 1)
 
     @property
@@ -108,7 +109,9 @@ def linear_loop(law: ControlLaw, params: PlantParameters | None = None,
     pole_radius = float(np.max(np.abs(np.linalg.eigvals(np.vstack([top, bottom])))))
     plant = control.ss(pa, pb, pc, np.zeros((2, 1)), period)
     feedback = control.ss(ka, kb_y, kc, kd_y, period) if ka.size else control.ss([], [], [], kd_y, period)
-    loop = -feedback * plant  # negative-feedback convention: closed loop = L / (1 + L)
-    gain_margin, phase_margin, _, _, crossover, _ = control.stability_margins(loop, method="frd")
-    return LoopAnalysis(pole_radius, 20.0 * math.log10(gain_margin) if gain_margin > 0 else -math.inf,
-                        float(phase_margin), float(crossover))
+    loop = state_space_function(*control.ssdata(-feedback * plant))   # negative feedback: L / (1 + L)
+    found = loop_margins(lambda w: loop(np.exp(1j * w * period)), 1e-2, math.pi / period, nyquist=True)
+    gain_margin = next((m for m in (found["gain_margin_db"], found["lower_gain_margin_db"]) if m is not None), math.inf)
+    return LoopAnalysis(pole_radius, gain_margin,
+                        math.inf if found["phase_margin_deg"] is None else found["phase_margin_deg"],
+                        math.nan if found["crossover_rad_s"] is None else found["crossover_rad_s"])

@@ -15,9 +15,8 @@ Pipeline (``design``):
 6. Analysis on the linear nominal plant: margins of L = C P (continuous, and discrete with the
    plant ZOH-discretized), closed-loop poles, the mixed-sensitivity norm by frequency sweep.
 
-``controller_document`` turns a result into the coefficient file of the ``lti`` law, and
-``dump_yaml`` writes it deterministically (floats as ``repr``: reruns are byte-identical).
-No ROS import here.
+``hinf_files`` turns a result into the coefficient file of the ``lti`` law; ``hinf_figures``
+draws it (the paper's Figures 8 and 9); ``margins`` computes the margins. No ROS import here.
 """
 
 import contextlib
@@ -30,13 +29,12 @@ from pathlib import Path
 import time
 
 import numpy as np
-import scipy
 import scipy.linalg
-import scipy.optimize
 import scipy.signal
 
 import control as ct
 
+from .margins import frequency_function, loop_margins, state_space_function
 from .validation import ConfigError, finite, non_negative, positive, read_yaml
 
 # -------------------------------------------------------------------------------------------
@@ -346,76 +344,10 @@ def discretize(system: ct.StateSpace, period: float, method: str = "bilinear") -
 # Loop analysis on the linear nominal plant
 
 
-def frequency_function(system):
-    """s -> G(s) for a SISO LTI system (python-control), vectorized over an array of s.
-
-    Transfer functions are evaluated as polynomial ratios, state-space systems by batched
-    solves of (s I - A) x = B.
-    """
-    if isinstance(system, ct.TransferFunction):
-        num, den = ct.tfdata(system)
-        num, den = np.asarray(num[0][0], dtype=float), np.asarray(den[0][0], dtype=float)
-        return lambda s: np.polyval(num, s) / np.polyval(den, s)
-    A, B, C, D = (np.asarray(m, dtype=float) for m in ct.ssdata(system))
-    return _state_space_function(A, B, C, D)
-
-
-def _state_space_function(A, B, C, D):
-    n = len(A)
-    if n == 0:
-        return lambda s: np.full(np.shape(s), D[0, 0], dtype=complex)
-
-    def evaluate(s):
-        s = np.asarray(s, dtype=complex)
-        M = s.reshape(-1, 1, 1) * np.eye(n) - A
-        x = np.linalg.solve(M, np.broadcast_to(B, (M.shape[0], n, 1)))
-        values = (C @ x)[:, 0, 0] + D[0, 0]
-        return values.reshape(s.shape) if s.shape else complex(values[0])
-    return evaluate
-
-
-def _crossings(function, grid, values):
-    """Roots of a real function of frequency, bracketed by sign changes on the grid, refined by brentq."""
-    roots = []
-    for i in np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]:
-        roots.append(float(scipy.optimize.brentq(function, grid[i], grid[i + 1], xtol=1e-12, rtol=1e-13)))
-    return roots
-
-
-def margins(response, w_min: float, w_max: float, points: int = 6000) -> dict:
-    """Gain and phase margins of a loop L(jω) given as ``response(w) -> complex`` (vectorized in w).
-
-    Gain crossovers: |L| = 1; phase crossovers: Im L = 0 with Re L < 0. Phase margin: the
-    smallest 180° + arg L over the gain crossovers (crossover_rad_s is where it occurs); gain
-    margin: the smallest -20 log10 |L| over phase crossovers where |L| < 1 (upper margin, dB).
-    Where |L| > 1 at a phase crossover the loop tolerates only a gain *reduction*, reported as
-    ``lower_gain_margin_db`` (< 0, the one closest to 0 dB). Margins say nothing about stability
-    by themselves: look at the closed-loop poles too.
-    """
-    grid = np.logspace(math.log10(w_min), math.log10(w_max), points)
-    values = response(grid)
-    scalar = lambda w: complex(response(np.array([w]))[0])
-    gain_crossings = _crossings(lambda w: math.log(abs(scalar(w))), grid, np.log(np.abs(values)))
-    phase_crossings = [w for w in _crossings(lambda w: scalar(w).imag, grid, values.imag)
-                       if scalar(w).real < 0]
-    phase_margins = [(math.degrees(np.angle(scalar(w))) + 360.0) % 360.0 - 180.0 for w in gain_crossings]
-    upper = [(-20.0 * math.log10(abs(scalar(w))), w) for w in phase_crossings if abs(scalar(w)) < 1.0]
-    lower = [(-20.0 * math.log10(abs(scalar(w))), w) for w in phase_crossings if abs(scalar(w)) > 1.0]
-    result = {"gain_crossovers_rad_s": gain_crossings, "phase_crossovers_rad_s": phase_crossings}
-    if phase_margins:
-        i = int(np.argmin(phase_margins))
-        result.update(phase_margin_deg=phase_margins[i], crossover_rad_s=gain_crossings[i])
-    else:
-        result.update(phase_margin_deg=None, crossover_rad_s=None)
-    result["gain_margin_db"], result["gain_margin_frequency_rad_s"] = min(upper) if upper else (None, None)
-    result["lower_gain_margin_db"] = max(lower)[0] if lower else None
-    return result
-
-
 def continuous_margins(controller, plant, w_min=1e-3, w_max=1e6) -> dict:
     """Margins of L(s) = C(s) P(s), both continuous LTI systems."""
     C, P = frequency_function(controller), frequency_function(plant)
-    return margins(lambda w: C(1j * w) * P(1j * w), w_min, w_max)
+    return loop_margins(lambda w: C(1j * w) * P(1j * w), w_min, w_max)
 
 
 def plant_zoh(plant, period: float) -> tuple:
@@ -427,9 +359,10 @@ def plant_zoh(plant, period: float) -> tuple:
 
 def discrete_margins(controller: tuple, plant, period: float, w_min=1e-3) -> dict:
     """Margins of L(z) = C(z) P_zoh(z) on the unit circle up to (just below) Nyquist."""
-    C, P = _state_space_function(*controller), _state_space_function(*plant_zoh(plant, period))
+    C, P = state_space_function(*controller), state_space_function(*plant_zoh(plant, period))
     nyquist = math.pi / period
-    return margins(lambda w: C(np.exp(1j * w * period)) * P(np.exp(1j * w * period)), w_min, 0.9999 * nyquist)
+    return loop_margins(lambda w: C(np.exp(1j * w * period)) * P(np.exp(1j * w * period)), w_min,
+                        0.9999 * nyquist)
 
 
 def closed_loop_discrete(controller: tuple, plant: ct.TransferFunction, period: float) -> np.ndarray:
@@ -600,238 +533,3 @@ def paper_finding(period: float = 200e-6) -> dict:
             "closed_loop_discrete_max_modulus": float(np.max(np.abs(poles_d))),
             "continuous": continuous_margins(C, plant), "discrete": discrete_margins(Cd, plant, period)}
     return finding
-
-
-# -------------------------------------------------------------------------------------------
-# Coefficient files
-
-
-def _matrix(m) -> list:
-    return [[float(v) for v in row] for row in np.atleast_2d(np.asarray(m, dtype=float))]
-
-
-def _margins_doc(m: dict) -> dict:
-    keys = ("gain_margin_db", "gain_margin_frequency_rad_s", "lower_gain_margin_db", "phase_margin_deg",
-            "crossover_rad_s", "gain_crossovers_rad_s", "phase_crossovers_rad_s")
-    return {key: m[key] for key in keys}
-
-
-def tool_versions() -> dict:
-    import slycot
-    return {"python-control": ct.__version__, "slycot": slycot.__version__, "numpy": np.__version__,
-            "scipy": scipy.__version__}
-
-
-def _poles(values) -> list:
-    return [[float(complex(p).real), float(complex(p).imag)] for p in values]
-
-
-def controller_document(result: DesignResult, design_file: str | None = None, plant_source: dict | None = None) -> dict:
-    """The lti coefficient file of a design: discrete 4th-order controller e_m -> u, provenance.
-    ``plant_source``: {parameters} (and {file, sha256} of the plant parameter file) of the 2-mass
-    plant the design's plant is eq. (1) of, instead of the design file's transfer function."""
-    inputs, analysis = result.inputs, result.analysis
-    A, B, C, D = result.discrete
-    plant = {"numerator": list(inputs.plant_numerator), "denominator": list(inputs.plant_denominator),
-             "input": "u, normalized command (1 = 17 N)", "output": "y_p, wire position (m)",
-             "output_gain_rad_per_m": inputs.output_gain}
-    if plant_source is not None:
-        plant = {**plant_source, "transfer_function": "eq. (1) of the file's 2-mass parameters", **plant}
-    provenance = {
-        "generator": "wire-sim design hinf (wire_core.hinf.design)",
-        "design_file": design_file,
-        "plant": plant,
-        "factorization": {"a": inputs.a, "P2": "(s + a)/s", "P1": "P/P2"},
-        "weights": {"rho": inputs.rho, "sensitivity": "W_S = rho / prod(s - p) * P2",
-                    "sensitivity_poles": list(inputs.sensitivity_poles),
-                    "complementary": "W_T = gain prod(s - z) / (1 + s/p)^n",
-                    "complementary_gain": inputs.complementary_gain,
-                    "complementary_zeros": list(inputs.complementary_zeros),
-                    "complementary_proper_pole": inputs.complementary_proper_pole,
-                    "control_weight": inputs.control_weight},
-        "synthesis": {"tool": "control.hinfsyn (SLICOT SB10AD)", "gamma": result.gamma,
-                      "order": int(result.full.nstates),
-                      "norm_two_block": analysis["norm_full"]["two_block"]},
-        "reduction": {"method": "residualize |p| > fast_mode_limit, keep |p| < slow_mode_limit, "
-                                "balanced truncation (control.balred) of the rest",
-                      "fast_mode_limit": inputs.fast_mode_limit, "slow_mode_limit": inputs.slow_mode_limit,
-                      "residualized_poles": _poles(result.reduction.residualized),
-                      "order_after_residualization": result.reduction.intermediate_order,
-                      "order": int(result.reduced.nstates),
-                      "hankel_singular_values": result.reduction.hankel_singular_values,
-                      "gain_error": result.analysis["gain_error"],
-                      "continuous_poles": _poles(sorted(np.linalg.eigvals(result.reduced.A).tolist(),
-                                                        key=lambda p: (abs(p), p.imag))),
-                      "continuous_zeros": _poles(sorted(np.asarray(result.reduced.zeros()).tolist(),
-                                                        key=lambda p: (abs(p), p.imag)))},
-        "discretization": {"method": inputs.discretization_method, "sample_period": inputs.sample_period},
-        "loop": {"plant": "linear nominal plant, eq. (2)" if plant_source is None else
-                 f"linear plant of {plant_source.get('file', 'the given 2-mass parameters')}",
-                 "continuous": _margins_doc(analysis["continuous"]),
-                 "discrete_zoh_plant": _margins_doc(analysis["discrete"]),
-                 "closed_loop_discrete_max_modulus": analysis["closed_loop_discrete_max_modulus"],
-                 "closed_loop_continuous_max_real_part": analysis["closed_loop_max_real_part"]},
-        "tools": tool_versions(),
-    }
-    if design_file is None:
-        del provenance["design_file"]
-    return {"law": "lti", "sample_period": inputs.sample_period,
-            "coefficients": {"A": _matrix(A), "B": _matrix(B), "C": _matrix(C), "D": _matrix(D),
-                             "error_scale": inputs.error_scale,
-                             "discretization_period": inputs.sample_period},
-            "provenance": provenance}
-
-
-def paper_document(period: float = 200e-6, output_gain: float = 200.0) -> dict:
-    """Eq. (21) as an lti coefficient file: bilinear at ``period``, provenance with the finding."""
-    C = balanced_realization(paper_controller())
-    A, B, Cm, D = discretize(C, period, "bilinear")
-    finding = paper_finding(period)
-    summary = {}
-    for label, data in finding.items():
-        summary[label] = {"numerator": data["numerator"], "closed_loop_stable": data["stable"],
-                          "closed_loop_max_real_part": data["closed_loop_max_real_part"],
-                          "sampled_loop_stable": data["discrete_stable"],
-                          "closed_loop_discrete_max_modulus": data["closed_loop_discrete_max_modulus"],
-                          "continuous": _margins_doc(data["continuous"]),
-                          "discrete_zoh_plant": _margins_doc(data["discrete"])}
-    return {"law": "lti", "sample_period": period,
-            "coefficients": {"A": _matrix(A), "B": _matrix(B), "C": _matrix(Cm), "D": _matrix(D),
-                             "error_scale": 1.0 / output_gain, "discretization_period": period},
-            "provenance": {
-                "generator": "wire-sim design hinf_paper (wire_core.hinf.paper_document)",
-                "source": "paper eq. (21), continuous 4th-order H-infinity controller, e_m (m) -> u",
-                "numerator": list(PAPER_EQ21[0]), "denominator": list(PAPER_EQ21[1]),
-                "realization": "slow mode kept apart, the rest balanced (wire_core.hinf.balanced_realization)",
-                "discretization": {"method": "bilinear", "sample_period": period},
-                "finding": summary,
-                "tools": tool_versions()}}
-
-
-def _scalar(value) -> str:
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, np.integer)):
-        return str(int(value))
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        if math.isnan(value):
-            return ".nan"
-        if math.isinf(value):
-            return ".inf" if value > 0 else "-.inf"
-        text = repr(value)
-        mantissa, e, exponent = text.partition("e")
-        if "." not in mantissa:   # YAML 1.1 (PyYAML) reads a float only with a dot: 8e-09 -> 8.0e-09
-            mantissa += ".0"
-        return mantissa + e + exponent
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    raise TypeError(f"cannot write {value!r}")
-
-
-def _flow(value) -> str:
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_flow(v) for v in value) + "]"
-    return _scalar(value)
-
-
-def _emit(value, indent: int, lines: list) -> None:
-    pad = "  " * indent
-    for key, item in value.items():
-        if isinstance(item, dict):
-            lines.append(f"{pad}{key}:")
-            _emit(item, indent + 1, lines)
-        elif isinstance(item, (list, tuple)) and item and all(isinstance(v, (list, tuple)) for v in item) \
-                and len(item) > 1:
-            lines.append(f"{pad}{key}:")
-            lines.extend(f"{pad}  - {_flow(row)}" for row in item)
-        else:
-            lines.append(f"{pad}{key}: {_flow(item)}")
-
-
-def dump_yaml(document: dict, header: str = "") -> str:
-    """Deterministic YAML: keys in insertion order, floats as repr, matrices one row per line."""
-    lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
-    _emit(document, 0, lines)
-    return "\n".join(lines) + "\n"
-
-
-HEADER = ("Generated by `wire-sim design hinf` from {source}; do not edit by hand.\n"
-          "Discrete LTI controller (law lti): e_m = error_scale (r - y), u = C x + D e_m, x+ = A x + B e_m.\n"
-          "See docs/hinf-design.md.")
-PAPER_HEADER = ("Generated by `wire-sim design hinf_paper`: the paper's eq. (21), bilinear at the DSP period.\n"
-                "Do not edit by hand. Closed loop on eq. (2)'s plant is UNSTABLE: see provenance.finding\n"
-                "and docs/hinf-design.md. Kept for the comparison only.")
-
-
-def write_document(document: dict, path, header: str = "") -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(dump_yaml(document, header))
-    return path
-
-
-# -------------------------------------------------------------------------------------------
-# Figures (matplotlib, Agg backend; imported only when asked for)
-
-
-def design_curves(result: DesignResult, w=None) -> dict:
-    """Frequency responses of the design, {name: (w rad/s, complex values)}: S, T, 1/W_S, 1/W_T
-    (the paper's Figure 8) and the full-order and reduced controllers (Figure 9)."""
-    w = np.logspace(-3, 5, 2000) if w is None else w
-    s = 1j * w
-    parts = result.parts
-    K = frequency_function(result.full)(s)
-    S = 1.0 / (1.0 + K * frequency_function(parts.P)(s))
-    return {"1/W_S": (w, 1.0 / frequency_function(parts.Ws)(s)),
-            "1/W_T": (w, 1.0 / frequency_function(parts.WT)(s)),
-            "S": (w, S), "T": (w, 1.0 - S),
-            f"controller {result.full.nstates} states": (w, K),
-            f"controller {result.reduced.nstates} states": (w, frequency_function(result.reduced)(s))}
-
-
-def plot_design(result: DesignResult, folder, stem: str = "hinf") -> list:
-    """Two PNGs like the paper's Figures 8 and 9, STEM-sensitivity.png (|S|, |T| against 1/|W_S|,
-    1/|W_T|) and STEM-controller.png (Bode diagram of the full-order and the reduced controller).
-    Returns the paths."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    curves = design_curves(result)
-    db = lambda x: 20.0 * np.log10(np.abs(x))
-    figure, axis = plt.subplots(figsize=(7.5, 4.8))
-    for name, style, text in (("1/W_S", "C0--", "1/|W_S|"), ("1/W_T", "C1--", "1/|W_T| (proper)"),
-                              ("S", "C0", "|S|"), ("T", "C1", "|T|")):
-        w, values = curves[name]
-        axis.semilogx(w, db(values), style, label=text)
-    axis.set(xlabel="frequency (rad/s)", ylabel="gain (dB)", ylim=(-200, 120),
-             title=f"Mixed sensitivity, full-order controller (γ = {result.gamma:.3f})")
-    axis.grid(True, which="both", alpha=0.3)
-    axis.legend(loc="lower left", fontsize=8)
-    first = folder / f"{stem}-sensitivity.png"
-    figure.tight_layout()
-    figure.savefig(first, dpi=100)
-    plt.close(figure)
-
-    figure, (gain, phase) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 6.0))
-    for order, style, kind in ((result.full.nstates, "C1--", "hinfsyn"), (result.reduced.nstates, "C0", "reduced")):
-        w, values = curves[f"controller {order} states"]
-        gain.semilogx(w, db(values), style, label=f"{order} states ({kind})")
-        phase.semilogx(w, np.degrees(np.unwrap(np.angle(values))), style, label=f"{order} states ({kind})")
-    wc = result.analysis["full_order_continuous"]["crossover_rad_s"]
-    for axis in (gain, phase):
-        axis.axvline(wc, color="grey", lw=0.8, ls=":")
-        axis.grid(True, which="both", alpha=0.3)
-    gain.set(ylabel="gain (dB, u per m)", title="H∞ controller, e_m (m) -> u")
-    phase.set(xlabel="frequency (rad/s)", ylabel="phase (deg)")
-    gain.legend(fontsize=8)
-    second = folder / f"{stem}-controller.png"
-    figure.tight_layout()
-    figure.savefig(second, dpi=100)
-    plt.close(figure)
-    return [first, second]

@@ -21,12 +21,12 @@ import math
 
 import numpy as np
 import scipy.linalg
-import scipy.optimize
 import scipy.signal
 import yaml
 
 from .experiment import offline_run
 from .laws import build_law
+from .margins import loop_margins
 from .metrics import tracking_metrics
 from .plant import PAPER_DENOMINATOR, PAPER_NUMERATOR, PlantParameters
 from .reference import Reference
@@ -102,54 +102,22 @@ class LoopGain:
         return self._c @ x
 
 
-def _refine(function, low, high):
-    """The root of function between low and high (a sign change), by Brent's method; an end
-    point when the sign change does not survive re-evaluation."""
-    f_low, f_high = function(low), function(high)
-    if f_low == 0.0 or f_high == 0.0 or (f_low > 0.0) == (f_high > 0.0):
-        return low if abs(f_low) <= abs(f_high) else high
-    return scipy.optimize.brentq(function, low, high, xtol=1e-12, rtol=1e-12)
-
-
 def margins(law, plant: NominalPlant, points: int = 1200) -> dict:
-    """Gain margins up and down (dB), phase margin (deg), crossover, gain at the fundamental.
+    """Gain margins up and down (dB), phase margin (deg), crossover, gain at the fundamental, of
+    L(e^{jwT}) from 0.1 rad/s to the Nyquist frequency (``margins.loop_margins``).
 
     The closed loop with the controller scaled by k loses stability where k L(e^{jwT}) = -1, so
     the gain margins are read off the crossings of the negative real axis: up = the smallest
-    -1/L > 1, down = the largest -1/L < 1 (inf when there is none). The phase margin is the
-    smallest angle between L and -1 at the gain crossovers |L| = 1.
+    -1/L > 1, down = the largest -1/L < 1 (inf when there is none).
     """
     loop = LoopGain(law, plant)
-    nyquist = math.pi / plant.period
-    omega = np.geomspace(0.1, nyquist, points)
-    L = loop(omega)
-
-    def single(w):
-        return loop(w)[0]
-
-    up, down = math.inf, 0.0
-    values = [single(_refine(lambda x: single(x).imag, omega[i], omega[i + 1]))
-              for i in np.nonzero(np.sign(L.imag[:-1]) != np.sign(L.imag[1:]))[0]]
-    values.append(L[-1])  # z = -1: L is real there
-    for value in values:
-        if value.real < 0.0:
-            k = -1.0 / value.real
-            if k > 1.0:
-                up = min(up, k)
-            else:
-                down = max(down, k)
-    phase, crossover = 180.0, None
-    magnitude = np.abs(L) - 1.0
-    for i in np.nonzero(np.sign(magnitude[:-1]) != np.sign(magnitude[1:]))[0]:
-        w = _refine(lambda x: abs(single(x)) - 1.0, omega[i], omega[i + 1])
-        pm = 180.0 - abs(math.degrees(np.angle(single(w))))
-        if pm < phase:
-            phase, crossover = pm, w
-    return {"gain_margin_up_db": 20.0 * math.log10(up) if math.isfinite(up) else math.inf,
-            "gain_margin_down_db": -20.0 * math.log10(down) if down > 0.0 else math.inf,
-            "phase_margin_deg": phase,
-            "crossover_rad_s": crossover,
-            "gain_at_fundamental_db": 20.0 * math.log10(abs(single(FUNDAMENTAL)))}
+    found = loop_margins(loop, 0.1, math.pi / plant.period, points, nyquist=True)
+    up, lower, phase = found["gain_margin_db"], found["lower_gain_margin_db"], found["phase_margin_deg"]
+    return {"gain_margin_up_db": math.inf if up is None else up,
+            "gain_margin_down_db": math.inf if lower is None else -lower,
+            "phase_margin_deg": 180.0 if phase is None else phase,
+            "crossover_rad_s": found["crossover_rad_s"],
+            "gain_at_fundamental_db": 20.0 * math.log10(abs(loop(FUNDAMENTAL)[0]))}
 
 
 def command_noise(law, plant: NominalPlant) -> float:
