@@ -19,7 +19,7 @@ import rclpy
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, PwmCommand
 
-from wire_bringup.bagfile import BagWriter, stamp_ns
+from wire_recorder_node.bagfile import BagWriter, stamp_ns
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 

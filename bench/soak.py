@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 
-from wire_bringup.bagfile import recorder_counts
+from wire_recorder_node.bagfile import recorder_counts
 from wire_bringup.domains import own_domain_id
 from wire_bringup.graph import GraphRun
 

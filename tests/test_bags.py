@@ -21,7 +21,7 @@ import yaml
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
-from wire_bringup.bagfile import BagError, BagWriter, read_messages, read_messages_list
+from wire_recorder_node.bagfile import BagError, BagWriter, read_messages, read_messages_list
 from wire_bringup.replay import LOCKSTEP_TOPICS, message_class
 from wire_graph.contract import LOCKSTEP_QOS, nanoseconds
 

@@ -10,7 +10,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 import yaml
 
-from wire_bringup.bagfile import read_messages_list
+from wire_recorder_node.bagfile import read_messages_list
 from wire_core.controller import Controller
 from wire_core.dsp import Dsp, DspConfig
 from wire_core.laws import load_law_file
@@ -24,9 +24,9 @@ from conftest import REPO
 TICKS = 1500
 
 
-def executable(name: str) -> str:
-    """What `ros2 run wire_bringup NAME` executes."""
-    return str(Path(get_package_prefix("wire_bringup")) / "lib" / "wire_bringup" / name)
+def executable(package: str, name: str) -> str:
+    """What `ros2 run PACKAGE NAME` executes."""
+    return str(Path(get_package_prefix(package)) / "lib" / package / name)
 
 
 def test_container_runs_the_graph_as_ros2_run_starts_it(tmp_path, ros_env):
@@ -38,9 +38,9 @@ def test_container_runs_the_graph_as_ros2_run_starts_it(tmp_path, ros_env):
     (tmp_path / "override.yaml").write_text(yaml.safe_dump(override))
     files = ["--ros-args", "--params-file", str(REPO / "config/wire_actuator.yaml"),
              "--params-file", str(tmp_path / "override.yaml")]
-    recorder = subprocess.Popen([executable("wire_recorder"), *files], env=ros_env, cwd=REPO,
+    recorder = subprocess.Popen([executable("wire_recorder_node", "wire_recorder"), *files], env=ros_env, cwd=REPO,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    container = subprocess.Popen([executable("wire_container"), *files], env=ros_env, cwd=REPO,
+    container = subprocess.Popen([executable("wire_bringup", "wire_container"), *files], env=ros_env, cwd=REPO,
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         container_log = container.communicate(timeout=120)[0]
@@ -64,7 +64,7 @@ def test_container_runs_the_graph_as_ros2_run_starts_it(tmp_path, ros_env):
 
 def test_container_refuses_a_bad_parameter_in_one_line(tmp_path, ros_env):
     (tmp_path / "bad.yaml").write_text(yaml.safe_dump({"wire_plant": {"ros__parameters": {"motor_mass": -1.0}}}))
-    result = subprocess.run([executable("wire_container"), "--ros-args", "--params-file", str(tmp_path / "bad.yaml")],
+    result = subprocess.run([executable("wire_bringup", "wire_container"), "--ros-args", "--params-file", str(tmp_path / "bad.yaml")],
                             env=ros_env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert result.stderr.strip().splitlines()[-1].startswith("wire_plant: motor_mass")

@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import PwmCommand
 
-from wire_bringup.bagfile import bag_info, read_messages_list
+from wire_recorder_node.bagfile import bag_info, read_messages_list
 
 from conftest import LiveRun, claim_domain, ros_environment, running_nodes
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from wire_bringup.bagfile import read_messages_list
+from wire_recorder_node.bagfile import read_messages_list
 from wire_bringup.replay import LOCKSTEP_TOPICS
 from wire_core.controller import Controller, parse_schedule
 from wire_core.dsp import Dsp, DspConfig

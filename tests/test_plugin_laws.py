@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from wire_bringup.bagfile import read_messages_list
+from wire_recorder_node.bagfile import read_messages_list
 from wire_core import closed_loop
 from wire_core.closed_loop import LoopSetup
 from wire_core.controller import Controller, parse_schedule

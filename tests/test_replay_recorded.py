@@ -16,7 +16,7 @@ from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, Paramet
 from rosbags.highlevel import AnyReader
 import yaml
 
-from wire_bringup.bagfile import EVENT_TIMES_KEY, BagWriter, read_messages_list, read_metadata
+from wire_recorder_node.bagfile import EVENT_TIMES_KEY, BagWriter, read_messages_list, read_metadata
 from wire_bringup.parameters_client import ParameterClient
 from wire_core.controller import Controller
 from wire_core.dsp import Dsp, DspConfig

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import yaml
 
-from wire_bringup.bagfile import read_messages_list
+from wire_recorder_node.bagfile import read_messages_list
 from wire_bringup.parameters_client import ParameterClient
 
 from conftest import REPO, LiveRun, node_logs

@@ -19,7 +19,6 @@ setup(
     entry_points={
         'console_scripts': [
             'wire-sim = wire_bringup.cli:main',
-            'wire_recorder = wire_bringup.recorder:main',
             'wire_container = wire_bringup.container:main',
         ],
     },

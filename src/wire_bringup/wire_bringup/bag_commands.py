@@ -7,7 +7,7 @@ import sys
 
 from wire_core.validation import ConfigError
 
-from .bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, read_messages, read_metadata
+from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, read_messages, read_metadata
 from .domains import own_domain_id
 
 # The heavier modules (rclpy messages, the offline core, Rerun, matplotlib) are imported by the

@@ -22,10 +22,11 @@ import yaml
 from wire_core.validation import ConfigError, load_yaml, non_negative
 from wire_graph import contract
 from wire_graph.parameters import config_dir
+from wire_recorder_node.errors import BagError
 
 from . import bag_commands, compare, design, identify, sweep, tune
 from .domains import own_domain_id, running_graph_domain
-from .errors import BagError, GraphError
+from .errors import GraphError
 from .parameter_files import ROLES, read_parameter_file
 
 # The graph, the compiled core and Rerun are imported by the commands that use them, so that
@@ -131,7 +132,7 @@ def run_command(args) -> int:
     from wire_core.controller import parse_schedule
     from wire_core.reference import Reference
 
-    from .bagfile import bag_paths
+    from wire_recorder_node.bagfile import bag_paths
     from .graph import GraphRun
     parameters = graph_parameters(args)
     controller = parameters["controller"]
@@ -197,7 +198,7 @@ def run_summary(args, graph, monitor, parameters: dict, reference, dashboard) ->
     """The summary of a run (of what it ran, when interrupted): metrics, laws, pace, files."""
     from wire_core.metrics import tracking_metrics
 
-    from .bagfile import bag_paths, recorder_counts
+    from wire_recorder_node.bagfile import bag_paths, recorder_counts
     controller, duration = parameters["controller"], parameters["plant"]["duration"]
     if dashboard is not None:
         dashboard.stream.flush()

@@ -1,8 +1,5 @@
-"""The errors wire-sim turns into one line and exit status 2 (light: the CLI starts without the graph)."""
-
-
-class BagError(RuntimeError):
-    """A bag cannot be read: the message names the file and the reason in one line."""
+"""The graph's error wire-sim turns into one line and exit status 2 (light: the CLI starts without the
+graph); a bag's is ``wire_recorder_node.errors.BagError``."""
 
 
 class GraphError(RuntimeError):

@@ -49,7 +49,7 @@ from .errors import GraphError
 EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
                "bridge": ("dsp_bridge_node", "dsp_bridge_node"),
                "controller": ("wire_controller_node", "wire_controller_node"),
-               "recorder": ("wire_bringup", "wire_recorder")}
+               "recorder": ("wire_recorder_node", "wire_recorder")}
 DASHBOARD_BATCH = 500   # ticks (0.1 s simulated) per live dashboard update
 RECORDER_DRAIN = 120.0  # s of wall time the recorder may take to write its last messages
 STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
@@ -135,7 +135,7 @@ class GraphRun:
         first one, and the bag is closed complete either way."""
         from wire_graph.composition import Container
 
-        from .recorder import Recorder
+        from wire_recorder_node.node import Recorder
         os.environ["ROS_LOG_DIR"] = str(directory)
         rclpy.init(args=["wire-sim", "--ros-args", "--params-file", str(parameter_file),
                          "--log-file-name", LOG_NAME, "--disable-stdout-logs"],

@@ -22,7 +22,7 @@ import numpy as np
 from wire_core.validation import ConfigError
 
 from .bag_commands import EXPECTED_TYPES, law_file
-from .bagfile import BagError, bag_file, bag_info, read_messages, read_metadata
+from wire_recorder_node.bagfile import BagError, bag_file, bag_info, read_messages, read_metadata
 
 TOPICS = ("/wire/joint_states", "/dsp/pwm", "/controller/command")
 WRITTEN = ("motor_mass", "load_mass", "motor_damping", "wire_stiffness", "wire_damping", "coulomb_friction",

@@ -10,7 +10,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from wire_graph import contract
 
-from .bagfile import read_messages
+from wire_recorder_node.bagfile import read_messages
 
 LOCKSTEP_TOPICS = {"/" + name.lstrip("/") for name in (contract.CLOCK, contract.JOINT_STATES, contract.ADC,
                                                         contract.MEASURED_JOINT_STATES, contract.COMMAND, contract.PWM)}

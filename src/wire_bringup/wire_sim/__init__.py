@@ -454,12 +454,12 @@ def read_bag(path) -> Run:
 
     Raises
     ------
-    wire_bringup.errors.BagError
+    wire_recorder_node.errors.BagError
         One line naming the file and what is wrong with it.
     """
     import json
     from wire_bringup.bag_commands import read_run
-    from wire_bringup.bagfile import bag_file, read_metadata
+    from wire_recorder_node.bagfile import bag_file, read_metadata
     from wire_core.simulation import Trace
     recorded = read_run(path)
     description = read_metadata(bag_file(path))

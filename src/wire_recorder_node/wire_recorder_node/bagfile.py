@@ -32,6 +32,7 @@ from wire_core.validation import ConfigError, read_yaml
 
 from .errors import BagError
 
+
 CHUNK_SIZE = 256 * 1024  # bytes: after a SIGKILL at most one chunk (~0.1 s of a run) is lost
 # The run description's note that /parameter_events are logged at the tick from which each change
 # applies (the recorder's rule; a replay needs it to apply them there)
@@ -167,7 +168,7 @@ class BagWriter:
 
 
 class BackgroundBagWriter:
-    """A BagWriter in a child process (``python -m wire_bringup.bagfile``), so that the MCAP
+    """A BagWriter in a child process (``python -m wire_recorder_node.bagfile``), so that the MCAP
     encoding (pure Python, about 10 us a message) runs on another core than the loop: ``write``
     keeps the message and sends them in batches, pickled through the child's stdin, in order;
     ``close`` sends the rest and waits for the complete bag. The child is in a session of its own
@@ -178,7 +179,7 @@ class BackgroundBagWriter:
 
     def __init__(self, path, metadata: dict | None = None):
         self.directory, self.file = bag_paths(path)
-        self.process = subprocess.Popen([sys.executable, "-m", "wire_bringup.bagfile"], stdin=subprocess.PIPE,
+        self.process = subprocess.Popen([sys.executable, "-m", "wire_recorder_node.bagfile"], stdin=subprocess.PIPE,
                                         stdout=subprocess.PIPE, start_new_session=True)
         self.pending = []
         self._send(("open", str(path), metadata))
