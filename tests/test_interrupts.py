@@ -116,8 +116,10 @@ def check_bag(bag, summary: str, mode: str) -> int:
             stamps.append(stamp.sec * 1_000_000_000 + stamp.nanosec)
         assert stamps == [k * TICK_NS for k in range(len(stamps))], topic
         ticks[topic] = len(stamps)
+    # the ticks the loop answered carry a PWM; a stop can leave the last state published unanswered
+    assert ticks["/dsp/pwm"] <= ticks["/wire/joint_states"] <= ticks["/dsp/pwm"] + 1
     if mode == "composed":   # monitor and recorder take the same messages in one process
-        assert int(SUMMARY_TICKS.search(summary).group(1)) == ticks["/wire/joint_states"], summary
+        assert int(SUMMARY_TICKS.search(summary).group(1)) == ticks["/dsp/pwm"], summary
     return ticks["/wire/joint_states"]
 
 

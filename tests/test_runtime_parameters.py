@@ -161,6 +161,6 @@ def test_run_time_refusals_read_as_the_start_up_ones(tmp_path, ros_env):
     offline = simulate(WirePlant(PlantParameters.identified(), tick=200e-6), Dsp(DspConfig(), 200e-6),
                        Controller(load_law_file(REPO / "config/controllers/pd.yaml"), Reference()), ticks=len(samples))
     # Ctrl-C can cut the last tick's pass after its state went out and before its command came
-    # back (the trace then holds the previous command there): every tick before it is complete.
+    # back: the trace ends on the last tick the loop answered
     for name in samples.dtype.names:
-        assert np.array_equal(samples[name][:-1], getattr(offline, name)[:-1]), name
+        assert np.array_equal(samples[name], getattr(offline, name)), name

@@ -109,6 +109,14 @@ class RunLog:
         self.duties.append(duty)
         self.signs.append(sign)
 
+    def complete(self) -> int:
+        """The ticks the loop answered: those up to the last the DSP's output is in for. A run
+        stopped in the middle (Ctrl-C) has published the state of a tick whose command and PWM
+        had not come yet; it is not part of the run's trace."""
+        if not len(self.pwm_stamps):
+            return len(self.state_stamps)
+        return int(np.searchsorted(np.frombuffer(self.state_stamps, dtype=np.int64), self.pwm_stamps[-1], side="right"))
+
     def held(self, start: int = 0, end: int | None = None) -> np.ndarray:
         """For the ticks [start, end): the index of the command in effect (the last one stamped at
         or before the tick; commands arrive in stamp order), -1 before the first."""
@@ -116,23 +124,25 @@ class RunLog:
         return np.searchsorted(np.frombuffer(self.command_stamps, dtype=np.int64), stamps, side="right") - 1
 
     def trace(self) -> "Trace":
-        """One row per tick; reference and command held between samples (0 before the first)."""
-        index = self.held()
+        """One row per answered tick (``complete``); reference and command held between samples
+        (0 before the first)."""
+        end = self.complete()
+        index = self.held(0, end)
         known = index >= 0
 
         def held_column(column):
             values = np.frombuffer(column, dtype=np.float64)
             return np.where(known, values[np.maximum(index, 0)] if len(values) else 0.0, 0.0)
-        joints = [np.frombuffer(column, dtype=np.float64).copy() for column in self.joints]
-        time = np.frombuffer(self.state_stamps, dtype=np.int64) * 1e-9
+        joints = [np.frombuffer(column, dtype=np.float64)[:end].copy() for column in self.joints]
+        time = np.frombuffer(self.state_stamps, dtype=np.int64)[:end] * 1e-9
         return Trace(time, joints[0], joints[1], joints[2], joints[3], joints[4], joints[5],
                      held_column(self.references), held_column(self.commands))
 
     def law_per_tick(self) -> list[str]:
-        """The law in charge at each tick (the one that answered the last sample; "" before)."""
+        """The law in charge at each answered tick (the one that answered the last sample; "" before)."""
         names = [*self.law_names, ""]
         laws = np.frombuffer(self.command_laws, dtype=np.uint16)
-        index = self.held()
+        index = self.held(0, self.complete())
         return [names[laws[i]] if i >= 0 else "" for i in index]
 
     def messages(self, start: int) -> tuple[list, dict, dict]:
