@@ -85,7 +85,7 @@ def test_no_node_left_after_runs(square_runs, ros_env):
     ("wire_plant_node", "motor_mass:=heavy", "motor_mass: must be a number"),          # wrong type
     ("dsp_bridge_node", "watchdog_timeout:=-1.0", "watchdog_timeout: must be > 0"),
     ("dsp_bridge_node", "faults.sensor:=frozen", "faults.sensor: must be one of"),
-    ("wire_controller_node", "gain:=2.0", "gain: unknown parameter of wire_controller"),  # unknown
+    ("wire_controller_node", "gain:=2.0", "gain: unknown parameter"),  # unknown
     ("dsp_bridge_node", "faults.command_loss:=1.5", "faults.command_loss: must be in [0, 1] (got 1.5)"),
     ("wire_plant_node", "faults.friction_spike:=-1.0", "faults.friction_spike: must be >= 0"),
     ("wire_plant_node", "faults.duration:=.inf", "faults.duration: must be finite (got inf)"),

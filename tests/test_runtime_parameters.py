@@ -55,7 +55,7 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
             assert client.set("wire_plant", "coulomb_friction", 3.0) is None
             refused = {("wire_plant", "coulomb_friction", -1.0): "coulomb_friction: must be in [0, 100] (got -1.0)",
                        ("wire_plant", "backlash", float("inf")): "backlash: must be finite (got inf)",
-                       ("wire_plant", "frictoin", 1.0): "frictoin: unknown parameter of wire_plant",
+                       ("wire_plant", "frictoin", 1.0): "frictoin: unknown parameter",
                        ("wire_controller", "reference.shape", "sawtooth"): "reference.shape",
                        ("wire_controller", "law", 5): "law: must be a string (got 5)",
                        ("wire_plant", "tick", 1e-4): "tick: fixed at start-up",

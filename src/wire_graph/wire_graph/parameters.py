@@ -133,7 +133,7 @@ class OneLineRefusals:
     def set_parameters_atomically(self, parameter_list) -> SetParametersResult:
         unknown = [parameter.name for parameter in parameter_list if not self.has_parameter(parameter.name)]
         if unknown:
-            return SetParametersResult(successful=False, reason=f"{unknown[0]}: unknown parameter of {self.get_name()}")
+            return SetParametersResult(successful=False, reason=f"{unknown[0]}: unknown parameter")
         refusal = self.fixed_refusal(parameter_list)
         if refusal:
             return refusal

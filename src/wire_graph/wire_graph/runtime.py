@@ -117,7 +117,7 @@ class LockstepNode(Node):
         """A parameter given to this node that it does not declare is a mistake: refuse it."""
         unknown = sorted(set(self._parameter_overrides) - set(self._parameters))
         if unknown:
-            raise ConfigError(f"{unknown[0]}: unknown parameter of {self.get_name()}")
+            raise ConfigError(f"{unknown[0]}: unknown parameter")
 
     def peers_matched(self) -> bool:
         for endpoint, needed in self.required_peers():
