@@ -9,9 +9,11 @@ messages the summary counts, every tick from tick 0 on, read back by the project
 the mcap library's own.
 """
 
+from pathlib import Path
 import random
 import re
 import signal
+import subprocess
 import time
 
 from mcap.reader import make_reader
@@ -198,3 +200,24 @@ def test_ctrl_c_at_random_moments_leaves_a_summary_and_a_complete_bag(tmp_path, 
     for mode in MODES:   # some came before the first tick, some while it ran
         assert {before for kind, _, before, _ in landed if kind == mode} == {True, False}, landed
     print(f"{len(landed)} interrupts (mode, counted from, before 'graph running', ticks recorded): {landed}")
+
+
+def test_ctrl_c_while_wire_sim_loads_its_modules_is_one_line(ros_env):
+    """SIGINT as soon as rclpy's library is mapped (wire-sim is importing its modules, before any
+    node exists): status 130 and one line, not a KeyboardInterrupt traceback."""
+    for _ in range(3):
+        process = subprocess.Popen(["wire-sim", "run", "--duration", "1"], env=ros_env, stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True)
+        try:
+            deadline = time.monotonic() + 60
+            while "_rclpy_pybind11" not in Path(f"/proc/{process.pid}/maps").read_text():
+                assert process.poll() is None and time.monotonic() < deadline, "wire-sim never loaded rclpy"
+                time.sleep(0.002)
+            process.send_signal(signal.SIGINT)
+            _, stderr = process.communicate(timeout=60)
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+        assert process.returncode == 130 and "Traceback" not in stderr, stderr
+        assert stderr.splitlines()[-1] in ("wire-sim: interrupted", "wire-sim: interrupted; nodes stopped"), stderr

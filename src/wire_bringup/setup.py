@@ -18,7 +18,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'wire-sim = wire_bringup.cli:main',
+            'wire-sim = wire_bringup.entry:main',
             'wire_container = wire_bringup.container:main',
         ],
     },
