@@ -106,6 +106,38 @@ def test_the_written_plant_file_runs_the_graph(experiment, ros_env):
     assert '"ticks": 2500' in result.stdout
 
 
+def without_description(source, target):
+    """The bag's messages in a bag of their own, as ``ros2 bag record`` of the topics writes it:
+    no wire-sim run description (law, parameters, reference)."""
+    from rclpy.qos import QoSProfile
+    from wire_recorder_node.bagfile import BagWriter, read_messages_list, read_metadata
+    messages, error = read_messages_list(source)
+    assert error is None
+    writer, topics = BagWriter(target), set()
+    for topic, type_name, log_time, data in messages:
+        if topic not in topics:
+            writer.add_topic(topic, type_name, QoSProfile(depth=10))
+            topics.add(topic)
+        writer.write(topic, data, log_time)
+    writer.close()
+    assert "parameters" in read_metadata(source) and read_metadata(target) == {}
+    return target
+
+
+def test_a_bag_recorded_elsewhere_identifies_the_same_plant(experiment, tmp_path):
+    """Without the run description, the law comes from /controller/command and --controllers-dir,
+    the triangles from the recorded reference: the same plant as from wire-sim's own bags."""
+    truth, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    bags = [without_description(folder / name, tmp_path / name) for name in ("ident", "triangle")]
+    result = wire_sim(ros_environment(), tmp_path, "identify", bags[0], "--triangle", bags[1], "--out",
+                      tmp_path / "plant.yaml", "--controllers-dir", REPO / "config/controllers")
+    assert result.returncode == 0, result.stderr
+    ours = yaml.safe_load((folder / "plant.yaml").read_text())["wire_plant"]["ros__parameters"]
+    theirs = yaml.safe_load((tmp_path / "plant.yaml").read_text())["wire_plant"]["ros__parameters"]
+    assert theirs == pytest.approx(ours, rel=1e-4)
+
+
 def test_the_papers_workflow_end_to_end(experiment, ros_env):
     """Record, identify, design H-infinity on the identified plant (gamma < 1), run the new
     controller in the graph on the true plant: stable, and its steady-state error on the paper's

@@ -4,8 +4,12 @@ experiment (paper section 2; docs/identification.md).
 The record is rebuilt from the bag alone: the plant's exact positions every tick
 (/wire/joint_states), the command the DSP applied (/dsp/pwm: duty x SIGN, from stamp + delay)
 and, for the excitation record, the excitation r: deterministic, from the run's law file
-(``laws.identify``, named by the run description the bag holds) and the law's first tick on
-/controller/command. The triangle's and the sweep's timing come from the recorded reference.
+(``laws.identify``, named on /controller/command, in the run's controllers_dir) and the law's
+first tick. The triangle's and the sweep's timing come from the recorded reference. A bag
+recorded elsewhere (``ros2 bag record`` of the contract's topics) has no wire-sim run
+description: the plant's k_t and k_f are then the defaults, the law files those of
+``--controllers-dir``, and the triangle is read off the reference samples on
+/controller/command.
 Writes FILE (``wire_plant: ros__parameters:``, for ``wire-sim run --params``), FILE.md and two
 PNGs next to it, all or nothing.
 """
@@ -41,6 +45,9 @@ def add_parser(commands, config_dir) -> None:
                         "(default: the two-mass fit's own)")
     parser.add_argument("--out", type=Path, help="plant parameter file (default: BAG-plant.yaml next to the bag); "
                         "the report FILE.md and its PNGs next to it")
+    parser.add_argument("--controllers-dir", type=Path, default=None,
+                        help="the law files of a bag without wire-sim's run description (recorded elsewhere; "
+                             "default: the project's config/controllers)")
     parser.set_defaults(func=lambda args: run(args, config_dir()))
 
 
@@ -49,7 +56,7 @@ class Experiment:
     object), ``reference`` (wire_core Reference), ``plant`` (the run's PlantParameters, for k_t and
     k_f), ``recording``."""
 
-    def __init__(self, bag: Path, config: Path, progress: bool):
+    def __init__(self, bag: Path, config: Path, progress: bool, controllers_dir: Path | None = None):
         from wire_core.identification import Recording
         from wire_core.laws import load_law_file
         from wire_core.plant import PlantParameters
@@ -58,16 +65,14 @@ class Experiment:
         from wire_graph import contract, wire_format
         self.file = file = bag_file(bag)
         description = read_metadata(file)
-        if "parameters" not in description or "reference" not in description:
-            raise BagError(f"{file}: no wire-sim run description: the excitation and the reference "
-                           "cannot be rebuilt (record the experiment with wire-sim run --bag)")
-        parameters = json.loads(description["parameters"])
+        parameters = json.loads(description["parameters"]) if "parameters" in description else {}
+        if controllers_dir is not None or "parameters" not in description:
+            parameters.setdefault("controller", {})["controllers_dir"] = str(controllers_dir or config / "controllers")
         recorded = parameters.get("plant", {})
         self.plant = PlantParameters.identified().replace(
             **{f.name: recorded[f.name] for f in fields(PlantParameters) if f.name in recorded})
-        self.reference = Reference(**json.loads(description["reference"]))
         total = sum(topic.count for topic in bag_info(file)["topics"] if topic.topic in TOPICS)
-        states, pwm, laws, count = {}, {}, {}, 0
+        states, pwm, laws, references, count = {}, {}, {}, {}, 0
         for topic, type_name, log_time, data in read_messages(file, topics=list(TOPICS)):
             if type_name != EXPECTED_TYPES[topic]:
                 raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
@@ -78,7 +83,7 @@ class Experiment:
                 _, _, duty, sign, delay, _ = wire_format.decode_pwm(data)
                 pwm[log_time] = (duty if sign else -duty, delay)
             else:
-                laws[log_time] = wire_format.decode_command(data)[3]
+                _, _, references[log_time], laws[log_time], _, _ = wire_format.decode_command(data)
             count += 1
             if progress and count % PROGRESS_EVERY == 0:
                 print(f"\rwire-sim identify: reading {file.parent.name}: {count}/{total} messages",
@@ -93,11 +98,19 @@ class Experiment:
         if missing:
             raise BagError(f"{file}: /dsp/pwm is missing at {len(missing)} of {len(stamps)} ticks "
                            f"(first at {missing[0] * 1e-9:.4f} s): the applied command is unknown there")
+        self.reference = (Reference(**json.loads(description["reference"])) if "reference" in description
+                          else recorded_triangle(references))
         self.law_name = laws.get(stamps[0], description.get("law", ""))
         stretch = np.array([laws.get(stamp) == self.law_name for stamp in stamps])
         end = len(stamps) if stretch.all() else int(np.argmin(stretch))   # up to the first switch away
         stamps = stamps[:end]
-        self.law = load_law_file(law_file(parameters, self.law_name, config))
+        try:
+            path = law_file(parameters, self.law_name, config)
+        except ConfigError:
+            directory = parameters.get("controller", {}).get("controllers_dir") or config / "controllers"
+            raise BagError(f"{file}: the run's law {self.law_name}: no coefficient file {self.law_name}.yaml in "
+                           f"{directory} (--controllers-dir)") from None
+        self.law = load_law_file(path)
         excitation = getattr(self.law, "excitation", None)
         if excitation is not None:
             excitation = np.concatenate([excitation, np.zeros(max(0, len(stamps) - len(excitation)))])[:len(stamps)]
@@ -114,11 +127,29 @@ class Experiment:
         """The recorded triangle reference as an excitation.Triangle, or None."""
         from wire_core.excitation import Triangle
         reference = self.reference
-        if reference.shape != "triangle" or reference.amplitude <= 0.0:
+        if reference is None or reference.shape != "triangle" or reference.amplitude <= 0.0:
             return None
         period = 1.0 / reference.frequency
         return Triangle(reference.amplitude, 4.0 * reference.amplitude * reference.frequency, reference.offset,
                         max(1, math.ceil(self.recording.duration / period)))
+
+
+def recorded_triangle(references: dict):
+    """The triangle reference r(t) (wire_core Reference) the samples {stamp ns: r} follow, or None
+    when they are no triangle: offset and amplitude from their extremes, the frequency from their
+    slope, |dr/dt| = 4 A f, where r moves at all."""
+    from wire_core.reference import Reference
+    stamps = np.array(sorted(references))
+    values = np.array([references[stamp] for stamp in stamps])
+    if len(values) < 3 or np.ptp(values) <= 0.0:
+        return None
+    slopes = np.abs(np.diff(values) / (np.diff(stamps) * 1e-9))
+    moving = slopes[slopes > 0.0]
+    speed = float(np.median(moving))
+    if not np.allclose(moving[moving > 0.5 * speed], speed, rtol=1e-6):
+        return None                                    # not one constant speed: no triangle
+    amplitude, offset = float(np.ptp(values)) / 2.0, (float(values.max()) + float(values.min())) / 2.0
+    return Reference("triangle", speed / (4.0 * amplitude), amplitude, offset)
 
 
 def response_coefficients(params) -> np.ndarray:
@@ -321,14 +352,15 @@ def write_all(outputs: dict) -> None:
 def run(args, config: Path) -> int:
     from wire_core import identification
     progress = sys.stderr.isatty()
-    experiment = Experiment(args.bag, config, progress)
+    experiment = Experiment(args.bag, config, progress, args.controllers_dir)
     if getattr(experiment.law, "excitation", None) is None:
         raise BagError(f"{experiment.file}: the run's law {experiment.law_name} adds no excitation at the actuator "
                        "input (record the experiment with --law identify: docs/identification.md)")
-    triangle = Experiment(args.triangle, config, progress) if args.triangle else None
+    triangle = Experiment(args.triangle, config, progress, args.controllers_dir) if args.triangle else None
     if triangle is not None and triangle.triangle is None:
-        raise BagError(f"{triangle.file}: the triangle run's reference is {triangle.reference.shape}, not a "
-                       "triangle (--reference triangle)")
+        shape = triangle.reference.shape if triangle.reference else "no triangle"
+        raise BagError(f"{triangle.file}: the triangle run's reference is {shape}, not a triangle "
+                       "(--reference triangle)")
     out = args.out or experiment.file.parent.with_name(experiment.file.parent.name + "-plant.yaml")
     if not out.parent.is_dir():
         raise ConfigError(f"--out: no folder {out.parent}")
