@@ -17,6 +17,7 @@ from wire_core import closed_loop
 from wire_core.closed_loop import LoopSetup
 from wire_core.controller import Controller, parse_schedule
 from wire_core.dsp import Dsp, DspConfig
+from wire_core.experiment import offline_run
 from wire_core.laws import Measurement, build_law, known_laws, load_law_file
 from wire_core.plant import PlantParameters, WirePlant
 from wire_core.reference import Reference
@@ -217,6 +218,9 @@ def test_plug_in_in_the_graph_equals_the_offline_loop(law, ros_env, tmp_path):
         compiled = closed_loop.run(LoopSetup.of(load_law_file(EXAMPLE_LAWS / f"{law}.yaml"), Reference()),
                                    PlantParameters.identified(), len(trace))
         assert_same_trace(trace, compiled)
+    # offline_run (wire-sim compare, wire_sim.simulate) takes the compiled loop or, without a
+    # LawForm, the step-by-step one: the graph's samples either way
+    assert_same_trace(trace, offline_run(load_law_file(EXAMPLE_LAWS / f"{law}.yaml"), Reference(), 0.4))
 
 
 def test_scheduled_switches_to_and_from_plug_ins(ros_env, tmp_path):

@@ -164,7 +164,9 @@ class Run:
 
 
 def simulate(control_law, reference=None, duration: float = 4.0, plant=None, dsp=None) -> Run:
-    """The closed loop on the nonlinear plant, compiled in one piece (``wire_core.closed_loop``).
+    """The closed loop on the nonlinear plant, compiled in one piece (``wire_core.closed_loop``);
+    a law with a Python update only (a plug-in without a LawForm, docs/plugins.md) step by step,
+    with the same samples, slower.
 
     Parameters
     ----------

@@ -16,12 +16,13 @@ import scipy.linalg
 
 from . import closed_loop
 from .closed_loop import LoopSetup
-from .dsp import DspConfig
+from .controller import Controller
+from .dsp import Dsp, DspConfig
 from .laws import ControlLaw
 from .margins import loop_margins, state_space_function
-from .plant import PlantParameters
+from .plant import PlantParameters, WirePlant
 from .reference import Reference
-from .simulation import Trace
+from .simulation import Trace, simulate
 
 TICK = 200e-6
 HIGH_FREQUENCY = 100.0   # Hz: command power above this is the paper's "noisy sound"
@@ -31,9 +32,14 @@ DIVERGED = 20.0          # rad: an output beyond this means the loop is unstable
 def offline_run(law: ControlLaw, reference: Reference, duration: float,
                 params: PlantParameters | None = None, dsp: DspConfig | None = None,
                 tick: float = TICK) -> Trace:
-    """The closed loop on the nonlinear plant for ``duration`` s, the DSP sampling at the law's period."""
-    return closed_loop.run(LoopSetup.of(law, reference, dsp, tick), params or PlantParameters.identified(),
-                           round(duration / tick))
+    """The closed loop on the nonlinear plant for ``duration`` s, the DSP sampling at the law's period:
+    compiled in one piece, or for a law with a Python update only (no LawForm) step by step
+    (``simulation.simulate``, the loop the graph mirrors: the same samples, about 90x slower)."""
+    params, ticks = params or PlantParameters.identified(), round(duration / tick)
+    if not law.compiled:
+        dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
+        return simulate(WirePlant(params, tick=tick), Dsp(dsp, tick), Controller(law, reference), ticks)
+    return closed_loop.run(LoopSetup.of(law, reference, dsp, tick), params, ticks)
 
 
 def diverged(trace: Trace) -> bool:

@@ -156,6 +156,11 @@ class ControlLaw:
         raise NotImplementedError
 
     @property
+    def compiled(self) -> bool:
+        """Whether the law gives a LawForm (the compiled loops can run it)."""
+        return hasattr(self, "_form")
+
+    @property
     def form(self) -> LawForm:
         """The LawForm the compiled loops run; a law whose update is Python only has none."""
         try:
