@@ -33,7 +33,7 @@ def test_plant_defaults_files_and_changes(tmp_path):
     assert ws.plant(file, backlash=0.0).coulomb_friction == 3.0 and ws.plant(file, backlash=0.0).backlash == 0.0
     with pytest.raises(ws.ConfigError, match=r"^wire_stiffness: must be in \[1, 1e\+07\] \(got -1.0\)$"):
         ws.plant(wire_stiffness=-1.0)
-    with pytest.raises(ws.ConfigError, match=r"^law 'fuzzy': no coefficient file .*fuzzy.yaml$"):
+    with pytest.raises(ws.ConfigError, match=r"^law: no coefficient file .*/fuzzy.yaml for law 'fuzzy'$"):
         ws.law("fuzzy")
 
 
@@ -142,3 +142,33 @@ def test_the_api_reference_is_generated_from_the_current_docstrings_and_its_exam
     assert tried.attempted >= 3 and tried.failed == 0
     documented = (REPO / "docs/api.md").read_text()
     assert all(f"`{name}" in documented for name in ws.__all__)
+
+
+def test_bad_arguments_are_one_line_before_any_work(tmp_path):
+    with pytest.raises(ws.ConfigError, match="^wire_stiffnes: not a plant parameter"):
+        ws.plant(wire_stiffnes=1.0)
+    with pytest.raises(ws.ConfigError, match=r"^rho: must be > 0 \(got -1.0\)$"):
+        ws.design_hinf(rho=-1.0)
+    with pytest.raises(ws.ConfigError, match=r"^sample_period: must be > 0 \(got -0.0002\)$"):
+        ws.design_hinf(sample_period=-2e-4)
+    with pytest.raises(ws.ConfigError, match=r"^duration: must be > 0 \(got 0.0\)$"):
+        ws.simulate("pd", duration=0.0)
+    controllers = tmp_path / "controllers"
+    controllers.mkdir()
+    for name, folder in (("pd", REPO / "config/controllers"), ("example_adaptive", EXAMPLES / "wire_sim_example_laws/controllers")):
+        (controllers / f"{name}.yaml").write_text((folder / f"{name}.yaml").read_text())
+    calls = []
+    with pytest.raises(ws.ConfigError, match="^--laws: law 'example_adaptive' has a Python update"):
+        ws.sweep("pd,example_adaptive", n=2, controllers_dir=controllers, workers=1,
+                 progress=lambda *done: calls.append(done))
+    assert calls == []
+
+
+def test_a_python_update_law_runs_step_by_step_and_keeps_its_state_to_itself():
+    """The example adaptive law (no LawForm): ws.simulate runs a copy, so two runs of one law
+    object are the same run, and the law object is left as it was loaded."""
+    adaptive = ws.law(EXAMPLES / "wire_sim_example_laws/controllers/example_adaptive.yaml")
+    first, second = (ws.simulate(adaptive, duration=0.5) for _ in range(2))
+    for name, column in first.arrays().items():
+        assert np.array_equal(second.arrays()[name], column), name
+    assert np.max(np.abs(first.trace.command)) > 0.1

@@ -112,3 +112,24 @@ def test_a_bad_plant_file_is_one_line_and_writes_nothing(tmp_path, case):
     assert result.returncode == 2
     assert result.stderr.startswith("wire-sim: ") and result.stderr.count("\n") == 1 and words in result.stderr
     assert list(folder.iterdir()) == []
+
+
+def test_a_plant_file_refuses_what_the_plant_node_refuses(tmp_path, ros_env):
+    """The keys plant_file takes are the wire_plant node's own declarations (an instance of the node,
+    in this process), and a typo is refused in one line instead of designing on the default plant."""
+    import rclpy
+    from dataclasses import fields
+    from wire_bringup.parameter_files import PLANT_NODE_PARAMETERS
+    from wire_plant_node.node import WirePlantNode
+    rclpy.init(domain_id=int(ros_env["ROS_DOMAIN_ID"]))
+    try:
+        node = WirePlantNode()
+        declared = {name for name in node._parameters if not name.startswith("faults.")}
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    assert declared == {f.name for f in fields(PlantParameters)} | set(PLANT_NODE_PARAMETERS)
+    typo = plant_file(tmp_path / "typo.yaml", {"wire_stiffnes": 5.0})
+    result = wire_sim(tmp_path, "design", "hinf", "--plant", typo, "--out", tmp_path / "out.yaml")
+    assert (result.returncode, result.stderr) == (2, f"wire-sim: {typo}: wire_plant: wire_stiffnes: unknown parameter\n")
+    assert not (tmp_path / "out.yaml").exists()

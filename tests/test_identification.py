@@ -204,7 +204,7 @@ def test_the_identify_law_refuses_the_compiled_loop_in_one_line():
     """Sweeps and tuning run a fixed LawForm (closed_loop); the excitation is none: one line, no
     AttributeError."""
     from wire_core.closed_loop import LoopSetup
-    with pytest.raises(ConfigError, match="^law identify: the excitation has no compiled loop form"):
+    with pytest.raises(ConfigError, match=r"^law identify: no LawForm \(its update is Python\), so no compiled loop"):
         LoopSetup.of(load_law_file(REPO / "config/controllers/identify.yaml"), Reference())
 
 
@@ -405,3 +405,25 @@ def test_malformed_records_are_one_line_errors(change, text):
     base = dict(time=np.arange(20) * TICK, command=np.zeros(20), motor_position=np.zeros(20),
                 output_angle=np.zeros(20))
     assert text in message(lambda: Recording(**{**base, **change}))
+
+
+@pytest.mark.parametrize("frequency", [0.05, 0.07, 0.11, 0.2, 0.26, 0.33, 0.49])
+def test_a_triangle_is_read_off_its_samples_at_any_frequency(frequency):
+    """identify's reading of a bag without a run description: the reference that generated the
+    samples, whether or not its turns fall on the 200 us grid."""
+    from wire_bringup.identify import recorded_triangle
+    for amplitude, offset in ((1.0, 0.0), (10.0, 0.0), (0.5, 0.5)):
+        truth = Reference("triangle", frequency, amplitude, offset)
+        stamps = np.arange(round(2.2 / frequency / TICK)) * round(TICK * 1e9)
+        found = recorded_triangle({int(t): truth(t * 1e-9) for t in stamps})
+        assert found.frequency == pytest.approx(frequency, rel=1e-6)
+        assert (found.amplitude, found.offset) == pytest.approx((amplitude, offset), abs=1e-6 * amplitude)
+
+
+@pytest.mark.parametrize("shape, seconds", [("square", 4.0), ("sine", 4.0), ("step", 4.0), ("triangle", 1.0)])
+def test_what_is_no_triangle_is_not_read_as_one(shape, seconds):
+    """A square or a step jumps, a sine has no one speed, 1 s of a 0.25 Hz triangle turns once."""
+    from wire_bringup.identify import recorded_triangle
+    truth = Reference(shape, 0.25, 1.0, 0.0)
+    stamps = np.arange(round(seconds / TICK)) * round(TICK * 1e9)
+    assert recorded_triangle({int(t): truth(t * 1e-9) for t in stamps}) is None

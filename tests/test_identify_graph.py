@@ -157,7 +157,7 @@ def test_the_papers_workflow_end_to_end(experiment, ros_env):
     run_file.write_text(yaml.safe_dump({
         "wire_plant": {"ros__parameters": {name: getattr(truth, name) for name in OTHER}},
         "wire_controller": {"ros__parameters": {"controllers_dir": "controllers", "reference": {
-            "shape": "square", "frequency": 0.5, "amplitude": 0.5, "offset": 0.0}}}}))
+            "shape": "square", "frequency": 0.5, "amplitude": 0.5, "offset": 0.5}}}}))   # 0 to 1 rad
     summaries = {}
     for name in ("identified", "true"):
         ran = wire_sim(ros_env, folder, "run", "--params", run_file, "--law", name, "--duration", "4", "--json")

@@ -295,7 +295,8 @@ def call(env, *args):
 def test_run_time_switches_to_and_from_plug_ins_and_refused_broken_ones(ros_env, tmp_path, broken_package):
     """Live switches through the parameter service: each plug-in comes in and hands back bumplessly,
     the trace equals the offline loop switched on the same ticks; a switch to a broken plug-in
-    is one line naming it, and the running law stays."""
+    is one line naming it, and the running law stays. broken_later fails 0.2 s after it comes in
+    and hands back to pd; a switch to it a second later is refused, naming why."""
     site, files = broken_package
     env = dict(ros_env, PYTHONPATH=f"{site}:{ros_env['PYTHONPATH']}")
     params = graph_files(tmp_path, "pd", *PLUG_INS, extra=files)
@@ -304,19 +305,27 @@ def test_run_time_switches_to_and_from_plug_ins_and_refused_broken_ones(ros_env,
                  "--log-dir", str(logs), "--bag", str(bag), "--trace", str(trace_file),
                  "--domain-id", env["ROS_DOMAIN_ID"]) as run:
         run.wait_running()
-        for law in ("example_adaptive", "broken_update", "example_pid", "broken_import", "pd", "broken_schema"):
+        failed = "law: law broken_later failed: update raised RuntimeError: estimate diverged (reload its file"
+        for law, refused in (("example_adaptive", None), ("broken_update", "broken"), ("example_pid", None),
+                             ("broken_import", "broken"), ("pd", None), ("broken_schema", "broken"),
+                             ("broken_later", None), ("broken_later", failed)):
             time.sleep(0.5)   # each call finds the graph anew: about a second apart
             result = call(env, "switch", law)
-            if law in BROKEN:
+            if refused == "broken":
                 assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
                 assert f"plug-in law '{law}' (package wire-sim-broken-laws" in result.stderr
                 assert BROKEN[law][1] in result.stderr
+            elif refused:
+                assert result.returncode == 2 and result.stderr.count("\n") == 1 and refused in result.stderr, \
+                    result.stderr
             else:
                 assert result.returncode == 0, result.stderr
         stdout, stderr = run.communicate(timeout=120)
     assert run.returncode == 0, stderr
     summary = json.loads(stdout)
-    assert set(summary["laws"]) == {"pd", *PLUG_INS}
+    assert set(summary["laws"]) == {"pd", *PLUG_INS, "broken_later"}
+    failures = [line for line in node_logs(logs).splitlines() if "broken_later failed" in line]
+    assert len(failures) == 1 and "; back to law pd at t = " in failures[0], failures
     skipped = [line for line in node_logs(logs).splitlines() if "skipped" in line]
     assert len(skipped) == len(BROKEN)
     for law, (point, reason) in BROKEN.items():
@@ -327,9 +336,10 @@ def test_run_time_switches_to_and_from_plug_ins_and_refused_broken_ones(ros_env,
                 if topic == "/controller/command"]
     in_charge = [law for _, _, _, law, _, _ in commands]
     switches = [(i, law) for i, law in enumerate(in_charge) if i and law != in_charge[i - 1]]
-    assert [law for _, law in switches] == ["example_adaptive", "example_pid", "pd"]
+    assert [law for _, law in switches] == ["example_adaptive", "example_pid", "pd", "broken_later", "pd"]
     trace = np.genfromtxt(trace_file, delimiter=",", names=True)
     schedule = ",".join(f"{(commands[i][0] - 1000) * 1e-9!r}:{law}" for i, law in switches)   # 1 us before its sample
     laws = {name: load_law_file((EXAMPLE_LAWS if name in PLUG_INS else REPO / "config/controllers") / f"{name}.yaml")
             for name in ("pd", *PLUG_INS)}
+    laws["broken_later"] = load_law_file(files / "broken_later.yaml")
     assert_same_trace(trace, stepwise(laws, len(trace), "pd", schedule))

@@ -43,13 +43,13 @@ provenance:
         gain_crossovers_rad_s: [147.71380994226038]
         phase_crossovers_rad_s: [1.814002526577437, 224.71737539194731, 540.2814369449673]
       discrete_zoh_plant:
-        gain_margin_db: 9.451700339418704
-        gain_margin_frequency_rad_s: 534.5308397939092
+        gain_margin_db: 9.451700339418702
+        gain_margin_frequency_rad_s: 534.5308397939093
         lower_gain_margin_db: -82.18785829293182
         phase_margin_deg: -27.316767661997687
         crossover_rad_s: 147.70604812011513
         gain_crossovers_rad_s: [147.70604812011513]
-        phase_crossovers_rad_s: [1.7992588859746343, 227.643587055869, 534.5308397939092]
+        phase_crossovers_rad_s: [1.7992588859746348, 227.64358705586906, 534.5308397939093]
     eq17:
       numerator: [5608.0, 785244.0]
       closed_loop_stable: true
@@ -65,13 +65,13 @@ provenance:
         gain_crossovers_rad_s: [62.92561295793707]
         phase_crossovers_rad_s: [638.1904258828696]
       discrete_zoh_plant:
-        gain_margin_db: 19.20756881041139
-        gain_margin_frequency_rad_s: 630.0570060758415
+        gain_margin_db: 19.20756881041153
+        gain_margin_frequency_rad_s: 630.057006075844
         lower_gain_margin_db: null
-        phase_margin_deg: 1.4787416071141877
-        crossover_rad_s: 62.92496075322795
-        gain_crossovers_rad_s: [62.92496075322795]
-        phase_crossovers_rad_s: [630.0570060758415]
+        phase_margin_deg: 1.4787416071141593
+        crossover_rad_s: 62.924960753227936
+        gain_crossovers_rad_s: [62.924960753227936]
+        phase_crossovers_rad_s: [630.057006075844]
   tools:
     python-control: "0.10.2"
     slycot: "0.7.1"

@@ -11,6 +11,7 @@
   <exec_depend>wire_core</exec_depend>
   <exec_depend>wire_graph</exec_depend>
   <exec_depend>wire_interfaces</exec_depend>
+  <exec_depend>wire_recorder_node</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

@@ -4,7 +4,6 @@ wire-sim faults: every law under each injected fault, offline; writes docs/fault
 from pathlib import Path
 import sys
 
-from wire_core.validation import ConfigError
 
 DEFAULT_LAWS = "pd,observer,smc,hinf,hinf_paper"
 
@@ -24,11 +23,9 @@ def add_parser(commands, config_dir) -> None:
 
 
 def law_files(text: str, config: Path) -> dict:
-    files = {name: config / "controllers" / f"{name}.yaml" for name in text.split(",") if name}
-    for name, path in files.items():
-        if not path.is_file():
-            raise ConfigError(f"--laws: no coefficient file {path} for law {name!r}")
-    return files
+    """{law: its coefficient file} of a comma-separated --laws."""
+    from wire_sim import coefficient_file
+    return {name: coefficient_file(name, config / "controllers", "--laws") for name in text.split(",") if name}
 
 
 def run_faults(args, config: Path) -> int:

@@ -14,7 +14,6 @@ Writes FILE (``wire_plant: ros__parameters:``, for ``wire-sim run --params``), F
 PNGs next to it, all or nothing.
 """
 
-from dataclasses import fields
 import json
 import math
 import os
@@ -46,8 +45,9 @@ def add_parser(commands, config_dir) -> None:
     parser.add_argument("--out", type=Path, help="plant parameter file (default: BAG-plant.yaml next to the bag); "
                         "the report FILE.md and its PNGs next to it")
     parser.add_argument("--controllers-dir", type=Path, default=None,
-                        help="the law files of a bag without wire-sim's run description (recorded elsewhere; "
-                             "default: the project's config/controllers)")
+                        help="where the run's law files are, instead of the controllers_dir the bag's run "
+                             "description names (for a bag recorded elsewhere, without one: default the "
+                             "project's config/controllers)")
     parser.set_defaults(func=lambda args: run(args, config_dir()))
 
 
@@ -69,8 +69,7 @@ class Experiment:
         if controllers_dir is not None or "parameters" not in description:
             parameters.setdefault("controller", {})["controllers_dir"] = str(controllers_dir or config / "controllers")
         recorded = parameters.get("plant", {})
-        self.plant = PlantParameters.identified().replace(
-            **{f.name: recorded[f.name] for f in fields(PlantParameters) if f.name in recorded})
+        self.plant = PlantParameters.with_fields(recorded)
         total = sum(topic.count for topic in bag_info(file)["topics"] if topic.topic in TOPICS)
         states, pwm, laws, references, count = {}, {}, {}, {}, 0
         for topic, type_name, log_time, data in read_messages(file, topics=list(TOPICS)):
@@ -135,21 +134,33 @@ class Experiment:
 
 
 def recorded_triangle(references: dict):
-    """The triangle reference r(t) (wire_core Reference) the samples {stamp ns: r} follow, or None
-    when they are no triangle: offset and amplitude from their extremes, the frequency from their
-    slope, |dr/dt| = 4 A f, where r moves at all."""
+    """The triangle reference (wire_core Reference) that the samples {stamp ns: r} are, or None.
+    wire-sim's triangle starts at its offset and rises at |dr/dt| = 4 A f: the offset is the
+    first sample (at t = 0), the speed the samples' slope, and A = (r + speed t - offset) / 2 on
+    the first way down. The samples must turn at least twice and equal that reference at every
+    one (a square or a step jumps and stands still; a sine has no one speed)."""
     from wire_core.reference import Reference
     stamps = np.array(sorted(references))
     values = np.array([references[stamp] for stamp in stamps])
-    if len(values) < 3 or np.ptp(values) <= 0.0:
+    if len(values) < 3 or stamps[0] != 0 or np.ptp(values) <= 0.0:
         return None
-    slopes = np.abs(np.diff(values) / (np.diff(stamps) * 1e-9))
-    moving = slopes[slopes > 0.0]
-    speed = float(np.median(moving))
-    if not np.allclose(moving[moving > 0.5 * speed], speed, rtol=1e-6):
-        return None                                    # not one constant speed: no triangle
-    amplitude, offset = float(np.ptp(values)) / 2.0, (float(values.max()) + float(values.min())) / 2.0
-    return Reference("triangle", speed / (4.0 * amplitude), amplitude, offset)
+    times = stamps * 1e-9
+    slopes = np.diff(values) / np.diff(times)
+    speed = float(np.median(np.abs(slopes)))
+    regular = np.nonzero(np.isclose(np.abs(slopes), speed, rtol=1e-6))[0]
+    directions = np.sign(slopes[regular])
+    if speed <= 0.0 or np.count_nonzero(directions[1:] != directions[:-1]) < 2 or directions[0] < 0:
+        return None
+    down = regular[np.argmax(directions < 0)]          # the first interval on the way down
+    offset = float(values[0])
+    amplitude = (float(values[down]) + speed * float(times[down]) - offset) / 2.0
+    try:
+        reference = Reference("triangle", speed / (4.0 * amplitude), amplitude, offset)
+    except ConfigError:
+        return None
+    if np.max(np.abs(np.array([reference(t) for t in times]) - values)) > 1e-6 * amplitude:
+        return None
+    return reference
 
 
 def response_coefficients(params) -> np.ndarray:
@@ -358,7 +369,7 @@ def run(args, config: Path) -> int:
                        "input (record the experiment with --law identify: docs/identification.md)")
     triangle = Experiment(args.triangle, config, progress, args.controllers_dir) if args.triangle else None
     if triangle is not None and triangle.triangle is None:
-        shape = triangle.reference.shape if triangle.reference else "no triangle"
+        shape = triangle.reference.shape if triangle.reference else "not one (read off /controller/command)"
         raise BagError(f"{triangle.file}: the triangle run's reference is {shape}, not a triangle "
                        "(--reference triangle)")
     out = args.out or experiment.file.parent.with_name(experiment.file.parent.name + "-plant.yaml")

@@ -45,16 +45,26 @@ def flatten(mapping: dict, prefix: str = "") -> dict:
     return flat
 
 
+# wire_plant's parameters besides the plant's fields (tests/test_design_plant.py checks them against
+# the node's declarations)
+PLANT_NODE_PARAMETERS = ("tick", "duration", "real_time_factor", "peer_timeout", "lockstep_observers",
+                         "use_sim_time", "start_type_description_service")   # the last two: every rclpy node
+
+
 def plant_file(path: Path) -> PlantParameters:
     """The plant a parameter file gives wire_plant: its 2-mass fields over the node's defaults
-    (eq. (2), Table 1), as ``wire-sim run --params`` runs it; refused in one line naming the file."""
+    (eq. (2), Table 1), as ``wire-sim run --params`` runs it; refused in one line naming the file,
+    a key wire_plant does not declare included (as the node refuses it)."""
     path = Path(path)
     values = read_parameter_file(path).get("plant")
     if values is None:
         raise ConfigError(f"{path}: no {NODE_NAMES['plant']}: ros__parameters: section (a plant file, "
                           "as wire-sim identify writes)")
-    given = {f.name: values[f.name] for f in fields(PlantParameters) if f.name in values}
+    known = {f.name for f in fields(PlantParameters)} | set(PLANT_NODE_PARAMETERS)
+    unknown = sorted(key for key in values if key not in known and not key.startswith("faults."))
+    if unknown:
+        raise ConfigError(f"{path}: {NODE_NAMES['plant']}: {unknown[0]}: unknown parameter")
     try:
-        return PlantParameters.identified().replace(**given)
+        return PlantParameters.with_fields(values)
     except ConfigError as error:
         raise ConfigError(f"{path}: {NODE_NAMES['plant']}: {error}") from None

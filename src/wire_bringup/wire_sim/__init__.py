@@ -26,8 +26,8 @@ from wire_core.plant import PlantParameters
 from wire_core.reference import Reference
 from wire_core.validation import ConfigError
 
-__all__ = ["plant", "law", "reference", "simulate", "Run", "linear_loop", "sweep", "Sweep", "design_hinf",
-           "HinfDesign", "read_bag", "ConfigError"]
+__all__ = ["plant", "law", "coefficient_file", "reference", "simulate", "Run", "linear_loop", "sweep", "Sweep",
+           "design_hinf", "HinfDesign", "read_bag", "ConfigError"]
 
 DEFAULT_VARY = "kj=-30%:+30%,friction=0:12,backlash=0:0.001"
 SWEEP_CHUNK = 20  # runs per task of a sweep
@@ -57,6 +57,10 @@ def plant(file=None, **changes) -> PlantParameters:
         One line naming the file or the field and the reason.
     """
     from wire_bringup.parameter_files import plant_file
+    unknown = sorted(set(changes) - {f.name for f in fields(PlantParameters)})
+    if unknown:
+        raise ConfigError(f"{unknown[0]}: not a plant parameter (expected one of "
+                          f"{', '.join(f.name for f in fields(PlantParameters))})")
     base = plant_file(file) if file is not None else PlantParameters.identified()
     return base.replace(**changes)
 
@@ -82,12 +86,17 @@ def law(source, controllers_dir=None) -> ControlLaw:
     if isinstance(source, dict):
         return build_law(source)
     path = Path(source)
-    if path.suffix not in (".yaml", ".yml"):
-        from wire_graph.parameters import config_dir
-        path = Path(controllers_dir or config_dir() / "controllers") / f"{source}.yaml"
-        if not path.is_file():
-            raise ConfigError(f"law {source!r}: no coefficient file {path}")
-    return load_law_file(path)
+    return load_law_file(path if path.suffix in (".yaml", ".yml") else coefficient_file(source, controllers_dir))
+
+
+def coefficient_file(name: str, controllers_dir=None, argument: str = "law") -> Path:
+    """The coefficient file ``NAME.yaml`` of ``controllers_dir`` (default the project's
+    ``config/controllers``); ConfigError "ARGUMENT: no coefficient file PATH for law 'NAME'"."""
+    from wire_graph.parameters import config_dir
+    path = Path(controllers_dir or config_dir() / "controllers") / f"{name}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"{argument}: no coefficient file {path} for law {name!r}")
+    return path
 
 
 def reference(shape: str = "square", frequency: float = 0.5, amplitude: float = 0.5,
@@ -176,8 +185,8 @@ def simulate(control_law, reference=None, duration: float = 4.0, plant=None, dsp
         Default: the paper's 0.5 Hz square wave from 0 to 1 rad.
     duration : float
         Simulated seconds (ticks of 200 us).
-    plant : PlantParameters, optional
-        Default: ``plant()``.
+    plant : PlantParameters, str or Path, optional
+        The plant or a plant parameter file (``plant(file)``); default ``plant()``.
     dsp : wire_core.dsp.DspConfig, optional
         The DSP emulation (14-bit ADC, 12-bit DAC, PWM + SIGN, delays); default the paper's.
 
@@ -186,8 +195,13 @@ def simulate(control_law, reference=None, duration: float = 4.0, plant=None, dsp
     Run
     """
     from wire_core.experiment import offline_run
+    from wire_core.validation import positive
+    positive("duration", duration)
     control_law = law(control_law) if isinstance(control_law, str) else control_law
     reference = reference or Reference("square")
+    if isinstance(plant, (str, Path)):
+        from wire_bringup.parameter_files import plant_file
+        plant = plant_file(plant)
     plant = plant or PlantParameters.identified()
     return Run(control_law.name, reference, plant, offline_run(control_law, reference, duration, plant, dsp))
 
@@ -238,9 +252,9 @@ def sweep(laws, vary=DEFAULT_VARY, n: int = 100, seed: int = 0, duration: float 
 
     Parameters
     ----------
-    laws : list of str
-        Law names: coefficient files ``NAME.yaml`` of ``controllers_dir`` (default the project's
-        ``config/controllers``).
+    laws : list of str, or str
+        Law names (or "pd,hinf"): coefficient files ``NAME.yaml`` of ``controllers_dir`` (default
+        the project's ``config/controllers``); each must run compiled (a LawForm).
     vary : str or dict
         ``"kj=-30%:+30%,friction=0:12"`` (relative or absolute SI bounds) or
         ``{"wire_stiffness": (4000.0, 8000.0)}``.
@@ -273,22 +287,23 @@ def sweep(laws, vary=DEFAULT_VARY, n: int = 100, seed: int = 0, duration: float 
     """
     from wire_core.sweep import TOLERANCE, draw_samples, parse_variations, plants, summarize
     from wire_core.validation import positive, read_yaml
-    from wire_graph.parameters import config_dir
     Reference(shape=shape)     # a bad shape is refused in one line before any work
     if not duration > 0.0:
         raise ConfigError(f"--duration: must be > 0 (got {duration})")
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers: must be >= 1 (got {workers})")
     base = PlantParameters.identified()
-    text = vary if isinstance(vary, str) else ",".join(f"{name}={low!r}:{high!r}" for name, (low, high) in vary.items())
+    laws = [name for name in laws.split(",") if name] if isinstance(laws, str) else list(laws)
+    text = vary if isinstance(vary, str) else ",".join(f"{name}={float(low)!r}:{float(high)!r}"
+                                                       for name, (low, high) in vary.items())
     variations = parse_variations(text, base)
     tolerance = TOLERANCE if tolerance is None else positive("--tolerance", tolerance)
     documents = {}
     for name in laws:
-        path = Path(controllers_dir or config_dir() / "controllers") / f"{name}.yaml"
-        if not path.is_file():
-            raise ConfigError(f"--laws: no coefficient file {path} for law {name!r}")
-        load_law_file(path)                     # refuse a bad file before any work starts
+        path = coefficient_file(name, controllers_dir, "--laws")
+        if not load_law_file(path).compiled:    # refuse a bad file or law before any work starts
+            raise ConfigError(f"--laws: law {name!r} has a Python update: a sweep runs compiled laws only "
+                              "(docs/plugins.md)")
         documents[name] = read_yaml(path)
     samples = draw_samples(variations, n, seed)
     plant_dicts = plants(base, variations, samples)
@@ -405,10 +420,7 @@ def design_hinf(plant=None, weights=None, **changes) -> HinfDesign:
     from wire_core.hinf_files import controller_document
     from wire_graph.parameters import config_dir
     weights = Path(weights) if weights is not None else config_dir() / "design" / "hinf.yaml"
-    inputs = hinf.load_design(weights)
-    unknown = sorted(set(changes) - {f.name for f in fields(hinf.DesignInputs)})
-    if unknown:
-        raise ConfigError(f"{unknown[0]}: not a design input (expected a field of wire_core.hinf.DesignInputs)")
+    hinf.load_design(weights, **changes)     # every change checked as the file's values are
     source, plant_source = label(weights), None
     if plant is not None:
         from wire_bringup.parameter_files import plant_file
@@ -425,7 +437,7 @@ def design_hinf(plant=None, weights=None, **changes) -> HinfDesign:
                    **changes}
         source = f"{source} on the plant of {where}"
     try:
-        result = hinf.design(inputs.replace(**changes))
+        result = hinf.design(hinf.load_design(weights, **changes))
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     return HinfDesign(result, controller_document(result, label(weights), plant_source), source)
@@ -442,7 +454,8 @@ def label(path: Path) -> str:
 
 def read_bag(path) -> Run:
     """A run recorded by ``wire-sim run --bag`` (either graph, or any bag of the contract's
-    topics), read as a Run: the recorded trace, commands held between samples.
+    topics), read as a Run: the ticks the loop answered (a stopped run's last state, published
+    before its command came, is left out, as in the run's summary), commands held between samples.
 
     Parameters
     ----------
@@ -452,7 +465,9 @@ def read_bag(path) -> Run:
     Returns
     -------
     Run
-        ``law`` is the first law of the run (``read_bag(p).trace`` has every tick).
+        ``law`` is the first law of the run. The reference and the plant are the run
+        description's; a bag without one (recorded elsewhere) gets the paper's square wave and
+        the default plant, which ``Run.metrics`` then assumes.
 
     Raises
     ------
@@ -463,12 +478,13 @@ def read_bag(path) -> Run:
     from wire_bringup.bag_commands import read_run
     from wire_recorder_node.bagfile import bag_file, read_metadata
     from wire_core.simulation import Trace
-    recorded = read_run(path)
+    recorded = read_run(path, with_dsp=True)
     description = read_metadata(bag_file(path))
     run_reference = (Reference(**json.loads(description["reference"])) if "reference" in description
                      else Reference("square"))
     recorded_plant = json.loads(description.get("parameters", "{}")).get("plant", {})
+    last_answered = max(recorded["pwm"], default=None)
+    states = [state for state in recorded["states"] if last_answered is None or state[0] <= last_answered]
     first = next(iter(recorded["commands"].values()), (0.0, 0.0, ""))
-    return Run(first[2], run_reference, PlantParameters.identified().replace(
-        **{f.name: recorded_plant[f.name] for f in fields(PlantParameters) if f.name in recorded_plant}),
-        Trace.from_messages(recorded["states"], recorded["commands"]))
+    return Run(first[2], run_reference, PlantParameters.with_fields(recorded_plant),
+               Trace.from_messages(states, recorded["commands"]))

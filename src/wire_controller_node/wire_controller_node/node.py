@@ -89,6 +89,8 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
                     if name in self.skipped:   # its file (or its plug-in) failed at start-up: say why
                         raise ConfigError(f"law: {self.skipped[name]}")
                     raise ConfigError(f"law: unknown law {name!r} (loaded: {', '.join(sorted(self.controller.laws))})")
+                if not (reloaded and reloaded[0] == name):
+                    self.controller.refuse_failed(name)
             reference_changes = {k.removeprefix("reference."): v for k, v in changes.items()
                                  if k.startswith("reference.")}
             reference = config_with(self.controller.reference, reference_changes, "reference.")

@@ -47,7 +47,7 @@ class LoopSetup:
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
         if dsp.faults.active:
             raise ConfigError("faults: the compiled loop has no fault injection; use simulation.simulate")
-        f = law.form
+        f = law.compiled_form
         channels = []
         for channel in (dsp.motor_sensor, dsp.load_sensor):
             channels += [channel.resolution, channel.lsb, channel.zero_code, channel.top_code]

@@ -85,9 +85,13 @@ class Controller:
         """Switch to ``name`` at the next sample; raises ConfigError (and changes nothing) if
         unknown or failed."""
         self._known(name)
+        self.refuse_failed(name)
+        self._pending = name
+
+    def refuse_failed(self, name: str) -> None:
+        """ConfigError naming why, if ``name`` failed in this run (until ``replace`` installs it again)."""
         if name in self.failed:
             raise ConfigError(f"law: {self.failed[name]} (reload its file to use it again)")
-        self._pending = name
 
     def resume(self, command: float) -> None:
         """Join a loop that is already running with ``command`` in effect (a controller restarted
@@ -107,22 +111,26 @@ class Controller:
 
     def sample(self, time: float, measurement: Measurement) -> ControllerOutput:
         """One sample at ``time`` (s): u = sat(law(r(t), measurement) + bumpless offset)."""
+        news = []                                        # failures found at this sample
         while self.schedule and self.schedule[0][0] <= time:
-            self._pending = self.schedule.pop(0)[1]
+            name = self.schedule.pop(0)[1]
+            if name in self.failed:
+                news.append(f"the switch to law {name} at t = {time:.4f} s is skipped: {self.failed[name]}")
+            else:
+                self._pending = name
         target = self.reference(time)
         started = wall.perf_counter()
         switched = self._pending is not None
         continuing = self.samples > 0 or self._resumed   # else: the first law starts from its rest state
-        news = []                                        # failures found at this sample
         if switched:
             self.active, self._pending = self._pending, None
         raw = self._update(measurement, target, switched and continuing, news)
-        fallback = next((name for name in reversed(self._good) if name != self.active and name not in self.failed),
-                        None)
+        fallback = self._fallback()
         if raw is None and fallback is not None:
+            reported = bool(news)                           # a failure found now (not one said before)
             self.active, switched = fallback, True         # the last good law takes this sample
             raw = self._update(measurement, target, continuing, news)
-            if raw is not None:
+            if raw is not None and reported:
                 news.append(f"back to law {self.active} at t = {time:.4f} s")
         if raw is None:
             if news:
@@ -144,6 +152,9 @@ class Controller:
             self.law.track(command - self._offset)
         except Exception as error:                       # its state is suspect: the next sample falls back
             news.append(self._fail(f"track raised {type(error).__name__}: {error}"))
+            fallback = self._fallback()
+            news.append(f"law {fallback} takes over at the next sample" if fallback else
+                        "command 0 (safe state) from the next sample until a switch to a good law")
             self._pending = self.active
         else:
             if not self._good or self._good[-1] != self.active:
@@ -152,6 +163,10 @@ class Controller:
         self.samples += 1
         return ControllerOutput(command, target, command != wanted, self.active, self.law.sample_period,
                                 compute_time, "; ".join(news))
+
+    def _fallback(self) -> str | None:
+        """The last law that ran well, other than the active one, and not failed since."""
+        return next((name for name in reversed(self._good) if name != self.active and name not in self.failed), None)
 
     def _fail(self, reason: str) -> str:
         self.failed[self.active] = message = f"law {self.active} failed: {reason}"

@@ -7,6 +7,7 @@ DSP's timing (zero-order hold at the law's period, the new output taking effect 
 each sample), closed by the law's ``linear_model``.
 """
 
+import copy
 from dataclasses import dataclass
 import math
 
@@ -36,9 +37,9 @@ def offline_run(law: ControlLaw, reference: Reference, duration: float,
     compiled in one piece, or for a law with a Python update only (no LawForm) step by step
     (``simulation.simulate``, the loop the graph mirrors: the same samples, about 90x slower)."""
     params, ticks = params or PlantParameters.identified(), round(duration / tick)
-    if not law.compiled:
+    if not law.compiled:   # a copy runs: the caller's law keeps its state (an adaptive gain...)
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
-        return simulate(WirePlant(params, tick=tick), Dsp(dsp, tick), Controller(law, reference), ticks)
+        return simulate(WirePlant(params, tick=tick), Dsp(dsp, tick), Controller(copy.deepcopy(law), reference), ticks)
     return closed_loop.run(LoopSetup.of(law, reference, dsp, tick), params, ticks)
 
 

@@ -156,14 +156,39 @@ def parse_design(document) -> DesignInputs:
         discretization_method=disc["method"])
 
 
-def load_design(path) -> DesignInputs:
-    """Read and validate a design file; every error is one line starting with the file name."""
+# The design file's key of each DesignInputs field
+FILE_KEYS = {"plant_numerator": "plant.numerator", "plant_denominator": "plant.denominator",
+             "output_gain": "plant.output_gain", "a": "factorization.a",
+             **{name: f"weights.{name}" for name in _SCHEMA["weights"]},
+             "reduced_order": "reduction.order", "reduction_method": "reduction.method",
+             "slow_mode_limit": "reduction.slow_mode_limit", "fast_mode_limit": "reduction.fast_mode_limit",
+             "sample_period": "discretization.sample_period", "discretization_method": "discretization.method"}
+
+
+def load_design(path, **changes) -> DesignInputs:
+    """Read and validate a design file, with ``changes`` (DesignInputs fields) to its values checked
+    as the file's are; every error is one line starting with the file name or the change."""
     path = Path(path)
     document = read_yaml(path)
     try:
-        return parse_design(document)
+        inputs = parse_design(document)
     except ConfigError as error:
         raise ConfigError(f"{path}: {error}") from None
+    if not changes:
+        return inputs
+    for name, value in changes.items():
+        if name not in FILE_KEYS:
+            raise ConfigError(f"{name}: not a design input (expected one of {', '.join(FILE_KEYS)})")
+        section, key = FILE_KEYS[name].split(".")
+        document[section][key] = list(value) if isinstance(value, (tuple, list, np.ndarray)) else value
+    try:
+        return parse_design(document)
+    except ConfigError as error:
+        text = str(error)
+        for name, key in FILE_KEYS.items():
+            if text.startswith(key) and text[len(key):len(key) + 1] in (":", "["):
+                raise ConfigError(f"{name}{text[len(key):]}") from None   # "rho: must be > 0 (got -1.0)"
+        raise
 
 
 # -------------------------------------------------------------------------------------------
@@ -358,11 +383,11 @@ def plant_zoh(plant, period: float) -> tuple:
 
 
 def discrete_margins(controller: tuple, plant, period: float, w_min=1e-3) -> dict:
-    """Margins of L(z) = C(z) P_zoh(z) on the unit circle up to (just below) Nyquist."""
+    """Margins of L(z) = C(z) P_zoh(z) on the unit circle up to the Nyquist frequency (where L is real)."""
     C, P = state_space_function(*controller), state_space_function(*plant_zoh(plant, period))
     nyquist = math.pi / period
-    return loop_margins(lambda w: C(np.exp(1j * w * period)) * P(np.exp(1j * w * period)), w_min,
-                        0.9999 * nyquist)
+    return loop_margins(lambda w: C(np.exp(1j * w * period)) * P(np.exp(1j * w * period)), w_min, nyquist,
+                        nyquist=True)
 
 
 def closed_loop_discrete(controller: tuple, plant: ct.TransferFunction, period: float) -> np.ndarray:

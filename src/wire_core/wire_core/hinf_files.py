@@ -44,7 +44,7 @@ def controller_document(result: DesignResult, design_file: str | None = None, pl
              "input": "u, normalized command (1 = 17 N)", "output": "y_p, wire position (m)",
              "output_gain_rad_per_m": inputs.output_gain}
     if plant_source is not None:
-        plant = {**plant_source, "transfer_function": "eq. (1) of the file's 2-mass parameters", **plant}
+        plant = {**plant_source, "transfer_function": "eq. (1) of these 2-mass parameters", **plant}
     provenance = {
         "generator": "wire-sim design hinf (wire_core.hinf.design)",
         "design_file": design_file,

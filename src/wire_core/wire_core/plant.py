@@ -92,6 +92,12 @@ class PlantParameters:
         values.update(overrides)
         return cls(**values)
 
+    @classmethod
+    def with_fields(cls, values: dict) -> "PlantParameters":
+        """Eq. (2)'s plant (``identified``, Table 1) with the fields ``values`` gives; its other keys
+        are ignored (a recorded run's plant parameters hold the node's others too)."""
+        return cls.identified().replace(**{f.name: values[f.name] for f in fields(cls) if f.name in values})
+
     def validated(self) -> "PlantParameters":
         """Return self, or raise ConfigError("<field>: must be in [low, high] (got <value>)") (RANGES)."""
         for field in fields(self):

@@ -15,6 +15,7 @@ from .metrics import SETTLING_BAND, tracking_metrics
 from .plant import PlantParameters
 from .reference import Reference
 from .sweep import run_metrics
+from .validation import ConfigError
 
 ZOOM = 0.4   # s after the square wave's first step shown by the figure's zoom column
 
@@ -32,12 +33,16 @@ def run_case(law_file: str, shape: str, duration: float) -> LawResult:
     """One law on one reference (the paper's 0.5 Hz, 1 rad wide wave); picklable for a process pool."""
     law = load_law_file(law_file)
     reference = Reference(shape)
-    loop = linear_loop(law)
+    try:
+        loop = linear_loop(law)
+    except ConfigError:    # a plug-in law with a Python update and no linear model: no loop figures
+        loop = None
     trace = offline_run(law, reference, duration)
     run = run_metrics(trace, reference)
-    stable = loop.stable and run.pop("stable")
-    metrics = {"pole_radius": loop.pole_radius, "gain_margin_db": loop.gain_margin_db,
-               "phase_margin_deg": loop.phase_margin_deg, "crossover": loop.crossover}
+    stable = (loop is None or loop.stable) and run.pop("stable")
+    metrics = {name: None if loop is None else getattr(loop, field) for name, field in (
+        ("pole_radius", "pole_radius"), ("gain_margin_db", "gain_margin_db"),
+        ("phase_margin_deg", "phase_margin_deg"), ("crossover", "crossover"))}
     if stable:
         metrics.update(run)
     return LawResult(Path(law_file).stem, shape, stable, metrics, trace)
@@ -94,7 +99,8 @@ def markdown(results: list, duration: float) -> str:
         for result in (r for r in results if r.reference == shape):
             m = result.metrics
             margins = (f"{_cell(m['gain_margin_db'])} | {_cell(m['phase_margin_deg'])} | "
-                       f"{_cell(m['crossover'])} | {m['pole_radius']:.6f}")
+                       f"{_cell(m['crossover'])} | "
+                       + ("n/a" if m["pole_radius"] is None else f"{m['pole_radius']:.6f}"))
             if not result.stable:
                 lines.append(f"| {result.law} | **unstable on the plant** | | | | | {margins} |")
                 continue

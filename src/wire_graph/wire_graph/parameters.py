@@ -116,7 +116,7 @@ class OneLineRefusals:
     the descriptor's range ("Parameter NAME out of range Min: ..."), a value of another type for
     a statically typed parameter (a traceback at start-up, "Wrong parameter type ..." at run
     time). They are checked here first, with the messages start-up gives: ``NAME: unknown
-    parameter of NODE``, ``NAME: fixed at start-up``, ``NAME: must be in [LOW, HIGH] (got
+    parameter``, ``NAME: fixed at start-up``, ``NAME: must be in [LOW, HIGH] (got
     VALUE)``, ``NAME: must be a string (got 5)``. The descriptors keep their ranges (tools read
     them). Both parameter services, set_parameters and set_parameters_atomically, call
     ``set_parameters_atomically``; every node's declaration calls ``declare_parameter``."""

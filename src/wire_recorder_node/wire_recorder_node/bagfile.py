@@ -124,7 +124,7 @@ class BagWriter:
         self.directory.mkdir(parents=True, exist_ok=True)
         self.stream = open(self.file, "wb")
         self.writer = Writer(self.stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
-        self.writer.start(profile="ros2", library="wire_bringup")
+        self.writer.start(profile="ros2", library="wire_recorder_node")
         if metadata:
             self.writer.add_metadata("wire_sim", {key: str(value) for key, value in metadata.items()})
         self.topics = {}  # topic -> [channel id, type, offered QoS profiles, count]

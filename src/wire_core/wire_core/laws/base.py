@@ -157,8 +157,19 @@ class ControlLaw:
 
     @property
     def compiled(self) -> bool:
-        """Whether the law gives a LawForm (the compiled loops can run it)."""
-        return hasattr(self, "_form")
+        """Whether the compiled loops can run the law: it gives a LawForm and its update is that
+        form's (a subclass with an update of its own runs step by step)."""
+        return (hasattr(self, "_form") and type(self).update is ControlLaw.update
+                and type(self).track is ControlLaw.track)
+
+    @property
+    def compiled_form(self) -> LawForm:
+        """The LawForm for a compiled loop; ConfigError in one line for a law with a Python update."""
+        if not self.compiled:
+            kind = "an update of its own over its LawForm" if hasattr(self, "_form") else "no LawForm"
+            raise ConfigError(f"law {self.name}: {kind} (its update is Python), so no compiled loop; "
+                              "run it step by step (simulation.simulate, experiment.offline_run) or in the graph")
+        return self._form
 
     @property
     def form(self) -> LawForm:
@@ -166,8 +177,7 @@ class ControlLaw:
         try:
             return self._form
         except AttributeError:
-            raise ConfigError(f"law {self.name}: no LawForm (its update is Python only), so no compiled loop; "
-                              "run it step by step (simulation.simulate) or in the graph") from None
+            raise ConfigError(f"law {self.name}: no LawForm (its update is Python only)") from None
 
     @form.setter
     def form(self, form: LawForm) -> None:
@@ -200,5 +210,8 @@ class ControlLaw:
 
     def linear_model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of the law in its linear region, discrete at ``sample_period``:
-        x+ = A x + B [r, y_m, y],  u = C x + D [r, y_m, y] (reference rad, motor position m, angle rad)."""
-        return self.form.linear_model()
+        x+ = A x + B [r, y_m, y],  u = C x + D [r, y_m, y] (reference rad, motor position m, angle rad).
+        A law with a Python update only has none unless it gives one (ConfigError)."""
+        if not hasattr(self, "_form"):
+            raise ConfigError(f"law {self.name}: no linear model (no LawForm, and no linear_model of its own)")
+        return self._form.linear_model()

@@ -88,9 +88,3 @@ class IdentifyLaw(ControlLaw):
 
     def linear_model(self):
         return self.stabilizer.linear_model()
-
-    @property
-    def form(self):
-        """The compiled loops (closed_loop: sweeps, tuning) run a fixed LawForm; r is not one."""
-        raise ConfigError("law identify: the excitation has no compiled loop form; run the experiment in the "
-                          "graph (wire-sim run --law identify) or simulation.simulate")
