@@ -343,3 +343,24 @@ def test_run_time_switches_to_and_from_plug_ins_and_refused_broken_ones(ros_env,
             for name in ("pd", *PLUG_INS)}
     laws["broken_later"] = load_law_file(files / "broken_later.yaml")
     assert_same_trace(trace, stepwise(laws, len(trace), "pd", schedule))
+
+
+def test_a_law_with_an_update_of_its_own_over_a_law_form_runs_step_by_step(broken_package):
+    """broken_later is a PdLaw whose update is its own: never the compiled PD (which would not
+    fail), and offline_run gives the step-by-step loop's samples, its failure and fallback included."""
+    site, files = broken_package
+    later = load_law_file(files / "broken_later.yaml")
+    assert not later.compiled and load_law_file(REPO / "config/controllers/pd.yaml").compiled
+    with pytest.raises(ConfigError, match="^law broken_later: an update of its own over its LawForm"):
+        LoopSetup.of(later, Reference())
+    laws = {"pd": load_law_file(REPO / "config/controllers/pd.yaml"), "broken_later": later}
+    offline = offline_run(load_law_file(files / "broken_later.yaml"), Reference(), 0.4)
+    assert_same_trace(offline, stepwise({"broken_later": laws["broken_later"]}, len(offline)))
+    assert np.all(offline.command[1001:] == 0.0) and np.any(offline.command[:1000] != 0.0)   # safe state
+
+
+def test_compare_takes_a_python_update_law_without_loop_figures():
+    from wire_core.report import markdown, run_case
+    result = run_case(str(EXAMPLE_LAWS / "example_adaptive.yaml"), "square", 0.5)
+    assert result.stable and result.metrics["pole_radius"] is None and result.metrics["steady_state_error"] > 0
+    assert "| example_adaptive |" in markdown([result], 0.5) and "| n/a | n/a | n/a | n/a |" in markdown([result], 0.5)
