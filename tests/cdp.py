@@ -3,6 +3,8 @@
 import base64
 from contextlib import contextmanager
 import json
+import os
+import signal
 import socket
 import subprocess
 import tempfile
@@ -25,12 +27,15 @@ def page(url: str, size=(1400, 1000)):
     """A tab of headless Chromium (WebGL on SwiftShader, DevTools on 127.0.0.1) showing ``url``;
     yields call(method, **params) for DevTools commands; the browser is closed on leaving."""
     port = free_port()
-    with tempfile.TemporaryDirectory() as profile:
+    # the profile is removed once every Chromium process is gone (its helpers outlive the browser
+    # process and can still write there); whatever one left behind is no reason to fail a test
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         browser = subprocess.Popen([CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu-sandbox",
                                     "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                                     f"--remote-debugging-port={port}", "--remote-debugging-address=127.0.0.1",
                                     f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
-                                    "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                    "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                   start_new_session=True)
         try:
             target = None
             deadline = time.monotonic() + 30
@@ -57,8 +62,24 @@ def page(url: str, size=(1400, 1000)):
             yield call
             connection.close()
         finally:
-            browser.terminate()
-            browser.wait(timeout=30)
+            close(browser)
+
+
+def close(browser: subprocess.Popen) -> None:
+    """Stop the browser and every process of its session (renderer, GPU, crash handler)."""
+    for signum, patience in ((signal.SIGTERM, 10.0), (signal.SIGKILL, 10.0)):
+        try:
+            os.killpg(browser.pid, signum)
+        except ProcessLookupError:
+            break
+        browser.wait(timeout=30)
+        deadline = time.monotonic() + patience
+        while time.monotonic() < deadline:
+            try:
+                os.killpg(browser.pid, 0)
+            except ProcessLookupError:
+                return
+            time.sleep(0.1)
 
 
 def screenshot(url: str, path, wait: float = 25.0, size=(1400, 1000)) -> None:
