@@ -40,7 +40,7 @@ class DspBridgeNode(OneLineRefusals, LockstepNode):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         config = declare_config(self, DspConfig())
-        tick = positive("tick", self.declare_parameter("tick", 200e-6).value)
+        tick = self.declare_number("tick", 200e-6, positive)
         self.dsp = Dsp(config, tick)
         self.tick_ns = round(tick * 1e9)
         qos = contract.LOCKSTEP_QOS
@@ -50,9 +50,10 @@ class DspBridgeNode(OneLineRefusals, LockstepNode):
         self.command_subscription = self.create_subscription(ActuatorCommand, contract.COMMAND,
                                                              self.on_command, qos, raw=True)
         self.state_subscription = None
+        self.next_state_ns = 0  # the stamp of the plant's next state
         self.pending_ns = None  # sample instant awaiting the controller's answer
         self.pending_since = 0.0  # wall time (monotonic) the measurement of that sample went out
-        self.watchdog_timeout = positive("watchdog_timeout", self.declare_parameter("watchdog_timeout", 3.0).value)
+        self.watchdog_timeout = self.declare_number("watchdog_timeout", 3.0, positive)
         self.fault = None       # the latched fault's reason, or None
         self.sample_period = config.sample_period
         self.samples = 0
@@ -87,6 +88,10 @@ class DspBridgeNode(OneLineRefusals, LockstepNode):
 
     def on_state(self, data: bytes):
         now_ns, positions, _, _ = wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)
+        if now_ns != self.next_state_ns:
+            self.refuse_foreign("wire/joint_states", now_ns, f"where this run is at {self.next_state_ns * 1e-9:.4f} s")
+            return
+        self.next_state_ns += self.tick_ns
         tick_index = now_ns // self.tick_ns
         if tick_index % self.ticks_per_report == 0:
             self.report(contract.stamp(now_ns))
@@ -102,7 +107,7 @@ class DspBridgeNode(OneLineRefusals, LockstepNode):
         self.send(self.measurement_publisher, wire_format.encode_joint_state(
             now_ns, JOINT_NAMES, (reading.motor_position, reading.load_angle)))
 
-    def poll(self):
+    def check_timeouts(self):
         """The watchdog: no answer to the pending sample within watchdog_timeout of wall time."""
         if self.pending_ns is None or time.monotonic() - self.pending_since < self.watchdog_timeout:
             return

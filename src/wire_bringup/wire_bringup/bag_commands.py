@@ -5,10 +5,11 @@ import json
 from pathlib import Path
 import sys
 
-from wire_core.validation import ConfigError
+from wire_core.validation import ConfigError, argument, rate
 
 from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, read_messages, read_metadata
 from .domains import own_domain_id
+from .options import add_overwrite, outputs
 
 # The heavier modules (rclpy messages, the offline core, Rerun, matplotlib) are imported by the
 # commands that use them, so that `wire-sim --help` and argument errors answer at once.
@@ -26,10 +27,11 @@ def add_parser(commands, config_dir) -> None:
     rrd = commands.add_parser("rrd", help="convert a bag into a Rerun recording with the dashboard layout")
     rrd.add_argument("bag", type=Path)
     rrd.add_argument("-o", "--out", type=Path, help="output .rrd (default: BAG/<name>.rrd)")
+    add_overwrite(rrd)
     rrd.set_defaults(func=rrd_command)
     replay = commands.add_parser("replay", help="republish a bag with its timing, or re-run it through another law")
     replay.add_argument("bag", type=Path)
-    replay.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1: original timing)")
+    replay.add_argument("--rate", type=argument(rate), default=1.0, help="speed factor (default 1: original timing)")
     replay.add_argument("--loop", action="store_true", help="start again at the end (until Ctrl-C)")
     replay.add_argument("--topics", nargs="+", help="only these topics")
     replay.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to publish on")
@@ -38,6 +40,7 @@ def add_parser(commands, config_dir) -> None:
                                       "changes, and compare")
     replay.add_argument("--out", type=Path, help="comparison plot (default BAG/replay-LAW.png)")
     replay.add_argument("--json", action="store_true")
+    add_overwrite(replay)
     replay.set_defaults(func=lambda args: replay_command(args, config_dir()))
 
 
@@ -58,8 +61,6 @@ def replay_command(args, config: Path) -> int:
     from .replay import replay_bag
     if args.law:
         return rerun_with_law(args, config)
-    if args.rate <= 0:
-        raise ConfigError(f"--rate: must be > 0 (got {args.rate})")
     info = bag_info(args.bag)
     available = {topic.topic: topic.type for topic in info["topics"]}
     topics = args.topics or list(available)
@@ -124,13 +125,15 @@ def rrd_command(args) -> int:
     """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file."""
     from .dashboard import Dashboard, open_stream, ticks_from_messages
     directory = bag_file(args.bag).parent
-    out = args.out or directory / f"{directory.name}.rrd"
+    files = outputs(args)
+    out = files.file("--out", args.out or directory / f"{directory.name}.rrd")
     run = read_run(args.bag, with_dsp=True)
-    stream, _ = open_stream(save=out)
-    dashboard = Dashboard(stream)
-    dashboard.send(ticks_from_messages(run["states"], run["commands"], run["pwm"]))
-    dashboard.compute_time(*zip(*run["compute"]) if run["compute"] else ((), ()))
-    stream.flush()
+    with files:
+        stream, _ = open_stream(save=files.temporary(out))
+        dashboard = Dashboard(stream)
+        dashboard.send(ticks_from_messages(run["states"], run["commands"], run["pwm"]))
+        dashboard.compute_time(*zip(*run["compute"]) if run["compute"] else ((), ()))
+        stream.flush()
     print(f"wrote {out} ({len(run['states'])} ticks)")
     return 0
 
@@ -218,6 +221,8 @@ def rerun_with_law(args, config: Path) -> int:
         raise BagError(f"{file}: no run description (not recorded by wire-sim run)")
     parameters = json.loads(description["parameters"])
     path = law_file(parameters, args.law, config)
+    files = outputs(args)
+    out = files.file("--out", args.out or file.parent / f"replay-{args.law}.png")
     law = load_law_file(path)
     run = read_run(file, with_events=True)
     tick = float(parameters.get("plant", {}).get("tick", TICK))
@@ -230,8 +235,9 @@ def rerun_with_law(args, config: Path) -> int:
     label = "->".join(name for _, name in switches)
     results = {name: tracking_metrics(trace.time, trace.reference, trace.load_angle, reference)
                for name, trace in ((f"{label} (recorded)", recorded), (f"{args.law} (re-run)", rerun_trace))}
-    out = args.out or file.parent / f"replay-{args.law}.png"
-    overlay_plot(recorded, rerun_trace, label, args.law, switches, conditions["applied"], out)
+    with files:
+        files.write(out, overlay_plot(recorded, rerun_trace, label, args.law, switches, conditions["applied"]),
+                    dpi=90)
     if args.json:
         print(json.dumps({"metrics": results, "recorded_laws": [{"time": t, "law": name} for t, name in switches],
                           "plant_changes": [{"time": t, "name": name, "value": value}
@@ -252,9 +258,9 @@ def rerun_with_law(args, config: Path) -> int:
 
 
 def overlay_plot(recorded: "Trace", rerun: "Trace", recorded_label: str, law: str, switches: list,
-                 changes: list, path: Path) -> None:
-    """Output angle and command of both runs; the recorded run's law switches as dashed lines
-    (named), its plant changes as dotted ones."""
+                 changes: list):
+    """The figure of the output angle and the command of both runs; the recorded run's law
+    switches as dashed lines (named), its plant changes as dotted ones."""
     import numpy as np
     import matplotlib
     matplotlib.use("Agg")
@@ -281,6 +287,4 @@ def overlay_plot(recorded: "Trace", rerun: "Trace", recorded_label: str, law: st
                       va="bottom")
     response.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    return fig

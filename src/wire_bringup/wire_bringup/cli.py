@@ -19,7 +19,8 @@ import time
 
 import yaml
 
-from wire_core.validation import ConfigError, load_yaml, non_negative
+from wire_core.validation import (MAX_RATE, TICK, ConfigError, argument, duration, load_yaml, positive,
+                                  within)
 from wire_graph import contract
 from wire_graph.parameters import config_dir
 from wire_recorder_node.errors import BagError
@@ -27,12 +28,11 @@ from wire_recorder_node.errors import BagError
 from . import bag_commands, compare, design, identify, sweep, tune
 from .domains import own_domain_id, running_graph_domain
 from .errors import GraphError
+from .options import add_overwrite, outputs
 from .parameter_files import ROLES, read_parameter_file
 
 # The graph, the compiled core and Rerun are imported by the commands that use them, so that
 # `wire-sim --help` and argument errors answer at once.
-
-TICK = 200e-6
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -60,15 +60,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--frequency", type=float, help="reference frequency, Hz (default 0.5)")
     run.add_argument("--amplitude", type=float, help="half the peak-to-peak width, rad (default 0.5)")
     run.add_argument("--offset", type=float, help="centre of the wave, rad (default 0.5)")
-    run.add_argument("--duration", type=float, help="simulated seconds (default 4; 0: until Ctrl-C)")
+    run.add_argument("--duration", type=argument(duration, until_stopped=True),
+                     help="simulated seconds (default 4; 0: until Ctrl-C)")
     run.add_argument("--switch", help="scheduled law switches at simulated times, e.g. 1.0:hinf,2.0:smc")
     run.add_argument("--params", type=Path, help="ROS parameters file for the graph (node: ros__parameters:)")
-    run.add_argument("--real-time-factor", type=float,
+    run.add_argument("--real-time-factor", type=argument(within, low=0.0, high=MAX_RATE),
                      help="pace the loop to the wall clock (1 = real time; default 0: as fast as possible)")
     run.add_argument("--processes", action="store_true",
                      help="one process per node (as ros2 run starts them; default: the nodes composed in this process)")
     run.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the run (default: $ROS_DOMAIN_ID, else a free one)")
-    run.add_argument("--timeout", type=float, default=None,
+    run.add_argument("--timeout", type=argument(positive), default=None,
                      help="wall-clock limit, s (default 600; none for --duration 0)")
     run.add_argument("--trace", type=Path, help="write every tick to this CSV file")
     run.add_argument("--bag", type=Path, help="record every topic to this bag (rosbag2 layout, MCAP): "
@@ -82,6 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="live dashboard in a web viewer served on 127.0.0.1 (headless boxes)")
     run.add_argument("--rrd", type=Path, help="save the dashboard recording to this .rrd file")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    add_overwrite(run)
     run.set_defaults(func=run_command)
     switch = commands.add_parser("switch", help="switch the law of a running graph")
     switch.add_argument("law")
@@ -122,14 +124,29 @@ def graph_parameters(args) -> dict:
     controller.update({key: value for key, value in given.items() if value is not None})
     if args.duration is not None:
         plant["duration"] = args.duration
-    non_negative("duration", plant.setdefault("duration", 4.0))
+    where = f"{args.params}: {contract.NODE_NAMES['plant']}: " if args.params and args.duration is None else ""
+    try:
+        plant["duration"] = duration("duration", plant.setdefault("duration", 4.0), until_stopped=True)
+    except ConfigError as error:
+        raise ConfigError(f"{where}{error}") from None
     if args.real_time_factor is not None:
         plant["real_time_factor"] = args.real_time_factor
     return parameters
 
 
-def run_command(args) -> int:
+def checked_schedule(controller: dict, run_duration: float) -> list:
+    """The run's switch schedule, refused in one line if a switch falls at or after the end of a
+    run of known duration (it would never happen)."""
     from wire_core.controller import parse_schedule
+    schedule = parse_schedule(controller.get("switch_schedule", ""))
+    late = [f"{moment:g}:{name}" for moment, name in schedule if run_duration and moment >= run_duration]
+    if late:
+        raise ConfigError(f"switch: {late[0]} is at or after the end of the {run_duration:g} s run: it would "
+                          "never happen")
+    return schedule
+
+
+def run_command(args) -> int:
     from wire_core.reference import Reference
 
     from wire_recorder_node.bagfile import bag_paths
@@ -142,70 +159,98 @@ def run_command(args) -> int:
                                 for f in fields(Reference)))
     except ConfigError as error:
         raise ConfigError(f"{contract.NODE_NAMES['controller']}: {error}") from None
-    parse_schedule(controller.get("switch_schedule", ""))
-    duration = parameters["plant"]["duration"]
-    if args.bag and bag_paths(args.bag)[0].exists():
-        raise ConfigError(f"--bag: {bag_paths(args.bag)[0]} exists already; name a new bag or remove that one")
+    run_duration = parameters["plant"]["duration"]
+    schedule = checked_schedule(controller, run_duration)
+    first_law = schedule[0][1] if schedule and schedule[0][0] == 0.0 else controller.get("law", "pd")
+    files = outputs(args)
+    if args.bag:
+        files.recording("--bag", bag_paths(args.bag)[0])
+    for option in ("trace", "rrd"):
+        if getattr(args, option):
+            files.file(f"--{option}", getattr(args, option))
     if args.log_dir is None:
         args.log_dir = Path("log", "wire-sim", time.strftime("%Y%m%d-%H%M%S-") + str(os.getpid()))
+    files.folder("--log-dir", args.log_dir)
     dashboard = served = None
     if args.rerun or args.rerun_connect or args.rerun_serve or args.rrd:
-        from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, stop_served, viewer_problem
+        from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, viewer_problem
         problem = viewer_problem(spawn=args.rerun, connect=args.rerun_connect, serve=args.rerun_serve)
         if problem:
             raise ConfigError(problem)
         stream, served = open_stream(spawn=args.rerun, connect=args.rerun_connect, serve=args.rerun_serve,
-                                     save=args.rrd)
+                                     save=files.temporary(args.rrd) if args.rrd else None)
         dashboard = Dashboard(stream)
         if served:
             print(f"wire-sim: web viewer on http://127.0.0.1:{WEB_VIEWER_PORT} "
                   f"(?url=rerun%2Bhttp://127.0.0.1:{GRPC_PORT}/proxy)", file=sys.stderr)
     graph = GraphRun(parameters=parameters,
                      domain_id=own_domain_id(args.domain_id),
-                     duration=duration, tick=TICK, log_dir=args.log_dir,
-                     timeout=args.timeout if args.timeout is not None else (600.0 if duration else float("inf")),
+                     duration=run_duration, tick=TICK, log_dir=args.log_dir,
+                     timeout=args.timeout if args.timeout is not None else (600.0 if run_duration else float("inf")),
                      progress=sys.stderr.isatty() and not args.json, bag=args.bag,
-                     description={"law": controller.get("law", "pd"), "duration": duration,
+                     description={"law": first_law, "duration": run_duration,
                                   "reference": json.dumps(asdict(reference)),
                                   "parameters": json.dumps(parameters, sort_keys=True)},
                      dashboard=dashboard, composed=not args.processes)
     try:
-        return report_run(args, graph, parameters, reference, dashboard, served)
+        return report_run(args, graph, parameters, reference, first_law, dashboard, served, files)
     finally:
+        files.discard()
         if served:
+            from .dashboard import stop_served
             stop_served(served)
 
 
-def report_run(args, graph, parameters: dict, reference, dashboard, served) -> int:
-    """Run the graph, print its summary (the summary so far when interrupted); 130 if interrupted.
-    A served web viewer keeps serving after a complete run until Ctrl-C."""
+def report_run(args, graph, parameters: dict, reference, first_law: str, dashboard, served, files) -> int:
+    """Run the graph, write its files, print its summary (the summary so far when interrupted);
+    130 if interrupted. A served web viewer keeps serving after a complete run until Ctrl-C,
+    which then ends it normally (status 0)."""
     from wire_graph.runtime import stop_on_signals
 
     with stop_on_signals(graph.interrupt, ignore_once_stopped=True):   # a Ctrl-C just after the run: a summary still
         monitor = graph.run()
-        summary = run_summary(args, graph, monitor, parameters, reference, dashboard)
+        if dashboard is not None:
+            dashboard.stream.flush()
+        summary = run_summary(args, graph, monitor, parameters, reference, first_law)
+        if args.trace:
+            files.write(args.trace, trace_csv(monitor.trace()))
+        files.commit()
         print(json.dumps(summary) if args.json else format_summary(summary), flush=True)
     if graph.interrupted:
         print("wire-sim: interrupted; nodes stopped", file=sys.stderr)
         return 130
     if served and served.poll() is None:  # not dropped mid-run (gone, and warned about)
         print("wire-sim: run complete; the web viewer keeps serving until Ctrl-C", file=sys.stderr)
-        served.wait()
+        try:
+            served.wait()
+        except KeyboardInterrupt:
+            print("wire-sim: web viewer stopped", file=sys.stderr)
     return 0
 
 
-def run_summary(args, graph, monitor, parameters: dict, reference, dashboard) -> dict:
-    """The summary of a run (of what it ran, when interrupted): metrics, laws, pace, files."""
+def reference_stretch(trace, reference) -> int:
+    """The ticks that followed ``reference`` (the run's initial one) before its first run-time change:
+    the recorded reference equals it up to there."""
+    import numpy as np
+    from wire_core.reference import reference_value
+    expected = np.array([reference_value(*reference.arguments, t) for t in trace.time])
+    differs = np.nonzero(np.abs(trace.reference - expected) > 1e-9 * max(1.0, abs(reference.offset)))[0]
+    return int(differs[0]) if len(differs) else len(trace)
+
+
+def run_summary(args, graph, monitor, parameters: dict, reference, first_law: str) -> dict:
+    """The summary of a run (of what it ran, when interrupted): metrics, laws, pace, files. After a
+    run-time change of the reference, the metrics are those of the stretch before it."""
     from wire_core.metrics import tracking_metrics
 
     from wire_recorder_node.bagfile import bag_paths, recorder_counts
-    controller, duration = parameters["controller"], parameters["plant"]["duration"]
-    if dashboard is not None:
-        dashboard.stream.flush()
+    duration = parameters["plant"]["duration"]
     trace, wall = monitor.trace(), monitor.wall_seconds()
-    summary = {"law": controller.get("law", "pd"), "reference": reference.shape, "frequency": reference.frequency,
+    stretch = reference_stretch(trace, reference) if monitor.reference_changes else len(trace)
+    summary = {"law": first_law, "reference": reference.shape, "frequency": reference.frequency,
                "duration": duration, "ticks": len(trace),
-               **tracking_metrics(trace.time, trace.reference, trace.load_angle, reference),
+               **tracking_metrics(trace.time[:stretch], trace.reference[:stretch], trace.load_angle[:stretch],
+                                  reference),
                "laws": law_summary(monitor), "wall_seconds": wall,
                "safe_state_samples": len(monitor.tally.awaiting_command),
                "sim_seconds_per_wall_second": (len(trace) * TICK / wall) if wall else None,
@@ -213,6 +258,10 @@ def run_summary(args, graph, monitor, parameters: dict, reference, dashboard) ->
                **run_figures(graph.node_figures), "outside_subscribers": graph.outside_subscribers,
                "interrupted": graph.interrupted,
                "logs": str(args.log_dir)}
+    if monitor.reference_changes:   # the first one's time exactly, from the recorded reference
+        summary["reference_changes"] = [{"time": stretch * TICK if index == 0 else moment, "parameters": values}
+                                        for index, (moment, values) in enumerate(monitor.reference_changes)]
+        summary["metrics_until"] = stretch * TICK
     real_time_factor = parameters["plant"].get("real_time_factor", 0.0)
     if real_time_factor:
         summary["real_time_factor"] = real_time_factor
@@ -224,7 +273,6 @@ def run_summary(args, graph, monitor, parameters: dict, reference, dashboard) ->
         summary["recorded_messages"] = sum(counts["received"].values())
         summary["lost_messages"] = sum(counts["lost"].values())
     if args.trace:
-        write_trace(trace, args.trace)
         summary["trace"] = str(args.trace)
     return summary
 
@@ -268,13 +316,15 @@ def parameter_command(domain_id, role: str, name: str, value) -> int:
     return 0
 
 
-def write_trace(trace, path: Path) -> None:
+def trace_csv(trace) -> str:
     """One CSV row per tick, every float with 17 significant digits (exact round trip)."""
+    import io
     import numpy as np
-    path.parent.mkdir(parents=True, exist_ok=True)
     names = [spec.name for spec in fields(trace)]
-    np.savetxt(path, np.column_stack([getattr(trace, name) for name in names]), delimiter=",",
+    text = io.StringIO()
+    np.savetxt(text, np.column_stack([getattr(trace, name) for name in names]), delimiter=",",
                header=",".join(names), comments="", fmt="%.17g")
+    return text.getvalue()
 
 
 def format_summary(summary: dict) -> str:
@@ -286,48 +336,86 @@ def format_summary(summary: dict) -> str:
         simulated += " (until stopped)"
     elif summary["interrupted"]:
         simulated += f" of {summary['duration']:g}"
-    lines = [f"wire-sim run: law {summary['law']}, {summary['reference']} at {summary['frequency']:g} Hz, {simulated}",
-             f"  overshoot            {number(summary['overshoot_percent'], '%')}",
-             f"  settling time (2 %)  {number(summary['settling_time'], 's')}",
-             f"  steady-state error   {number(summary['steady_state_error'], 'rad')}",
-             f"  RMS tracking error   {number(summary['rms_error'], 'rad')}",
-             f"  ticks                {summary['ticks']}",
-             f"  speed                {number(speed, 'x real time', 3)} "
-             f"({summary['ticks'] / summary['wall_seconds']:.0f} ticks/s)" if speed else "  speed  n/a"]
+    header = f"wire-sim run: law {summary['law']}, {summary['reference']} at {summary['frequency']:g} Hz"
+    for change in summary.get("reference_changes", []):
+        moment = "n/a" if change["time"] is None else f"{change['time']:.4g} s"
+        changed = ", ".join(f"{name} {value}" for name, value in change["parameters"].items())
+        header += f", then {changed} from {moment}"
+    rows = [("overshoot", number(summary["overshoot_percent"], "%")),
+            ("settling time (2 %)", number(summary["settling_time"], "s")),
+            ("steady-state error", number(summary["steady_state_error"], "rad")),
+            ("RMS tracking error", number(summary["rms_error"], "rad"))]
+    if "metrics_until" in summary:
+        rows.append(("metrics", f"of the first {summary['metrics_until']:g} s, before the reference changed"))
+    rows.append(("ticks", str(summary["ticks"])))
+    rows.append(("speed", f"{number(speed, 'x real time', 3)} ({summary['ticks'] / summary['wall_seconds']:.0f} ticks/s)"
+                 if speed else "n/a"))
     if summary["schedule_misses"]:
-        lines.append(f"  schedule misses      {summary['schedule_misses']} (a take found no message: see the logs)")
+        rows.append(("schedule misses", f"{summary['schedule_misses']} (a take found no message: see the logs)"))
     if "real_time_factor" in summary:
         lag = summary["worst_lag"]
-        lines.append(f"  pace                 {summary['late_ticks']} ticks more than one tick late, worst lag "
-                     + ("n/a" if lag is None else f"{1e3 * lag:.2f} ms") + f" (asked {summary['real_time_factor']:g}x)")
+        rows.append(("pace", f"{summary['late_ticks']} ticks more than one tick late, worst lag "
+                     + ("n/a" if lag is None else f"{1e3 * lag:.2f} ms") + f" (asked {summary['real_time_factor']:g}x)"))
     if summary["publish_waits"]:
-        lines.append(f"  held back            {summary['publish_waits']} publishes blocked "
-                     f"{summary['publish_wait_seconds']:.3g} s in all, waiting for a slow subscriber (over 1 ms each)")
+        rows.append(("held back", f"{summary['publish_waits']} publishes blocked {summary['publish_wait_seconds']:.3g} s "
+                     "in all: a reader did not keep up (its history was full)"))
     for name, topics in summary["outside_subscribers"].items():
-        lines.append(f"  outside subscriber   {name} on {len(topics)} lockstep topic{'s' * (len(topics) > 1)}")
+        rows.append(("outside subscriber", f"{name} on {len(topics)} lockstep topic{'s' * (len(topics) > 1)}"))
     for name, law in summary["laws"].items():
         compute = law["compute_time_mean"]
-        lines.append(f"  law {name:<16} {100 * law['tick_share']:5.1f} % of ticks"
-                     + (f", {1e6 * compute:.1f} us per update" if compute is not None else ""))
+        rows.append((f"law {name}", f"{100 * law['tick_share']:5.1f} % of ticks"
+                     + (f", {1e6 * compute:.1f} us per update" if compute is not None else "")))
     if summary["safe_state_samples"]:
-        lines.append(f"  WATCHDOG             {summary['safe_state_samples']} samples answered with PWM 0: "
-                     "the controller was silent (see the bridge's log)")
-    if "trace" in summary:
-        lines.append(f"  trace                {summary['trace']}")
-    if "rrd" in summary:
-        lines.append(f"  rrd                  {summary['rrd']}")
+        rows.append(("WATCHDOG", f"{summary['safe_state_samples']} samples answered with PWM 0: "
+                     "the controller was silent (see the bridge's log)"))
+    for key in ("trace", "rrd"):
+        if key in summary:
+            rows.append((key, summary[key]))
     if "bag" in summary:
-        lines.append(f"  bag                  {summary['bag']} ({summary['recorded_messages']} messages, "
-                     f"{summary['lost_messages']} lost)")
-    lines.append(f"  node logs            {summary['logs']}")
-    return "\n".join(lines)
+        rows.append(("bag", f"{summary['bag']} ({summary['recorded_messages']} messages, "
+                     f"{summary['lost_messages']} lost)"))
+    rows.append(("node logs", summary["logs"]))
+    width = max(20, *(len(name) for name, _ in rows))
+    return "\n".join([f"{header}, {simulated}", *(f"  {name:<{width}} {value}" for name, value in rows)])
 
 
 def interrupt(signum, _frame):
     raise KeyboardInterrupt
 
 
+class ClosedPipeGuard:
+    """sys.stdout or sys.stderr that survives its reader going away (``wire-sim run | head -2``):
+    the first write into a closed pipe points the stream at /dev/null and the command goes on (a
+    run still closes its bag and writes its files)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def _closed(self):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, self.stream.fileno())   # the interpreter's own flush at exit goes there too
+        os.close(devnull)
+
+    def write(self, text):
+        try:
+            return self.stream.write(text)
+        except BrokenPipeError:
+            self._closed()
+            return len(text)
+
+    def flush(self):
+        try:
+            self.stream.flush()
+        except BrokenPipeError:
+            self._closed()
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+
 def main(argv=None) -> int:
+    if argv is None:
+        sys.stdout, sys.stderr = ClosedPipeGuard(sys.stdout), ClosedPipeGuard(sys.stderr)
     args = build_parser().parse_args(argv)
     signal.signal(signal.SIGTERM, interrupt)  # SIGTERM stops the nodes like Ctrl-C does
     signal.signal(signal.SIGINT, signal.default_int_handler)   # even when started with SIGINT ignored
@@ -337,7 +425,9 @@ def main(argv=None) -> int:
         print(f"wire-sim: {error}", file=sys.stderr)
         code = 2
     except KeyboardInterrupt:
-        print("wire-sim: interrupted; nodes stopped", file=sys.stderr)
+        writes = "; nothing written" if hasattr(args, "overwrite") else ""
+        print("wire-sim: interrupted; nodes stopped" if args.command == "run"
+              else f"wire-sim {args.command}: interrupted{writes}", file=sys.stderr)
         code = 130
     if argv is None and args.command in ("switch", "param"):
         # The client has closed its participant; skip the interpreter's exit, where Fast DDS's

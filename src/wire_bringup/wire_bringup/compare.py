@@ -4,6 +4,10 @@ wire-sim faults: every law under each injected fault, offline; writes docs/fault
 from pathlib import Path
 import sys
 
+from wire_core.reference import SHAPES
+from wire_core.validation import one_of
+
+from .options import add_duration, add_overwrite, outputs
 
 DEFAULT_LAWS = "pd,observer,smc,hinf,hinf_paper"
 
@@ -12,52 +16,71 @@ def add_parser(commands, config_dir) -> None:
     parser = commands.add_parser("compare", help="compare the laws offline (docs/results.md + PNG grid)")
     parser.add_argument("--laws", default=DEFAULT_LAWS, help=f"comma-separated (default {DEFAULT_LAWS})")
     parser.add_argument("--reference", default="square,sine", help="comma-separated shapes (default square,sine)")
-    parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run (default 4)")
-    parser.add_argument("--out", type=Path, default=None, help="markdown file (default docs/results.md)")
+    add_duration(parser, 4.0)
+    parser.add_argument("--out", type=Path, default=None, help="markdown file (default docs/results.md); "
+                        "the PNG next to it")
+    add_overwrite(parser)
     parser.set_defaults(func=lambda args: run(args, config_dir()))
     faults = commands.add_parser("faults", help="every law under each injected fault offline (docs/faults.md + PNG)")
     faults.add_argument("--laws", default="pd,observer,smc,hinf", help="comma-separated (default pd,observer,smc,hinf)")
-    faults.add_argument("--duration", type=float, default=3.0, help="simulated seconds per run (default 3)")
-    faults.add_argument("--out", type=Path, default=None, help="markdown file (default docs/faults.md)")
+    add_duration(faults, 3.0)
+    faults.add_argument("--out", type=Path, default=None, help="markdown file (default docs/faults.md); "
+                        "the PNG next to it")
+    add_overwrite(faults)
     faults.set_defaults(func=lambda args: run_faults(args, config_dir()))
 
 
 def law_files(text: str, config: Path) -> dict:
-    """{law: its coefficient file} of a comma-separated --laws."""
+    """{law: its coefficient file} of a comma-separated --laws (at least one)."""
     from wire_sim import coefficient_file
-    return {name: coefficient_file(name, config / "controllers", "--laws") for name in text.split(",") if name}
+    from wire_core.validation import ConfigError
+    files = {name: coefficient_file(name, config / "controllers", "--laws") for name in text.split(",") if name}
+    if not files:
+        raise ConfigError(f"--laws: name at least one law (got {text!r})")
+    return files
+
+
+def claim_report(args, default: Path):
+    """The output policy's claim of the report and its PNG: (outputs, markdown path, PNG path)."""
+    from wire_core.validation import ConfigError
+    files = outputs(args)
+    out = files.file("--out", args.out or default)
+    if out.suffix == ".png":
+        raise ConfigError(f"--out: {out}: name the markdown report; its figure goes next to it as a .png")
+    return files, out, files.file("--out", out.with_suffix(".png"))
 
 
 def run_faults(args, config: Path) -> int:
     from wire_core import fault_study
-    files = law_files(args.laws, config)
-    out = args.out or config.parent / "docs" / "faults.md"
+    laws = law_files(args.laws, config)
+    files, out, png = claim_report(args, config.parent / "docs" / "faults.md")
 
     def progress(done, total, result):
         state = "" if result.metrics["stable"] else "  (unstable)"
         print(f"faults: [{done}/{total}] {result.law} with {result.scenario}{state}", file=sys.stderr, flush=True)
 
-    results = fault_study.study(files, args.duration, progress=progress)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(fault_study.markdown(results, args.duration))
-    fault_study.figure(results).savefig(out.with_suffix(".png"), dpi=85)
-    print(f"wrote {out} and {out.with_suffix('.png')}")
+    results = fault_study.study(laws, args.duration, progress=progress)
+    with files:
+        files.write(out, fault_study.markdown(results, args.duration))
+        files.write(png, fault_study.figure(results), dpi=85)
+    print(f"wrote {out} and {png}")
     return 0
 
 
 def run(args, config: Path) -> int:
     from wire_core.report import compare, figure, markdown
-    files = law_files(args.laws, config)
-    out = args.out or config.parent / "docs" / "results.md"
-    shapes = [shape for shape in args.reference.split(",") if shape]
+    laws = law_files(args.laws, config)
+    shapes = [one_of("--reference", shape, SHAPES) for shape in args.reference.split(",") if shape] or [
+        one_of("--reference", args.reference, SHAPES)]
+    files, out, png = claim_report(args, config.parent / "docs" / "results.md")
 
     def progress(done, total, result):
         state = "" if result.stable else "  (unstable on the plant)"
         print(f"compare: [{done}/{total}] {result.law} on {result.reference}{state}", file=sys.stderr, flush=True)
 
-    results = compare(files, shapes, args.duration, progress=progress)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(markdown(results, args.duration))
-    figure(results).savefig(out.with_suffix(".png"), dpi=90)
-    print(f"wrote {out} and {out.with_suffix('.png')}")
+    results = compare(laws, shapes, args.duration, progress=progress)
+    with files:
+        files.write(out, markdown(results, args.duration))
+        files.write(png, figure(results), dpi=90)
+    print(f"wrote {out} and {png}")
     return 0

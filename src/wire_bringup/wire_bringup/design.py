@@ -14,9 +14,10 @@ directory, as for every wire-sim command.
 """
 
 from pathlib import Path
-import sys
 
 from wire_graph.parameters import config_dir
+
+from .options import add_overwrite, outputs
 
 DEFAULT_OUT = {"hinf": "config/controllers/hinf.yaml", "hinf_paper": "config/controllers/hinf_paper.yaml"}
 
@@ -43,6 +44,7 @@ def add_parser(commands) -> None:
                         help="folder for the Figure 8/9-like PNGs (default: the project's docs; with --plant, "
                              "the coefficient file's folder)")
     design.add_argument("--rrd", type=Path, default=None, help="also save the Bode plots as a Rerun recording")
+    add_overwrite(design)
     design.set_defaults(func=run)
 
 
@@ -56,16 +58,6 @@ def _margin_line(m: dict) -> str:
     return f"{gm}, PM {_number(m['phase_margin_deg'], 'deg')} at crossover {_number(m['crossover_rad_s'], 'rad/s')}"
 
 
-def _write(document, out: Path, header: str) -> bool:
-    from wire_core.hinf_files import write_document
-    try:
-        write_document(document, out, header)
-    except OSError as error:
-        print(f"{out}: cannot write ({error.strerror})", file=sys.stderr)
-        return False
-    return True
-
-
 def run(args) -> int:
     import wire_sim
     from wire_core import hinf_figures, hinf_files
@@ -73,12 +65,13 @@ def run(args) -> int:
 
     if args.plant is not None and args.target != "hinf":
         raise ConfigError(f"--plant: only for hinf ({args.target} is the paper's fixed controller)")
-    out = args.out or (args.plant.with_name(args.plant.stem + "-hinf.yaml") if args.plant
-                       else repo_root() / DEFAULT_OUT[args.target])
+    files = outputs(args)
+    out = files.file("--out", args.out or (args.plant.with_name(args.plant.stem + "-hinf.yaml") if args.plant
+                                           else repo_root() / DEFAULT_OUT[args.target]))
     if args.target == "hinf_paper":
         document = hinf_files.paper_document()
-        if not _write(document, out, hinf_files.PAPER_HEADER):
-            return 2
+        with files:
+            files.write(out, hinf_files.dump_yaml(document, hinf_files.PAPER_HEADER))
         finding = document["provenance"]["finding"]
         print("wire-sim design hinf_paper: the paper's eq. (21), bilinear at 200 us")
         for key, name in (("eq2", "eq. (2) plant, 5608 s + 7852444"), ("eq17", "eq. (17) plant, 5608 s + 785244")):
@@ -88,10 +81,23 @@ def run(args) -> int:
                   f"(max Re = {data['closed_loop_max_real_part']:.4g} 1/s); {_margin_line(data['continuous'])}")
         print(f"  written               {out}")
         return 0
+    folder = args.figures or (out.parent if args.plant else repo_root() / "docs")
+    stem = out.stem if args.plant else "hinf"
+    figure_files = [files.file("--figures", folder / f"{stem}{suffix}") for suffix in ("-sensitivity.png",
+                                                                                   "-controller.png")]
+    if args.rrd:
+        files.file("--rrd", args.rrd)
     designed = wire_sim.design_hinf(args.plant, args.weights)   # ConfigError: "<file>: <key>: <reason>"
-    if not _write(designed.document, out, designed.header):
-        return 2
     result = designed.result
+    with files:
+        files.write(out, hinf_files.dump_yaml(designed.document, designed.header))
+        for path, figure in zip(figure_files, hinf_figures.plot_design(result, stem).values()):
+            files.write(path, figure, dpi=100)
+        if args.rrd:
+            from .dashboard import log_design, open_stream
+            stream, _ = open_stream(save=files.temporary(args.rrd))
+            log_design(stream, hinf_figures.design_curves(result))
+            stream.flush()
     inputs, analysis, reduction = result.inputs, result.analysis, result.reduction
     error = analysis["gain_error"]
     print(f"wire-sim design hinf: {designed.source}")
@@ -110,13 +116,8 @@ def run(args) -> int:
               "||W_S S; W_T T||_inf < 1, is not met on this plant")
     if analysis["closed_loop_discrete_max_modulus"] >= 1.0:
         print("  WARNING               the sampled closed loop on the linear plant is unstable (max |z| >= 1)")
-    figures = args.figures or (out.parent if args.plant else repo_root() / "docs")
-    for figure in hinf_figures.plot_design(result, figures, out.stem if args.plant else "hinf"):
+    for figure in figure_files:
         print(f"  figure                {figure}")
     if args.rrd:
-        from .dashboard import log_design, open_stream
-        stream, _ = open_stream(save=args.rrd)
-        log_design(stream, hinf_figures.design_curves(result))
-        stream.flush()
         print(f"  recording             {args.rrd}")
     return 0

@@ -66,6 +66,12 @@ def _lock_file(domain_id: int) -> Path:
 def _try_lock(domain_id: int):
     """An open handle holding domain_id's lock, or None if another process holds it (or owns a
     lock file this user cannot open)."""
+    return _lock(_lock_file(domain_id))
+
+
+def _lock(path: Path):
+    """An open handle holding the exclusive lock of ``path``, or None if another process holds it
+    (or owns a lock file this user cannot open)."""
     folder = lock_dir()
     if not folder.is_dir():
         folder.mkdir(parents=True, exist_ok=True)
@@ -74,7 +80,7 @@ def _try_lock(domain_id: int):
         except PermissionError:
             pass
     try:
-        descriptor = os.open(_lock_file(domain_id), os.O_RDWR | os.O_CREAT, 0o666)
+        descriptor = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
     except PermissionError:
         return None
     handle = os.fdopen(descriptor, "r+")
@@ -162,23 +168,51 @@ def announce_often() -> None:
         os.environ.setdefault(PROFILE_VARIABLE, str(DISCOVERY_PROFILE))
 
 
+def _publisher_lock(domain_id: int) -> Path:
+    return lock_dir() / f"{domain_id}.graph.lock"
+
+
+def hold_publisher(domain_id: int, purpose: str, option: str) -> None:
+    """Take the domain's graph lock for the rest of this process: one graph (a run, a replay)
+    publishes the lockstep topics on a domain of this machine at a time, whoever reserved the
+    domain. Another holder is refused in one line naming it."""
+    held = _lock(_publisher_lock(domain_id))
+    if held is None:
+        try:
+            words = _publisher_lock(domain_id).read_text().split()
+        except OSError:
+            words = []
+        who = f"wire-sim {words[0]} (pid {words[1]})" if len(words) >= 2 else "another wire-sim"
+        raise ConfigError(f"{option}: ROS_DOMAIN_ID {domain_id} is taken: {who} publishes the graph's topics on it "
+                          "on this machine; choose another, or leave the domain out for a free one")
+    held.truncate(0)
+    held.write(f"{purpose} {os.getpid()}\n")
+    held.flush()
+    _HELD.append(DomainClaim(domain_id, held))
+
+
 def own_domain_id(explicit: int | None = None, purpose: str = "run") -> int:
     """The domain a run publishes on: ``explicit`` (--domain-id), else $ROS_DOMAIN_ID, else a free
     one. Either is claimed for the rest of this process if nobody holds it (a test session that
     chose the domain holds it already), and the run's participants will announce themselves
-    often there (announce_often), so that a ``wire-sim switch`` finds them at once."""
+    often there (announce_often), so that a ``wire-sim switch`` finds them at once. A run and a
+    replay also take the domain's graph lock (hold_publisher): a second graph on a domain of this
+    machine is refused before it starts."""
     announce_often()
     domain_id = _explicit(explicit)
+    option = "--domain-id" if explicit is not None else "ROS_DOMAIN_ID"
     if domain_id is not None:
         held = _hold(domain_id, purpose) if domain_id in DOMAINS else None
         if held is not None:
             _HELD.append(held)
-        return domain_id
-    try:
-        _HELD.append(claim(purpose))
-    except NoFreeDomain as error:
-        raise ConfigError(str(error)) from None
-    return _HELD[-1].domain_id
+    else:
+        try:
+            _HELD.append(claim(purpose))
+        except NoFreeDomain as error:
+            raise ConfigError(str(error)) from None
+        domain_id = _HELD[-1].domain_id
+    hold_publisher(domain_id, purpose, option)
+    return domain_id
 
 
 def running_graph_domain(explicit: int | None = None) -> int:

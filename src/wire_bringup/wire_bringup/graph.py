@@ -29,7 +29,9 @@ from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import ReliabilityPolicy
+from rcl_interfaces.msg import Log, ParameterEvent
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -40,8 +42,10 @@ from wire_core.validation import ConfigError
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.pump import SubscriptionPump
 from wire_graph.runtime import STOP_SIGNALS, stop_on_signals
-from wire_graph.tally import LockstepTally
+from wire_graph.tally import LockstepTally, StampGuard
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
+
+from wire_recorder_node.bagfile import stamp_ns
 
 from .domains import held_descriptors
 from .errors import GraphError
@@ -111,7 +115,7 @@ class GraphRun:
             document[contract.NODE_NAMES[role]] = {"ros__parameters": node_parameters}
         if self.bag:
             document["wire_recorder"] = {"ros__parameters": {
-                "bag": str(self.bag), "expected_ticks": round(self.duration / self.tick),
+                "bag": str(self.bag), "expected_ticks": round(self.duration / self.tick), "tick": self.tick,
                 "run_description": json.dumps(self.description, sort_keys=True)}}
         path = directory / "graph_parameters.yaml"
         path.write_text(yaml.safe_dump(document, sort_keys=True))
@@ -142,7 +146,7 @@ class GraphRun:
                    domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
         monitor = recorder = None
         try:
-            monitor = self.monitor = Monitor()
+            monitor = self.monitor = Monitor(tick=self.tick)
             observers = [monitor]
             if self.bag:
                 try:
@@ -159,7 +163,10 @@ class GraphRun:
             for reason in container.nodes["controller"].skipped.values():
                 print(f"wire-sim: warning: {contract.NODE_NAMES['controller']} skipped {reason}", file=sys.stderr)
             watch = self.watcher(monitor)
-            container.run(on_batch=lambda: watch(container.plant.finished))
+            try:
+                container.run(on_batch=lambda: watch(container.plant.finished))
+            except ConfigError as error:   # a node's refusal at run time (another graph's message)
+                raise GraphError(str(error)) from None
             self.misses = container.schedule.misses if container.schedule else None
             self.node_figures = {node.get_name(): {"publish_waits": node.publish_waits,
                                                    "publish_wait_s": node.publish_wait_time}
@@ -198,6 +205,8 @@ class GraphRun:
                 announced = True
                 print(f"wire-sim: graph running on ROS_DOMAIN_ID {self.domain_id} "
                       f"({'composed' if self.composed else 'processes'})", file=sys.stderr, flush=True)
+            if monitor.foreign:
+                raise GraphError(foreign_line(monitor, self.domain_id))
             if time.monotonic() > deadline and not final:
                 raise GraphError(f"run timed out after {self.timeout:g} s of wall time "
                                  f"({len(monitor.log)} of {expected} ticks)")
@@ -218,7 +227,7 @@ class GraphRun:
         nodes, then the recorder (which closes its bag), the monitor taking what still comes."""
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        monitor = self.monitor = Monitor(context)
+        monitor = self.monitor = Monitor(context, self.tick)
         try:
             for role in (["recorder"] if self.bag else []) + ["controller", "bridge", "plant"]:
                 self.start(role, parameter_file, directory)
@@ -306,6 +315,13 @@ class GraphRun:
                     process.wait()
 
 
+def foreign_line(monitor: "Monitor", domain_id: int) -> str:
+    """The one line of a run stopped by another graph's traffic on its domain."""
+    return (f"{monitor.foreign} {domain_id} (a graph on another machine, or one not started by wire-sim): "
+            f"this run stopped at t = {len(monitor.log) * monitor.tick:.4f} s; its bag holds none of the other's "
+            "messages. Give each graph its own --domain-id")
+
+
 def failure_line(role: str, directory: Path) -> str:
     """The last line a failed node wrote (its one-line reason), named by role."""
     lines = [line for line in (directory / f"{role}.log").read_text().splitlines() if line.strip()]
@@ -315,31 +331,66 @@ def failure_line(role: str, directory: Path) -> str:
 class Monitor(Node):
     """Observer of the lockstep loop: keeps every state and every command, by tick, and the last
     /diagnostics values of each node. It takes the lockstep topics as CDR bytes and decodes them
-    with the nodes' own codecs."""
+    with the nodes' own codecs; a message of another graph on the domain is refused
+    (``StampGuard``: ``foreign`` says so, and the run stops). It also keeps the controller's
+    run-time changes of the reference and puts the run's nodes' ERROR log lines on the terminal."""
 
-    def __init__(self, context=None):
+    def __init__(self, context=None, tick: float = 200e-6):
         super().__init__("wire_sim_monitor", context=context)
+        self.tick = tick
         self.log = RunLog()           # every state, command and DSP output, compactly
         self.tally = LockstepTally()
+        self.guard = StampGuard({"/" + topic.lstrip("/") for topic in contract.EVERY_TICK}, round(tick * 1e9))
         self.compute_times = []       # (time, compute time) not yet shown
         self.shown = 0                # ticks already sent to a dashboard
         self.held = (0.0, 0.0, "")    # (reference, command, law) in effect at the last shown tick
         self.status = None  # the last controller/status
         self.diagnostics = {}         # node name -> {key: value} of its last report
         self.outside = {}             # subscribers outside the run: name -> {topics}
+        self.reference_changes = []   # (about when, s; {name: value}) of the controller's reference
         self.first_wall = self.last_wall = None
         qos = contract.LOCKSTEP_QOS
         self.create_subscription(ControllerStatus, "controller/status", self.on_status, 10)
         self.create_subscription(DiagnosticArray, diagnostics.TOPIC, self.on_diagnostics, 10)
-        self.create_subscription(JointState, contract.JOINT_STATES, self.on_state, qos, raw=True)
-        self.create_subscription(ActuatorCommand, contract.COMMAND, self.on_command, qos, raw=True)
-        self.create_subscription(PwmCommand, contract.PWM, self.on_pwm, qos, raw=True)
+        self.create_subscription(ParameterEvent, "/parameter_events", self.on_parameter_event,
+                                 qos_profile_parameter_events)
+        self.create_subscription(Log, "/rosout", self.on_log, QoSProfile(depth=100))
+        self.create_subscription(JointState, contract.JOINT_STATES, self.guarded("/wire/joint_states", self.on_state),
+                                 qos, raw=True)
+        self.create_subscription(ActuatorCommand, contract.COMMAND, self.guarded("/controller/command", self.on_command),
+                                 qos, raw=True)
+        self.create_subscription(PwmCommand, contract.PWM, self.guarded("/dsp/pwm", self.on_pwm), qos, raw=True)
         # A lockstep observer subscribes to every lockstep topic: the nodes wait for it on each.
         for topic, message_type, count in ((contract.CLOCK, Clock, self.tally.clock),
                                            (contract.ADC, AdcSample, self.tally.adc),
                                            (contract.MEASURED_JOINT_STATES, JointState, self.tally.measurement)):
-            self.create_subscription(message_type, topic, lambda _data, count=count: count(), qos, raw=True)
+            self.create_subscription(message_type, topic, self.guarded("/" + topic.lstrip("/"),
+                                                                       lambda _data, count=count: count()),
+                                     qos, raw=True)
         self.pump = SubscriptionPump(self.context, self.subscriptions)
+
+    @property
+    def foreign(self) -> str | None:
+        """Another graph's message on a lockstep topic, in words (None: none seen)."""
+        return self.guard.foreign
+
+    def guarded(self, topic: str, callback):
+        def take(data: bytes):
+            if self.guard.accept(topic, stamp_ns(data)):
+                callback(data)
+        return take
+
+    def on_parameter_event(self, event: ParameterEvent) -> None:
+        if event.node.rsplit("/", 1)[-1] != contract.NODE_NAMES["controller"]:
+            return
+        changes = {p.name.removeprefix("reference."): parameter_value_to_python(p.value)
+                   for p in event.changed_parameters if p.name.startswith("reference.")}
+        if changes:
+            self.reference_changes.append((self.log.last_stamp() * 1e-9, changes))
+
+    def on_log(self, record: Log) -> None:
+        if record.level >= Log.ERROR and record.name in contract.NODE_NAMES.values():
+            print(f"wire-sim: {record.name}: {record.msg}", file=sys.stderr, flush=True)
 
     def drain(self) -> None:
         self.pump.dispatch()

@@ -10,13 +10,12 @@ recorded elsewhere (``ros2 bag record`` of the contract's topics) has no wire-si
 description: the plant's k_t and k_f are then the defaults, the law files those of
 ``--controllers-dir``, and the triangle is read off the reference samples on
 /controller/command.
-Writes FILE (``wire_plant: ros__parameters:``, for ``wire-sim run --params``), FILE.md and two
-PNGs next to it, all or nothing.
+Writes FILE (``wire_plant: ros__parameters:``, for ``wire-sim run --params``), FILE.md and its
+PNGs next to it, all or nothing (wire_core.outputs: none of them may exist, unless --overwrite).
 """
 
 import json
 import math
-import os
 from pathlib import Path
 import sys
 
@@ -25,6 +24,7 @@ import numpy as np
 from wire_core.validation import ConfigError
 
 from .bag_commands import EXPECTED_TYPES, law_file
+from .options import add_overwrite, outputs
 from wire_recorder_node.bagfile import BagError, bag_file, bag_info, read_messages, read_metadata
 
 TOPICS = ("/wire/joint_states", "/dsp/pwm", "/controller/command")
@@ -48,6 +48,7 @@ def add_parser(commands, config_dir) -> None:
                         help="where the run's law files are, instead of the controllers_dir the bag's run "
                              "description names (for a bag recorded elsewhere, without one: default the "
                              "project's config/controllers)")
+    add_overwrite(parser)
     parser.set_defaults(func=lambda args: run(args, config_dir()))
 
 
@@ -342,27 +343,18 @@ def report(result, experiment, triangle, out: Path, figures: list[str]) -> str:
     return "\n".join(lines)
 
 
-def write_all(outputs: dict) -> None:
-    """Write every {path: bytes or figure} or none: temporary files first, renamed at the end."""
-    temporary = {}
-    try:
-        for path, content in outputs.items():
-            scratch = path.with_name(f".{path.name}.partial")
-            temporary[scratch] = path
-            if isinstance(content, str):
-                scratch.write_text(content)
-            else:
-                content.savefig(scratch, dpi=110, format="png")
-        for scratch, path in temporary.items():
-            os.replace(scratch, path)
-    finally:
-        for scratch in temporary:
-            scratch.unlink(missing_ok=True)
-
-
 def run(args, config: Path) -> int:
     from wire_core import identification
     progress = sys.stderr.isatty()
+    excitation_file = bag_file(args.bag)
+    files = outputs(args)   # claimed before the bags are read: a target that exists is refused at once
+    out = files.file("--out", args.out or excitation_file.parent.with_name(excitation_file.parent.name + "-plant.yaml"))
+    if out.suffix == ".md":
+        raise ConfigError(f"--out: {out}: name the plant parameter file (.yaml); its report goes next to it as .md")
+    figures = [out.with_name(out.stem + suffix) for suffix in ("-response.png", "-friction.png", "-figure3.png")]
+    for figure in (figures if args.triangle else figures[::2]):
+        files.file("--out", figure)
+    report_file = files.file("--out", out.with_suffix(".md"))
     experiment = Experiment(args.bag, config, progress, args.controllers_dir)
     if getattr(experiment.law, "excitation", None) is None:
         raise BagError(f"{experiment.file}: the run's law {experiment.law_name} adds no excitation at the actuator "
@@ -372,9 +364,11 @@ def run(args, config: Path) -> int:
         shape = triangle.reference.shape if triangle.reference else "not one (read off /controller/command)"
         raise BagError(f"{triangle.file}: the triangle run's reference is {shape}, not a triangle "
                        "(--reference triangle)")
-    out = args.out or experiment.file.parent.with_name(experiment.file.parent.name + "-plant.yaml")
-    if not out.parent.is_dir():
-        raise ConfigError(f"--out: no folder {out.parent}")
+    if triangle is not None and getattr(triangle.law, "excitation", None) is not None:
+        same = " (the excitation run itself)" if triangle.file.resolve() == experiment.file.resolve() else ""
+        raise BagError(f"{triangle.file}: the triangle run{same} has law {triangle.law_name}, which adds an "
+                       "excitation at the actuator input: the friction test needs the slow triangle alone "
+                       "(record it with --law identify_triangle: docs/identification.md)")
     if progress:
         print(f"wire-sim identify: identifying {experiment.recording.duration:g} s"
               + (f" and {triangle.recording.duration:g} s" if triangle else "") + " of record", file=sys.stderr)
@@ -385,14 +379,15 @@ def run(args, config: Path) -> int:
                                          force_constant=experiment.plant.force_constant)
     except ConfigError as error:
         raise BagError(f"{experiment.file.parent}: {str(error).removeprefix('identification: ')}") from None
-    figures = [out.with_name(out.stem + suffix) for suffix in ("-response.png", "-friction.png", "-figure3.png")]
     sources = [run.file.parent.absolute() for run in (experiment, triangle) if run is not None]
-    outputs = {out: plant_document(result.plant, sources),
-               out.with_suffix(".md"): report(result, experiment, triangle, out, [f.name for f in figures]),
+    written = {out: plant_document(result.plant, sources),
+               report_file: report(result, experiment, triangle, out, [f.name for f in figures]),
                figures[0]: response_figure(result, experiment.file.parent.name), figures[2]: paper_figure(result)}
     if triangle:
-        outputs[figures[1]] = friction_figure(triangle, result)
-    write_all(outputs)
-    print(f"wrote {out} (resonance {identification.resonance(result.plant):.2f} rad/s), {out.with_suffix('.md')}, "
-          + ", ".join(str(path) for path in outputs if path.suffix == ".png"))
+        written[figures[1]] = friction_figure(triangle, result)
+    with files:
+        for path, content in written.items():
+            files.write(path, content, **({} if isinstance(content, str) else {"dpi": 110}))
+    print(f"wrote {out} (resonance {identification.resonance(result.plant):.2f} rad/s), {report_file}, "
+          + ", ".join(str(path) for path in written if path.suffix == ".png"))
     return 0

@@ -18,7 +18,9 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
-from wire_core.validation import ConfigError
+from wire_core.validation import ConfigError, argument, positive, seed, whole_number
+
+from .options import add_duration, add_overwrite, outputs
 
 # wire_core's compiled modules are imported by the functions that run a sweep, so that the CLI
 # starts without them.
@@ -33,20 +35,24 @@ def add_parser(commands, config_dir) -> None:
     parser.add_argument("--vary", default=DEFAULT_VARY,
                         help="NAME=LOW:HIGH,... absolute (SI) or relative (-30%%:+30%%) "
                              f"(default {DEFAULT_VARY.replace('%', '%%')})")
-    parser.add_argument("--n", type=int, default=1000, help="plants per law (default 1000)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed of the samples (default 0)")
-    parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run (default 4)")
-    parser.add_argument("--reference", default="square", help="reference shape: square, sine or step (default square)")
-    parser.add_argument("--tolerance", type=float, default=None, metavar="RAD",
+    parser.add_argument("--n", type=argument(whole_number, int, low=1, high=1_000_000), default=1000,
+                        help="plants per law (default 1000)")
+    parser.add_argument("--seed", type=argument(seed, int), default=0, help="random seed of the samples (default 0)")
+    add_duration(parser, 4.0)
+    parser.add_argument("--reference", default="square",
+                        help="reference shape: square, sine, step or triangle (default square)")
+    parser.add_argument("--tolerance", type=argument(positive), default=None, metavar="RAD",
                         help="a stable law tracks when its steady-state error is at most this many rad "
                              "(default 0.05: 5%% of the 1 rad wave)")
-    parser.add_argument("--workers", type=int, default=None, help="local processes (default: one per core)")
+    parser.add_argument("--workers", type=argument(whole_number, int, low=1, high=1024), default=None,
+                        help="local processes (default: one per core)")
     parser.add_argument("--dask", metavar="ADDRESS", default=None,
                         help="run the chunks on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786")
     parser.add_argument("--map", default=None, metavar="X,Y",
                         help="the two varied parameters of the map (default friction,backlash when varied)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default sweeps/sweep-TIME)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_overwrite(parser)
     parser.set_defaults(func=lambda args: run(args, config_dir()))
 
 
@@ -58,6 +64,10 @@ def run(args, config: Path) -> int:
     base = PlantParameters.identified()
     map_axes = _map_axes(args.map, parse_variations(args.vary, base))   # refused before any work
     laws = [name for name in args.laws.split(",") if name]
+    files = outputs(args)
+    out = files.folder("--out", args.out or Path("sweeps") / f"sweep-{datetime.now():%Y%m%d-%H%M%S}")
+    names = {name: files.file("--out", out / name)
+             for name in ("sweep.json", "sweep.md", "sweep-map.png", "sweep-metrics.png")}
     bars = []
 
     def progress(done, total):      # the first call comes once every input is checked
@@ -70,22 +80,21 @@ def run(args, config: Path) -> int:
     finally:
         for bar in bars:
             bar.close()
-    out = args.out or Path("sweeps") / f"sweep-{datetime.now():%Y%m%d-%H%M%S}"
-    out.mkdir(parents=True, exist_ok=True)
     settings = {"laws": laws, "vary": [vars(v) for v in result.variations], "n": args.n, "seed": args.seed,
                 "duration": args.duration, "reference": {"shape": args.reference}, "tolerance": result.tolerance,
                 "tick": TICK, "nominal_plant": vars(base)}
-    (out / "sweep.json").write_text(json.dumps(
-        {"settings": settings, "samples": result.samples.tolist(), "runs": result.runs, "summary": result.summary},
-        indent=1))
-    (out / "sweep.md").write_text(markdown(settings, result.variations, result.summary))
-    map_figure(result.variations, result.samples, result.runs, map_axes, result.tolerance).savefig(
-        out / "sweep-map.png", dpi=110)
-    metrics_figure(result.summary, result.runs, base).savefig(out / "sweep-metrics.png", dpi=110)
+    report = markdown(settings, result.variations, result.summary)
+    with files:
+        files.write(names["sweep.json"], json.dumps({"settings": settings, "samples": result.samples.tolist(),
+                                                     "runs": result.runs, "summary": result.summary}, indent=1))
+        files.write(names["sweep.md"], report)
+        files.write(names["sweep-map.png"], map_figure(result.variations, result.samples, result.runs, map_axes,
+                                                       result.tolerance), dpi=110)
+        files.write(names["sweep-metrics.png"], metrics_figure(result.summary, result.runs, base), dpi=110)
     if args.json:
         print(json.dumps(result.summary))
     else:
-        print((out / "sweep.md").read_text(), end="")
+        print(report, end="")
     print(f"wrote {out}/sweep.json, sweep.md, sweep-map.png, sweep-metrics.png", file=sys.stderr)
     return 0
 

@@ -12,6 +12,8 @@ from pathlib import Path
 import sys
 import time
 
+from .options import add_overwrite, outputs
+
 LAWS = ("observer", "smc")
 
 
@@ -22,6 +24,7 @@ def add_parser(commands) -> None:
     tune.add_argument("law", choices=LAWS, help="observer: gain search; smc: LQG hyperplane and Kalman design")
     tune.add_argument("--out", type=Path, default=None,
                       help="coefficient file to write (default: the project's config/controllers/LAW.yaml)")
+    add_overwrite(tune)
     tune.set_defaults(func=run)
 
 
@@ -84,18 +87,16 @@ def run(args) -> int:
     from wire_core import tuning
     from wire_graph.parameters import config_dir
 
-    out = args.out or config_dir() / "controllers" / f"{args.law}.yaml"
+    files = outputs(args)
+    out = files.file("--out", args.out or config_dir() / "controllers" / f"{args.law}.yaml")
     progress = Progress(args.law)
     try:
         document = tuning.tune(args.law, progress=progress)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(tuning.render(document), encoding="utf-8")
     except RuntimeError as error:
         print(f"wire-sim tune: {error}", file=sys.stderr)
         return 2
-    except OSError as error:
-        print(f"wire-sim tune: cannot write {out} ({error.strerror})", file=sys.stderr)
-        return 2
+    with files:
+        files.write(out, tuning.render(document))
     print(f"wire-sim tune {args.law}: wrote {out}")
     print("\n".join(describe(document)))
     return 0

@@ -26,6 +26,7 @@ from wire_graph.runtime import LockstepNode, run
 
 STATUS = "controller/status"
 DSP_BUDGET = 200e-6  # s: the paper's sample time, the compute budget of one update
+FIRST_REPORT = 0.01  # s of simulated time after a switch to the first status naming the new law
 
 
 class WireControllerNode(OneLineRefusals, LockstepNode):
@@ -38,8 +39,7 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
         self.directory = config_path(self.declare_parameter("controllers_dir", "controllers").value)
         self.declare_parameter("reload", "")
         schedule = parse_schedule(self.declare_parameter("switch_schedule", "").value)
-        bumpless = non_negative("bumpless_time_constant",
-                                self.declare_parameter("bumpless_time_constant", 0.02).value)
+        bumpless = self.declare_number("bumpless_time_constant", 0.02, non_negative)
         reference = declare_config(self, Reference(), "reference.")
         laws, self.skipped = self.load_directory()
         if law_name in self.skipped:
@@ -47,6 +47,9 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
         if law_name not in laws:
             raise ConfigError(f"law: no coefficient file {self.directory / (law_name + '.yaml')} "
                               f"(loaded: {', '.join(sorted(laws)) or 'none'})")
+        for _, name in schedule:   # a scheduled law whose file was skipped: why, not "unknown law"
+            if name in self.skipped:
+                raise ConfigError(f"switch_schedule: law {name}: {self.skipped[name]}")
         self.controller = Controller(laws, reference, active=law_name, schedule=schedule,
                                      bumpless_time_constant=bumpless)
         qos = contract.LOCKSTEP_QOS
@@ -58,6 +61,7 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
         self.saturated_samples = 0
         self.per_law = {}  # law -> [samples, compute time sum, compute time max], since start
         self.next_report = 0.0
+        self.last_sample_ns = -1   # the stamp of the last measurement answered
         self.add_on_set_parameters_callback(self.on_parameters)
 
     def load_directory(self) -> tuple[dict, dict]:
@@ -82,7 +86,7 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
             reloaded = None
             if changes.get("reload"):
                 name = changes["reload"]
-                reloaded = (name, load_law_file(self.directory / f"{name}.yaml"))
+                reloaded = (name, load_law_file(self.directory / f"{name}.yaml", reload_code=True))
             if "law" in changes:
                 name = changes["law"]
                 if name not in self.controller.laws and not (reloaded and reloaded[0] == name):
@@ -114,6 +118,11 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
 
     def on_measurement(self, data: bytes):
         now_ns, positions, _, _ = wire_format.decode_joint_state(data, JOINT_NAMES, contract.MEASUREMENT_SHAPE)
+        if now_ns <= self.last_sample_ns:
+            self.refuse_foreign("dsp/measured_joint_states", now_ns,
+                                f"after this run's sample at {self.last_sample_ns * 1e-9:.4f} s")
+            return
+        self.last_sample_ns = now_ns
         now = now_ns * 1e-9
         if self.controller.samples == 0 and now > 0.0:
             # joining a running loop: only after a fault, whose safe state holds the command at zero
@@ -129,10 +138,13 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
         stats["saturated"] += output.saturated
         stats["compute_sum"] += output.compute_time
         stats["compute_max"] = max(stats["compute_max"], output.compute_time)
+        switched_in = output.law not in self.per_law and self.per_law
         law = self.per_law.setdefault(output.law, [0, 0.0, 0.0])
         law[0] += 1
         law[1] += output.compute_time
         law[2] = max(law[2], output.compute_time)
+        if switched_in:   # a law switched in is reported soon, not up to a period later (or never)
+            self.next_report = min(self.next_report, now + FIRST_REPORT)
         if now >= self.next_report:
             self.report(contract.stamp(now_ns))
             self.next_report = now + diagnostics.PERIOD

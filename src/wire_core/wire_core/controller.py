@@ -23,7 +23,7 @@ import time as wall
 
 from .laws import ControlLaw, Measurement
 from .reference import Reference
-from .validation import ConfigError, non_negative
+from .validation import MAX_DURATION, TICK, ConfigError, within
 
 
 @dataclass(frozen=True)
@@ -38,18 +38,26 @@ class ControllerOutput:
 
 
 def parse_schedule(text: str) -> list[tuple[float, str]]:
-    """'1.0:hinf,2.0:smc' -> [(1.0, 'hinf'), (2.0, 'smc')], sorted by time."""
+    """'1.0:hinf,2.0:smc' -> [(1.0, 'hinf'), (2.0, 'smc')], sorted by time. Two switches on the
+    same 200 us tick are refused: the first would never run."""
+    if not isinstance(text, str):
+        raise ConfigError(f"switch: expected TIME:LAW items separated by commas (got {text!r})")
     schedule = []
     for item in filter(None, (part.strip() for part in text.split(","))):
         when, _, name = item.partition(":")
         try:
-            moment = non_negative("switch", float(when))
+            moment = within("switch", float(when), 0.0, MAX_DURATION)
         except ValueError:
             raise ConfigError(f"switch: expected TIME:LAW items separated by commas (got {item!r})") from None
         if not name:
             raise ConfigError(f"switch: expected TIME:LAW items separated by commas (got {item!r})")
         schedule.append((moment, name))
-    return sorted(schedule, key=lambda entry: entry[0])
+    schedule.sort(key=lambda entry: entry[0])
+    for (first, law), (second, other) in zip(schedule, schedule[1:]):
+        if round(first / TICK) == round(second / TICK):
+            raise ConfigError(f"switch: {first:g}:{law} and {second:g}:{other} fall on the same sample: "
+                              f"{law} would never run")
+    return schedule
 
 
 class Controller:

@@ -1,7 +1,6 @@
 """Figures of an H-infinity design like the paper's Figures 8 and 9 (matplotlib, Agg backend;
 imported only when asked for)."""
 
-from pathlib import Path
 
 import numpy as np
 
@@ -24,16 +23,14 @@ def design_curves(result: DesignResult, w=None) -> dict:
             f"controller {result.reduced.nstates} states": (w, frequency_function(result.reduced)(s))}
 
 
-def plot_design(result: DesignResult, folder, stem: str = "hinf") -> list:
-    """Two PNGs like the paper's Figures 8 and 9, STEM-sensitivity.png (|S|, |T| against 1/|W_S|,
-    1/|W_T|) and STEM-controller.png (Bode diagram of the full-order and the reduced controller).
-    Returns the paths."""
+def plot_design(result: DesignResult, stem: str = "hinf") -> dict:
+    """Two figures like the paper's Figures 8 and 9, {"STEM-sensitivity.png": |S|, |T| against
+    1/|W_S|, 1/|W_T|; "STEM-controller.png": Bode diagram of the full-order and the reduced
+    controller}, for the caller to write (wire_core.outputs)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     curves = design_curves(result)
     db = lambda x: 20.0 * np.log10(np.abs(x))
     figure, axis = plt.subplots(figsize=(7.5, 4.8))
@@ -45,10 +42,8 @@ def plot_design(result: DesignResult, folder, stem: str = "hinf") -> list:
              title=f"Mixed sensitivity, full-order controller (γ = {result.gamma:.3f})")
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(loc="lower left", fontsize=8)
-    first = folder / f"{stem}-sensitivity.png"
     figure.tight_layout()
-    figure.savefig(first, dpi=100)
-    plt.close(figure)
+    figures = {f"{stem}-sensitivity.png": figure}
 
     figure, (gain, phase) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 6.0))
     for order, style, kind in ((result.full.nstates, "C1--", "hinfsyn"), (result.reduced.nstates, "C0", "reduced")):
@@ -62,8 +57,6 @@ def plot_design(result: DesignResult, folder, stem: str = "hinf") -> list:
     gain.set(ylabel="gain (dB, u per m)", title="H∞ controller, e_m (m) -> u")
     phase.set(xlabel="frequency (rad/s)", ylabel="phase (deg)")
     gain.legend(fontsize=8)
-    second = folder / f"{stem}-controller.png"
     figure.tight_layout()
-    figure.savefig(second, dpi=100)
-    plt.close(figure)
-    return [first, second]
+    figures[f"{stem}-controller.png"] = figure
+    return figures

@@ -1,10 +1,7 @@
 """The comparison of the laws (the paper's section 5.2 and Figure 12), as a table and a plot grid."""
 
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 import math
-from multiprocessing import get_context
-import os
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +9,7 @@ import numpy as np
 from .experiment import linear_loop, offline_run
 from .laws import load_law_file
 from .metrics import SETTLING_BAND, tracking_metrics
+from .parallel import as_finished
 from .plant import PlantParameters
 from .reference import Reference
 from .sweep import run_metrics
@@ -52,13 +50,10 @@ def in_parallel(function, cases: dict, progress=None, workers: int | None = None
     """{key: function(*arguments)} for cases {key: arguments} on a process pool, one process per
     core; ``progress(done, total, result)`` after each."""
     results = {}
-    # spawn, not fork: a forked child of a process that runs DDS threads (tests, tools) can hang or die
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=get_context("spawn")) as pool:
-        futures = {pool.submit(function, *arguments): key for key, arguments in cases.items()}
-        for done, future in enumerate(as_completed(futures), start=1):
-            results[futures[future]] = future.result()
-            if progress:
-                progress(done, len(cases), results[futures[future]])
+    for done, (key, result) in enumerate(as_finished(function, cases, workers), start=1):
+        results[key] = result
+        if progress:
+            progress(done, len(cases), result)
     return results
 
 

@@ -91,6 +91,10 @@ class RunLog:
                    self.command_laws, self.pwm_stamps, self.duties, self.signs]
         return sum(column.itemsize * len(column) for column in columns)
 
+    def last_stamp(self) -> int:
+        """The stamp (ns) of the last state added, 0 before the first."""
+        return self.state_stamps[-1] if self.state_stamps else 0
+
     def add_state(self, stamp: int, positions, velocities, efforts) -> None:
         self.state_stamps.append(stamp)
         for column, value in zip(self.joints, (*positions, *velocities, *efforts)):

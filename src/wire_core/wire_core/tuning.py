@@ -501,12 +501,3 @@ def tune(law: str, params: PlantParameters | None = None, progress=None) -> dict
     if law not in TUNERS:
         raise ValueError(f"tune: no automatic tuning for law {law!r} (known: {', '.join(sorted(TUNERS))})")
     return TUNERS[law](params, progress)
-
-
-def write(law: str, path, params: PlantParameters | None = None, progress=None) -> dict:
-    """Tune ``law`` and write its coefficient file to ``path``; returns the document."""
-    document = tune(law, params, progress)
-    text = render(document)
-    with open(path, "w", encoding="utf-8", newline="\n") as handle:
-        handle.write(text)
-    return document

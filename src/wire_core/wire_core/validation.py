@@ -1,27 +1,55 @@
-"""Checks shared by every configuration object: one line naming the field and the reason."""
+"""The one validation layer: every value a user gives (a command-line option, an API argument, a
+node parameter, a coefficient or parameter file, a plug-in's LawForm) is checked by these rules,
+which refuse it in one line naming the value and the reason, ``NAME: REASON (got VALUE)``.
+
+The command line uses the same rules as argparse types (``argument``), so that a bad option is
+refused before any work with the very reason the Python API and the nodes give.
+"""
 
 import math
+import numbers
 from pathlib import Path
 import re
 
 import yaml
 
+TICK = 200e-6            # s: the plant's tick, the paper's 200 us sample time
+MAX_DURATION = 3600.0    # s of simulated time a run may last (18 M ticks; the trace of an offline run is ~1.3 GB)
+MAX_RATE = 1e6           # a replay's speed factor
+MAX_SEED = 2 ** 32 - 1   # numpy's seeds are unsigned 32-bit words
+MAX_SAMPLE_PERIOD = 0.01  # s: a law sampled slower would not see the wire's ~540 rad/s resonance (Nyquist)
+
 
 class ConfigError(ValueError):
-    """A configuration value is out of range; the message names the field and the reason."""
+    """A configuration value is out of range; the message names the field and the reason.
+    ``reason`` is the message without the name (what an argparse type reports)."""
+
+    def __init__(self, message: str, reason: str | None = None):
+        super().__init__(message)
+        self.reason = reason if reason is not None else message
+
+
+def refusal(name: str, reason: str) -> ConfigError:
+    """The error ``NAME: REASON``."""
+    return ConfigError(f"{name}: {reason}", reason)
+
+
+def is_number(value) -> bool:
+    """A real number, not a bool and not a string that reads as one ("1.5" in a YAML file is a
+    quoting mistake, ``true`` is no number)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def finite(name: str, value) -> float:
-    """Return value as float, or raise ConfigError if it is not a finite number (a string that
-    reads as one is not: "1.5" in a YAML file is a quoting mistake)."""
-    if isinstance(value, (bool, str)):
-        raise ConfigError(f"{name}: must be a number (got {value!r})")
+    """Return value as float, or raise ConfigError if it is not a finite number."""
+    if not is_number(value):
+        raise refusal(name, f"must be a number (got {value!r})")
     try:
         number = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name}: must be a number (got {value!r})") from None
+    except (OverflowError, ValueError):
+        raise refusal(name, f"must be finite (got {value!r})") from None
     if not math.isfinite(number):
-        raise ConfigError(f"{name}: must be finite (got {value!r})")
+        raise refusal(name, f"must be finite (got {value!r})")
     return number
 
 
@@ -29,7 +57,7 @@ def positive(name: str, value) -> float:
     """Return value as float, or raise ConfigError unless it is finite and > 0."""
     number = finite(name, value)
     if number <= 0.0:
-        raise ConfigError(f"{name}: must be > 0 (got {value!r})")
+        raise refusal(name, f"must be > 0 (got {value!r})")
     return number
 
 
@@ -37,7 +65,7 @@ def non_negative(name: str, value) -> float:
     """Return value as float, or raise ConfigError unless it is finite and >= 0."""
     number = finite(name, value)
     if number < 0.0:
-        raise ConfigError(f"{name}: must be >= 0 (got {value!r})")
+        raise refusal(name, f"must be >= 0 (got {value!r})")
     return number
 
 
@@ -45,14 +73,14 @@ def within(name: str, value, low: float, high: float) -> float:
     """Return value as float, or raise ConfigError unless it is finite and in [low, high]."""
     number = finite(name, value)
     if not low <= number <= high:
-        raise ConfigError(f"{name}: must be in [{low:g}, {high:g}] (got {value!r})")
+        raise refusal(name, f"must be in [{low:g}, {high:g}] (got {value!r})")
     return number
 
 
 def one_of(name: str, value, choices) -> str:
     """Return value, or raise ConfigError unless it is one of choices."""
-    if value not in choices:
-        raise ConfigError(f"{name}: must be one of {', '.join(sorted(choices))} (got {value!r})")
+    if not isinstance(value, str) or value not in choices:
+        raise refusal(name, f"must be one of {', '.join(sorted(choices))} (got {value!r})")
     return value
 
 
@@ -61,8 +89,112 @@ def whole_multiple(name: str, period: float, tick: float) -> int:
     ratio = positive(name, period) / positive("tick", tick)
     count = round(ratio)
     if count < 1 or abs(ratio - count) > 1e-9 * max(1.0, ratio):
-        raise ConfigError(f"{name}: must be a whole multiple of the {tick:g} s plant tick (got {period!r})")
+        raise refusal(name, f"must be a whole multiple of the {tick:g} s plant tick (got {period!r})")
     return count
+
+
+def sample_period(name: str, value, tick: float = TICK) -> float:
+    """A law's sample period (s): a whole multiple of the plant tick (the DSP samples on ticks), at
+    most MAX_SAMPLE_PERIOD."""
+    period = finite(name, value)
+    whole_multiple(name, period, tick)
+    if period > MAX_SAMPLE_PERIOD:
+        raise refusal(name, f"must be at most {MAX_SAMPLE_PERIOD:g} s: sampled slower, the law cannot see the "
+                            f"wire's resonance (got {value!r})")
+    return period
+
+
+def numeric_array(name: str, value, shape: tuple | None = None):
+    """A numpy float array of numbers (nested lists of numbers; no strings, no booleans, no None),
+    finite, of ``shape`` when given."""
+    import numpy as np
+
+    def check(item) -> None:
+        if isinstance(item, (list, tuple)):
+            for element in item:
+                check(element)
+        elif isinstance(item, np.ndarray):
+            if item.dtype.kind not in "iuf":
+                raise refusal(name, f"must be numeric (got {value!r:.80})")
+        elif not is_number(item):
+            raise refusal(name, f"must be numeric (got {value!r:.80})")
+    check(value)
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise refusal(name, f"must be numeric, a regular array (got {value!r:.80})") from None
+    if shape is not None and array.shape != tuple(shape):
+        raise refusal(name, f"must have shape {tuple(shape)} (got {array.shape})")
+    if not np.all(np.isfinite(array)):
+        raise refusal(name, f"must be finite (got {value!r:.80})")
+    return array
+
+
+def duration(name: str, value, until_stopped: bool = False, tick: float = TICK,
+             maximum: float = MAX_DURATION) -> float:
+    """A run's simulated duration (s): finite, at least one tick and at most ``maximum`` (an
+    offline run keeps its whole trace in memory); with ``until_stopped``, 0 is allowed too (a
+    graph run until Ctrl-C). A run lasts round(duration / tick) ticks."""
+    number = finite(name, value)
+    if until_stopped and number == 0.0:
+        return 0.0
+    if not tick <= number <= maximum:
+        zero = ", or 0 to run until stopped" if until_stopped else ""
+        raise refusal(name, f"must be in [{tick:g}, {maximum:g}] s: at least one {tick:g} s tick{zero} "
+                            f"(got {value!r})")
+    return number
+
+
+def whole_number(name: str, value, low: int, high: int) -> int:
+    """Return value, or raise ConfigError unless it is a whole number (no bool, no float) in
+    [low, high]."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise refusal(name, f"must be a whole number (got {value!r})")
+    if not low <= value <= high:
+        raise refusal(name, f"must be in {low}..{high} (got {value!r})")
+    return int(value)
+
+
+def seed(name: str, value) -> int:
+    """A random seed: a whole number in 0..2**32 - 1 (numpy's)."""
+    return whole_number(name, value, 0, MAX_SEED)
+
+
+def rate(name: str, value) -> float:
+    """A speed factor: finite, > 0 and at most MAX_RATE."""
+    number = positive(name, value)
+    if number > MAX_RATE:
+        raise refusal(name, f"must be at most {MAX_RATE:g} (got {value!r})")
+    return number
+
+
+def instance(name: str, value, kinds, words: str):
+    """Return value, or raise ConfigError unless it is an instance of ``kinds`` (``words`` says
+    what is expected, e.g. "a Reference (wire_sim.reference())")."""
+    if not isinstance(value, kinds):
+        raise refusal(name, f"must be {words} (got {type(value).__name__} {value!r:.60})")
+    return value
+
+
+def argument(rule, parse=float, **options):
+    """An argparse ``type``: the text parsed by ``parse`` (float, int), then checked by
+    ``rule(name, value, **options)``; its refusal is argparse's one line, ``argument --NAME:
+    REASON``, with the reason the API and the nodes give."""
+    import argparse
+
+    def convert(text: str):
+        try:
+            value = parse(text)
+        except ValueError:
+            kind = "a whole number" if parse is int else "a number"
+            raise argparse.ArgumentTypeError(f"must be {kind} (got {text!r})") from None
+        try:
+            checked = rule("value", value, **options)
+        except ConfigError as error:
+            raise argparse.ArgumentTypeError(error.reason) from None
+        return checked
+    convert.__name__ = getattr(rule, "__name__", "value")   # argparse names the type in some messages
+    return convert
 
 
 class NumberLoader(yaml.SafeLoader):
@@ -80,18 +212,40 @@ def load_yaml(text: str):
     return yaml.load(text, Loader=NumberLoader)
 
 
+def read_text(path) -> str:
+    """The text of a file, as UTF-8; a path that is no readable text file raises ConfigError
+    naming it: missing, a folder, unreadable, or not UTF-8 text (a binary file)."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a folder, not a file") from None
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read ({error.strerror or error})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: not a text file (byte 0x{data[error.start]:02x} at offset {error.start} "
+                          "is not UTF-8)") from None
+    if "\x00" in text:
+        raise ConfigError(f"{path}: not a text file (it holds a NUL byte at offset {text.index(chr(0))})")
+    return text
+
+
 def read_yaml(path):
     """The document of a YAML file, loaded safely (nothing is evaluated as code); a file that
     cannot be read or parsed raises ConfigError naming the file (and the line of the mistake)."""
     path = Path(path)
+    text = read_text(path)
     try:
-        text = path.read_text()
         return load_yaml(text)
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
     except yaml.YAMLError as error:
         line = mistake_line(text, error)
         raise ConfigError(f"{path}: malformed YAML{f' at line {line}' if line else ''}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: malformed YAML (nested too deeply)") from None
 
 
 def mistake_line(text: str, error: yaml.YAMLError) -> int | None:

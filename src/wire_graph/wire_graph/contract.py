@@ -16,6 +16,7 @@ ADC = "dsp/adc"                                    # wire_interfaces/AdcSample, 
 MEASURED_JOINT_STATES = "dsp/measured_joint_states"  # sensor_msgs/JointState, bridge, every sample
 COMMAND = "controller/command"                     # wire_interfaces/ActuatorCommand, controller, every sample
 PWM = "dsp/pwm"                                    # wire_interfaces/PwmCommand, bridge, every tick
+EVERY_TICK = (CLOCK, JOINT_STATES, PWM)            # the topics that carry every tick, in order
 
 # (position, velocity, effort) lengths of the two JointState topics: the plant's true state has all
 # three for both joints, the DSP's measurement the positions only.

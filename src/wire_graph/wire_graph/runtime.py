@@ -15,8 +15,9 @@ import signal
 import sys
 import time
 
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -29,7 +30,7 @@ from .parameters import refuse
 from .pump import SubscriptionPump
 
 SERVICE_PERIOD = 0.05  # s of wall time between executor passes for services and timers
-PUBLISH_BLOCKED = 1e-3  # s: a publish that took longer (normally ~5 us) blocked on a reader
+FINAL_ACK_WAIT = 5.0   # s a stopping node waits for its readers to acknowledge what it published
 STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
@@ -66,32 +67,63 @@ class LockstepNode(Node):
         super().__init__(name)
         self.finished = False
         self.observers = self.declare_parameter("lockstep_observers", 0).value
-        self.publish_waits = 0        # publishes that blocked (over PUBLISH_BLOCKED) on a slow reader
+        self.publish_waits = 0        # publishes held back by a reader whose history was full
         self.publish_wait_time = 0.0  # s of wall time they took
         self.stopping = False         # the run is being stopped: a blocked publish gives up
+        self.foreign = None           # another graph's message on an input topic, in words (poll stops the run)
 
     def send(self, publisher, data: bytes) -> None:
         """Publish a lockstep message (CDR bytes). A reliable keep-all reader that does not keep up
         fills the writer's history: publish then blocks until it acknowledges, and Fast DDS gives
         up after its blocking time (RCLError "cannot publish data"); the node tries again. So a
         slow subscriber slows the loop down but never makes a node fail or lose a message; the
-        time publishes spent blocked is counted. Once the run is ``stopping`` a blocked message is
-        dropped instead, so that a reader that stopped reading cannot hold the stop. (The guard
-        against a concurrent destroy is left out, as in the pump: the loop owns the node.)"""
+        publishes that had to wait so, and the time they took, are counted (a publish that was
+        only slow, the thread preempted on a busy machine, is not). Once the run is ``stopping`` a
+        blocked message is dropped instead, so that a reader that stopped reading cannot hold the
+        stop. (The guard against a concurrent destroy is left out, as in the pump: the loop owns
+        the node.)"""
+        try:   # the handle's publish, without Publisher.publish's type checks and destroy guard
+            publisher.handle.publish_raw(data)
+            return
+        except _rclpy.RCLError:
+            if not rclpy.ok(context=self.context):
+                raise
         started = time.perf_counter()
-        while True:
-            try:   # the handle's publish, without Publisher.publish's type checks and destroy guard
+        while not self.stopping:
+            try:
                 publisher.handle.publish_raw(data)
                 break
             except _rclpy.RCLError:
                 if not rclpy.ok(context=self.context):
                     raise
-                if self.stopping:
-                    break
-        blocked = time.perf_counter() - started
-        if blocked > PUBLISH_BLOCKED:
-            self.publish_waits += 1
-            self.publish_wait_time += blocked
+        self.publish_waits += 1
+        self.publish_wait_time += time.perf_counter() - started
+
+    def declare_number(self, name: str, default: float, rule) -> float:
+        """A numeric parameter read as a ROS parameter file means it and as the core checks it: a
+        whole number stands for the float (``duration: 4``), anything but a number is refused,
+        and ``rule(name, value)`` (wire_core.validation) checks the range."""
+        descriptor = ParameterDescriptor(dynamic_typing=True)
+        return rule(name, self.declare_parameter(name, default, descriptor).value)
+
+    def refuse_foreign(self, topic: str, stamp_ns: int, expected: str) -> None:
+        """An input message this run's graph did not send (a stamp off its timeline): ignored, and
+        the run stops at the next poll."""
+        if self.foreign is None:
+            self.foreign = (f"{topic} carried a message stamped {stamp_ns * 1e-9:.4f} s {expected}: another "
+                            f"graph publishes on ROS_DOMAIN_ID {self.context.get_domain_id()}; this run stops "
+                            "(give each graph its own domain)")
+            self.get_logger().error(self.foreign)
+
+    def flush(self) -> None:
+        """Wait (up to FINAL_ACK_WAIT) until every reader has what this node published: a node that
+        stops must not take its last messages with it (a recorder in another process misses them)."""
+        deadline = time.monotonic() + FINAL_ACK_WAIT
+        for publisher in self.publishers:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                break
+            publisher.wait_for_all_acked(Duration(seconds=remaining))
 
     def required_peers(self) -> list:
         """[(publisher or subscription, matched peers needed)] before ``start``."""
@@ -102,7 +134,14 @@ class LockstepNode(Node):
 
     def poll(self) -> None:
         """Called after every pass of the receive loop (at least every SERVICE_PERIOD of wall
-        time): where a node checks its wall-clock timeouts. Default: nothing."""
+        time): stops the run (ConfigError) once another graph's message came, then checks the
+        node's wall-clock timeouts."""
+        if self.foreign:
+            raise ConfigError(self.foreign)
+        self.check_timeouts()
+
+    def check_timeouts(self) -> None:
+        """The node's wall-clock timeouts (poll). Default: none."""
 
     def fixed_refusal(self, parameters) -> SetParametersResult | None:
         """The refusal of a change to a parameter outside RUN_TIME (None: every one may change)."""
@@ -162,10 +201,14 @@ def run(node_class, argv=None) -> None:
             next_service = 0.0
             while not stopped and not node.finished:
                 pump.pump(timeout_sec=SERVICE_PERIOD)
-                node.poll()
+                try:
+                    node.poll()
+                except ConfigError as error:
+                    refuse(node_class.NODE_NAME, error)
                 if time.monotonic() >= next_service:
                     executor.spin_once(timeout_sec=0.0)
                     next_service = time.monotonic() + SERVICE_PERIOD
+            node.flush()
         finally:
             if node is not None:
                 node.destroy_node()

@@ -56,3 +56,39 @@ class LockstepTally:
         return (self.clocks >= ticks and self.states >= ticks and self.pwm_ticks >= ticks
                 and self.adc_samples >= self.sampled_ticks and self.measurements >= self.commands
                 and not self.awaiting_command)
+
+
+class StampGuard:
+    """Tells a lockstep message of this run from another graph's on the same domain (no rclpy).
+
+    In one lockstep run the plant's /clock and state and the bridge's PWM carry every tick in
+    order (stamps 0, tick, 2 tick, ...), and the samples' topics (ADC, measurement, command)
+    strictly increasing stamps on whole ticks. A message that breaks its topic's rule is another
+    graph's (or a replay's): ``accept`` returns False for it and records ``foreign``, the first
+    such message in words; from then on nothing more is accepted, so that what was kept ends
+    consistent at the last message before it."""
+
+    def __init__(self, every_tick: set, tick_ns: int):
+        self.every_tick, self.tick_ns = set(every_tick), int(tick_ns)
+        self.last = {}            # topic -> last accepted stamp (ns)
+        self.foreign = None       # the first refused message, in words
+        self.refused = 0          # messages refused
+
+    def accept(self, topic: str, stamp: int) -> bool:
+        if self.foreign is None:
+            last = self.last.get(topic)
+            if topic in self.every_tick:
+                expected = 0 if last is None else last + self.tick_ns
+                good = stamp == expected
+            else:
+                expected = None
+                good = stamp % self.tick_ns == 0 and (last is None or stamp > last)
+            if good:
+                self.last[topic] = stamp
+                return True
+            where = (f"where this run is at {expected * 1e-9:.4f} s" if expected is not None
+                     else f"after this run's {last * 1e-9:.4f} s" if last is not None else "off this run's ticks")
+            self.foreign = (f"{topic} carried a message stamped {stamp * 1e-9:.4f} s {where}: another graph "
+                            "publishes on this ROS_DOMAIN_ID")
+        self.refused += 1
+        return False

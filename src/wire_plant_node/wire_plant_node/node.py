@@ -20,7 +20,8 @@ from wire_interfaces.msg import PwmCommand
 from wire_core.faults import PlantFaults
 from wire_core.plant import RANGES, PlantParameters, WirePlant
 from wire_core.simulation import JOINT_NAMES, joint_state
-from wire_core.validation import ConfigError, non_negative, positive
+from wire_core.validation import MAX_RATE, ConfigError, positive, within
+from wire_core.validation import duration as run_duration
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import OneLineRefusals, config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
@@ -35,11 +36,12 @@ class WirePlantNode(OneLineRefusals, LockstepNode):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         params = declare_config(self, PlantParameters.identified(), ranges=RANGES)
-        tick = positive("tick", self.declare_parameter("tick", 200e-6).value)
-        duration = non_negative("duration", self.declare_parameter("duration", 4.0).value)
-        self.real_time_factor = non_negative("real_time_factor",
-                                             self.declare_parameter("real_time_factor", 0.0).value)
-        self.peer_timeout = positive("peer_timeout", self.declare_parameter("peer_timeout", 10.0).value)
+        tick = self.declare_number("tick", 200e-6, positive)
+        duration = self.declare_number("duration", 4.0, lambda name, value: run_duration(
+            name, value, until_stopped=True, tick=tick))
+        self.real_time_factor = self.declare_number("real_time_factor", 0.0, lambda name, value: within(
+            name, value, 0.0, MAX_RATE))
+        self.peer_timeout = self.declare_number("peer_timeout", 10.0, positive)
         self.waiting_since = None  # wall time (monotonic) the state of the current tick went out
         faults = declare_config(self, PlantFaults(), "faults.")
         self.plant = WirePlant(params, tick=tick, faults=faults)
@@ -114,7 +116,7 @@ class WirePlantNode(OneLineRefusals, LockstepNode):
         return {"ticks": self.plant.ticks, "late_ticks": self.late_ticks, "worst_lag_s": self.worst_lag,
                 "publish_waits": self.publish_waits, "publish_wait_s": self.publish_wait_time}
 
-    def poll(self):
+    def check_timeouts(self):
         """No dsp/pwm for this tick within peer_timeout of wall time: report, and end the run."""
         if self.finished or self.waiting_since is None or time.monotonic() - self.waiting_since < self.peer_timeout:
             return
@@ -129,7 +131,7 @@ class WirePlantNode(OneLineRefusals, LockstepNode):
     def on_pwm(self, data: bytes):
         stamp, _, duty, sign, delay, _ = wire_format.decode_pwm(data)
         if stamp != self.plant.ticks * self.tick_ns:
-            self.get_logger().warning("dsp/pwm for another tick ignored")
+            self.refuse_foreign("dsp/pwm", stamp, f"where this run is at {self.plant.time:.4f} s")
             return
         self.plant.step(duty if sign else -duty, delay=delay)
         if self.total_ticks and self.plant.ticks >= self.total_ticks:

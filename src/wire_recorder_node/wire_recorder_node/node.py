@@ -4,7 +4,10 @@ A lockstep observer, in its own process or composed with the graph (``drain``): 
 tick 0) and to controller/status, /diagnostics and /parameter_events, writes each message as
 received (serialized), and counts what it received against the publishers' sequence numbers.
 It stops by itself once it has every message of ``expected_ticks`` ticks, or on SIGINT/SIGTERM;
-either way the bag is closed and complete.
+either way the bag is closed and complete. Messages of another graph on the same domain (or of a
+replay) on the lockstep topics are never written (``StampGuard``): the lockstep topics of the bag
+end at the last message before the first such one, which the log and metadata.yaml's
+``custom_data.foreign`` name.
 
 A parameter event is logged at the tick from whose integration on its change applies: the
 stamp of the last /clock published before it (by their source timestamps; the plant changes its
@@ -30,7 +33,7 @@ from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import refuse
 from wire_graph.pump import SubscriptionPump
 from wire_graph.runtime import stop_on_signals
-from wire_graph.tally import LockstepTally
+from wire_graph.tally import LockstepTally, StampGuard
 
 from .bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BackgroundBagWriter, stamp_ns
 
@@ -63,6 +66,9 @@ class Recorder(Node):
         if not path:
             raise ConfigError("bag: a bag path is required")
         self.expected_ticks = self.declare_parameter("expected_ticks", 0).value
+        tick = self.declare_parameter("tick", 200e-6).value
+        self.guard = StampGuard({self.resolve_topic_name(topic) for topic in contract.EVERY_TICK}, round(tick * 1e9))
+        lockstep = {self.resolve_topic_name(topic) for topic, _, qos in TOPICS if qos is contract.LOCKSTEP_QOS}
         description = json.loads(self.declare_parameter("run_description", "{}").value or "{}")
         self.bag = BackgroundBagWriter(path, {**description, EVENT_TIMES_KEY: EVENT_TIMES})
         self.tally = LockstepTally()
@@ -73,17 +79,22 @@ class Recorder(Node):
             resolved = self.resolve_topic_name(topic)
             self.bag.add_topic(resolved, type_name(message_type), qos)
             self.received[resolved], self.lost[resolved], self.next_sequence[resolved] = 0, 0, 1
-            self.create_subscription(message_type, topic, self.recorder_for(resolved, message_type), qos, raw=True)
+            self.create_subscription(message_type, topic, self.recorder_for(resolved, resolved in lockstep), qos,
+                                     raw=True)
         self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True)
 
     def drain(self) -> None:
         """Write every message pending (in a composed graph, between two batches of ticks)."""
         self.pump.dispatch()
 
-    def recorder_for(self, topic: str, message_type):
+    def recorder_for(self, topic: str, lockstep: bool):
         single_publisher = topic not in (diagnostics.TOPIC, "/parameter_events")
 
         def record(data: bytes, info: dict):
+            if lockstep and not self.guard.accept(topic, stamp_ns(data)):
+                if self.guard.refused == 1:
+                    self.get_logger().error(f"{self.guard.foreign}: not recorded, nor anything after it")
+                return
             if topic == "/parameter_events":
                 self.parameter_event(data, info["source_timestamp"])
             else:
@@ -135,7 +146,9 @@ class Recorder(Node):
             self.bag.write("/parameter_events", data, self.clocks[-1][1] if self.clocks else 0)
         self.pending_events = []
         self.bag.close({"received": json.dumps(self.received, sort_keys=True),
-                        "lost": json.dumps(self.lost, sort_keys=True)})
+                        "lost": json.dumps(self.lost, sort_keys=True),
+                        **({"foreign": json.dumps({"refused": self.guard.refused, "first": self.guard.foreign})}
+                           if self.guard.foreign else {})})
         lost = {topic: count for topic, count in self.lost.items() if count}
         self.get_logger().info(f"bag {self.bag.directory}: {sum(self.received.values())} messages, "
                                f"lost {sum(lost.values())} {lost or ''}")

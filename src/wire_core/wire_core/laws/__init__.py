@@ -20,8 +20,9 @@ from collections.abc import Mapping
 import math
 import numbers
 import pkgutil
+import sys
 
-from ..validation import ConfigError, positive, read_yaml
+from ..validation import ConfigError, read_yaml, sample_period
 from .base import LAWS, Coefficient, ControlLaw, Measurement
 
 for _module in pkgutil.iter_modules(__path__):  # every module of this package may define laws
@@ -52,7 +53,9 @@ class PluginLaw:
     name with a schema of Coefficients; ``build`` configures it and runs it through a trial
     sample, any failure a ConfigError naming the package, the entry point and the law."""
 
-    def __init__(self, name: str):
+    def __init__(self, name: str, reload_code: bool = False):
+        """``reload_code``: import the plug-in's module afresh (``reload`` of a file at run time:
+        the law runs the package's code as it is now, not as it was at start-up)."""
         points = plugin_entry_points(name) if isinstance(name, str) else []
         if not points:
             raise ConfigError(f"law: unknown law {name!r} (known: {', '.join(known_laws())})")
@@ -61,6 +64,8 @@ class PluginLaw:
             raise ConfigError(f"law: plug-in law {name!r} is declared more than once ({'; '.join(origins)})")
         self.origin = f"plug-in law {name!r} ({origins[0]})"
         try:
+            if reload_code and points[0].module in sys.modules:
+                importlib.reload(sys.modules[points[0].module])
             self.law_class = points[0].load()
         except Exception as error:   # whatever the package's import raises
             raise self.error(f"does not import: {_one_line(error)}") from None
@@ -99,8 +104,9 @@ class PluginLaw:
             raise self.error(f"{method} raised {_one_line(error)}") from None
 
 
-def build_law(document, source: str = "<memory>") -> ControlLaw:
-    """A configured law from a parsed coefficient document; errors name the source and key."""
+def build_law(document, source: str = "<memory>", reload_code: bool = False) -> ControlLaw:
+    """A configured law from a parsed coefficient document; errors name the source and key.
+    ``reload_code``: a plug-in law's module is imported afresh (PluginLaw)."""
     try:
         if not isinstance(document, dict):
             raise ConfigError("top level: must be a mapping with keys law, sample_period, coefficients")
@@ -111,10 +117,10 @@ def build_law(document, source: str = "<memory>") -> ControlLaw:
             if key not in document:
                 raise ConfigError(f"{key}: missing")
         name = document["law"]
-        plugin = None if isinstance(name, str) and name in BUILT_IN else PluginLaw(name)
+        plugin = None if isinstance(name, str) and name in BUILT_IN else PluginLaw(name, reload_code)
         if not isinstance(document["coefficients"], dict):
             raise ConfigError("coefficients: must be a mapping")
-        period = positive("sample_period", document["sample_period"])
+        period = sample_period("sample_period", document["sample_period"])
         if plugin:
             return plugin.build(document["coefficients"], period)
         return BUILT_IN[name](document["coefficients"], period)
@@ -122,9 +128,10 @@ def build_law(document, source: str = "<memory>") -> ControlLaw:
         raise ConfigError(f"{source}: {error}") from None
 
 
-def load_law_file(path) -> ControlLaw:
-    """Read and validate one coefficient file (yaml.safe_load: nothing is evaluated as code)."""
-    return build_law(read_yaml(path), str(path))
+def load_law_file(path, reload_code: bool = False) -> ControlLaw:
+    """Read and validate one coefficient file (yaml.safe_load: nothing is evaluated as code);
+    ``reload_code``: a plug-in law's module is imported afresh."""
+    return build_law(read_yaml(path), str(path), reload_code)
 
 
 __all__ = ["Coefficient", "ControlLaw", "LAWS", "Measurement", "PLUGIN_GROUP", "build_law", "known_laws",

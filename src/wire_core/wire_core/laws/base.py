@@ -11,7 +11,7 @@ from typing import ClassVar, Mapping
 import numpy as np
 from numba import njit
 
-from ..validation import ConfigError
+from ..validation import ConfigError, finite, numeric_array, positive
 
 
 @dataclass(frozen=True)
@@ -32,14 +32,9 @@ class Coefficient:
     doc: str = ""
 
     def check(self, name: str, value) -> np.ndarray:
-        try:
-            array = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{name}: must be numeric (got {value!r})") from None
-        if array.shape != tuple(self.shape):
-            raise ConfigError(f"{name}: must have shape {tuple(self.shape)} (got {array.shape})")
-        if not np.all(np.isfinite(array)):
-            raise ConfigError(f"{name}: must be finite (got {value!r})")
+        """The value as a float array of the schema's shape, numbers only (validation.numeric_array:
+        a quoted "6.0" or a true is refused, as in a ROS parameter file), finite, above the bound."""
+        array = numeric_array(name, value, self.shape)
         if self.minimum is not None:
             bad = array <= self.minimum if self.strict else array < self.minimum
             if np.any(bad):
@@ -73,15 +68,29 @@ class LawForm:
     order: int = field(init=False)
 
     def __post_init__(self):
-        self.order = n = self.A.shape[0]
-        self.A, self.B = np.ascontiguousarray(self.A, float), np.ascontiguousarray(self.B, float)
-        self.C, self.D = np.ascontiguousarray(self.C, float).ravel(), np.ascontiguousarray(self.D, float).ravel()
-        zeros = np.zeros(n)
-        self.F = zeros if self.F is None else np.ascontiguousarray(self.F, float).ravel()
-        self.G = zeros if self.G is None else np.ascontiguousarray(self.G, float).ravel()
-        self.S = zeros if self.S is None else np.ascontiguousarray(self.S, float).ravel()
-        self.T = np.zeros(3) if self.T is None else np.ascontiguousarray(self.T, float).ravel()
-        self.eta, self.phi = float(self.eta), float(self.phi)
+        """Every matrix checked against the order n of A (validation.numeric_array): A (n, n),
+        B (n, 3), C, F, G, S n entries, D, T 3 entries (a row or a column), finite; eta >= 0 and
+        phi > 0: a plug-in's form is refused in one line, not run with broadcast shapes."""
+        A = numeric_array("LawForm.A", self.A)
+        if A.ndim != 2 or A.shape[0] != A.shape[1]:
+            raise ConfigError(f"LawForm.A: must be a square matrix (got shape {A.shape})")
+        self.order = n = A.shape[0]
+
+        def vector(name, value, length):
+            array = numeric_array(f"LawForm.{name}", value)
+            if array.size != length or sum(size > 1 for size in array.shape) > 1:
+                raise ConfigError(f"LawForm.{name}: must have {length} entries, a row or a column "
+                                  f"(got shape {array.shape})")
+            return np.ascontiguousarray(array.ravel())
+        self.A = np.ascontiguousarray(A)
+        self.B = np.ascontiguousarray(numeric_array("LawForm.B", self.B, (n, 3)))
+        self.C, self.D = vector("C", self.C, n), vector("D", self.D, 3)
+        self.F, self.G, self.S = (np.zeros(n) if value is None else vector(name, value, n)
+                                  for name, value in (("F", self.F), ("G", self.G), ("S", self.S)))
+        self.T = np.zeros(3) if self.T is None else vector("T", self.T, 3)
+        self.eta, self.phi = finite("LawForm.eta", self.eta), positive("LawForm.phi", self.phi)
+        if self.eta < 0.0:
+            raise ConfigError(f"LawForm.eta: must be >= 0 (got {self.eta!r})")
 
     def linear_model(self):
         """(A, B, C, D) inside the boundary layer and without saturation (u_a = u):

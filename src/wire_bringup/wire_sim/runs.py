@@ -1,0 +1,156 @@
+"""Running the closed loop offline, analysing it on the linear plant, reading a recorded run."""
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from wire_core.plant import PlantParameters
+from wire_core.reference import Reference
+from wire_core.validation import duration as checked_duration, instance
+
+from .models import PATH, as_law, as_plant, as_reference
+
+
+@dataclass
+class Run:
+    """One closed-loop run: the law's name, the reference, the plant and the trace.
+
+    Attributes
+    ----------
+    law : str
+        The law's name (a recorded run's first law).
+    reference : Reference
+        The reference the run followed.
+    plant : PlantParameters
+        The plant it ran on.
+    trace : wire_core.simulation.Trace
+        One row per plant tick (200 us): ``time`` (s), ``motor_position`` (m), ``load_angle``
+        (rad, the output y), ``motor_velocity`` (m/s), ``load_rate`` (rad/s), ``motor_force``
+        (N), ``load_torque`` (N m), ``reference`` (rad), ``command`` (u, normalized).
+    """
+
+    law: str
+    reference: Reference
+    plant: PlantParameters
+    trace: object
+
+    @property
+    def time(self) -> np.ndarray:
+        """Simulated time of each tick (s)."""
+        return self.trace.time
+
+    @property
+    def output(self) -> np.ndarray:
+        """The output angle y (rad), what the laws control."""
+        return self.trace.load_angle
+
+    @property
+    def error(self) -> np.ndarray:
+        """The tracking error r - y (rad)."""
+        return self.trace.reference - self.trace.load_angle
+
+    @property
+    def metrics(self) -> dict:
+        """``stable``, ``tracks`` and, when stable, ``rms_error``, ``max_abs_error``,
+        ``overshoot_percent``, ``settling_time`` (2 %), ``steady_state_error`` (rad) and
+        ``hf_command_rms`` (command content above 100 Hz): ``wire_core.sweep.run_metrics``."""
+        from wire_core.sweep import run_metrics
+        return run_metrics(self.trace, self.reference)
+
+    def arrays(self) -> dict:
+        """The trace's columns, {name: numpy array}."""
+        return {f.name: getattr(self.trace, f.name) for f in fields(self.trace)}
+
+    def dataframe(self):
+        """The trace as a pandas DataFrame indexed by time (s); needs pandas."""
+        try:
+            import pandas
+        except ImportError:
+            raise ImportError("Run.dataframe needs pandas (pip install pandas); Run.arrays() gives numpy arrays")
+        columns = self.arrays()
+        return pandas.DataFrame(columns, index=pandas.Index(columns.pop("time"), name="time"))
+
+
+def simulate(control_law, reference=None, duration: float = 4.0, plant=None, dsp=None) -> Run:
+    """The closed loop on the nonlinear plant, compiled in one piece (``wire_core.closed_loop``);
+    a law with a Python update only (a plug-in without a LawForm, docs/plugins.md) step by step,
+    with the same samples, slower.
+
+    Parameters
+    ----------
+    control_law : ControlLaw or str
+        A law (``law()``) or its name.
+    reference : Reference or str, optional
+        A reference (``reference()``) or a shape's name; default: the paper's 0.5 Hz square wave
+        from 0 to 1 rad.
+    duration : float
+        Simulated seconds (ticks of 200 us): at least one tick, at most an hour (the trace is kept
+        in memory).
+    plant : PlantParameters, str or Path, optional
+        The plant or a plant parameter file (``plant(file)``); default ``plant()``.
+    dsp : wire_core.dsp.DspConfig, optional
+        The DSP emulation (14-bit ADC, 12-bit DAC, PWM + SIGN, delays); default the paper's.
+
+    Returns
+    -------
+    Run
+    """
+    from wire_core.dsp import DspConfig
+    from wire_core.experiment import offline_run
+    duration = checked_duration("duration", duration)
+    control_law, reference, plant = as_law(control_law), as_reference(reference), as_plant(plant)
+    if dsp is not None:
+        instance("dsp", dsp, DspConfig, "a wire_core.dsp.DspConfig or None")
+    return Run(control_law.name, reference, plant, offline_run(control_law, reference, duration, plant, dsp))
+
+
+def linear_loop(control_law, plant=None):
+    """The law's loop on the linear plant of eq. (1), sampled as the DSP samples it.
+
+    Returns
+    -------
+    wire_core.experiment.LoopAnalysis
+        ``pole_radius`` (largest closed-loop |z|), ``gain_margin_db``, ``phase_margin_deg``,
+        ``crossover`` (rad/s), ``stable``.
+    """
+    from wire_core.experiment import linear_loop as analyse
+    return analyse(as_law(control_law), as_plant(plant))
+
+
+def read_bag(path) -> Run:
+    """A run recorded by ``wire-sim run --bag`` (either graph, or any bag of the contract's
+    topics), read as a Run: the ticks the loop answered (a stopped run's last state, published
+    before its command came, is left out, as in the run's summary), commands held between samples.
+
+    Parameters
+    ----------
+    path : str or Path
+        The bag folder (metadata.yaml read with rosbag2's rules) or its .mcap file.
+
+    Returns
+    -------
+    Run
+        ``law`` is the first law of the run. The reference and the plant are the run
+        description's; a bag without one (recorded elsewhere) gets the paper's square wave and
+        the default plant, which ``Run.metrics`` then assumes.
+
+    Raises
+    ------
+    wire_recorder_node.errors.BagError
+        One line naming the file and what is wrong with it.
+    """
+    import json
+    from wire_bringup.bag_commands import read_run
+    instance("path", path, PATH, "a bag folder's or .mcap file's path")
+    from wire_recorder_node.bagfile import bag_file, read_metadata
+    from wire_core.simulation import Trace
+    recorded = read_run(path, with_dsp=True)
+    description = read_metadata(bag_file(path))
+    run_reference = (Reference(**json.loads(description["reference"])) if "reference" in description
+                     else Reference("square"))
+    recorded_plant = json.loads(description.get("parameters", "{}")).get("plant", {})
+    last_answered = max(recorded["pwm"], default=None)
+    states = [state for state in recorded["states"] if last_answered is None or state[0] <= last_answered]
+    first = next(iter(recorded["commands"].values()), (0.0, 0.0, ""))
+    return Run(first[2], run_reference, PlantParameters.with_fields(recorded_plant),
+               Trace.from_messages(states, recorded["commands"]))
