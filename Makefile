@@ -47,7 +47,9 @@ endif
 VENV_ENV = env -u PYTHONPATH -u COLCON_PREFIX_PATH -u CMAKE_PREFIX_PATH -u PYTHONHOME \
   VIRTUAL_ENV=$(VENV) PATH=$(VENV)/bin:$$PATH AMENT_PREFIX_PATH=$(VENV) \
   LD_LIBRARY_PATH=$(subst $(space),:,$(strip $(VENV)/lib $(wildcard $(VENV)/lib/python3.*/site-packages/ros_*.libs)))$${LD_LIBRARY_PATH:+:$$LD_LIBRARY_PATH} \
-  _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
+  _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 $(BLAS_KERNEL)
+# The BLAS kernel of setup.bash (one on every x86-64 machine with AVX2: reproducible designs)
+BLAS_KERNEL := $(if $(shell grep -qw avx2 /proc/cpuinfo 2>/dev/null && grep -qw fma /proc/cpuinfo 2>/dev/null && echo y),OPENBLAS_CORETYPE=$${OPENBLAS_CORETYPE:-Haswell})
 
 # colcon's AMENT_PREFIX_PATH underlay lookup only warns that the venv prefix has no
 # local_setup.* files (it is not a colcon workspace); CMake finds the wheels' packages

@@ -57,6 +57,13 @@ else
   # wire-sim finds the project's config/ (coefficient files, design inputs) from anywhere.
   export WIRE_SIM_CONFIG="${WIRE_SIM_CONFIG:-$_wire_root/config}"
 
+  # One BLAS kernel on every x86-64 machine (AVX2, OpenBLAS's Haswell kernels; wheels pick one per
+  # CPU otherwise): the H-infinity synthesis and the tunings are ill-conditioned near their optimum,
+  # and give the committed coefficient files to the bit only with the same kernel (docs/hinf-design.md).
+  if grep -qw avx2 /proc/cpuinfo 2>/dev/null && grep -qw fma /proc/cpuinfo 2>/dev/null; then
+    export OPENBLAS_CORETYPE="${OPENBLAS_CORETYPE:-Haswell}"
+  fi
+
   # Keep DDS discovery on this machine unless the user chose otherwise.
   export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
   hash -r 2>/dev/null

@@ -25,10 +25,25 @@ _next_domain = itertools.cycle([*domains.DOMAINS[_start:], *domains.DOMAINS[:_st
 _session_claims = []   # claims held for the whole session (module-scoped fixtures)
 
 
-def running_nodes() -> list[str]:
-    """Command lines of node processes of this workspace still alive."""
+def running_nodes(domain_id: int | None = None) -> list[str]:
+    """Command lines of node processes of this workspace still alive (on ``domain_id`` only, when
+    given: another test session on this machine has nodes of its own)."""
     found = subprocess.run(["pgrep", "-af", NODE_PATTERN], capture_output=True, text=True).stdout
-    return [line for line in found.splitlines() if str(REPO) in line]
+    return [line for line in found.splitlines()
+            if str(REPO) in line and (domain_id is None or _domain_of(int(line.split()[0])) in (domain_id, None))]
+
+
+def _domain_of(pid: int) -> int | None:
+    """The ROS_DOMAIN_ID in a process's environment (None if it has none or is gone)."""
+    try:
+        environment = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+    except OSError:
+        return None
+    for entry in environment:
+        if entry.startswith(b"ROS_DOMAIN_ID="):
+            value = entry.split(b"=", 1)[1]
+            return int(value) if value.isdigit() else None
+    return None
 
 
 def claim_domain() -> domains.DomainClaim:
@@ -51,7 +66,7 @@ def ros_env():
     process may be left running."""
     with claim_domain() as claim:
         yield ros_environment(claim)
-        leftovers = running_nodes()
+        leftovers = running_nodes(claim.domain_id)
         for line in leftovers:
             subprocess.run(["kill", "-9", line.split()[0]], check=False)
     assert not leftovers, f"node processes left running: {leftovers}"

@@ -151,7 +151,8 @@ def test_bad_arguments_are_one_line_before_any_work(tmp_path):
         ws.design_hinf(rho=-1.0)
     with pytest.raises(ws.ConfigError, match=r"^sample_period: must be > 0 \(got -0.0002\)$"):
         ws.design_hinf(sample_period=-2e-4)
-    with pytest.raises(ws.ConfigError, match=r"^duration: must be > 0 \(got 0.0\)$"):
+    with pytest.raises(ws.ConfigError, match=r"^duration: must be in \[0.0002, 3600\] s: at least one 0.0002 s tick "
+                                             r"\(got 0.0\)$"):
         ws.simulate("pd", duration=0.0)
     controllers = tmp_path / "controllers"
     controllers.mkdir()
@@ -162,6 +163,59 @@ def test_bad_arguments_are_one_line_before_any_work(tmp_path):
         ws.sweep("pd,example_adaptive", n=2, controllers_dir=controllers, workers=1,
                  progress=lambda *done: calls.append(done))
     assert calls == []
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: ws.simulate("pd", duration=1e12), r"^duration: must be in \[0.0002, 3600\] s"),
+    (lambda: ws.simulate("pd", duration=float("nan")), r"^duration: must be finite \(got nan\)$"),
+    (lambda: ws.simulate("pd", duration="4"), r"^duration: must be a number \(got '4'\)$"),
+    (lambda: ws.simulate("pd", reference=3), r"^reference: must be a Reference \(wire_sim.reference\(\)\), a shape's name"),
+    (lambda: ws.simulate("pd", reference="sawtooth"), r"^reference.shape: must be one of sine, square, step, triangle"),
+    (lambda: ws.simulate(5), r"^control_law: must be a ControlLaw"),
+    (lambda: ws.simulate("pd", plant=5), r"^plant: must be PlantParameters"),
+    (lambda: ws.law(5), r"^source: must be a law's name, a coefficient file's path or a coefficient document \(got int 5\)$"),
+    (lambda: ws.plant(5), r"^file: must be a plant parameter file's path \(got int 5\)$"),
+    (lambda: ws.plant(wire_stiffness="6000"), r"^wire_stiffness: must be a number \(got '6000'\)$"),
+    (lambda: ws.reference(frequency=True), r"^reference.frequency: must be a number \(got True\)$"),
+    (lambda: ws.sweep("pd", n=0), r"^--n: must be in 1..1000000 \(got 0\)$"),
+    (lambda: ws.sweep("pd", seed=-1), r"^--seed: must be in 0..4294967295 \(got -1\)$"),
+    (lambda: ws.sweep("pd", n=2.5), r"^--n: must be a whole number \(got 2.5\)$"),
+    (lambda: ws.sweep("pd", duration=1e9), r"^--duration: must be in \[0.0002, 3600\] s"),
+    (lambda: ws.sweep(5), r"^--laws: must be law names"),
+    (lambda: ws.read_bag(5), r"^path: must be a bag folder's or .mcap file's path"),
+    (lambda: ws.linear_loop("pd", plant="/nonexistent/plant.yaml"), r"^/nonexistent/plant.yaml: no such file$"),
+])
+def test_wrong_types_and_values_are_one_line(call, message):
+    """Wrong types and out-of-range values in the API are one ConfigError line, the rule the CLI
+    and the nodes apply (wire_core.validation), before any work."""
+    with pytest.raises(ws.ConfigError, match=message) as error:
+        call()
+    assert "\n" not in str(error.value)
+
+
+def test_a_shape_name_is_a_reference():
+    """``reference="sine"`` is the paper's 0.5 Hz, 1 rad sine, as ws.reference("sine") is."""
+    by_name, by_object = ws.simulate("pd", reference="sine", duration=0.2), ws.simulate(
+        "pd", reference=ws.reference("sine"), duration=0.2)
+    assert by_name.reference == by_object.reference
+    assert np.array_equal(by_name.trace.load_angle, by_object.trace.load_angle)
+
+
+def test_a_design_is_written_by_the_output_policy(tmp_path):
+    """HinfDesign.write refuses a file that exists (one line, the file untouched), replaces it with
+    overwrite=True atomically (no temporary file left), and refuses a folder."""
+    design = ws.design_hinf()
+    target = tmp_path / "mine.yaml"
+    target.write_text("mine\n")
+    with pytest.raises(ws.ConfigError, match=rf"^path: {target} exists already; name another, or give "
+                                             r"overwrite=True to replace it$"):
+        design.write(target)
+    assert target.read_text() == "mine\n"
+    design.write(target, overwrite=True)
+    assert target.read_bytes() == (REPO / "config/controllers/hinf.yaml").read_bytes()
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["mine.yaml"]
+    with pytest.raises(ws.ConfigError, match=rf"^path: {tmp_path} is a folder; name a file$"):
+        design.write(tmp_path, overwrite=True)
 
 
 def test_a_python_update_law_runs_step_by_step_and_keeps_its_state_to_itself():

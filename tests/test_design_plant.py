@@ -93,7 +93,7 @@ def test_a_plant_the_specification_cannot_hold_for_is_written_with_a_warning(tmp
 def test_a_bad_plant_file_is_one_line_and_writes_nothing(tmp_path, case):
     folder = tmp_path / "work"
     folder.mkdir()
-    files = {"missing": (None, "missing.yaml: cannot read (No such file or directory)"),
+    files = {"missing": (None, "missing.yaml: no such file"),
              "not a plant file": ({"wire_controller": {"ros__parameters": {"law": "pd"}}},
                                   "plant.yaml: no wire_plant: ros__parameters: section"),
              "out of range": ({"wire_plant": {"ros__parameters": {"wire_stiffness": -5.0}}},

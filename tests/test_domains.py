@@ -36,10 +36,12 @@ def start(tmp_path, monkeypatch):
         process = subprocess.Popen([sys.executable, "-c", script, *args], stdin=subprocess.PIPE,
                                    stdout=subprocess.PIPE, text=True)
         started.append(process)
+        run.processes.append(process)
         words = [int(word) for word in process.stdout.readline().split()]
         if len(words) > 1:
             started.append(words[1])          # the node's pid
         return process, words
+    run.processes = []
     yield run
     for entry in started:
         if isinstance(entry, int):
@@ -79,13 +81,34 @@ def test_the_domain_stays_claimed_while_a_node_of_the_run_lives(start):
     assert domains.claimed("run") == []
 
 
-def test_an_explicit_domain_is_claimed_when_free_and_shared_when_not(start):
-    _, (domain, _node) = start(RUN, "42")
+def test_an_explicit_domain_is_claimed_when_free_and_refused_while_a_graph_is_on_it(start):
+    """A domain given explicitly is claimed; a second graph on it is refused in one line naming the
+    first, however the domain was reserved (here by a test session), until the first one's last
+    process is gone."""
+    _, (domain, node) = start(RUN, "42")
     assert domain == 42 and domains.claimed("run") == [42]
     with domains.claim("test", first=42) as mine:   # a test session would not take it
         assert mine.domain_id != 42
-    _, (again, _node) = start(RUN, "42")             # given again: used, not refused
-    assert again == 42
+    second = subprocess.run([sys.executable, "-c", RUN, "42"], input="", capture_output=True, text=True, timeout=60)
+    assert second.returncode == 1 and second.stderr.strip().splitlines()[-1].endswith(
+        "ConfigError: --domain-id: ROS_DOMAIN_ID 42 is taken: wire-sim run (pid "
+        f"{start.processes[0].pid}) publishes the graph's topics on it on this machine; choose another, or leave "
+        "the domain out for a free one")
+    with domains.claim("test") as reserved:          # a graph on a domain a test session reserved
+        _, (first, _) = start(RUN, str(reserved.domain_id))
+        again = subprocess.run([sys.executable, "-c", RUN, str(reserved.domain_id)], input="", capture_output=True,
+                               text=True, timeout=60)
+        assert first == reserved.domain_id and "is taken: wire-sim run" in again.stderr
+    start.processes[0].kill()
+    start.processes[0].wait()
+    os.kill(node, signal.SIGKILL)                    # the last holder gone: the domain is free again
+    deadline = time.monotonic() + 10
+    while True:
+        _, words = start(RUN, "42")
+        if words or time.monotonic() > deadline:
+            break
+        time.sleep(0.1)
+    assert words[0] == 42
 
 
 def test_the_running_graph_is_found_when_it_is_the_only_one(start):

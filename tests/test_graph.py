@@ -95,7 +95,10 @@ def test_no_node_left_after_runs(square_runs, ros_env):
     ("wire_controller_node", "reference.frequency:=1e6", "reference.frequency: must be in (0, 2500) Hz"),
     ("wire_controller_node", "law:=5", "law: must be a string (got 5)"),                      # static types
     ("wire_controller_node", "controllers_dir:=5", "controllers_dir: must be a string (got 5)"),
-    ("wire_plant_node", "duration:=5", "duration: must be a floating-point number (got 5)"),
+    ("wire_plant_node", "duration:=0.0001", "duration: must be in [0.0002, 3600] s: at least one 0.0002 s tick, "
+                                            "or 0 to run until stopped (got 0.0001)"),
+    ("wire_plant_node", "duration:=heavy", "duration: must be a number (got 'heavy')"),
+    ("wire_plant_node", "real_time_factor:=nan", "real_time_factor: must be finite (got nan)"),
     ("dsp_bridge_node", "lockstep_observers:=one", "lockstep_observers: must be a whole number (got 'one')"),
 ])
 def test_bad_parameter_is_refused_with_one_line(ros_env, package, argument, parameter):
@@ -115,7 +118,19 @@ def test_cli_refuses_unknown_reference_shape(ros_env):
 
 
 @pytest.mark.parametrize("args, reason", [
-    (("run", "--duration", "abc"), "wire-sim run: argument --duration: invalid float value: 'abc'"),
+    (("run", "--duration", "abc"), "wire-sim run: argument --duration: must be a number (got 'abc')"),
+    (("run", "--duration", "0.0001"), "wire-sim run: argument --duration: must be in [0.0002, 3600] s: at least one "
+                                      "0.0002 s tick, or 0 to run until stopped (got 0.0001)"),
+    (("run", "--duration", "inf"), "wire-sim run: argument --duration: must be finite (got inf)"),
+    (("run", "--timeout", "-1"), "wire-sim run: argument --timeout: must be > 0 (got -1.0)"),
+    (("run", "--real-time-factor", "nan"), "wire-sim run: argument --real-time-factor: must be finite (got nan)"),
+    (("run", "--switch", "0.5:hinf,0.5:smc"), "wire-sim: switch: 0.5:hinf and 0.5:smc fall on the same sample: "
+                                              "hinf would never run"),
+    (("run", "--switch", "5.0:hinf", "--duration", "1"), "wire-sim: switch: 5:hinf is at or after the end of the "
+                                                         "1 s run: it would never happen"),
+    (("replay", "bag", "--rate", "nan"), "wire-sim replay: argument --rate: must be finite (got nan)"),
+    (("replay", "bag", "--rate", "inf"), "wire-sim replay: argument --rate: must be finite (got inf)"),
+    (("replay", "bag", "--rate", "0"), "wire-sim replay: argument --rate: must be > 0 (got 0.0)"),
     (("run", "--switch", "1.0"), "wire-sim: switch: expected TIME:LAW items separated by commas (got '1.0')"),
     (("param", "wire_plant", "backlash", "[1,"), "wire-sim: value: not a YAML value: '[1,'"),
     (("param", "wire_nope", "backlash", "1"), "wire-sim param: argument node: invalid choice: 'wire_nope'"),
@@ -136,9 +151,9 @@ def test_ctrl_c_stops_every_node(ros_env):
     process = subprocess.Popen(["wire-sim", "run", "--duration", "60", "--processes"], env=ros_env,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
-    while len(running_nodes()) < 3 and time.monotonic() < deadline:
+    while len(running_nodes(int(ros_env["ROS_DOMAIN_ID"]))) < 3 and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert len(running_nodes()) == 3
+    assert len(running_nodes(int(ros_env["ROS_DOMAIN_ID"]))) == 3
     time.sleep(2.0)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=30)

@@ -300,7 +300,10 @@ def unstable(d):
     (lambda d: d["coefficients"]["C"][0].__setitem__(0, math.inf), "coefficients.C: must be finite"),
     (lambda d: d["coefficients"].update(B=5.0), "coefficients.B: must be a non-empty matrix"),
     (unstable, "coefficients.A: discrete pole at |z| = 1.0003 outside the unit circle"),
-    (lambda d: d.update(sample_period=0.0001), "coefficients.discretization_period: 0.0002 s does not match sample_period 0.0001 s"),
+    (lambda d: d.update(sample_period=0.0004), "coefficients.discretization_period: 0.0002 s does not match sample_period 0.0004 s"),
+    (lambda d: d.update(sample_period=0.0001), "sample_period: must be a whole multiple of the 0.0002 s plant tick (got 0.0001)"),
+    (lambda d: d.update(sample_period=1000.0), "sample_period: must be at most 0.01 s"),
+    (lambda d: d.update(sample_period="0.0002"), "sample_period: must be a number (got '0.0002')"),
     (lambda d: d["coefficients"].update(error_scale=0.0), "coefficients.error_scale: must be > 0"),
     (lambda d: d["coefficients"].pop("discretization_period"), "coefficients.discretization_period: missing"),
 ])

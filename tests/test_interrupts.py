@@ -195,7 +195,7 @@ def test_ctrl_c_at_random_moments_leaves_a_summary_and_a_complete_bag(tmp_path, 
             assert "Traceback" not in stderr and stderr.splitlines()[-1] == "wire-sim: interrupted; nodes stopped", where
             ticks = check_bag(run.bag, stdout, mode)
             assert ticks <= expected, where
-            assert not running_nodes(), where
+            assert not running_nodes(run.claim.domain_id), where
             landed.append((mode, anchor, outcome["before_running"], ticks))
     for mode in MODES:   # some came before the first tick, some while it ran
         assert {before for kind, _, before, _ in landed if kind == mode} == {True, False}, landed

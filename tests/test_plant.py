@@ -31,7 +31,7 @@ def test_identified_parameters_reproduce_eq2():
     np.testing.assert_allclose(ss_num[0, -2:], paper_num, rtol=1e-9)
     np.testing.assert_allclose(ss_num[0, :-2], 0.0, atol=1e-6)
     np.testing.assert_allclose(ss_den[:-1], paper_den[:-1], rtol=1e-9)
-    assert abs(ss_den[-1]) < 1e-6
+    assert abs(ss_den[-1]) < 1e-12 * paper_den[-2]   # the integrator: zero to the rounding of its neighbour
 
 
 def test_identified_values_are_physical():

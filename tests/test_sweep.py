@@ -242,7 +242,12 @@ def test_sweep_command_writes_results_plots_and_progress(tmp_path):
     (["--vary", "friction=0:1e9"], "wire-sim: --vary: 'friction=0:1e9': coulomb_friction: must be in "
                                    f"[{RANGES['coulomb_friction'][0]:g}, {RANGES['coulomb_friction'][1]:g}] "
                                    "(got 1000000000.0)"),
-    (["--tolerance", "-0.01"], "wire-sim: --tolerance: must be > 0 (got -0.01)"),
+    (["--tolerance", "-0.01"], "wire-sim sweep: argument --tolerance: must be > 0 (got -0.01)"),
+    (["--seed", "-1"], "wire-sim sweep: argument --seed: must be in 0..4294967295 (got -1)"),
+    (["--n", "0"], "wire-sim sweep: argument --n: must be in 1..1000000 (got 0)"),
+    (["--duration", "1e9"], "wire-sim sweep: argument --duration: must be in [0.0002, 3600] s"),
+    (["--duration", "nan"], "wire-sim sweep: argument --duration: must be finite (got nan)"),
+    (["--reference", "sawtooth"], "wire-sim: --reference: must be one of sine, square, step, triangle (got 'sawtooth')"),
     (["--laws", "nolaw"], "wire-sim: --laws: no coefficient file"),
     (["--map", "kj,mass"], "wire-sim: --map: expected two of the varied parameters"),
     (["--dask", "tcp://127.0.0.1:9"], "wire-sim: --dask: cannot reach the scheduler at tcp://127.0.0.1:9"),
@@ -250,7 +255,7 @@ def test_sweep_command_writes_results_plots_and_progress(tmp_path):
 def test_bad_sweep_arguments_give_one_line(tmp_path, arguments, reason):
     result, out = sweep(*arguments, tmp_path=tmp_path)
     assert result.returncode == 2
-    lines = [line for line in result.stderr.splitlines() if line.startswith("wire-sim:")]
+    lines = [line for line in result.stderr.splitlines() if line.startswith("wire-sim")]
     assert len(lines) == 1 and lines[0].startswith(reason), result.stderr
     assert not (out / "sweep.json").exists()
 

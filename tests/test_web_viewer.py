@@ -37,7 +37,9 @@ def test_served_web_viewer_renders_the_plots(tmp_path, ros_env):
         screenshot(VIEWER_URL, shot)
     finally:
         run.send_signal(signal.SIGINT)
-        run.communicate(timeout=60)
+        _, stderr = run.communicate(timeout=60)
+    # Ctrl-C once the run is complete only stops the viewer: a normal end
+    assert run.returncode == 0 and stderr.splitlines()[-1] == "wire-sim: web viewer stopped", stderr
     image = matplotlib.image.imread(shot)
     # the plotted lines appear in their series colours: output y (blue), error (red), wire force (green)
     for entity in ("tracking/output", "tracking/error", "actuator/wire_force"):

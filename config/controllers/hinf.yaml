@@ -6,16 +6,16 @@ sample_period: 0.0002
 coefficients:
   A:
     - [0.999996000008, 0.0, 0.0, 0.0]
-    - [0.0, 0.9454486695989107, -0.05877191676103444, 0.00583357059611086]
-    - [0.0, 0.05877191676103447, 0.9598000443215442, 0.09067607370086221]
-    - [0.0, 0.005833570596110826, -0.09067607370086211, 0.993420672084815]
+    - [0.0, 0.9459998133224967, -0.05873900163899723, 0.006246777599855908]
+    - [0.0, 0.05873900163899717, 0.9595528829375838, 0.09066241558269744]
+    - [0.0, 0.006246777599856473, -0.09066241558269779, 0.9931390563456369]
   B:
-    - [4.002392976978285e-06]
-    - [0.04954672942295475]
-    - [-0.019153435744429334]
-    - [-0.0038610795274155126]
-  C: [[494388.0108367673, -247.73364711477373, -95.76717872214664, 19.305397637077608]]
-  D: [[627.2451588129271]]
+    - [4.002392976551083e-06]
+    - [0.049614837836792554]
+    - [-0.019376678227824864]
+    - [-0.004127915113105292]
+  C: [[493343.84525828395, -248.0741891839628, -96.8833911391246, 20.6395755655255]]
+  D: [[628.7111989042165]]
   error_scale: 0.005
   discretization_period: 0.0002
 provenance:
@@ -42,58 +42,58 @@ provenance:
     control_weight: 0.0015
   synthesis:
     tool: "control.hinfsyn (SLICOT SB10AD)"
-    gamma: 0.9464281109073042
+    gamma: 0.9486942567455945
     order: 9
-    norm_two_block: 0.8480577660886411
+    norm_two_block: 0.8498524766109556
   reduction:
     method: "residualize |p| > fast_mode_limit, keep |p| < slow_mode_limit, balanced truncation (control.balred) of the rest"
     fast_mode_limit: 5000.0
     slow_mode_limit: 1.0
     residualized_poles:
-      - [-9999.95989426083, 0.0]
-      - [-10000.040105595872, 0.0]
-      - [-53636.159578529565, 0.0]
+      - [-9999.99999997329, 0.046084868355068885]
+      - [-9999.99999997329, -0.046084868355068885]
+      - [-21905.89988559961, 0.0]
     order_after_residualization: 6
     order: 4
-    hankel_singular_values: [116.67667817650992, 31.054291897271042, 25.45435983086989, 0.0, 0.0]
+    hankel_singular_values: [118.16930131178579, 31.47273374428167, 25.48518940503444, 6.102282067245982e-06, 0.0]
     gain_error:
-      at_crossover_db: -0.0033447616102793027
-      phase_at_crossover_deg: 0.10887992847195747
-      worst_in_band_db: 0.004828723641852023
-      worst_frequency_rad_s: 225.79008160417212
+      at_crossover_db: -0.008143236352882367
+      phase_at_crossover_deg: 0.26741669617432384
+      worst_in_band_db: 0.012416931566641042
+      worst_frequency_rad_s: 225.54118166254753
     continuous_poles:
       - [-0.020000000000003126, 0.0]
-      - [-234.71872595914246, 0.0]
-      - [-111.63528794963199, -541.2619589622416]
-      - [-111.63528794963199, 541.2619589622416]
+      - [-235.05316377868218, 0.0]
+      - [-111.39671894648983, -541.4136079188606]
+      - [-111.39671894648983, 541.4136079188606]
     continuous_zeros:
-      - [-25.6231246462839, 0.0]
-      - [-152.08424335896026, 0.0]
-      - [-105.9583900459367, -526.5108323520458]
-      - [-105.9583900459367, 526.5108323520458]
+      - [-25.63377235281559, 0.0]
+      - [-151.6466866022494, 0.0]
+      - [-106.18262214701049, -526.4158895530197]
+      - [-106.18262214701049, 526.4158895530197]
   discretization:
     method: "bilinear"
     sample_period: 0.0002
   loop:
     plant: "linear nominal plant, eq. (2)"
     continuous:
-      gain_margin_db: 15.957467270147463
-      gain_margin_frequency_rad_s: 443.25932189346906
+      gain_margin_db: 15.934573567096212
+      gain_margin_frequency_rad_s: 444.0765008491085
       lower_gain_margin_db: null
-      phase_margin_deg: 53.28304297169353
-      crossover_rad_s: 71.37748767461285
-      gain_crossovers_rad_s: [71.37748767461285]
-      phase_crossovers_rad_s: [443.25932189346906]
+      phase_margin_deg: 53.3729115152733
+      crossover_rad_s: 71.26494918635655
+      gain_crossovers_rad_s: [71.26494918635655]
+      phase_crossovers_rad_s: [444.0765008491085]
     discrete_zoh_plant:
-      gain_margin_db: 15.93149592286888
-      gain_margin_frequency_rad_s: 434.85012389880416
+      gain_margin_db: 15.91085528652635
+      gain_margin_frequency_rad_s: 435.6967763346481
       lower_gain_margin_db: null
-      phase_margin_deg: 52.87448046846029
-      crossover_rad_s: 71.37694612744221
-      gain_crossovers_rad_s: [71.37694612744221]
-      phase_crossovers_rad_s: [434.85012389880416]
-    closed_loop_discrete_max_modulus: 0.9906577662577388
-    closed_loop_continuous_max_real_part: -46.3972331884798
+      phase_margin_deg: 52.96499331810159
+      crossover_rad_s: 71.26441029844459
+      gain_crossovers_rad_s: [71.26441029844459]
+      phase_crossovers_rad_s: [435.6967763346481]
+    closed_loop_discrete_max_modulus: 0.990743255188363
+    closed_loop_continuous_max_real_part: -45.98605870529484
   tools:
     python-control: "0.10.2"
     slycot: "0.7.1"

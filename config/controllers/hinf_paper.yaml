@@ -5,16 +5,16 @@ law: "lti"
 sample_period: 0.0002
 coefficients:
   A:
-    - [0.9999960000048012, 0.0, 0.0, 0.0]
-    - [0.0, 0.9679696839148316, 0.19881644235919663, 0.07693346771977769]
-    - [0.0, -0.062411077507121354, 0.9679696839148317, 0.2044969788425363]
-    - [0.0, 0.0, 0.0, 0.9347484521603112]
+    - [0.999996000004801, 0.0, 0.0, 0.0]
+    - [0.0, 0.9679696839148317, 0.19881644235919654, 0.07693346771977776]
+    - [0.0, -0.0624110775071212, 0.9679696839148318, 0.2044969788425361]
+    - [0.0, 0.0, 0.0, 0.9347484521603115]
   B:
-    - [-0.1715167061533685]
-    - [-0.005538636375269259]
-    - [-0.0032911898158648994]
+    - [-0.17151670615336914]
+    - [-0.005538636375269248]
+    - [-0.003291189815864904]
     - [0.017754574419074118]
-  C: [[-271.913074371, 282.70465718592715, -1731.6286134393633, -7847.192922905704]]
+  C: [[-271.9130743710001, 282.7046571859259, -1731.628613439363, -7847.192922905717]]
   D: [[2138.747372237283]]
   error_scale: 0.005
   discretization_period: 0.0002
@@ -31,47 +31,47 @@ provenance:
     eq2:
       numerator: [5608.0, 7852444.0]
       closed_loop_stable: false
-      closed_loop_max_real_part: 24.52025089438534
+      closed_loop_max_real_part: 24.5202508943854
       sampled_loop_stable: false
-      closed_loop_discrete_max_modulus: 1.0050865619778966
+      closed_loop_discrete_max_modulus: 1.0050865619778961
       continuous:
-        gain_margin_db: 9.39911644376808
-        gain_margin_frequency_rad_s: 540.2814369449673
-        lower_gain_margin_db: -82.04608050919717
-        phase_margin_deg: -26.473099406343863
-        crossover_rad_s: 147.71380994226038
-        gain_crossovers_rad_s: [147.71380994226038]
-        phase_crossovers_rad_s: [1.814002526577437, 224.71737539194731, 540.2814369449673]
+        gain_margin_db: 9.399116443768031
+        gain_margin_frequency_rad_s: 540.2814369449678
+        lower_gain_margin_db: -82.04608050906138
+        phase_margin_deg: -26.473099406343977
+        crossover_rad_s: 147.71380994226053
+        gain_crossovers_rad_s: [147.71380994226053]
+        phase_crossovers_rad_s: [1.814002526591618, 224.7173753919477, 540.2814369449678]
       discrete_zoh_plant:
-        gain_margin_db: 9.451700339418702
-        gain_margin_frequency_rad_s: 534.5308397939093
-        lower_gain_margin_db: -82.18785829293182
-        phase_margin_deg: -27.316767661997687
-        crossover_rad_s: 147.70604812011513
-        gain_crossovers_rad_s: [147.70604812011513]
-        phase_crossovers_rad_s: [1.7992588859746348, 227.64358705586906, 534.5308397939093]
+        gain_margin_db: 9.45170033941887
+        gain_margin_frequency_rad_s: 534.5308397939107
+        lower_gain_margin_db: -82.18785829268269
+        phase_margin_deg: -27.316767661997915
+        crossover_rad_s: 147.7060481201147
+        gain_crossovers_rad_s: [147.7060481201147]
+        phase_crossovers_rad_s: [1.7992588860004337, 227.64358705586903, 534.5308397939107]
     eq17:
       numerator: [5608.0, 785244.0]
       closed_loop_stable: true
-      closed_loop_max_real_part: -0.9583725566768262
+      closed_loop_max_real_part: -0.9583725566771841
       sampled_loop_stable: true
-      closed_loop_discrete_max_modulus: 0.9998458564478007
+      closed_loop_discrete_max_modulus: 0.9998458564477994
       continuous:
-        gain_margin_db: 19.576771530751152
-        gain_margin_frequency_rad_s: 638.1904258828696
+        gain_margin_db: 19.576771530751113
+        gain_margin_frequency_rad_s: 638.1904258828695
         lower_gain_margin_db: null
-        phase_margin_deg: 1.839245959151043
-        crossover_rad_s: 62.92561295793707
-        gain_crossovers_rad_s: [62.92561295793707]
-        phase_crossovers_rad_s: [638.1904258828696]
+        phase_margin_deg: 1.839245959151242
+        crossover_rad_s: 62.925612957937204
+        gain_crossovers_rad_s: [62.925612957937204]
+        phase_crossovers_rad_s: [638.1904258828695]
       discrete_zoh_plant:
-        gain_margin_db: 19.20756881041153
-        gain_margin_frequency_rad_s: 630.057006075844
+        gain_margin_db: 19.207568810411153
+        gain_margin_frequency_rad_s: 630.0570060758429
         lower_gain_margin_db: null
-        phase_margin_deg: 1.4787416071141593
-        crossover_rad_s: 62.924960753227936
-        gain_crossovers_rad_s: [62.924960753227936]
-        phase_crossovers_rad_s: [630.057006075844]
+        phase_margin_deg: 1.4787416071152677
+        crossover_rad_s: 62.9249607532281
+        gain_crossovers_rad_s: [62.9249607532281]
+        phase_crossovers_rad_s: [630.0570060758429]
   tools:
     python-control: "0.10.2"
     slycot: "0.7.1"

@@ -59,11 +59,11 @@ provenance:
   chosen:
     rank: 1
     pole_radius: 0.991226
-    gain_margin_up_db: 7.10275
-    gain_margin_down_db: 85.5807
-    phase_margin_deg: 46.1209
-    crossover_rad_s: 165.537
-    gain_at_fundamental_db: 57.2623
-    command_noise_rms: 0.00334668
+    gain_margin_up_db: 7.10282
+    gain_margin_down_db: 87.1981
+    phase_margin_deg: 46.1218
+    crossover_rad_s: 165.536
+    gain_at_fundamental_db: 57.3923
+    command_noise_rms: 0.00334669
     step_overshoot_percent: 18.3074
     step_final_value: 1.0

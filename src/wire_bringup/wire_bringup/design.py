@@ -41,8 +41,8 @@ def add_parser(commands) -> None:
                         help="coefficient file to write (default: the project's config/controllers/TARGET.yaml; "
                              "with --plant, PLANT-hinf.yaml next to it)")
     design.add_argument("--figures", type=Path, default=None,
-                        help="folder for the Figure 8/9-like PNGs (default: the project's docs; with --plant, "
-                             "the coefficient file's folder)")
+                        help="folder for the Figure 8/9-like PNGs (default: the project's docs; with --plant or "
+                             "--out, the coefficient file's folder, named after it)")
     design.add_argument("--rrd", type=Path, default=None, help="also save the Bode plots as a Rerun recording")
     add_overwrite(design)
     design.set_defaults(func=run)
@@ -81,8 +81,9 @@ def run(args) -> int:
                   f"(max Re = {data['closed_loop_max_real_part']:.4g} 1/s); {_margin_line(data['continuous'])}")
         print(f"  written               {out}")
         return 0
-    folder = args.figures or (out.parent if args.plant else repo_root() / "docs")
-    stem = out.stem if args.plant else "hinf"
+    beside = args.plant is not None or args.out is not None   # a design of one's own: its figures next to it
+    folder = args.figures or (out.parent if beside else repo_root() / "docs")
+    stem = out.stem if beside else "hinf"
     figure_files = [files.file("--figures", folder / f"{stem}{suffix}") for suffix in ("-sensitivity.png",
                                                                                    "-controller.png")]
     if args.rrd:

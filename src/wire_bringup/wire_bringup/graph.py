@@ -110,8 +110,7 @@ class GraphRun:
             node_parameters = {"lockstep_observers": observers, **values}
             if role in ("plant", "bridge"):
                 node_parameters["tick"] = self.tick
-            if role != "plant":
-                node_parameters["use_sim_time"] = True
+            node_parameters["use_sim_time"] = True   # the plant too: its logs and parameter events on /clock
             document[contract.NODE_NAMES[role]] = {"ros__parameters": node_parameters}
         if self.bag:
             document["wire_recorder"] = {"ros__parameters": {

@@ -226,8 +226,9 @@ def metrics_figure(summary, results, base):
     for ax, (metric, (words, unit, scale)) in zip(grid[1:], METRIC_DISPLAY.items()):
         data = [scale * np.array(defined_values(results[name], metric), dtype=float) for name in laws]
         boxes = [(position, np.percentile(d, (5, 25, 50, 75, 95))) for position, d in zip(where, data) if len(d)]
-        ax.bxp([{"whislo": p[0], "q1": p[1], "med": p[2], "q3": p[3], "whishi": p[4]} for _, p in boxes],
-               positions=[position for position, _ in boxes], showfliers=False)   # whiskers: the summary's p5, p95
+        if boxes:   # none for a metric no plant defines (the overshoot of a sine or a triangle)
+            ax.bxp([{"whislo": p[0], "q1": p[1], "med": p[2], "q3": p[3], "whishi": p[4]} for _, p in boxes],
+                   positions=[position for position, _ in boxes], showfliers=False)  # whiskers: the summary's p5, p95
         ax.set_xticks(where, [f"{name}\nn = {len(d)}" for name, d in zip(laws, data)])
         ax.set_title(f"{words} [{unit}]")
         if metric == "steady_state_error":

@@ -65,8 +65,8 @@ class StampGuard:
     order (stamps 0, tick, 2 tick, ...), and the samples' topics (ADC, measurement, command)
     strictly increasing stamps on whole ticks. A message that breaks its topic's rule is another
     graph's (or a replay's): ``accept`` returns False for it and records ``foreign``, the first
-    such message in words; from then on nothing more is accepted, so that what was kept ends
-    consistent at the last message before it."""
+    such message in words (the run then stops); this run's own messages are still accepted until
+    it has, so that what was kept stays tick-complete."""
 
     def __init__(self, every_tick: set, tick_ns: int):
         self.every_tick, self.tick_ns = set(every_tick), int(tick_ns)
@@ -75,17 +75,17 @@ class StampGuard:
         self.refused = 0          # messages refused
 
     def accept(self, topic: str, stamp: int) -> bool:
+        last = self.last.get(topic)
+        if topic in self.every_tick:
+            expected = 0 if last is None else last + self.tick_ns
+            good = stamp == expected
+        else:
+            expected = None
+            good = stamp % self.tick_ns == 0 and (last is None or stamp > last)
+        if good:
+            self.last[topic] = stamp
+            return True
         if self.foreign is None:
-            last = self.last.get(topic)
-            if topic in self.every_tick:
-                expected = 0 if last is None else last + self.tick_ns
-                good = stamp == expected
-            else:
-                expected = None
-                good = stamp % self.tick_ns == 0 and (last is None or stamp > last)
-            if good:
-                self.last[topic] = stamp
-                return True
             where = (f"where this run is at {expected * 1e-9:.4f} s" if expected is not None
                      else f"after this run's {last * 1e-9:.4f} s" if last is not None else "off this run's ticks")
             self.foreign = (f"{topic} carried a message stamped {stamp * 1e-9:.4f} s {where}: another graph "

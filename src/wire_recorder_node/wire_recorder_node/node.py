@@ -5,9 +5,8 @@ tick 0) and to controller/status, /diagnostics and /parameter_events, writes eac
 received (serialized), and counts what it received against the publishers' sequence numbers.
 It stops by itself once it has every message of ``expected_ticks`` ticks, or on SIGINT/SIGTERM;
 either way the bag is closed and complete. Messages of another graph on the same domain (or of a
-replay) on the lockstep topics are never written (``StampGuard``): the lockstep topics of the bag
-end at the last message before the first such one, which the log and metadata.yaml's
-``custom_data.foreign`` name.
+replay) on the lockstep topics are never written (``StampGuard``): the first is named in the log and
+in metadata.yaml's ``custom_data.foreign``, and the bag keeps this run's messages, tick-complete.
 
 A parameter event is logged at the tick from whose integration on its change applies: the
 stamp of the last /clock published before it (by their source timestamps; the plant changes its
@@ -41,6 +40,9 @@ STATUS_QOS = QoSProfile(depth=10)
 # /clock stamps kept with their source timestamps to place parameter events: 10,000 ticks (2 s
 # simulated), far more than a lockstep observer can fall behind the plant
 CLOCK_HISTORY = 10_000
+# ns: a status, diagnostics or parameter event of this run is stamped within this of the last /clock
+# (every node runs on simulated time); another graph's, on its own timeline, is not recorded
+SHARED_WINDOW = 1_000_000_000
 TOPICS = [(contract.CLOCK, Clock, contract.LOCKSTEP_QOS),
           (contract.JOINT_STATES, JointState, contract.LOCKSTEP_QOS),
           (contract.ADC, AdcSample, contract.LOCKSTEP_QOS),
@@ -91,9 +93,9 @@ class Recorder(Node):
         single_publisher = topic not in (diagnostics.TOPIC, "/parameter_events")
 
         def record(data: bytes, info: dict):
-            if lockstep and not self.guard.accept(topic, stamp_ns(data)):
+            if not (self.guard.accept(topic, stamp_ns(data)) if lockstep else self.on_timeline(topic, stamp_ns(data))):
                 if self.guard.refused == 1:
-                    self.get_logger().error(f"{self.guard.foreign}: not recorded, nor anything after it")
+                    self.get_logger().error(f"{self.guard.foreign}: not recorded")
                 return
             if topic == "/parameter_events":
                 self.parameter_event(data, info["source_timestamp"])
@@ -118,6 +120,18 @@ class Recorder(Node):
             elif topic.endswith(contract.PWM):
                 self.tally.pwm(stamp_ns(data), wire_format.decode_pwm(data)[5])
         return record
+
+    def on_timeline(self, topic: str, stamp: int) -> bool:
+        """A message of a topic every node publishes on (status, diagnostics, parameter events) on
+        this run's simulated time: within SHARED_WINDOW of the last /clock (counted in the guard)."""
+        now = self.clocks[-1][1] if self.clocks else 0
+        if abs(stamp - now) <= SHARED_WINDOW:
+            return True
+        if self.guard.foreign is None:
+            self.guard.foreign = (f"{topic} carried a message stamped {stamp * 1e-9:.4f} s where this run is at "
+                                  f"{now * 1e-9:.4f} s: another graph publishes on this ROS_DOMAIN_ID")
+        self.guard.refused += 1
+        return False
 
     def clock(self, published: int, stamp: int) -> None:
         """A /clock published at ``published`` (ns, wall clock): the pending events published
