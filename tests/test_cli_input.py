@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import re
 import subprocess
 
 import pytest
@@ -270,3 +271,56 @@ def test_the_text_summary_names_the_rrd(tmp_path, ros_env):
     assert lines[0] == "wire-sim run: law pd, square at 0.5 Hz, 0.1 s simulated"     # 500 ticks of 200 us
     assert "  rrd                  dashboard.rrd" in lines
     assert (tmp_path / "dashboard.rrd").stat().st_size > 0
+
+
+def test_parameter_files_are_read_as_ros_2_reads_them(tmp_path, ros_env):
+    """A whole number for a floating-point parameter (``duration: 1``, as ``motor_mass: 1``), a node
+    named with its slash, and the ``/**`` section for every node: each parameter of it goes to the
+    nodes that declare it (a node's own section wins); one that no node declares is refused."""
+    params, logs = tmp_path / "graph.yaml", tmp_path / "logs"
+    params.write_text("/**:\n  ros__parameters:\n    use_sim_time: true\n    coulomb_friction: 3\n"
+                      "/wire_plant:\n  ros__parameters:\n    duration: 1\n    load_coulomb_friction: 0\n"
+                      "wire_controller:\n  ros__parameters:\n    bumpless_time_constant: 0\n")
+    result = wire_sim(ros_env, "run", "--params", str(params), "--json", "--log-dir", str(logs))
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["ticks"] == 5000
+    given = yaml.safe_load((logs / "graph_parameters.yaml").read_text())
+    assert given["wire_plant"]["ros__parameters"]["coulomb_friction"] == 3
+    assert "coulomb_friction" not in given["wire_controller"]["ros__parameters"]
+    params.write_text("/**:\n  ros__parameters:\n    coulomb_frictoin: 3.0\n")
+    typo = wire_sim(ros_env, "run", "--params", str(params))
+    assert typo.returncode == 2 and typo.stderr == (f"wire-sim: {params}: /**: coulomb_frictoin: unknown parameter "
+                                                   "(no node declares it)\n")
+    params.write_text("/**/wire_plannt:\n  ros__parameters:\n    duration: 1\n")
+    node = wire_sim(ros_env, "run", "--params", str(params))
+    assert node.returncode == 2 and "/**/wire_plannt: unknown node" in node.stderr
+    params.write_text("wire_plant:\n  ros__parameters:\n    duration: '1'\n")
+    quoted = wire_sim(ros_env, "run", "--params", str(params))
+    assert quoted.returncode == 2 and quoted.stderr == (f"wire-sim: {params}: wire_plant: duration: must be a number "
+                                                       "(got '1')\n")
+
+
+def test_files_that_are_not_text_are_one_line_wherever_they_are_read(tmp_path, ros_env):
+    """A binary file as --params, --plant, --weights, a law of the controllers folder, or
+    wire_sim.plant(): one line naming it (a folder of laws skips it with a warning and runs)."""
+    import wire_sim as ws
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"wire_plant:\n  ros__parameters: {motor_mass: \x80}\n")
+    reason = f"{binary}: not a text file (byte 0x80 at offset 44 is not UTF-8)"
+    for words in (["run", "--params", binary], ["design", "hinf", "--plant", binary, "--out", tmp_path / "h.yaml"],
+                  ["design", "hinf", "--weights", binary, "--out", tmp_path / "h.yaml"]):
+        result = wire_sim(ros_env, *map(str, words))
+        assert result.returncode == 2 and result.stderr == f"wire-sim: {reason}\n", result.stderr
+    with pytest.raises(ws.ConfigError, match=f"^{re.escape(reason)}$"):
+        ws.plant(binary)
+    laws = tmp_path / "laws"
+    laws.mkdir()
+    (laws / "pd.yaml").write_text((REPO / "config/controllers/pd.yaml").read_text())
+    (laws / "garbled.yaml").write_bytes(b"\xc3\x28 law: pd\n")
+    params = tmp_path / "graph.yaml"
+    params.write_text(yaml.safe_dump({"wire_controller": {"ros__parameters": {"controllers_dir": str(laws)}}}))
+    ran = wire_sim(ros_env, "run", "--duration", "0.1", "--params", str(params))
+    assert ran.returncode == 0 and (f"wire-sim: warning: wire_controller skipped {laws / 'garbled.yaml'}: not a "
+                                    "text file (byte 0xc3 at offset 0 is not UTF-8)") in ran.stderr, ran.stderr
+    chosen = wire_sim(ros_env, "run", "--duration", "0.1", "--params", str(params), "--law", "garbled")
+    assert chosen.returncode == 2 and chosen.stderr.count("\n") == 1 and "not a text file" in chosen.stderr

@@ -9,6 +9,7 @@ resonance).
 """
 
 import json
+import shutil
 import subprocess
 
 import control
@@ -98,6 +99,26 @@ def test_the_measured_motor_response_is_the_true_linear_plant(experiment):
     assert np.median(error[coherent]) < 0.01
 
 
+def test_figure_3_draws_the_lag_near_the_resonance_as_lag(experiment):
+    """The redrawn Figure 3's measured phase near the resonance: the backlash makes the output lag
+    the identified model by a little more than half a turn there; drawn as a lag (within -270..+90
+    deg of the model), not folded up by a whole turn into a lead."""
+    from wire_bringup.identify import Experiment, measured_phase, response_coefficients
+    from wire_core.identification import _models, identify
+    truth, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    run = Experiment(folder / "ident", REPO / "config", progress=False)
+    triangle = Experiment(folder / "triangle", REPO / "config", progress=False)
+    result = identify(run.recording, run.law.signal, triangle.recording, triangle.triangle, sweep=run.triangle,
+                      force_constant=run.plant.force_constant)
+    omega = result.response.omega
+    model = _models(response_coefficients(result.plant), 1j * omega)[0]
+    deviation = np.degrees(measured_phase(result.response.output, model) - np.unwrap(np.angle(model)))
+    near = np.abs(np.log(omega / resonance(truth))) < np.log(2.0)
+    assert np.all((deviation > -270.0) & (deviation <= 90.0))
+    assert np.min(deviation[near]) < -150.0 and np.max(deviation[near]) < 90.0
+
+
 def test_the_written_plant_file_runs_the_graph(experiment, ros_env):
     _, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
@@ -170,20 +191,54 @@ def test_the_papers_workflow_end_to_end(experiment, ros_env):
     assert summaries["identified"]["steady_state_error"] <= 2.0 * summaries["true"]["steady_state_error"]
 
 
-@pytest.mark.parametrize("case", ["no excitation", "missing bag", "no output folder"])
+@pytest.mark.parametrize("case", ["no excitation", "missing bag", "excitation as the triangle", "existing report"])
 def test_bad_input_is_one_line_and_leaves_nothing(experiment, case, tmp_path):
+    """One line, status 2, nothing written and nothing changed: the triangle run given as the
+    excitation run, a missing bag, the excitation run given as the triangle run (its excitation
+    would bias the friction test: a backlash 5 % off with an error of nanometres), and a report
+    file that exists already (refused before the bags are read)."""
     _, folder, _ = experiment
     env = ros_environment()
     out = tmp_path / "plant.yaml"
-    bags = {"no excitation": (folder / "triangle", out, "the run's law identify_triangle adds no excitation"),
-            "missing bag": (folder / "nothing", out, "nothing"),
-            "no output folder": (folder / "ident", tmp_path / "missing" / "plant.yaml", "--out: no folder")}
-    bag, out, words = bags[case]
-    result = wire_sim(env, tmp_path, "identify", bag, "--out", out)
+    if case == "existing report":
+        out.with_suffix(".md").write_text("an earlier report")
+    bags = {"no excitation": ([folder / "triangle"], "the run's law identify_triangle adds no excitation"),
+            "missing bag": ([folder / "nothing"], "nothing"),
+            "excitation as the triangle": ([folder / "ident", "--triangle", folder / "ident"],
+                                           "the triangle run (the excitation run itself) has law identify, which "
+                                           "adds an excitation at the actuator input"),
+            "existing report": ([folder / "ident", "--triangle", folder / "triangle"],
+                                f"--out: {out.with_suffix('.md')} exists already; name another, or give --overwrite")}
+    words, reason = bags[case]
+    before = {path.name: path.read_bytes() for path in tmp_path.iterdir()}
+    result = wire_sim(env, tmp_path, "identify", *words, "--out", out)
     assert result.returncode == 2
-    assert result.stderr.startswith("wire-sim: ") and result.stderr.count("\n") == 1 and words in result.stderr
+    assert result.stderr.startswith("wire-sim: ") and result.stderr.count("\n") == 1 and reason in result.stderr
     assert "Traceback" not in result.stderr
-    assert list(tmp_path.iterdir()) == []
+    assert {path.name: path.read_bytes() for path in tmp_path.iterdir()} == before
+
+
+def test_the_documented_workflow_runs_as_written(experiment, tmp_path):
+    """The first block of docs/identification.md, typed as it is (in a folder with a copy of
+    config/): its two recordings are the ones this module made (the same arguments, checked), the
+    rest runs, the identified design included, on the plant and on the identified model."""
+    _, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    page = (REPO / "docs/identification.md").read_text()
+    block = page.split("```\n", 2)[1].replace("\\\n", " ")
+    commands = [line.split() for line in block.splitlines() if line.strip()]
+    recordings = [words for words in commands if "--bag" in words]
+    assert [words[2:words.index("--bag")] for words in recordings] == [EXCITATION, TRIANGLE]
+    (tmp_path / "bags").mkdir()
+    for words, made in zip(recordings, ("ident", "triangle")):
+        (tmp_path / words[words.index("--bag") + 1]).symlink_to(folder / made)
+    shutil.copytree(REPO / "config", tmp_path / "config")
+    env = dict(ros_environment(), WIRE_SIM_CONFIG=str(tmp_path / "config"))
+    for words in commands[len(recordings):]:
+        result = subprocess.run(words, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert result.returncode == 0, f"{' '.join(words)}: {result.stderr}"
+        if words[:2] == ["wire-sim", "run"] and "--law" in words:
+            assert "law hinf_identified" in result.stdout and "WATCHDOG" not in result.stdout
 
 
 def test_a_bag_too_short_for_its_sweep_is_one_line(ros_env, tmp_path):

@@ -2,6 +2,8 @@
 
 import math
 
+import re
+
 import numpy as np
 import pytest
 import scipy.signal
@@ -126,6 +128,52 @@ def test_numbers_are_read_as_ros_parameter_files_read_them(tmp_path):
     path.write_text(text.replace("sample_period: 0.0002", 'sample_period: "0.0002"'))
     with pytest.raises(ConfigError, match="sample_period: must be a number"):
         load_law_file(path)
+
+
+@pytest.mark.parametrize("value", ['"6.0"', "true", "null", "[6.0]", '{a: 1}'])
+def test_a_coefficient_that_is_no_number_is_refused(tmp_path, value):
+    """kp: "6.0" (quoted), kp: true, kp: null, a list or a mapping where a number is meant: refused
+    in one line naming the file and the coefficient, as docs/bad-input.md says (numpy would read the
+    first two as 6.0 and 1.0)."""
+    path = tmp_path / "pd.yaml"
+    text = (REPO / "config/controllers/pd.yaml").read_text()
+    path.write_text(re.sub(r"(?m)^(  kp: )\S+", rf"\g<1>{value}", text))
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(path))}: coefficients.kp: must (be numeric|have shape)") as error:
+        load_law_file(path)
+    assert "\n" not in str(error.value)
+
+
+@pytest.mark.parametrize("content, reason", [
+    (b"law: pd\nsample_period: 0.0002\ncoefficients: {kp: \xff}\n", "not a text file (byte 0xff at offset 49 is not UTF-8)"),
+    (b"\x89PNG\r\n\x1a\n\x00\x00", "not a text file (byte 0x89 at offset 0 is not UTF-8)"),
+    (b"law: pd\x00\n", "not a text file (it holds a NUL byte at offset 7)"),
+])
+def test_a_file_that_is_not_text_is_one_line(tmp_path, content, reason):
+    path = tmp_path / "binary.yaml"
+    path.write_bytes(content)
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(path))}: {re.escape(reason)}$"):
+        load_law_file(path)
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(tmp_path))}: is a folder, not a file$"):
+        load_law_file(tmp_path)
+
+
+@pytest.mark.parametrize("change, reason", [
+    (dict(D=[1.0, 2.0]), "LawForm.D: must have 3 entries, a row or a column (got shape (2,))"),
+    (dict(B=[[1.0, 0.0, 0.0]]), "LawForm.B: must have shape (2, 3) (got (1, 3))"),
+    (dict(A=[[1.0, 0.0]]), "LawForm.A: must be a square matrix (got shape (1, 2))"),
+    (dict(C=[float("nan"), 0.0]), "LawForm.C: must be finite"),
+    (dict(phi=0.0), "LawForm.phi: must be > 0 (got 0.0)"),
+    (dict(eta=-1.0), "LawForm.eta: must be >= 0 (got -1.0)"),
+    (dict(T=["1", 0.0, 0.0]), "LawForm.T: must be numeric"),
+])
+def test_a_law_form_of_the_wrong_shape_is_one_line(change, reason):
+    """A LawForm (a plug-in's, or a law of one's own) is checked against the order of A when it is
+    made: a D of two entries for the three inputs (r, y_m, y) is refused, not broadcast."""
+    from wire_core.laws.base import LawForm
+    form = dict(A=np.eye(2), B=np.zeros((2, 3)), C=np.zeros(2), D=np.zeros(3))
+    form.update(change)
+    with pytest.raises(ConfigError, match=f"^{re.escape(reason)}"):
+        LawForm(**form)
 
 
 SHIPPED = sorted((REPO / "config/controllers").glob("*.yaml"))

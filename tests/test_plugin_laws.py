@@ -135,11 +135,14 @@ def graph_files(tmp_path, *names, extra=None):
     return params
 
 
-def graph_run(env, tmp_path, params, *args):
+def graph_run(env, tmp_path, params, *args, stderr=None):
+    """The summary and the trace of a run (its stderr lines appended to ``stderr``, if given)."""
     trace = tmp_path / "trace.csv"
     result = subprocess.run(["wire-sim", "run", "--json", "--params", str(params), "--trace", str(trace), *args],
                             env=env, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
+    if stderr is not None:
+        stderr.extend(result.stderr.splitlines())
     return json.loads(result.stdout), np.genfromtxt(trace, delimiter=",", names=True)
 
 
@@ -262,6 +265,11 @@ def test_a_broken_plug_in_at_start_up_is_one_line(ros_env, tmp_path, broken_pack
     assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
     assert "plug-in law 'broken_update' (package wire-sim-broken-laws" in result.stderr
     assert "update raised RuntimeError: estimate diverged" in result.stderr
+    scheduled = subprocess.run(["wire-sim", "run", "--params", str(params), "--switch", "0.1:broken_update",
+                                "--duration", "0.2"], env=env, capture_output=True, text=True, timeout=120)
+    assert scheduled.returncode == 2 and scheduled.stderr.count("\n") == 1, scheduled.stderr   # why, not "unknown law"
+    assert scheduled.stderr.startswith("wire-sim: wire_controller: switch_schedule: law broken_update: ")
+    assert "update raised RuntimeError: estimate diverged" in scheduled.stderr
 
 
 def test_a_law_that_fails_in_the_middle_of_a_run_hands_back_to_the_last_good_one(ros_env, tmp_path, broken_package):
@@ -270,14 +278,15 @@ def test_a_law_that_fails_in_the_middle_of_a_run_hands_back_to_the_last_good_one
     site, files = broken_package
     env = dict(ros_env, PYTHONPATH=f"{site}:{ros_env['PYTHONPATH']}")
     params = graph_files(tmp_path, "pd", extra=files)
-    logs = tmp_path / "logs"
+    logs, terminal = tmp_path / "logs", []
     summary, trace = graph_run(env, tmp_path, params, "--law", "pd", "--switch", "0.3:broken_later",
-                               "--duration", "1.0", "--log-dir", str(logs))
+                               "--duration", "1.0", "--log-dir", str(logs), stderr=terminal)
     assert {name: law["first_tick"] for name, law in summary["laws"].items()} == {"pd": 0, "broken_later": 1500}
     failures = [line for line in node_logs(logs).splitlines() if "failed" in line]
     assert len(failures) == 1, failures
-    assert failures[0].endswith("law broken_later failed: update raised RuntimeError: estimate diverged; "
-                                "back to law pd at t = 0.5000 s")
+    line = "law broken_later failed: update raised RuntimeError: estimate diverged; back to law pd at t = 0.5000 s"
+    assert failures[0].endswith(line)
+    assert f"wire-sim: wire_controller: {line}" in terminal, terminal   # on the terminal too
     laws = {"pd": load_law_file(REPO / "config/controllers/pd.yaml"),
             "broken_later": load_law_file(files / "broken_later.yaml")}
     expected = stepwise(laws, len(trace), "pd", "0.3:broken_later")
@@ -364,3 +373,51 @@ def test_compare_takes_a_python_update_law_without_loop_figures():
     result = run_case(str(EXAMPLE_LAWS / "example_adaptive.yaml"), "square", 0.5)
     assert result.stable and result.metrics["pole_radius"] is None and result.metrics["steady_state_error"] > 0
     assert "| example_adaptive |" in markdown([result], 0.5) and "| n/a | n/a | n/a | n/a |" in markdown([result], 0.5)
+
+
+def test_reload_of_a_plug_in_runs_its_code_as_it_is_now(ros_env, tmp_path, broken_package):
+    """A plug-in's module edited during a run, then `reload` of its file: the law switched to runs
+    the new code (the command it gives changes from 0.25 to -0.125), not the code imported at
+    start-up."""
+    site, _ = broken_package
+    module = site / "wire_sim_broken_laws/constant.py"
+    source = ("from wire_core.laws.pd import PdLaw\n\nVALUE = {}\n\n\nclass ConstantLaw(PdLaw):\n"
+              "    name = 'constant'\n\n    def update(self, measurement, reference):\n        return VALUE\n")
+    module.write_text(source.format(0.25))
+    with open(site / "wire_sim_broken_laws-0.1.dist-info/entry_points.txt", "a") as points:
+        points.write("constant = wire_sim_broken_laws.constant:ConstantLaw\n")
+    laws = law_files(tmp_path / "controllers", "pd")
+    pd = yaml.safe_load((REPO / "config/controllers/pd.yaml").read_text())
+    (laws / "constant.yaml").write_text(yaml.safe_dump({"law": "constant", "sample_period": TICK,
+                                                        "coefficients": pd["coefficients"]}))
+    params = tmp_path / "graph.yaml"
+    params.write_text(yaml.safe_dump({"wire_controller": {"ros__parameters": {
+        "controllers_dir": str(laws), "bumpless_time_constant": 0.0}}}))
+    env = dict(ros_env, PYTHONPATH=f"{site}:{ros_env['PYTHONPATH']}", PYTHONDONTWRITEBYTECODE="1")
+    trace = tmp_path / "trace.csv"
+    with LiveRun(env, "--params", str(params), "--duration", "3", "--real-time-factor", "1", "--json",
+                 "--trace", str(trace)) as run:
+        run.wait_running()
+        time.sleep(0.5)
+        module.write_text(source.format(-0.125))
+        reloaded = call(env, "param", "wire_controller", "reload", "constant")
+        assert reloaded.returncode == 0, reloaded.stderr
+        assert call(env, "switch", "constant").returncode == 0
+        stdout, stderr = run.communicate(timeout=120)
+    assert run.returncode == 0, stderr
+    assert "constant" in json.loads(stdout)["laws"]
+    commands = np.genfromtxt(trace, delimiter=",", names=True)["command"]
+    assert commands[-1] == -0.125 and 0.25 not in commands
+
+
+def test_the_runs_of_the_plug_in_page_run_as_written(ros_env):
+    """Every `wire-sim run` line of docs/plugins.md, typed from the repository's root (a short
+    duration added): it runs its law."""
+    page = (REPO / "docs/plugins.md").read_text()
+    lines = [line.split("#")[0].split() for line in page.splitlines() if line.startswith("wire-sim run ")]
+    assert lines
+    for words in lines:
+        result = subprocess.run([*words, "--duration", "0.2", "--json"], env=ros_env, capture_output=True, text=True,
+                                timeout=120, cwd=REPO)
+        assert result.returncode == 0, f"{' '.join(words)}: {result.stderr}"
+        assert json.loads(result.stdout)["law"] == words[words.index("--law") + 1]

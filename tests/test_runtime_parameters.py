@@ -50,6 +50,10 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
         assert unknown.stderr.count("\n") == 1
         # the rest through one client in this process (discovery once, not per call)
         with ParameterClient(int(ros_env["ROS_DOMAIN_ID"])) as client:
+            good = (laws / "pd_soft.yaml").read_bytes()
+            (laws / "pd_soft.yaml").write_bytes(b"\xff\xfe" + good)    # not text: one line, the graph goes on
+            assert client.set("wire_controller", "reload", "pd_soft") == (
+                f"{laws / 'pd_soft.yaml'}: not a text file (byte 0xff at offset 0 is not UTF-8)")
             (laws / "pd_soft.yaml").write_text("law: pd\ncoefficients: {kp: [1, 2\n")
             assert "pd_soft.yaml: malformed YAML" in client.set("wire_controller", "reload", "pd_soft")
             assert client.set("wire_plant", "coulomb_friction", 3.0) is None

@@ -170,6 +170,21 @@ def response_coefficients(params) -> np.ndarray:
     return np.array([num[0], num[1], den[1], den[2], den[3], params.force_constant / params.motor_mass])
 
 
+LAG_WINDOW = (-1.5 * np.pi, 0.5 * np.pi)   # rad: a measured point's phase against the model's, lag first
+
+
+def measured_phase(measured: np.ndarray, model: np.ndarray) -> np.ndarray:
+    """The measured points' phase (rad): the model's unwrapped phase plus each point's deviation
+    from it, taken in LAG_WINDOW, -270 to +90 deg. Near the resonance the backlash makes the
+    measurement lag the model by a little more than half a turn (about 190 deg on the default
+    plant), which a deviation kept within +-180 deg would fold up by a whole turn; nothing here
+    adds a lead beyond 90 deg. (Unwrapping the points along the frequencies instead would carry
+    one noisy point's jump into every point after it.)"""
+    deviation = np.angle(measured / model)
+    deviation = np.where(deviation > LAG_WINDOW[1], deviation - 2.0 * np.pi, deviation)
+    return np.unwrap(np.angle(model)) + deviation
+
+
 def response_figure(result, truth_label: str):
     """Bode magnitude and phase of both channels (u -> y_p, u -> y_m) with the coherence: the
     measurement, the eq. (2)-structure fit, the identified plant and the paper's eq. (2)."""
@@ -192,9 +207,7 @@ def response_figure(result, truth_label: str):
         magnitude, phase, coherent = axes[0, column], axes[1, column], axes[2, column]
         magnitude.loglog(omega, np.abs(measured), ".", color="C0", markersize=4, label=f"measured ({response.estimator})")
         plant = _models(models["identified plant (two-mass fit)"][0], 1j * omega)[channel]
-        # the measured phase within +-180 deg of the identified plant's (unwrapping noisy points wanders)
-        phase.semilogx(omega, np.degrees(np.unwrap(np.angle(plant)) + np.angle(measured / plant)), ".",
-                       color="C0", markersize=4)
+        phase.semilogx(omega, np.degrees(measured_phase(measured, plant)), ".", color="C0", markersize=4)
         for label, (theta, color, style) in models.items():
             model = _models(theta, 1j * dense)[channel]
             magnitude.loglog(dense, np.abs(model), style, color=color, label=label)
@@ -235,8 +248,7 @@ def paper_figure(result):
     gain.semilogx(dense, db(identified), "-", color="C1", label="identified 2-mass model")
     gain.semilogx(dense, db(printed), ":", color="k", label="eq. (2) as printed")
     unwrapped = np.unwrap(np.angle(identified))
-    phase.semilogx(omega, np.degrees(np.unwrap(np.angle(at_points)) + np.angle(response.output / at_points)), ".",
-                   color="C0", markersize=4)
+    phase.semilogx(omega, np.degrees(measured_phase(response.output, at_points)), ".", color="C0", markersize=4)
     phase.semilogx(dense, np.degrees(unwrapped), "-", color="C1")
     phase.semilogx(dense, np.degrees(np.unwrap(np.angle(printed))), ":", color="k")
     peak = resonance(plant)
