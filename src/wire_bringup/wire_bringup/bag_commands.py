@@ -257,7 +257,7 @@ def rerun_with_law(args, config: Path) -> int:
     return 0
 
 
-def overlay_plot(recorded: "Trace", rerun: "Trace", recorded_label: str, law: str, switches: list,
+def overlay_plot(recorded, rerun, recorded_label: str, law: str, switches: list,
                  changes: list):
     """The figure of the output angle and the command of both runs; the recorded run's law
     switches as dashed lines (named), its plant changes as dotted ones."""

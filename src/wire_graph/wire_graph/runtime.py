@@ -30,7 +30,7 @@ from .parameters import refuse
 from .pump import SubscriptionPump
 
 SERVICE_PERIOD = 0.05  # s of wall time between executor passes for services and timers
-FINAL_ACK_WAIT = 5.0   # s a stopping node waits for its readers to acknowledge what it published
+FINAL_ACK_WAIT = 2.0   # s a stopping node waits for its readers to acknowledge what it published
 STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
