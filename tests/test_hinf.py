@@ -394,9 +394,9 @@ def test_nonlinear_loop_without_backlash_has_no_steady_state_error():
 
 
 def test_nonlinear_loop_with_backlash_tracks_to_within_the_gap():
-    """The identified plant with its 0.3 mm backlash (0.06 rad at the output): the load has no
-    friction of its own and coasts inside the gap, so the rest position is only defined to within
-    the gap; the loop tracks the square wave with its error bounded by it."""
+    """The identified plant with its 0.3 mm backlash (0.06 rad at the output): inside the gap the
+    load is held only by its own 0.1 N bearing friction, so the rest position is only defined to
+    within the gap; the loop tracks the square wave with its error bounded by it."""
     trace, metrics, tails = run_square(2.0)
     gap = 0.3e-3 * 200.0
     assert max(tails) < gap, tails
