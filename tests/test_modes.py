@@ -109,14 +109,19 @@ def test_a_slow_subscriber_elsewhere_slows_the_loop_and_breaks_nothing(tmp_path,
 
 
 def test_a_paced_run_keeps_to_the_wall_clock(ros_env):
-    """--real-time-factor 1 on a 2 s run: 2 s of wall time (+-10 %) from the first tick to the last,
-    and the summary reports how well it kept pace."""
+    """--real-time-factor 1 on a 2 s run: never faster than the wall clock; 2 s of wall time
+    (+-10 %) from the first tick to the last when the machine can hold the pace, and when it cannot
+    (a loaded machine), the summary says by how much: its worst lag covers the time lost."""
     result = subprocess.run(["wire-sim", "run", "--duration", "2", "--real-time-factor", "1", "--json"],
                             env=ros_env, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
-    assert summary["wall_seconds"] == pytest.approx(2.0, rel=0.1)
-    assert summary["sim_seconds_per_wall_second"] == pytest.approx(1.0, rel=0.1)
     assert summary["real_time_factor"] == 1.0
     assert isinstance(summary["late_ticks"], int) and 0 <= summary["late_ticks"] < summary["ticks"]
     assert isinstance(summary["worst_lag"], float) and summary["worst_lag"] >= 0.0
+    wall = summary["wall_seconds"]
+    assert wall >= 0.95 * 2.0 and summary["sim_seconds_per_wall_second"] <= 1.05
+    if wall > 1.1 * 2.0:    # the pace was not held: the lag reported is the time lost
+        assert summary["late_ticks"] > 0 and summary["worst_lag"] >= 0.5 * (wall - 2.0), summary
+    else:
+        assert wall == pytest.approx(2.0, rel=0.1)

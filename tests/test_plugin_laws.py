@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
+from wire_bringup.parameters_client import ParameterClient
 from wire_recorder_node.bagfile import read_messages_list
 from wire_core import closed_loop
 from wire_core.closed_loop import LoopSetup
@@ -400,9 +401,9 @@ def test_reload_of_a_plug_in_runs_its_code_as_it_is_now(ros_env, tmp_path, broke
         run.wait_running()
         time.sleep(0.5)
         module.write_text(source.format(-0.125))
-        reloaded = call(env, "param", "wire_controller", "reload", "constant")
-        assert reloaded.returncode == 0, reloaded.stderr
-        assert call(env, "switch", "constant").returncode == 0
+        with ParameterClient(int(env["ROS_DOMAIN_ID"])) as client:   # one discovery for both changes
+            assert client.set("wire_controller", "reload", "constant") is None
+            assert client.set("wire_controller", "law", "constant") is None
         stdout, stderr = run.communicate(timeout=120)
     assert run.returncode == 0, stderr
     assert "constant" in json.loads(stdout)["laws"]

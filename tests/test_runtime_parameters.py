@@ -140,10 +140,11 @@ def test_run_time_refusals_read_as_the_start_up_ones(tmp_path, ros_env):
     from wire_core.simulation import simulate
     from wire_core.validation import load_yaml
     start_up = {}
-    for node, name, value in REFUSED_AT_RUN_TIME:
+    for index, (node, name, value) in enumerate(REFUSED_AT_RUN_TIME):
         params = tmp_path / f"{node}-{name}-{value}.yaml"
         params.write_text(yaml.safe_dump({node: {"ros__parameters": nested(name, load_yaml(value))}}))
-        result = call(ros_env, "run", "--params", str(params), "--duration", "0.1", "--log-dir", str(tmp_path / "refused"))
+        result = call(ros_env, "run", "--params", str(params), "--duration", "0.1", "--log-dir",
+                      str(tmp_path / f"refused-{index}"))
         assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
         start_up[node, name, value] = result.stderr
     assert start_up[REFUSED_AT_RUN_TIME[0]].startswith("wire-sim: wire_controller: reference.amplitude: must be in")
