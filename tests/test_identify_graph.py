@@ -189,6 +189,12 @@ def test_the_papers_workflow_end_to_end(experiment, ros_env):
         assert summary["max_abs_error"] < 1.1                 # bounded: the 1 rad steps themselves
         assert summary["steady_state_error"] < 0.01           # settles on every step (LSB 1.5 mrad)
     assert summaries["identified"]["steady_state_error"] <= 2.0 * summaries["true"]["steady_state_error"]
+    gammas = [yaml.safe_load((controllers / f"{name}.yaml").read_text())["provenance"]["synthesis"]["gamma"]
+              for name in ("identified", "true")]
+    print(f"docs/identification.md row: gamma {gammas[0]:.4f} / {gammas[1]:.4f}, steady-state error "
+          f"{1e3 * summaries['identified']['steady_state_error']:.3f} / {1e3 * summaries['true']['steady_state_error']:.3f}"
+          f" mrad, overshoot {summaries['identified']['overshoot_percent']:.1f} / "
+          f"{summaries['true']['overshoot_percent']:.1f} %")
 
 
 @pytest.mark.parametrize("case", ["no excitation", "missing bag", "excitation as the triangle", "existing report"])

@@ -171,6 +171,7 @@ def run_command(args) -> int:
     if args.log_dir is None:
         args.log_dir = Path("log", "wire-sim", time.strftime("%Y%m%d-%H%M%S-") + str(os.getpid()))
     files.folder("--log-dir", args.log_dir)
+    domain_id = own_domain_id(args.domain_id)   # a domain another graph holds: refused before a viewer starts
     dashboard = served = None
     if args.rerun or args.rerun_connect or args.rerun_serve or args.rrd:
         from .dashboard import GRPC_PORT, WEB_VIEWER_PORT, Dashboard, open_stream, viewer_problem
@@ -184,7 +185,7 @@ def run_command(args) -> int:
             print(f"wire-sim: web viewer on http://127.0.0.1:{WEB_VIEWER_PORT} "
                   f"(?url=rerun%2Bhttp://127.0.0.1:{GRPC_PORT}/proxy)", file=sys.stderr)
     graph = GraphRun(parameters=parameters,
-                     domain_id=own_domain_id(args.domain_id),
+                     domain_id=domain_id,
                      duration=run_duration, tick=TICK, log_dir=args.log_dir,
                      timeout=args.timeout if args.timeout is not None else (600.0 if run_duration else float("inf")),
                      progress=sys.stderr.isatty() and not args.json, bag=args.bag,
