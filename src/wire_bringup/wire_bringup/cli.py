@@ -48,7 +48,8 @@ def yaml_value(text: str):
     try:
         return load_yaml(text)
     except yaml.YAMLError as error:
-        raise ConfigError(f"value: not a YAML value: {text!r} ({getattr(error, 'problem', None) or error})") from None
+        reason = " ".join(str(getattr(error, "problem", None) or error).split())
+        raise ConfigError(f"value: not a YAML value: {text!r} ({reason})") from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -384,6 +385,12 @@ def interrupt(signum, _frame):
     raise KeyboardInterrupt
 
 
+def one_line(text: str) -> str:
+    """A refusal as one line: a newline or another control character of a name in it (a path
+    given with one) written as its escape."""
+    return "".join(character if character.isprintable() else repr(character)[1:-1] for character in text)
+
+
 class ClosedPipeGuard:
     """sys.stdout or sys.stderr that survives its reader going away (``wire-sim run | head -2``):
     the first write into a closed pipe points the stream at /dev/null and the command goes on (a
@@ -423,7 +430,7 @@ def main(argv=None) -> int:
     try:
         code = args.func(args)
     except (ConfigError, GraphError, BagError) as error:
-        print(f"wire-sim: {error}", file=sys.stderr)
+        print(f"wire-sim: {one_line(str(error))}", file=sys.stderr)
         code = 2
     except KeyboardInterrupt:
         writes = "; nothing written" if hasattr(args, "overwrite") else ""

@@ -225,11 +225,11 @@ def viewer_problem(spawn: bool = False, connect: str | None = None, serve: bool 
         return ("--rerun: no display here (DISPLAY and WAYLAND_DISPLAY are not set); on a headless box use "
                 "--rerun-serve or --rrd FILE")
     if connect:
-        url = urlsplit(connect)
         try:
+            url = urlsplit(connect)
             port = url.port
-        except ValueError:
-            port = None
+        except ValueError:    # an unclosed IPv6 bracket, a port that is no number
+            return f"--rerun-connect: not a Rerun URL: {connect!r} (expected rerun+http://HOST:PORT/proxy)"
         if url.scheme not in ("rerun+http", "rerun+https", "rerun") or not url.hostname or not port:
             return f"--rerun-connect: not a Rerun URL: {connect!r} (expected rerun+http://HOST:PORT/proxy)"
         try:

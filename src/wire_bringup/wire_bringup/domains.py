@@ -153,7 +153,7 @@ def _explicit(explicit: int | None) -> int | None:
     """--domain-id, else $ROS_DOMAIN_ID, checked; None if neither is given."""
     if explicit is None and os.environ.get("ROS_DOMAIN_ID"):
         text = os.environ["ROS_DOMAIN_ID"]
-        if not text.strip().isdigit():
+        if not (text.strip().isascii() and text.strip().isdigit()):
             raise ConfigError(f"ROS_DOMAIN_ID: must be a whole number (got {text!r})")
         explicit = int(text)
     if explicit is not None and explicit not in VALID:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import json
 import os
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
@@ -46,6 +47,7 @@ from wire_graph.tally import LockstepTally, StampGuard
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
 from wire_recorder_node.bagfile import stamp_ns
+from wire_recorder_node.errors import BagError
 
 from .domains import held_descriptors
 from .errors import GraphError
@@ -129,9 +131,14 @@ class GraphRun:
             directory = Path(self.log_dir or scratch)
             directory.mkdir(parents=True, exist_ok=True)
             parameter_file = self.parameter_file(directory)
-            if self.composed:
-                return self.run_composed(parameter_file, directory)
-            return self.run_processes(parameter_file, directory)
+            try:
+                if self.composed:
+                    return self.run_composed(parameter_file, directory)
+                return self.run_processes(parameter_file, directory)
+            except GraphError:
+                if self.bag and not (self.monitor is not None and len(self.monitor.log)):
+                    remove_empty_bag(self.bag)
+                raise
 
     def run_composed(self, parameter_file: Path, directory: Path) -> "Monitor":
         """Every node in this process; an interrupt ends the run at the next batch, or before the
@@ -312,6 +319,23 @@ class GraphRun:
                 if process.poll() is None:
                     os.killpg(process.pid, signal.SIGKILL)
                     process.wait()
+
+
+def remove_empty_bag(bag) -> None:
+    """The bag of a run refused before its first tick (a node refused its parameters): no tick was
+    recorded (at most the nodes' parameter declarations and start-up reports), so the folder this
+    run made goes, and the same command, corrected, is not refused for it. A folder holding
+    anything but the recorder's files, or a tick, stays."""
+    from wire_recorder_node.bagfile import bag_paths, recorder_counts
+    directory, file = bag_paths(bag)
+    if not directory.is_dir() or {path.name for path in directory.iterdir()} - {"metadata.yaml", file.name}:
+        return
+    try:
+        counts = recorder_counts(bag)
+    except BagError:
+        return
+    if not counts["received"].get("/" + contract.CLOCK.lstrip("/"), 0):
+        shutil.rmtree(directory)
 
 
 def foreign_line(monitor: "Monitor", domain_id: int) -> str:

@@ -355,12 +355,19 @@ def report(result, experiment, triangle, out: Path, figures: list[str]) -> str:
     return "\n".join(lines)
 
 
+def default_plant_file(bag) -> Path:
+    """BAG-plant.yaml beside a bag folder, NAME-plant.yaml beside a lone file NAME.mcap."""
+    file = bag_file(bag).absolute()
+    if Path(bag).is_file():
+        return file.with_name(f"{file.stem}-plant.yaml")
+    return file.parent.with_name(f"{file.parent.name}-plant.yaml")
+
+
 def run(args, config: Path) -> int:
     from wire_core import identification
     progress = sys.stderr.isatty()
-    excitation_file = bag_file(args.bag)
     files = outputs(args)   # claimed before the bags are read: a target that exists is refused at once
-    out = files.file("--out", args.out or excitation_file.parent.with_name(excitation_file.parent.name + "-plant.yaml"))
+    out = files.file("--out", args.out or default_plant_file(args.bag))
     if out.suffix == ".md":
         raise ConfigError(f"--out: {out}: name the plant parameter file (.yaml); its report goes next to it as .md")
     figures = [out.with_name(out.stem + suffix) for suffix in ("-response.png", "-friction.png", "-figure3.png")]

@@ -176,8 +176,8 @@ def map_figure(variations, samples, results, axes, tolerance):
               for name, runs in results.items()}
     floor = 1e-5   # rad: a zero error is drawn at 0.01 mrad on the log scale
     finite = np.concatenate([e[np.isfinite(e)] for e in errors.values()])
-    norm = (LogNorm(vmin=1e3 * max(finite.min(), floor), vmax=1e3 * max(finite.max(), 2 * floor))
-            if len(finite) else None)
+    low = 1e3 * max(finite.min(), floor) if len(finite) else None
+    norm = LogNorm(vmin=low, vmax=max(1e3 * finite.max(), 2.0 * low)) if len(finite) else None   # a decade at least
     points = None
     for ax, name in zip(grid, laws):
         stable = np.array([r["stable"] for r in results[name]])
@@ -199,9 +199,10 @@ def map_figure(variations, samples, results, axes, tolerance):
     fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=9)
     if points is not None:
         bar = fig.colorbar(points, ax=grid.tolist(), label="steady-state error [mrad]", fraction=0.03, pad=0.01)
-        bar.ax.axhline(1e3 * tolerance, color="red", lw=2)
-        bar.ax.text(-0.3, 1e3 * tolerance, "tolerance", color="red", ha="right", va="center", fontsize=8,
-                    transform=bar.ax.get_yaxis_transform())
+        if norm.vmin <= 1e3 * tolerance <= norm.vmax:    # the tolerance marked where the scale reaches it
+            bar.ax.axhline(1e3 * tolerance, color="red", lw=2)
+            bar.ax.text(-0.3, 1e3 * tolerance, "tolerance", color="red", ha="right", va="center", fontsize=8,
+                        transform=bar.ax.get_yaxis_transform())
     return fig
 
 

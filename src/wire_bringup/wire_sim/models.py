@@ -6,7 +6,7 @@ from pathlib import Path
 from wire_core.laws import ControlLaw, build_law, load_law_file
 from wire_core.plant import PlantParameters
 from wire_core.reference import Reference
-from wire_core.validation import ConfigError, instance
+from wire_core.validation import ConfigError, filesystem_path, instance
 
 PATH = (str, Path)
 
@@ -39,9 +39,7 @@ def plant(file=None, **changes) -> PlantParameters:
     if unknown:
         raise ConfigError(f"{unknown[0]}: not a plant parameter (expected one of "
                           f"{', '.join(f.name for f in fields(PlantParameters))})")
-    if file is not None:
-        instance("file", file, PATH, "a plant parameter file's path")
-    base = plant_file(file) if file is not None else PlantParameters.identified()
+    base = plant_file(filesystem_path("file", file)) if file is not None else PlantParameters.identified()
     return base.replace(**changes)
 
 
@@ -90,9 +88,9 @@ def coefficient_file(name: str, controllers_dir=None, argument: str = "law") -> 
     ``config/controllers``); ConfigError "ARGUMENT: no coefficient file PATH for law 'NAME'"."""
     from wire_graph.parameters import config_dir
     instance(argument, name, str, "a law's name")
-    if controllers_dir is not None:
-        instance("controllers_dir", controllers_dir, PATH, "a folder's path")
-    path = Path(controllers_dir or config_dir() / "controllers") / f"{name}.yaml"
+    filesystem_path(argument, name)
+    folder = filesystem_path("controllers_dir", controllers_dir) if controllers_dir is not None else None
+    path = (folder or config_dir() / "controllers") / f"{name}.yaml"
     if not path.is_file():
         raise ConfigError(f"{argument}: no coefficient file {path} for law {name!r}")
     return path

@@ -6,9 +6,9 @@ import numpy as np
 
 from wire_core.plant import PlantParameters
 from wire_core.reference import Reference
-from wire_core.validation import duration as checked_duration, instance
+from wire_core.validation import duration as checked_duration, filesystem_path, instance
 
-from .models import PATH, as_law, as_plant, as_reference
+from .models import as_law, as_plant, as_reference
 
 
 @dataclass
@@ -136,13 +136,14 @@ def read_bag(path) -> Run:
 
     Raises
     ------
-    wire_recorder_node.errors.BagError
-        One line naming the file and what is wrong with it.
+    ConfigError
+        One line naming the file and what is wrong with it (a
+        ``wire_recorder_node.errors.BagError``, a ConfigError of bags).
     """
     import json
     from wire_bringup.bag_commands import read_run
-    instance("path", path, PATH, "a bag folder's or .mcap file's path")
     from wire_recorder_node.bagfile import bag_file, read_metadata
+    filesystem_path("path", path)
     from wire_core.simulation import Trace
     recorded = read_run(path, with_dsp=True)
     description = read_metadata(bag_file(path))

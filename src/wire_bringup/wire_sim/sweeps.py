@@ -99,9 +99,7 @@ def sweep(laws, vary=DEFAULT_VARY, n: int = 100, seed: int = 0, duration: float 
     if not laws:
         raise ConfigError("--laws: name at least one law")
     instance("--vary", vary, (str, dict), "a string NAME=LOW:HIGH,... or a mapping {name: (low, high)}")
-    text = vary if isinstance(vary, str) else ",".join(f"{name}={finite(name, low)!r}:{finite(name, high)!r}"
-                                                       for name, (low, high) in vary.items())
-    variations = parse_variations(text, base)
+    variations = parse_variations(vary_text(vary), base)
     tolerance = TOLERANCE if tolerance is None else positive("--tolerance", tolerance)
     documents = {}
     for name in laws:
@@ -127,6 +125,19 @@ def sweep(laws, vary=DEFAULT_VARY, n: int = 100, seed: int = 0, duration: float 
     for key in tasks:
         runs[key[0]].extend(per_task[key])
     return Sweep(variations, samples, tolerance, runs, {name: summarize(runs[name]) for name in laws})
+
+
+def vary_text(vary) -> str:
+    """--vary's text of a mapping {name: (low, high)} (a string is that text already)."""
+    if isinstance(vary, str):
+        return vary
+    items = []
+    for name, bounds in vary.items():
+        if not isinstance(name, str) or not isinstance(bounds, (tuple, list)) or len(bounds) != 2:
+            raise ConfigError(f"--vary: {name!r}: must be a (low, high) pair (got {bounds!r:.60})")
+        low, high = (finite(f"--vary: {name}", bound) for bound in bounds)
+        items.append(f"{name}={low!r}:{high!r}")
+    return ",".join(items)
 
 
 def chunk_size(duration: float) -> int:

@@ -20,13 +20,7 @@ import math
 import numpy as np
 
 from .laws import ControlLaw, Measurement
-from .validation import ConfigError, finite, positive, within
-
-
-def _whole_number(name: str, value, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ConfigError(f"{name}: must be a whole number >= {minimum} (got {value!r})")
-    return value
+from .validation import MAX_DURATION, TICK, ConfigError, finite, positive, whole_number, within
 
 
 def _below_nyquist(name: str, frequency: float, sample_period: float) -> None:
@@ -41,11 +35,21 @@ def _band(f0: float, f1: float) -> None:
     positive("excitation.f1", f1)
     if f1 <= f0:
         raise ConfigError(f"excitation.f1: must be above f0 = {f0:g} Hz (got {f1!r})")
+    _below_nyquist("excitation.f1", f1, TICK)   # of the fastest sampling: a bound on the lines' number
+
+
+def _lasting(name: str, duration: float) -> float:
+    """An excitation's whole duration (s), at most the MAX_DURATION a run may last: its samples are
+    made in memory before the run."""
+    if duration > MAX_DURATION:
+        raise ConfigError(f"{name}: the excitation would last {duration:g} s, more than the {MAX_DURATION:g} s a "
+                          "run may")
+    return duration
 
 
 def _count(name: str, duration: float, sample_period: float) -> int:
     """duration / sample_period as a whole number of samples, or ConfigError."""
-    samples = duration / positive("sample_period", sample_period)
+    samples = _lasting(name, duration) / positive("sample_period", sample_period)
     count = round(samples)
     if count < 1 or abs(samples - count) > 1e-6 * samples:
         raise ConfigError(f"{name}: {duration:g} s must be a whole number of {sample_period:g} s "
@@ -65,7 +69,7 @@ class Chirp:
 
     def __post_init__(self):
         _band(self.f0, self.f1)
-        positive("excitation.duration", self.duration)
+        _lasting("excitation.duration", positive("excitation.duration", self.duration))
         within("excitation.amplitude", self.amplitude, 0.0, 1.0)
 
     def band(self, sample_period: float) -> tuple[float, float]:
@@ -93,7 +97,7 @@ class Multisine:
 
     def __post_init__(self):
         _band(self.f0, self.f1)
-        positive("excitation.resolution", self.resolution)
+        _lasting("excitation.resolution", 1.0 / positive("excitation.resolution", self.resolution))
         if self.f0 < self.resolution * (1.0 - 1e-9):
             raise ConfigError(f"excitation.f0: must be at least the resolution {self.resolution:g} Hz "
                               f"(the first line is one period's frequency) (got {self.f0!r})")
@@ -101,7 +105,8 @@ class Multisine:
             raise ConfigError(f"excitation.resolution: no line k * {self.resolution:g} Hz between "
                               f"f0 = {self.f0:g} and f1 = {self.f1:g} Hz (got {self.resolution!r})")
         within("excitation.amplitude", self.amplitude, 0.0, 1.0)
-        _whole_number("excitation.periods", self.periods, 1)
+        whole_number("excitation.periods", self.periods, 1)
+        _lasting("excitation.periods", self.duration)
 
     @property
     def period(self) -> float:
@@ -162,9 +167,9 @@ class Prbs:
         if self.order not in PRBS_TAPS:
             raise ConfigError(f"excitation.order: must be a whole number in {min(PRBS_TAPS)}..{max(PRBS_TAPS)} "
                               f"(got {self.order!r})")
-        _whole_number("excitation.clock_divider", self.clock_divider, 1)
+        whole_number("excitation.clock_divider", self.clock_divider, 1)
         within("excitation.amplitude", self.amplitude, 0.0, 1.0)
-        _whole_number("excitation.periods", self.periods, 1)
+        whole_number("excitation.periods", self.periods, 1)
 
     def band(self, sample_period: float) -> tuple[float, float]:
         clock = 1.0 / (self.clock_divider * positive("sample_period", sample_period))
@@ -184,6 +189,8 @@ class Prbs:
 
     def samples(self, sample_period: float) -> np.ndarray:
         self.band(sample_period)
+        _lasting("excitation.order, clock_divider, periods", (2 ** self.order - 1) * self.clock_divider * self.periods
+                 * sample_period)
         return self.amplitude * np.tile(np.repeat(self.bits(), self.clock_divider), self.periods)
 
 
@@ -203,7 +210,8 @@ class Triangle:
         positive("excitation.amplitude", self.amplitude)
         positive("excitation.speed", self.speed)
         finite("excitation.offset", self.offset)
-        _whole_number("excitation.cycles", self.cycles, 1)
+        whole_number("excitation.cycles", self.cycles, 1)
+        _lasting("excitation.cycles", self.duration)
 
     @property
     def period(self) -> float:

@@ -55,7 +55,7 @@ def high_frequency_command_rms(trace: Trace, cutoff: float = HIGH_FREQUENCY) -> 
     """
     command = trace.command - np.mean(trace.command)
     spectrum = np.fft.rfft(command)
-    frequencies = np.fft.rfftfreq(len(command), d=float(trace.time[1] - trace.time[0]))
+    frequencies = np.fft.rfftfreq(len(command), d=float(trace.time[1] - trace.time[0]) if len(command) > 1 else TICK)
     power = 2.0 * np.sum(np.abs(spectrum[frequencies > cutoff]) ** 2) / len(command) ** 2
     return math.sqrt(power)
 

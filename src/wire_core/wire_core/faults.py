@@ -14,7 +14,7 @@ Random faults draw from generators seeded by ``seed``: a run is repeatable.
 
 from dataclasses import dataclass
 
-from .validation import ConfigError, non_negative, one_of
+from .validation import ConfigError, non_negative, one_of, seed
 
 SENSOR_FAULTS = ("none", "stuck", "noise", "dropout")
 CHANNELS = ("motor", "load")
@@ -36,8 +36,7 @@ class DspFaults:
         non_negative("faults.noise", self.noise)
         if not 0.0 <= non_negative("faults.command_loss", self.command_loss) <= 1.0:
             raise ConfigError(f"faults.command_loss: must be in [0, 1] (got {self.command_loss!r})")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"faults.seed: must be a whole number >= 0 (got {self.seed!r})")
+        seed("faults.seed", self.seed)
 
     @property
     def active(self) -> bool:

@@ -35,7 +35,7 @@ import scipy.signal
 import control as ct
 
 from .margins import frequency_function, loop_margins, state_space_function
-from .validation import ConfigError, finite, non_negative, positive, read_yaml
+from .validation import ConfigError, finite, non_negative, positive, read_yaml, whole_number
 
 # -------------------------------------------------------------------------------------------
 # Design inputs
@@ -127,9 +127,7 @@ def parse_design(document) -> DesignInputs:
                           f"(got {denominator[-1]!r})")
     if len(numerator) >= len(denominator):
         raise ConfigError("plant.numerator: the plant must be strictly proper")
-    order = reduction["order"]
-    if isinstance(order, bool) or not isinstance(order, int) or order < 1:
-        raise ConfigError(f"reduction.order: must be a whole number >= 1 (got {order!r})")
+    order = whole_number("reduction.order", reduction["order"], 1)
     if reduction["method"] not in REDUCTION_METHODS:
         raise ConfigError(f"reduction.method: must be one of {', '.join(REDUCTION_METHODS)} "
                           f"(got {reduction['method']!r})")

@@ -15,13 +15,26 @@
   is a hard link that fails if the target appeared meanwhile, so even a race replaces nothing.
 """
 
+from contextlib import contextmanager
 import os
 from pathlib import Path
 import sys
 
-from .validation import ConfigError
+from .validation import ConfigError, filesystem_path, instance
 
 OVERWRITE_FLAG = "--overwrite"
+# bytes a name may have: the file system's 255, less the temporary sibling's ".NAME.partial-PID" additions
+NAME_MAX = 255 - len("..partial-") - 7
+
+
+@contextmanager
+def _os_errors(option: str, path):
+    """A path the system cannot look at (a loop of links, a folder it may not enter, ...) is
+    refused in one line, not a traceback."""
+    try:
+        yield
+    except OSError as error:
+        raise ConfigError(f"{option}: {path}: {error.strerror or error}") from None
 
 
 def _first_existing(path: Path) -> Path:
@@ -42,7 +55,7 @@ class Outputs:
     line, ``overwrite=True`` in Python."""
 
     def __init__(self, overwrite: bool = False, flag: str = OVERWRITE_FLAG):
-        self.overwrite = bool(overwrite)
+        self.overwrite = instance(flag.lstrip("-").split("=")[0], overwrite, bool, "True or False")
         self.flag = flag
         self.claims = {}      # absolute target -> option that named it
         self.pending = []     # (temporary file, target) written, not yet renamed
@@ -50,9 +63,10 @@ class Outputs:
     # -- claiming -------------------------------------------------------------------------------
 
     def _claim(self, option: str, path) -> Path:
-        if path is None or str(path) == "":
-            raise ConfigError(f"{option}: an empty path")
-        path = Path(path)
+        path = filesystem_path(option, path)
+        too_long = [part for part in path.parts if len(os.fsencode(part)) > NAME_MAX]
+        if too_long:
+            raise ConfigError(f"{option}: {path}: a name longer than {NAME_MAX} bytes ({len(os.fsencode(too_long[0]))})")
         key = path.absolute()
         if key in self.claims and self.claims[key] != option:
             raise ConfigError(f"{option}: {path} is also the output of {self.claims[key]}")
@@ -66,6 +80,10 @@ class Outputs:
 
     def file(self, option: str, path) -> Path:
         """Claim a file target."""
+        with _os_errors(option, path):
+            return self._file(option, path)
+
+    def _file(self, option: str, path) -> Path:
         path = self._claim(option, path)
         if path.is_dir():
             raise ConfigError(f"{option}: {path} is a folder; name a file")
@@ -81,6 +99,10 @@ class Outputs:
         """Claim a folder the command fills (created if missing). One that holds files already is
         refused, unless ``overwrite``: its files of the same names are then replaced, the others
         kept."""
+        with _os_errors(option, path):
+            return self._folder(option, path)
+
+    def _folder(self, option: str, path) -> Path:
         path = self._claim(option, path)
         if path.exists() and not path.is_dir():
             raise ConfigError(f"{option}: {path} is a file; name a folder")
@@ -94,6 +116,10 @@ class Outputs:
 
     def recording(self, option: str, path) -> Path:
         """Claim a new recording (a bag folder): one that exists is refused, always."""
+        with _os_errors(option, path):
+            return self._recording(option, path)
+
+    def _recording(self, option: str, path) -> Path:
         path = self._claim(option, path)
         if path.exists() or path.is_symlink():
             raise ConfigError(f"{option}: {path} exists already; name a new bag or remove that one")

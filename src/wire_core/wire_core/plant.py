@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from .faults import PlantFaults
-from .validation import ConfigError, positive, within
+from .validation import ConfigError, positive, whole_number, within
 
 PAPER_NUMERATOR = (5608.0, 7852444.0)  # eq. (2)
 PAPER_DENOMINATOR = (1.0, 364.0, 320733.0, 43960000.0, 0.0)  # s (s^3 + 364 s^2 + ...), eq. (2)
@@ -529,8 +529,7 @@ class WirePlant:
     def __init__(self, params: PlantParameters, tick: float = 200e-6, substeps: int = 1,
                  state: PlantState | None = None, faults: PlantFaults | None = None):
         positive("tick", tick)
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ConfigError(f"substeps: must be a whole number >= 1 (got {substeps})")
+        whole_number("substeps", substeps, 1)
         self.params = params
         self.tick = float(tick)
         self.substeps = substeps

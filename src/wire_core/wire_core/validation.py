@@ -8,6 +8,7 @@ refused before any work with the very reason the Python API and the nodes give.
 
 import math
 import numbers
+import os
 from pathlib import Path
 import re
 
@@ -87,6 +88,8 @@ def one_of(name: str, value, choices) -> str:
 def whole_multiple(name: str, period: float, tick: float) -> int:
     """Return period / tick as an int, or raise ConfigError unless it is a whole number >= 1."""
     ratio = positive(name, period) / positive("tick", tick)
+    if not math.isfinite(ratio):
+        raise refusal(name, f"must be a whole multiple of the {tick:g} s plant tick (got {period!r})")
     count = round(ratio)
     if count < 1 or abs(ratio - count) > 1e-9 * max(1.0, ratio):
         raise refusal(name, f"must be a whole multiple of the {tick:g} s plant tick (got {period!r})")
@@ -97,10 +100,10 @@ def sample_period(name: str, value, tick: float = TICK) -> float:
     """A law's sample period (s): a whole multiple of the plant tick (the DSP samples on ticks), at
     most MAX_SAMPLE_PERIOD."""
     period = finite(name, value)
-    whole_multiple(name, period, tick)
     if period > MAX_SAMPLE_PERIOD:
         raise refusal(name, f"must be at most {MAX_SAMPLE_PERIOD:g} s: sampled slower, the law cannot see the "
                             f"wire's resonance (got {value!r})")
+    whole_multiple(name, period, tick)
     return period
 
 
@@ -145,12 +148,14 @@ def duration(name: str, value, until_stopped: bool = False, tick: float = TICK,
     return number
 
 
-def whole_number(name: str, value, low: int, high: int) -> int:
+def whole_number(name: str, value, low: int, high: int | None = None) -> int:
     """Return value, or raise ConfigError unless it is a whole number (no bool, no float) in
-    [low, high]."""
+    [low, high] (high None: at least low)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise refusal(name, f"must be a whole number (got {value!r})")
-    if not low <= value <= high:
+        raise refusal(name, f"must be a whole number{f' >= {low}' if high is None else ''} (got {value!r})")
+    if high is None and value < low:
+        raise refusal(name, f"must be a whole number >= {low} (got {value!r})")
+    if high is not None and not low <= value <= high:
         raise refusal(name, f"must be in {low}..{high} (got {value!r})")
     return int(value)
 
@@ -207,15 +212,51 @@ NumberLoader.add_implicit_resolver("tag:yaml.org,2002:float",
                                    list("-+0123456789"))
 
 
+class YamlValueError(yaml.YAMLError):
+    """A YAML document that parses but is no value: a recursive anchor (a list or mapping that
+    holds itself), or a tag of a scalar type on text of another (``!!float abc``)."""
+
+
 def load_yaml(text: str):
-    """A YAML document, loaded safely (nothing is evaluated as code), 2e-4 read as a number."""
-    return yaml.load(text, Loader=NumberLoader)
+    """A YAML document, loaded safely (nothing is evaluated as code), 2e-4 read as a number;
+    YamlValueError (a yaml.YAMLError) for a document that is no value."""
+    try:
+        document = yaml.load(text, Loader=NumberLoader)
+    except (ValueError, TypeError, AttributeError, KeyError, OverflowError) as error:
+        raise YamlValueError(f"a tagged value that is not of its tag's type ({type(error).__name__}: {error})") from None
+    _refuse_recursion(document, set())
+    return document
 
 
-def read_text(path) -> str:
+def _refuse_recursion(value, holders: set) -> None:
+    """YamlValueError if a list or mapping holds itself (``&a [*a]``): every reader would recurse
+    without end."""
+    if not isinstance(value, (list, dict)):
+        return
+    if id(value) in holders:
+        raise YamlValueError("a recursive anchor (a list or mapping that holds itself)")
+    holders.add(id(value))
+    for item in (value.values() if isinstance(value, dict) else value):
+        _refuse_recursion(item, holders)
+    holders.discard(id(value))
+
+
+def filesystem_path(name: str, value) -> Path:
+    """A file system path: a str or os.PathLike, not empty, without a NUL byte."""
+    if isinstance(value, bytes) or not isinstance(value, (str, os.PathLike)):
+        raise refusal(name, f"must be a path (got {type(value).__name__} {value!r:.60})")
+    text = os.fspath(value)
+    if not isinstance(text, str) or not text:
+        raise refusal(name, f"must be a path, not empty (got {value!r:.60})")
+    if "\x00" in text:
+        raise refusal(name, f"a path cannot hold a NUL byte (got {text!r:.60})")
+    return Path(text)
+
+
+def read_text(file) -> str:
     """The text of a file, as UTF-8; a path that is no readable text file raises ConfigError
     naming it: missing, a folder, unreadable, or not UTF-8 text (a binary file)."""
-    path = Path(path)
+    path = filesystem_path("path", file)
     try:
         data = path.read_bytes()
     except IsADirectoryError:
@@ -237,10 +278,12 @@ def read_text(path) -> str:
 def read_yaml(path):
     """The document of a YAML file, loaded safely (nothing is evaluated as code); a file that
     cannot be read or parsed raises ConfigError naming the file (and the line of the mistake)."""
-    path = Path(path)
     text = read_text(path)
+    path = Path(path)
     try:
         return load_yaml(text)
+    except YamlValueError as error:
+        raise ConfigError(f"{path}: malformed YAML: {error}") from None
     except yaml.YAMLError as error:
         line = mistake_line(text, error)
         raise ConfigError(f"{path}: malformed YAML{f' at line {line}' if line else ''}") from None

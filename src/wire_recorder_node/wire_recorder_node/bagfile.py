@@ -405,7 +405,7 @@ def bag_info(path) -> dict:
     with open(file, "rb") as stream:
         try:
             summary = make_reader(stream).get_summary()
-        except (McapError, ValueError, EOFError, struct.error):
+        except (McapError, ValueError, EOFError, struct.error, OSError):   # OSError: a file shorter than the footer
             summary = None
         if summary is None or summary.statistics is None:
             _, readable, error = _read(file)
