@@ -26,15 +26,17 @@ _session_claims = []   # claims held for the whole session (module-scoped fixtur
 
 
 def running_nodes(domain_id: int | None = None) -> list[str]:
-    """Command lines of node processes of this workspace still alive (on ``domain_id`` only, when
-    given: another test session on this machine has nodes of its own)."""
+    """Command lines of node processes of this workspace still alive (with ``domain_id`` in their
+    environment only, when given: another test, or another test session on this machine, has
+    nodes of its own; every process a test starts has its domain there)."""
     found = subprocess.run(["pgrep", "-af", NODE_PATTERN], capture_output=True, text=True).stdout
     return [line for line in found.splitlines()
-            if str(REPO) in line and (domain_id is None or _domain_of(int(line.split()[0])) in (domain_id, None))]
+            if str(REPO) in line and (domain_id is None or _domain_of(int(line.split()[0])) == domain_id)]
 
 
 def _domain_of(pid: int) -> int | None:
-    """The ROS_DOMAIN_ID in a process's environment (None if it has none or is gone)."""
+    """The ROS_DOMAIN_ID in a process's environment (None if it has none, or has ended since
+    pgrep saw it)."""
     try:
         environment = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
     except OSError:

@@ -174,7 +174,8 @@ def test_bad_arguments_are_one_line_before_any_work(tmp_path):
     (lambda: ws.simulate(5), r"^control_law: must be a ControlLaw"),
     (lambda: ws.simulate("pd", plant=5), r"^plant: must be PlantParameters"),
     (lambda: ws.law(5), r"^source: must be a law's name, a coefficient file's path or a coefficient document \(got int 5\)$"),
-    (lambda: ws.plant(5), r"^file: must be a plant parameter file's path \(got int 5\)$"),
+    (lambda: ws.plant(5), r"^file: must be a path \(got int 5\)$"),
+    (lambda: ws.plant("plant\x00.yaml"), r"^file: a path cannot hold a NUL byte"),
     (lambda: ws.plant(wire_stiffness="6000"), r"^wire_stiffness: must be a number \(got '6000'\)$"),
     (lambda: ws.reference(frequency=True), r"^reference.frequency: must be a number \(got True\)$"),
     (lambda: ws.sweep("pd", n=0), r"^--n: must be in 1..1000000 \(got 0\)$"),
@@ -182,7 +183,10 @@ def test_bad_arguments_are_one_line_before_any_work(tmp_path):
     (lambda: ws.sweep("pd", n=2.5), r"^--n: must be a whole number \(got 2.5\)$"),
     (lambda: ws.sweep("pd", duration=1e9), r"^--duration: must be in \[0.0002, 3600\] s"),
     (lambda: ws.sweep(5), r"^--laws: must be law names"),
-    (lambda: ws.read_bag(5), r"^path: must be a bag folder's or .mcap file's path"),
+    (lambda: ws.read_bag(5), r"^path: must be a path \(got int 5\)$"),
+    (lambda: ws.read_bag("/nonexistent/bag"), r"^/nonexistent/bag: no such bag"),   # a BagError, a ConfigError
+    (lambda: ws.sweep("pd", vary={"kj": 5}), r"^--vary: 'kj': must be a \(low, high\) pair \(got 5\)$"),
+    (lambda: ws.design_hinf().write("x.yaml", overwrite="no"), r"^overwrite: must be True or False"),
     (lambda: ws.linear_loop("pd", plant="/nonexistent/plant.yaml"), r"^/nonexistent/plant.yaml: no such file$"),
 ])
 def test_wrong_types_and_values_are_one_line(call, message):
