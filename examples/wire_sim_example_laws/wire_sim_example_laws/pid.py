@@ -9,7 +9,7 @@ u = k_p (r - y) + k_i i - k_d d,  with
 
 import numpy as np
 
-from wire_core.laws import Coefficient, ControlLaw, Measurement
+from wire_core.laws import Coefficient, ControlLaw
 from wire_core.laws.base import LawForm
 
 
@@ -33,9 +33,8 @@ class PidLaw(ControlLaw):
         self.form = LawForm(A=np.array([[1.0, 0.0, 0.0], [0.0, a, -b], [0.0, 0.0, 0.0]]),
                             B=np.array([[period, 0.0, -period], [0.0, 0.0, b], [0.0, 0.0, 1.0]]),
                             C=np.array([ki, -kd * a, kd * b]), D=np.array([kp, 0.0, -kp - kd * b]),
-                            F=np.array([windup, 0.0, 0.0]), G=np.array([-windup, 0.0, 0.0]))
-
-    def reset(self, measurement: Measurement, reference: float, command: float) -> None:
-        """Bumpless: the integral takes the last command (derivative 0 from the present angle)."""
-        error = reference - measurement.load_angle
-        self.x = np.array([(command - self.kp * error) / self.ki, 0.0, measurement.load_angle])
+                            F=np.array([windup, 0.0, 0.0]), G=np.array([-windup, 0.0, 0.0]),
+                            # bumpless reset: the derivative 0 from the present angle, x = (i, 0, y),
+                            # the integral i such that the first output is the last command
+                            reset_map=np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+                            reset_direction=np.array([1.0, 0.0, 0.0]))

@@ -18,7 +18,7 @@ from numba import njit, prange
 
 from .dsp import DspConfig, adc_counts, dac_code, pwm_command
 from .laws import ControlLaw
-from .laws.base import law_advance, law_output
+from .laws.base import PRECISIONS, law_advance, law_output
 from .plant import (MAX_EVENTS_PER_SUBSTEP, PlantParameters, actuator_force, plant_tick,
                     tick_intervals, tick_tables, wire_force)
 from .reference import Reference, reference_value
@@ -39,11 +39,14 @@ class LoopSetup:
     tick_ns: int
     substeps: int
     intervals: tuple  # plant.tick_intervals of a sample tick
-    limit: float
+    limit: float      # in the law's precision
 
     @classmethod
     def of(cls, law: ControlLaw, reference: Reference, dsp: DspConfig | None = None,
-           tick: float = 200e-6, substeps: int = 1, limit: float = 1.0) -> "LoopSetup":
+           tick: float = 200e-6, substeps: int = 1, limit: float = 1.0, precision: str = "double") -> "LoopSetup":
+        """``precision``: the law's arithmetic (LawForm.kernel_arguments), "double" or the DSP's
+        32-bit "float" (its measurements, state, command and limit rounded to float32; the plant
+        and the DSP emulation stay in double)."""
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
         if dsp.faults.active:
             raise ConfigError("faults: the compiled loop has no fault injection; use simulation.simulate")
@@ -52,12 +55,13 @@ class LoopSetup:
         for channel in (dsp.motor_sensor, dsp.load_sensor):
             channels += [channel.resolution, channel.lsb, channel.zero_code, channel.top_code]
         dac_zero = 1 << (dsp.dac_bits - 1)
-        return cls(law=(f.A, f.B, f.C, f.D, f.F, f.G, f.S, f.T, f.eta, f.phi, f.hold_when_saturated),
+        arguments = f.kernel_arguments(precision)
+        return cls(law=arguments,
                    dsp=(whole_multiple("sample_period", dsp.sample_period, tick), dsp.output_delay,
                         *channels, dac_zero, 2 * dac_zero - 1),
                    reference=reference.arguments, tick=float(tick), tick_ns=round(tick * 1e9),
                    substeps=substeps, intervals=tick_intervals(tick, substeps, dsp.output_delay),
-                   limit=float(limit))
+                   limit=PRECISIONS[precision](limit))
 
     def arguments(self) -> tuple:
         return (*self.law, *self.dsp, *self.reference, self.tick, self.tick_ns, self.substeps,
@@ -73,9 +77,9 @@ def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
     command) only. Returns False on Zeno-like switching."""
     tables = tick_tables(p, h, early, late)   # a tick without a sample has no split: tables[0]
     x = (0.0, 0.0, 0.0, 0.0)
-    state = np.zeros(A.shape[0])
-    advanced = np.empty(A.shape[0])
-    w = np.zeros(3)
+    state = np.zeros_like(C)     # the law's arrays in its precision (LoopSetup.of)
+    advanced = np.empty_like(C)
+    w = np.zeros_like(D)
     applied = 0.0            # the PWM command the plant applies now
     reference = command = 0.0
     next_sample = 0
@@ -88,8 +92,9 @@ def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
             reference = reference_value(shape, frequency, amplitude, offset, time)
             w[0], w[1], w[2] = reference, motor, angle
             u = law_output(C, D, S, T, eta, phi, state, w)
-            command = min(max(u, -limit), limit)
-            law_advance(A, B, F, G, hold, state, w, u, command, advanced)
+            clipped = min(max(u, -limit), limit)    # in the law's precision
+            law_advance(A, B, F, G, hold, state, w, u, clipped, advanced)
+            command = clipped
             state, advanced = advanced, state
             new = pwm_command(dac_code(command, dac_zero, dac_top), dac_zero)
             next_sample += sample_ticks

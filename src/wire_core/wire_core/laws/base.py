@@ -11,7 +11,7 @@ from typing import ClassVar, Mapping
 import numpy as np
 from numba import njit
 
-from ..validation import ConfigError, finite, numeric_array, positive
+from ..validation import ConfigError, finite, numeric_array, one_of, positive
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,9 @@ class Coefficient:
         return array
 
 
+PRECISIONS = {"double": np.float64, "float": np.float32}   # C's names: 64-bit, and the DSP's 32-bit floating point
+
+
 @dataclass
 class LawForm:
     """The discrete form every law is written in, with w = (r, y_m, y) (rad, m, rad):
@@ -52,6 +55,13 @@ class LawForm:
 
     and, when ``hold_when_saturated``, x+ = x whenever u_a != u (conditional integration).
     A linear law has eta = 0; the sliding-mode law puts its reaching term in eta, S, T.
+
+    Activation (bumpless reset from the measurement w and the last command u_c):
+
+        x = reset_map w + delta reset_direction,   delta: the smallest |delta| with u(x, w) = u_c
+
+    (``law_reset``; u is piecewise linear in delta). With no direction (all zeros), x = reset_map w
+    and the controller carries the remaining step as its decaying offset.
     """
 
     A: np.ndarray
@@ -65,12 +75,15 @@ class LawForm:
     eta: float = 0.0
     phi: float = 1.0
     hold_when_saturated: bool = False
+    reset_map: np.ndarray = None
+    reset_direction: np.ndarray = None
     order: int = field(init=False)
 
     def __post_init__(self):
         """Every matrix checked against the order n of A (validation.numeric_array): A (n, n),
-        B (n, 3), C, F, G, S n entries, D, T 3 entries (a row or a column), finite; eta >= 0 and
-        phi > 0: a plug-in's form is refused in one line, not run with broadcast shapes."""
+        B and reset_map (n, 3), C, F, G, S, reset_direction n entries, D, T 3 entries (a row or a
+        column), finite; eta >= 0 and phi > 0: a plug-in's form is refused in one line, not run
+        with broadcast shapes."""
         A = numeric_array("LawForm.A", self.A)
         if A.ndim != 2 or A.shape[0] != A.shape[1]:
             raise ConfigError(f"LawForm.A: must be a square matrix (got shape {A.shape})")
@@ -88,9 +101,22 @@ class LawForm:
         self.F, self.G, self.S = (np.zeros(n) if value is None else vector(name, value, n)
                                   for name, value in (("F", self.F), ("G", self.G), ("S", self.S)))
         self.T = np.zeros(3) if self.T is None else vector("T", self.T, 3)
+        self.reset_map = np.ascontiguousarray(np.zeros((n, 3)) if self.reset_map is None else
+                                              numeric_array("LawForm.reset_map", self.reset_map, (n, 3)))
+        self.reset_direction = (np.zeros(n) if self.reset_direction is None
+                                else vector("reset_direction", self.reset_direction, n))
         self.eta, self.phi = finite("LawForm.eta", self.eta), positive("LawForm.phi", self.phi)
         if self.eta < 0.0:
             raise ConfigError(f"LawForm.eta: must be >= 0 (got {self.eta!r})")
+
+    def kernel_arguments(self, precision: str = "double") -> tuple:
+        """(A, B, C, D, F, G, S, T, eta, phi, hold_when_saturated) as ``law_output`` and
+        ``law_advance`` take them, every number rounded to the ``precision`` (PRECISIONS: "float"
+        is the DSP's 32-bit arithmetic)."""
+        kind = PRECISIONS[one_of("precision", precision, PRECISIONS)]
+        return (*(kind(m) if np.ndim(m) == 0 else np.ascontiguousarray(m, dtype=kind)
+                  for m in (self.A, self.B, self.C, self.D, self.F, self.G, self.S, self.T, self.eta, self.phi)),
+                self.hold_when_saturated)
 
     def linear_model(self):
         """(A, B, C, D) inside the boundary layer and without saturation (u_a = u):
@@ -103,7 +129,9 @@ class LawForm:
 
 @njit(cache=True)
 def law_output(C, D, S, T, eta, phi, x, w):
-    """u = C x + D w - eta sat((S x + T w) / phi)."""
+    """u = C x + D w - eta sat((S x + T w) / phi), in the arrays' precision (float64, or float32
+    as on the DSP: every constant is of that type)."""
+    one = x.dtype.type(1.0)
     u = D[0] * w[0] + D[1] * w[1] + D[2] * w[2]
     for i in range(x.shape[0]):
         u += C[i] * x[i]
@@ -111,7 +139,7 @@ def law_output(C, D, S, T, eta, phi, x, w):
         s = T[0] * w[0] + T[1] * w[1] + T[2] * w[2]
         for i in range(x.shape[0]):
             s += S[i] * x[i]
-        u -= eta * min(max(s / phi, -1.0), 1.0)
+        u -= eta * min(max(s / phi, -one), one)
     return u
 
 
@@ -127,6 +155,38 @@ def law_advance(A, B, F, G, hold, x, w, u, applied, out):
         for j in range(n):
             value += A[i, j] * x[j]
         out[i] = value
+
+
+@njit(cache=True)
+def law_reset(C, D, S, T, eta, phi, reset_map, direction, w, command, out):
+    """out = the activated state (LawForm): x0 = reset_map w, then x0 + delta direction with the
+    smallest |delta| giving u = command on one of u's three pieces along the direction,
+    u(delta) = linear + delta slope - eta sat((layer + delta slope_layer) / phi); x0 if none does."""
+    zero, one = w.dtype.type(0.0), w.dtype.type(1.0)
+    n = out.shape[0]
+    for i in range(n):
+        out[i] = reset_map[i, 0] * w[0] + reset_map[i, 1] * w[1] + reset_map[i, 2] * w[2]
+    linear = D[0] * w[0] + D[1] * w[1] + D[2] * w[2]
+    layer = T[0] * w[0] + T[1] * w[1] + T[2] * w[2]
+    slope = slope_layer = zero
+    for i in range(n):
+        linear += C[i] * out[i]
+        layer += S[i] * out[i]
+        slope += C[i] * direction[i]
+        slope_layer += S[i] * direction[i]
+    best, found = zero, False
+    gain = slope - eta * slope_layer / phi        # inside the boundary layer (the only piece when eta = 0)
+    if gain != 0.0:
+        delta = (command - linear + eta * layer / phi) / gain
+        if abs((layer + delta * slope_layer) / phi) <= one:
+            best, found = delta, True
+    if slope != 0.0 and eta != 0.0:
+        for side in (-one, one):                  # sat = -1, +1: u = linear + delta slope - eta side
+            delta = (command - linear + eta * side) / slope
+            if side * ((layer + delta * slope_layer) / phi) >= one and (not found or abs(delta) < abs(best)):
+                best, found = delta, True
+    for i in range(n):
+        out[i] += best * direction[i]
 
 
 LAWS: dict = {}  # law name -> class; filled by ControlLaw subclasses that set ``name``
@@ -197,8 +257,12 @@ class ControlLaw:
         self._output = 0.0
 
     def reset(self, measurement: Measurement, reference: float, command: float) -> None:
-        """Set the state x so that the next update continues from ``command`` (bumpless)."""
-        raise NotImplementedError
+        """Set the state x so that the next update continues from ``command`` (bumpless): the
+        LawForm's activation (``law_reset``); a law without a LawForm gives its own."""
+        f = self.form
+        w = np.array([reference, measurement.motor_position, measurement.load_angle])
+        self.x = np.empty(f.order)
+        law_reset(f.C, f.D, f.S, f.T, f.eta, f.phi, f.reset_map, f.reset_direction, w, float(command), self.x)
 
     def update(self, measurement: Measurement, reference: float) -> float:
         """One sample: the command u before saturation; x advances as if u were applied."""

@@ -9,10 +9,10 @@ discretization_period, the period the matrices were discretized for, which must 
 file's sample_period. The poles of A must lie in the closed unit disc (|z| <= 1: an integrator
 is allowed).
 
-Bumpless activation (``reset``): the state is put on the DC direction x_dc = (I - A)^-1 B, the
-state a constant error settles to (for a controller with a (near-)integrator, the direction
-of the integrator), scaled so that the first output C x + D e equals the given command for the
-current error. Where I - A is singular (an exact integrator) the eigenvector of the eigenvalue
+Bumpless activation (``reset``, the LawForm's ``reset_direction``): the state is put on the DC
+direction x_dc = (I - A)^-1 B, the state a constant error settles to (for a controller with a
+(near-)integrator, the direction of the integrator), scaled so that the first output C x + D e
+equals the given command for the current error. Where I - A is singular (an exact integrator) the eigenvector of the eigenvalue
 closest to 1 is used; where that direction does not reach the output (C x_dc = 0) the
 minimum-norm state C^+ (command - D e) is used.
 
@@ -28,7 +28,7 @@ or the zero dynamics are not inside the unit circle it falls back to conditional
 import numpy as np
 
 from ..validation import ConfigError
-from .base import Coefficient, ControlLaw, LawForm, Measurement
+from .base import Coefficient, ControlLaw, LawForm
 
 UNIT_CIRCLE_TOLERANCE = 1e-9   # |z| up to 1 + this counts as on the circle (an integrator)
 PERIOD_TOLERANCE = 1e-9        # relative
@@ -85,8 +85,8 @@ class LtiLaw(ControlLaw):
         gains = np.array([self.error_scale, 0.0, -self.error_scale])   # e = es (r - y) from w = (r, y_m, y)
         realizable = self.B / self.D if self.anti_windup == "hanus" else np.zeros(n)
         self.form = LawForm(A=A, B=np.outer(self.B, gains), C=self.C, D=self.D * gains,
-                            F=realizable, G=-realizable, hold_when_saturated=self.anti_windup == "freeze")
-        self._direction = self._dc_direction()
+                            F=realizable, G=-realizable, hold_when_saturated=self.anti_windup == "freeze",
+                            reset_direction=self._dc_direction())
 
     def _dc_direction(self) -> np.ndarray:
         n = self.order
@@ -99,7 +99,3 @@ class LtiLaw(ControlLaw):
         if abs(self.C @ direction) <= 1e-12 * np.linalg.norm(self.C) * np.linalg.norm(direction):
             direction = self.C / (self.C @ self.C)
         return direction / abs(self.C @ direction)   # C direction = ±1
-
-    def reset(self, measurement: Measurement, reference: float, command: float) -> None:
-        error = self.error_scale * (reference - measurement.load_angle)
-        self.x = self._direction * ((command - self.D * error) / (self.C @ self._direction))

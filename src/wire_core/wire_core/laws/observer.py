@@ -22,7 +22,7 @@ which is the observer's anti-windup: during saturation d_hat stays the disturban
 import numpy as np
 
 from ..validation import ConfigError
-from .base import Coefficient, ControlLaw, LawForm, Measurement
+from .base import Coefficient, ControlLaw, LawForm
 from .pd import PdLaw
 
 MAX_FILTER_ORDER = 4
@@ -111,20 +111,18 @@ class ObserverLaw(ControlLaw):
         self._c, self._dy = c[0], float(d[0, 0])   # d[0, 1] = 0: the zero-order hold of a strictly proper path
         # State (PD: d_{k-1}, y_{k-1}; filter: n states). u = u_pd - d_hat, d_hat = c x_f + dy y;
         # x_f+ = a x_f + by y + bu u_a: the filter sees the command actually applied (anti-windup).
+        # Reset (bumpless): the PD's, and the filter at its equilibrium x_f = (I - a)^-1 (by y + bu h)
+        # for the present angle and the constant applied command h that makes d_hat = u_pd - command:
+        # h = command - kp (r - y) (the PD's rate starts at 0), i.e. x_f = reset_map w + h0 direction
+        # with the direction (I - a)^-1 bu, along which law_reset finds the first output = command.
         pd, n_pd, n = self.pd.form, self.pd.form.order, self.order
         pick_y = np.array([0.0, 0.0, 1.0])
         A = np.zeros((n_pd + n, n_pd + n))
         A[:n_pd, :n_pd], A[n_pd:, n_pd:] = pd.A, a
+        equilibrium = np.linalg.inv(np.eye(n) - a)
+        filter_map = equilibrium @ (np.outer(self._by, pick_y) + np.outer(self._bu, [-kp, 0.0, kp]))
         self.form = LawForm(A=A, B=np.vstack([pd.B, np.outer(self._by, pick_y)]),
                             C=np.concatenate([pd.C, -self._c]), D=pd.D - self._dy * pick_y,
-                            F=np.concatenate([np.zeros(n_pd), self._bu]))
-
-    def reset(self, measurement: Measurement, reference: float, command: float) -> None:
-        """Bumpless: the filter starts at its equilibrium for the present angle and the constant
-        command that makes d_hat = u_pd - command, so the first output is ``command``."""
-        self.pd.reset(measurement, reference, 0.0)
-        angle = measurement.load_angle
-        u_pd = self.pd.kp * (reference - angle)       # the PD's first output: its rate starts at 0
-        held = command - u_pd                          # equilibrium d_hat = -held
-        filter_state = np.linalg.solve(np.eye(self.order) - self._a, self._by * angle + self._bu * held)
-        self.x = np.concatenate([self.pd.x, filter_state])
+                            F=np.concatenate([np.zeros(n_pd), self._bu]),
+                            reset_map=np.vstack([pd.reset_map, filter_map]),
+                            reset_direction=np.concatenate([np.zeros(n_pd), equilibrium @ self._bu]))

@@ -6,7 +6,7 @@ reference step), discretized by the bilinear transform at the sample period.
 
 import numpy as np
 
-from .base import Coefficient, ControlLaw, LawForm, Measurement
+from .base import Coefficient, ControlLaw, LawForm
 
 
 class PdLaw(ControlLaw):
@@ -20,15 +20,14 @@ class PdLaw(ControlLaw):
 
     def configure(self, kp, kd, derivative_time_constant):
         """State x = (d_{k-1}, y_{k-1}), Tustin derivative d_k = a d_{k-1} + b (y_k - y_{k-1}):
-        u = kp (r - y) - kd d_k = -kd a d + kd b y_prev + kp r - (kp + kd b) y."""
+        u = kp (r - y) - kd d_k = -kd a d + kd b y_prev + kp r - (kp + kd b) y. Reset: the
+        derivative starts at 0 from the present angle, x = (0, y) (PD has no state to absorb a
+        step: the controller's offset carries it)."""
         self.kp, self.kd = kp, kd
         two_tau, period = 2.0 * derivative_time_constant, self.sample_period
         a = (two_tau - period) / (two_tau + period)
         b = 2.0 / (two_tau + period)
         self.form = LawForm(A=np.array([[a, -b], [0.0, 0.0]]),
                             B=np.array([[0.0, 0.0, b], [0.0, 0.0, 1.0]]),
-                            C=np.array([-kd * a, kd * b]), D=np.array([kp, 0.0, -kp - kd * b]))
-
-    def reset(self, measurement: Measurement, reference: float, command: float) -> None:
-        """The derivative starts at 0 from the present angle (PD has no state to absorb a step)."""
-        self.x = np.array([0.0, measurement.load_angle])
+                            C=np.array([-kd * a, kd * b]), D=np.array([kp, 0.0, -kp - kd * b]),
+                            reset_map=np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]))

@@ -30,10 +30,6 @@ from .base import Coefficient, ControlLaw, LawForm, Measurement
 STATES = 4
 
 
-def saturation(value: float) -> float:
-    return min(max(value, -1.0), 1.0)
-
-
 class SlidingModeLaw(ControlLaw):
     name = "smc"
     schema = {
@@ -65,38 +61,16 @@ class SlidingModeLaw(ControlLaw):
         correct = np.eye(STATES) - self.m @ self.c
         measure = np.hstack([np.zeros((STATES, 1)), self.m])           # M z as a map of w
         error_w = measure - np.outer(self.x_r, [1.0, 0.0, 0.0])        # e = correct x + error_w w
+        # Reset: the estimate at the measured positions (zero innovation), x = (y_m, 0, y / k_t, 0), its
+        # velocities along (0, 1, 0, 1) (both masses moving together) such that the first output is the
+        # command (law_reset solves the piecewise-linear u along that direction).
+        k_t = self.c[1, 2]
         self.form = LawForm(A=self.a @ correct, B=self.a @ measure, F=self.b,
                             C=-self.equivalent @ correct, D=-self.equivalent @ error_w,
-                            S=self.s @ correct, T=self.s @ error_w, eta=self.eta, phi=self.phi)
-
-    def _control(self, error: np.ndarray) -> float:
-        return -float(self.equivalent @ error) - self.eta * saturation(float(self.s @ error) / self.phi)
-
-    def reset(self, measurement: Measurement, reference: float, command: float) -> None:
-        """Positions from the measurement (zero innovation); the velocity estimate along
-        d = (0, 1, 0, 1) (both masses moving together) solves u(x0 + delta d) = command."""
-        k_t = self.c[1, 2]
-        start = np.array([measurement.motor_position, 0.0, measurement.load_angle / k_t, 0.0])
-        error = start - self.x_r * reference
-        direction = np.array([0.0, 1.0, 0.0, 1.0])
-        u0 = self._control(error)
-        slope_eq, slope_s, s0 = float(self.equivalent @ direction), float(self.s @ direction), float(self.s @ error)
-        # u(delta) = u0 - delta slope_eq - eta (sat((s0 + delta slope_s)/phi) - sat(s0/phi)): piecewise linear
-        candidates = []
-        for piece in (-1.0, 0.0, 1.0):
-            if piece == 0.0:
-                gain = slope_eq + self.eta * slope_s / self.phi
-                offset = u0 - self.eta * (s0 / self.phi - saturation(s0 / self.phi))
-            else:
-                gain = slope_eq
-                offset = u0 - self.eta * (piece - saturation(s0 / self.phi))
-            if gain != 0.0:
-                delta = (offset - command) / gain
-                layer = (s0 + delta * slope_s) / self.phi
-                if (piece == 0.0 and abs(layer) <= 1.0) or piece * layer >= 1.0:
-                    candidates.append(delta)
-        delta = min(candidates, key=abs) if candidates else 0.0
-        self.x = start + delta * direction
+                            S=self.s @ correct, T=self.s @ error_w, eta=self.eta, phi=self.phi,
+                            reset_map=np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0 / k_t],
+                                                [0.0, 0.0, 0.0]]),
+                            reset_direction=np.array([0.0, 1.0, 0.0, 1.0]))
 
     def sliding_variable(self, measurement: Measurement, reference: float) -> float:
         """s = S (x_hat - x_r r) that the next update would see (diagnostics; no state change)."""
