@@ -69,7 +69,7 @@ class LoopSetup:
 
 
 @njit(cache=True)
-def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
+def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold, delta,
          sample_ticks, delay, m_res, m_lsb, m_zero, m_top, l_res, l_lsb, l_zero, l_top, dac_zero, dac_top,
          shape, frequency, amplitude, offset, tick, tick_ns, substeps, h, early, late, limit, max_events):
     """The loop of ``simulation.simulate`` for one plant (p: PlantParameters.vector, k_t in
@@ -93,7 +93,7 @@ def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
             w[0], w[1], w[2] = reference, motor, angle
             u = law_output(C, D, S, T, eta, phi, state, w)
             clipped = min(max(u, -limit), limit)    # in the law's precision
-            law_advance(A, B, F, G, hold, state, w, u, clipped, advanced)
+            law_advance(A, B, F, G, hold, delta, state, w, u, clipped, advanced)
             command = clipped
             state, advanced = advanced, state
             new = pwm_command(dac_code(command, dac_zero, dac_top), dac_zero)
@@ -119,7 +119,7 @@ def _run(p, k_t, ticks, rows, A, B, C, D, F, G, S, T, eta, phi, hold,
 
 
 @njit(cache=True, parallel=True)
-def _run_many(vectors, ticks, out, A, B, C, D, F, G, S, T, eta, phi, hold,
+def _run_many(vectors, ticks, out, A, B, C, D, F, G, S, T, eta, phi, hold, delta,
               sample_ticks, delay, m_res, m_lsb, m_zero, m_top, l_res, l_lsb, l_zero, l_top, dac_zero,
               dac_top, shape, frequency, amplitude, offset, tick, tick_ns, substeps, h, early, late,
               limit, max_events):
@@ -128,7 +128,7 @@ def _run_many(vectors, ticks, out, A, B, C, D, F, G, S, T, eta, phi, hold,
     for i in prange(vectors.shape[0]):
         v = vectors[i]
         p = (v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9])
-        ok[i] = _run(p, 1.0 / v[10], ticks, out[i], A, B, C, D, F, G, S, T, eta, phi, hold,
+        ok[i] = _run(p, 1.0 / v[10], ticks, out[i], A, B, C, D, F, G, S, T, eta, phi, hold, delta,
                      sample_ticks, delay, m_res, m_lsb, m_zero, m_top, l_res, l_lsb, l_zero, l_top,
                      dac_zero, dac_top, shape, frequency, amplitude, offset, tick, tick_ns, substeps,
                      h, early, late, limit, max_events)

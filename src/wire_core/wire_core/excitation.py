@@ -68,6 +68,11 @@ class Chirp:
         positive("excitation.duration", self.duration)
         within("excitation.amplitude", self.amplitude, 0.0, 1.0)
 
+    @property
+    def periods(self) -> int:
+        """A sweep is one period of its own (``ExcitationTable``)."""
+        return 1
+
     def band(self, sample_period: float) -> tuple[float, float]:
         _below_nyquist("excitation.f1", self.f1, sample_period)
         return (float(self.f0), float(self.f1))
@@ -226,6 +231,26 @@ class Triangle:
 
     def samples(self, sample_period: float) -> np.ndarray:
         return self(np.arange(_count("excitation.duration", self.duration, sample_period)) * sample_period)
+
+
+@dataclass(frozen=True)
+class ExcitationTable:
+    """r_k for the k-th sample since a law started: 0 for ``delay`` samples, then one ``period``
+    of the signal repeated ``periods`` times, then 0 (what the generated C keeps: one period)."""
+
+    delay: int
+    period: np.ndarray
+    periods: int
+
+    @classmethod
+    def of(cls, signal, start: float, sample_period: float) -> "ExcitationTable":
+        """The table of a signal (Chirp, Multisine, Prbs) started ``start`` s after the law."""
+        samples = signal.samples(sample_period)
+        return cls(round(start / sample_period), samples[:samples.size // signal.periods], signal.periods)
+
+    def samples(self) -> np.ndarray:
+        """r_k from k = 0 up to its last nonzero stretch."""
+        return np.concatenate([np.zeros(self.delay), np.tile(self.period, self.periods)])
 
 
 class ExcitedLaw:

@@ -20,10 +20,12 @@ from .closed_loop import LoopSetup
 from .controller import Controller
 from .dsp import Dsp, DspConfig
 from .laws import ControlLaw
+from .laws.base import PRECISIONS
 from .margins import loop_margins, state_space_function
 from .plant import PlantParameters, WirePlant
 from .reference import Reference
 from .simulation import Trace, simulate
+from .validation import ConfigError, one_of
 
 TICK = 200e-6
 HIGH_FREQUENCY = 100.0   # Hz: command power above this is the paper's "noisy sound"
@@ -32,15 +34,19 @@ DIVERGED = 20.0          # rad: an output beyond this means the loop is unstable
 
 def offline_run(law: ControlLaw, reference: Reference, duration: float,
                 params: PlantParameters | None = None, dsp: DspConfig | None = None,
-                tick: float = TICK) -> Trace:
+                tick: float = TICK, precision: str = "double") -> Trace:
     """The closed loop on the nonlinear plant for ``duration`` s, the DSP sampling at the law's period:
-    compiled in one piece, or for a law with a Python update only (no LawForm) step by step
+    compiled in one piece, the law in ``precision`` (double, or the DSP's 32-bit float), or for a
+    law with a Python update (no LawForm, or its generated C: ``sil.GeneratedLaw``) step by step
     (``simulation.simulate``, the loop the graph mirrors: the same samples, about 90x slower)."""
     params, ticks = params or PlantParameters.identified(), round(duration / tick)
     if not law.compiled:   # a copy runs: the caller's law keeps its state (an adaptive gain...)
+        if one_of("precision", precision, PRECISIONS) != "double":
+            raise ConfigError(f"precision: law {law.name} has a Python update, which runs in double; its "
+                              "generated C runs in float (sil.GeneratedLaw, --sil)")
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
         return simulate(WirePlant(params, tick=tick), Dsp(dsp, tick), Controller(copy.deepcopy(law), reference), ticks)
-    return closed_loop.run(LoopSetup.of(law, reference, dsp, tick), params, ticks)
+    return closed_loop.run(LoopSetup.of(law, reference, dsp, tick, precision=precision), params, ticks)
 
 
 def diverged(trace: Trace) -> bool:

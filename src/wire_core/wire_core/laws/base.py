@@ -5,11 +5,13 @@ Life cycle, as in ros2_control: a law is *configured* from a coefficient file
 measurement and the last applied command (bumpless), then *updated* once per sample.
 """
 
+import copy
 from dataclasses import dataclass, field
 from typing import ClassVar, Mapping
 
 import numpy as np
 from numba import njit
+import scipy.linalg
 
 from ..validation import ConfigError, finite, numeric_array, one_of, positive
 
@@ -54,7 +56,9 @@ class LawForm:
         x+  = A x + B w + F u_a + G u                       (u_a: the command actually applied)
 
     and, when ``hold_when_saturated``, x+ = x whenever u_a != u (conditional integration).
-    A linear law has eta = 0; the sliding-mode law puts its reaching term in eta, S, T.
+    A linear law has eta = 0; the sliding-mode law puts its reaching term in eta, S, T. With
+    ``delta_operator`` the kernels compute the same x+ as x + ((A - I) x + B w + F u_a + G u),
+    A - I stored (``realize``: a pole near z = 1 keeps the digits of its distance from 1).
 
     Activation (bumpless reset from the measurement w and the last command u_c):
 
@@ -75,6 +79,7 @@ class LawForm:
     eta: float = 0.0
     phi: float = 1.0
     hold_when_saturated: bool = False
+    delta_operator: bool = False
     reset_map: np.ndarray = None
     reset_direction: np.ndarray = None
     order: int = field(init=False)
@@ -109,14 +114,30 @@ class LawForm:
         if self.eta < 0.0:
             raise ConfigError(f"LawForm.eta: must be >= 0 (got {self.eta!r})")
 
+    @property
+    def stored_A(self) -> np.ndarray:
+        """The state matrix as the kernels and the generated code hold it: A, or A - I in the
+        delta-operator form."""
+        return self.A - np.eye(self.order) if self.delta_operator else self.A
+
     def kernel_arguments(self, precision: str = "double") -> tuple:
-        """(A, B, C, D, F, G, S, T, eta, phi, hold_when_saturated) as ``law_output`` and
-        ``law_advance`` take them, every number rounded to the ``precision`` (PRECISIONS: "float"
-        is the DSP's 32-bit arithmetic)."""
+        """(stored_A, B, C, D, F, G, S, T, eta, phi, hold_when_saturated, delta_operator) as
+        ``law_output`` and ``law_advance`` take them, every number rounded to the ``precision``
+        (PRECISIONS: "float" is the DSP's 32-bit arithmetic)."""
         kind = PRECISIONS[one_of("precision", precision, PRECISIONS)]
         return (*(kind(m) if np.ndim(m) == 0 else np.ascontiguousarray(m, dtype=kind)
-                  for m in (self.A, self.B, self.C, self.D, self.F, self.G, self.S, self.T, self.eta, self.phi)),
-                self.hold_when_saturated)
+                  for m in (self.stored_A, self.B, self.C, self.D, self.F, self.G, self.S, self.T, self.eta,
+                            self.phi)),
+                self.hold_when_saturated, self.delta_operator)
+
+    def transformed(self, basis: np.ndarray, delta_operator: bool) -> "LawForm":
+        """The same law in the state z with x = basis z: A' = V^-1 A V, B', F', G', reset_map',
+        reset_direction' = V^-1 (.), C', S' = (.) V."""
+        inverse = np.linalg.inv(basis)
+        return LawForm(A=inverse @ self.A @ basis, B=inverse @ self.B, C=self.C @ basis, D=self.D,
+                       F=inverse @ self.F, G=inverse @ self.G, S=self.S @ basis, T=self.T, eta=self.eta,
+                       phi=self.phi, hold_when_saturated=self.hold_when_saturated, delta_operator=delta_operator,
+                       reset_map=inverse @ self.reset_map, reset_direction=inverse @ self.reset_direction)
 
     def linear_model(self):
         """(A, B, C, D) inside the boundary layer and without saturation (u_a = u):
@@ -144,8 +165,9 @@ def law_output(C, D, S, T, eta, phi, x, w):
 
 
 @njit(cache=True)
-def law_advance(A, B, F, G, hold, x, w, u, applied, out):
-    """out = A x + B w + F u_a + G u, or x when ``hold`` and u_a != u."""
+def law_advance(A, B, F, G, hold, delta, x, w, u, applied, out):
+    """out = A x + B w + F u_a + G u (``delta``: x + (A x + ...), A holding A - I), or x when
+    ``hold`` and u_a != u."""
     n = x.shape[0]
     if hold and applied != u:
         out[:] = x
@@ -154,7 +176,7 @@ def law_advance(A, B, F, G, hold, x, w, u, applied, out):
         value = B[i, 0] * w[0] + B[i, 1] * w[1] + B[i, 2] * w[2] + F[i] * applied + G[i] * u
         for j in range(n):
             value += A[i, j] * x[j]
-        out[i] = value
+        out[i] = x[i] + value if delta else value
 
 
 @njit(cache=True)
@@ -187,6 +209,26 @@ def law_reset(C, D, S, T, eta, phi, reset_map, direction, w, command, out):
                 best, found = delta, True
     for i in range(n):
         out[i] += best * direction[i]
+
+
+REALIZATIONS = {
+    "designed": "the LawForm as the law builds it",
+    "schur": "x = Z z, Z the orthogonal Schur vectors of A: A upper (quasi-)triangular, each pole on the "
+             "diagonal and rounded on its own",
+    "delta": "the Schur basis in delta-operator form: A - I stored, x+ = x + ((A - I) x + ...), a pole near "
+             "z = 1 rounded as its distance from 1",
+}
+
+
+def realize(form: LawForm, realization: str) -> LawForm:
+    """``form`` in one of REALIZATIONS (the same law; in double its commands differ in the last bits)."""
+    one_of("realization", realization, REALIZATIONS)
+    if realization == "designed" or form.order == 0:
+        return form
+    triangular, vectors = scipy.linalg.schur(form.A, output="real")
+    schur = form.transformed(vectors, delta_operator=realization == "delta")
+    schur.A = np.ascontiguousarray(triangular)   # exactly triangular: the transform's A to rounding
+    return schur
 
 
 LAWS: dict = {}  # law name -> class; filled by ControlLaw subclasses that set ``name``
@@ -251,6 +293,7 @@ class ControlLaw:
     @form.setter
     def form(self, form: LawForm) -> None:
         self._form = form
+        self._stored_A = form.stored_A
         self.x = np.zeros(form.order)
         self._previous = self.x
         self._w = np.zeros(3)
@@ -271,15 +314,39 @@ class ControlLaw:
         u = law_output(f.C, f.D, f.S, f.T, f.eta, f.phi, self.x, w)
         self._previous, self._w, self._output = self.x, w, u
         self.x = np.empty(f.order)
-        law_advance(f.A, f.B, f.F, f.G, f.hold_when_saturated, self._previous, w, u, u, self.x)
+        law_advance(self._stored_A, f.B, f.F, f.G, f.hold_when_saturated, f.delta_operator, self._previous, w, u, u,
+                    self.x)
         return u
 
     def track(self, applied: float) -> None:
         """The command actually applied after saturation: the state update is redone with it."""
         if applied != self._output:
             f = self._form
-            law_advance(f.A, f.B, f.F, f.G, f.hold_when_saturated, self._previous, self._w,
-                        self._output, applied, self.x)
+            law_advance(self._stored_A, f.B, f.F, f.G, f.hold_when_saturated, f.delta_operator, self._previous,
+                        self._w, self._output, applied, self.x)
+
+    def generated_parts(self) -> tuple:
+        """(LawForm, excitation table or None): what the generated C runs (wire_core.codegen). The
+        law's update, track and reset must be its LawForm's, so that the C reproduces it exactly;
+        ConfigError in one line otherwise."""
+        if not hasattr(self, "_form"):
+            raise ConfigError(f"law {self.name}: no LawForm (its update is Python), so no C code; export and --sil "
+                              "take a law given as a LawForm (docs/plugins.md)")
+        own = [method for method in ("update", "track", "reset")
+               if getattr(type(self), method) is not getattr(ControlLaw, method)]
+        if own:
+            raise ConfigError(f"law {self.name}: {' and '.join(own)} of its own in Python over its LawForm, so no "
+                              "C code (the C would not do what the law does); give the reset as the LawForm's "
+                              "reset_map and reset_direction (docs/plugins.md)")
+        return self._form, None
+
+    def realized(self, realization: str) -> "ControlLaw":
+        """A copy of the law with its LawForm in another ``realization`` (REALIZATIONS, ``realize``):
+        the same law in another state basis, for 32-bit arithmetic; ConfigError for a law whose
+        update is Python."""
+        law = copy.copy(self)
+        law.form = realize(self.compiled_form, realization)
+        return law
 
     def linear_model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of the law in its linear region, discrete at ``sample_period``:

@@ -14,9 +14,8 @@ The excitation r_k of the k-th sample since the law started is deterministic: ``
 gives it for a recorded run from this file and the law's first tick.
 """
 
+import copy
 from dataclasses import fields
-
-import numpy as np
 
 from .. import excitation as signals   # imports .laws: its names are read at call time
 from ..validation import ConfigError, non_negative
@@ -66,14 +65,13 @@ class IdentifyLaw(ControlLaw):
         self.stabilizer = build_law({"sample_period": self.sample_period, **stabilizer}, "coefficients.stabilizer")
         if self.stabilizer.sample_period != self.sample_period:
             raise ConfigError(f"coefficients.stabilizer.sample_period: must be the law's {self.sample_period:g} s")
+        self.start = non_negative("coefficients.start", coefficients.get("start", 0.0))
         try:
             self.signal = excitation_signal(coefficients["excitation"])
-            samples = self.signal.samples(self.sample_period)
+            self.table = signals.ExcitationTable.of(self.signal, self.start, self.sample_period)
         except ConfigError as error:
             raise ConfigError(f"coefficients.{error}") from None
-        self.start = non_negative("coefficients.start", coefficients.get("start", 0.0))
-        delay = np.zeros(round(self.start / self.sample_period))
-        self.excitation = np.concatenate([delay, samples])
+        self.excitation = self.table.samples()
         self.coefficients = dict(coefficients)
         self._excited = signals.ExcitedLaw(self.stabilizer, self.excitation)
 
@@ -88,3 +86,14 @@ class IdentifyLaw(ControlLaw):
 
     def linear_model(self):
         return self.stabilizer.linear_model()
+
+    def generated_parts(self):
+        """The stabilizer's LawForm and the excitation table (the C adds r_k as ExcitedLaw does)."""
+        return self.stabilizer.generated_parts()[0], self.table
+
+    def realized(self, realization: str) -> "IdentifyLaw":
+        """The law with its stabilizer in another realization (ControlLaw.realized)."""
+        law = copy.copy(self)
+        law.stabilizer = self.stabilizer.realized(realization)
+        law._excited = signals.ExcitedLaw(law.stabilizer, self.excitation)
+        return law
