@@ -55,6 +55,9 @@ wire_controller:
     controllers_dir: controllers   # the folder next to this file (relative paths: docs/contract.md)
     switch_schedule: ""        # e.g. "1.0:hinf,2.0:smc"
     bumpless_time_constant: 0.02   # s
+    sil: ""                    # laws run as their generated C, e.g. "hinf,smc" (docs/codegen.md)
+    sil_precision: double      # or float, the TMS320C30's 32 bits
+    sil_realization: designed  # or schur, delta
     reference:
       shape: square
       frequency: 0.5           # Hz

@@ -19,13 +19,13 @@ import time
 
 import yaml
 
-from wire_core.validation import (MAX_RATE, TICK, ConfigError, argument, duration, load_yaml, positive,
-                                  within)
+from wire_core.validation import (MAX_RATE, TICK, ConfigError, argument, duration, load_yaml, one_of,
+                                  positive, within)
 from wire_graph import contract
 from wire_graph.parameters import config_dir
 from wire_recorder_node.errors import BagError
 
-from . import bag_commands, compare, design, identify, sweep, tune
+from . import bag_commands, compare, design, export, identify, sweep, tune
 from .domains import own_domain_id, running_graph_domain
 from .errors import GraphError
 from .options import add_overwrite, outputs
@@ -82,6 +82,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--rerun-serve", action="store_true",
                      help="live dashboard in a web viewer served on 127.0.0.1 (headless boxes)")
     run.add_argument("--rrd", type=Path, help="save the dashboard recording to this .rrd file")
+    run.add_argument("--sil", nargs="?", const="", default=None, metavar="LAWS",
+                     help="run laws as their generated C, compiled at start-up (software in the loop): the ones "
+                          "named (comma-separated), or without LAWS those of --law and --switch")
+    run.add_argument("--sil-precision", type=argument(one_of, parse=str, choices=("double", "float")),
+                     help="the generated C's arithmetic: double (default) or float (the TMS320C30's 32 bits)")
+    run.add_argument("--sil-realization", type=argument(one_of, parse=str, choices=("designed", "schur", "delta")),
+                     help="the generated C's state basis (default designed; docs/codegen.md)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     add_overwrite(run)
     run.set_defaults(func=run_command)
@@ -102,6 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_parser(commands)
     sweep.add_parser(commands, config_dir)
     identify.add_parser(commands, config_dir)
+    export.add_parser(commands, config_dir)
     return parser
 
 
@@ -122,6 +130,13 @@ def graph_parameters(args) -> dict:
              "reference.frequency": args.frequency, "reference.amplitude": args.amplitude,
              "reference.offset": args.offset}
     controller.update({key: value for key, value in given.items() if value is not None})
+    if args.sil is not None:   # --sil alone: the laws the run names
+        from wire_core.controller import parse_schedule
+        named = [controller.get("law", "pd"), *(name for _, name in parse_schedule(controller.get("switch_schedule", "")))]
+        controller["sil"] = args.sil or ",".join(dict.fromkeys(named))
+    for key in ("sil_precision", "sil_realization"):
+        if getattr(args, key) is not None:
+            controller[key] = getattr(args, key)
     if args.duration is not None:
         plant["duration"] = args.duration
     where = f"{args.params}: {contract.NODE_NAMES['plant']}: " if args.params and args.duration is None else ""
@@ -274,6 +289,10 @@ def run_summary(args, graph, monitor, parameters: dict, reference, first_law: st
         summary["lost_messages"] = sum(counts["lost"].values())
     if args.trace:
         summary["trace"] = str(args.trace)
+    if parameters["controller"].get("sil"):
+        summary["sil"] = {"laws": parameters["controller"]["sil"].split(","),
+                          "precision": parameters["controller"].get("sil_precision", "double"),
+                          "realization": parameters["controller"].get("sil_realization", "designed")}
     return summary
 
 
@@ -361,6 +380,9 @@ def format_summary(summary: dict) -> str:
                      "in all: a reader did not keep up (its history was full)"))
     for name, topics in summary["outside_subscribers"].items():
         rows.append(("outside subscriber", f"{name} on {len(topics)} lockstep topic{'s' * (len(topics) > 1)}"))
+    if "sil" in summary:
+        sil = summary["sil"]
+        rows.append(("generated C", f"{', '.join(sil['laws'])} ({sil['precision']}, {sil['realization']})"))
     for name, law in summary["laws"].items():
         compute = law["compute_time_mean"]
         rows.append((f"law {name}", f"{100 * law['tick_share']:5.1f} % of ticks"

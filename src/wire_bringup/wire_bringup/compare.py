@@ -5,7 +5,7 @@ from pathlib import Path
 import sys
 
 from wire_core.reference import SHAPES
-from wire_core.validation import one_of
+from wire_core.validation import argument, one_of
 
 from .options import add_duration, add_overwrite, outputs
 
@@ -17,6 +17,10 @@ def add_parser(commands, config_dir) -> None:
     parser.add_argument("--laws", default=DEFAULT_LAWS, help=f"comma-separated (default {DEFAULT_LAWS})")
     parser.add_argument("--reference", default="square,sine", help="comma-separated shapes (default square,sine)")
     add_duration(parser, 4.0)
+    parser.add_argument("--sil", action="store_true",
+                        help="every law as its generated C, compiled with the system's C compiler (docs/codegen.md)")
+    parser.add_argument("--precision", default="double", type=argument(one_of, parse=str, choices=("double", "float")),
+                        help="the laws' arithmetic: double (default) or float, the TMS320C30's 32 bits")
     parser.add_argument("--out", type=Path, default=None, help="markdown file (default docs/results.md); "
                         "the PNG next to it")
     add_overwrite(parser)
@@ -78,9 +82,14 @@ def run(args, config: Path) -> int:
         state = "" if result.stable else "  (unstable on the plant)"
         print(f"compare: [{done}/{total}] {result.law} on {result.reference}{state}", file=sys.stderr, flush=True)
 
-    results = compare(laws, shapes, args.duration, progress=progress)
+    if args.sil:   # the compiler, before any work
+        from wire_core.sil import c_compiler
+        c_compiler()
+    results = compare(laws, shapes, args.duration, progress=progress, sil=args.sil, precision=args.precision)
     with files:
-        files.write(out, markdown(results, args.duration))
+        arithmetic = (f"The laws ran as their generated C ({args.precision}; `--sil`, docs/codegen.md)." if args.sil
+                      else "The laws ran in float32 (`--precision float`)." if args.precision == "float" else "")
+        files.write(out, markdown(results, args.duration, arithmetic))
         files.write(png, figure(results), dpi=90)
     print(f"wrote {out} and {png}")
     return 0

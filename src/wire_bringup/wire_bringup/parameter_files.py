@@ -41,8 +41,8 @@ DECLARED = {
     "plant": {*config_names(PlantParameters.identified()), *config_names(PlantFaults(), "faults."),
               *PLANT_NODE_PARAMETERS},
     "bridge": {*config_names(DspConfig()), "tick", "watchdog_timeout", *COMMON},
-    "controller": {"law", "controllers_dir", "reload", "switch_schedule", "bumpless_time_constant",
-                   *config_names(Reference(), "reference."), *COMMON},
+    "controller": {"law", "controllers_dir", "reload", "switch_schedule", "bumpless_time_constant", "sil",
+                   "sil_precision", "sil_realization", *config_names(Reference(), "reference."), *COMMON},
 }
 
 

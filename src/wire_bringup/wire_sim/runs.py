@@ -71,10 +71,11 @@ class Run:
         return pandas.DataFrame(columns, index=pandas.Index(columns.pop("time"), name="time"))
 
 
-def simulate(control_law, reference=None, duration: float = 4.0, plant=None, dsp=None) -> Run:
+def simulate(control_law, reference=None, duration: float = 4.0, plant=None, dsp=None,
+             precision: str = "double") -> Run:
     """The closed loop on the nonlinear plant, compiled in one piece (``wire_core.closed_loop``);
-    a law with a Python update only (a plug-in without a LawForm, docs/plugins.md) step by step,
-    with the same samples, slower.
+    a law with a Python update only (a plug-in without a LawForm, docs/plugins.md, or a law run
+    as its generated C, ``generated_law``) step by step, with the same samples, slower.
 
     Parameters
     ----------
@@ -90,6 +91,11 @@ def simulate(control_law, reference=None, duration: float = 4.0, plant=None, dsp
         The plant or a plant parameter file (``plant(file)``); default ``plant()``.
     dsp : wire_core.dsp.DspConfig, optional
         The DSP emulation (14-bit ADC, 12-bit DAC, PWM + SIGN, delays); default the paper's.
+    precision : str
+        The law's arithmetic in the compiled loop: ``"double"``, or ``"float"``, the TMS320C30's
+        32-bit floating point (its measurements, state and command rounded to float32; the plant
+        stays in double). A law with a Python update runs in double (its generated C in float:
+        ``generated_law(law, "float")``).
 
     Returns
     -------
@@ -101,7 +107,8 @@ def simulate(control_law, reference=None, duration: float = 4.0, plant=None, dsp
     control_law, reference, plant = as_law(control_law), as_reference(reference), as_plant(plant)
     if dsp is not None:
         instance("dsp", dsp, DspConfig, "a wire_core.dsp.DspConfig or None")
-    return Run(control_law.name, reference, plant, offline_run(control_law, reference, duration, plant, dsp))
+    return Run(control_law.name, reference, plant,
+               offline_run(control_law, reference, duration, plant, dsp, precision=precision))
 
 
 def linear_loop(control_law, plant=None):

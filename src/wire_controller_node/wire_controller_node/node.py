@@ -7,6 +7,8 @@ sample instant and publishes the saturated command (controller/command) stamped 
 instant. Parameter ``law`` switches laws at run time (on the next sample, bumpless);
 ``reload`` re-reads one file; ``reference.*`` change the reference. A bad value is refused
 (SetParametersResult.successful = false, with the reason) and the running law stays.
+``sil`` names laws that run as their generated C (software in the loop, ``wire_core.sil``), in
+``sil_precision`` and ``sil_realization``, compiled at start-up.
 """
 
 
@@ -17,9 +19,11 @@ from wire_interfaces.msg import ActuatorCommand, ControllerStatus
 
 from wire_core.controller import Controller, parse_schedule
 from wire_core.laws import Measurement, load_law_file
+from wire_core.laws.base import PRECISIONS, REALIZATIONS
+from wire_core.sil import GeneratedLaw
 from wire_core.reference import Reference
 from wire_core.simulation import JOINT_NAMES
-from wire_core.validation import ConfigError, non_negative
+from wire_core.validation import ConfigError, non_negative, one_of
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import OneLineRefusals, config_path, config_with, declare_config
 from wire_graph.runtime import LockstepNode, run
@@ -41,7 +45,16 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
         schedule = parse_schedule(self.declare_parameter("switch_schedule", "").value)
         bumpless = self.declare_number("bumpless_time_constant", 0.02, non_negative)
         reference = declare_config(self, Reference(), "reference.")
+        self.sil = [name for name in self.declare_parameter("sil", "").value.split(",") if name]
+        self.sil_code = (one_of("sil_precision", self.declare_parameter("sil_precision", "double").value, PRECISIONS),
+                         one_of("sil_realization", self.declare_parameter("sil_realization", "designed").value,
+                                REALIZATIONS))
         laws, self.skipped = self.load_directory()
+        for name in self.sil:
+            if name not in laws:
+                reason = self.skipped.get(name) or f"no coefficient file {self.directory / (name + '.yaml')}"
+                raise ConfigError(f"sil: law {name}: {reason}")
+            laws[name] = self.generated(name, laws[name])
         if law_name in self.skipped:
             raise ConfigError(f"law: {self.skipped[law_name]}")
         if law_name not in laws:
@@ -76,6 +89,15 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
                 self.get_logger().warning(f"skipped {error}")
         return laws, skipped
 
+    def generated(self, name: str, law):
+        """The law as its generated C when ``sil`` names it (ConfigError ``sil: law NAME: ...``)."""
+        if name not in self.sil:
+            return law
+        try:
+            return GeneratedLaw(law, *self.sil_code)
+        except ConfigError as error:
+            raise ConfigError(f"sil: law {name}: {str(error).removeprefix(f'law {law.name}: ')}") from None
+
     def on_parameters(self, parameters) -> SetParametersResult:
         """Validate the whole change first; apply it only if every part is good."""
         refusal = self.fixed_refusal(parameters)
@@ -86,7 +108,7 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
             reloaded = None
             if changes.get("reload"):
                 name = changes["reload"]
-                reloaded = (name, load_law_file(self.directory / f"{name}.yaml", reload_code=True))
+                reloaded = (name, self.generated(name, load_law_file(self.directory / f"{name}.yaml", reload_code=True)))
             if "law" in changes:
                 name = changes["law"]
                 if name not in self.controller.laws and not (reloaded and reloaded[0] == name):

@@ -31,6 +31,7 @@ def load_kernels() -> None:
     law = build_law(_WARM_UP_LAW)
     law.update(Measurement(0.0, 0.0), 0.0)
     law.track(0.0)
+    law.reset(Measurement(0.0, 0.0), 0.0, 0.0)
     Reference()(0.0)
     simulate_plants([params], np.zeros(2))
 

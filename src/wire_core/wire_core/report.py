@@ -27,15 +27,20 @@ class LawResult:
     trace: object  # simulation.Trace
 
 
-def run_case(law_file: str, shape: str, duration: float) -> LawResult:
-    """One law on one reference (the paper's 0.5 Hz, 1 rad wide wave); picklable for a process pool."""
+def run_case(law_file: str, shape: str, duration: float, sil: bool = False, precision: str = "double") -> LawResult:
+    """One law on one reference (the paper's 0.5 Hz, 1 rad wide wave); picklable for a process pool.
+    ``sil``: the law runs as its generated C (sil.GeneratedLaw) in ``precision``; else the compiled
+    loop runs it in ``precision``."""
     law = load_law_file(law_file)
+    if sil:
+        from .sil import GeneratedLaw
+        law, precision = GeneratedLaw(law, precision), "double"
     reference = Reference(shape)
     try:
         loop = linear_loop(law)
     except ConfigError:    # a plug-in law with a Python update and no linear model: no loop figures
         loop = None
-    trace = offline_run(law, reference, duration)
+    trace = offline_run(law, reference, duration, precision=precision)
     run = run_metrics(trace, reference)
     stable = (loop is None or loop.stable) and run.pop("stable")
     metrics = {name: None if loop is None else getattr(loop, field) for name, field in (
@@ -57,9 +62,12 @@ def in_parallel(function, cases: dict, progress=None, workers: int | None = None
     return results
 
 
-def compare(law_files: dict, shapes: list, duration: float, progress=None, workers: int | None = None):
-    """Every law on every reference, in parallel; ``progress(done, total, result)`` after each."""
-    cases = {(name, shape): (str(law_files[name]), shape, duration) for name in law_files for shape in shapes}
+def compare(law_files: dict, shapes: list, duration: float, progress=None, workers: int | None = None,
+            sil: bool = False, precision: str = "double"):
+    """Every law on every reference, in parallel; ``progress(done, total, result)`` after each;
+    ``sil``, ``precision``: as ``run_case``."""
+    cases = {(name, shape): (str(law_files[name]), shape, duration, sil, precision)
+             for name in law_files for shape in shapes}
     results = in_parallel(run_case, cases, progress, workers)
     return [results[case] for case in cases]
 
@@ -72,8 +80,9 @@ def _cell(value, digits=3, unit=""):
     return f"{value:.{digits}g}{unit}"
 
 
-def markdown(results: list, duration: float) -> str:
-    """docs/results.md: one table per reference."""
+def markdown(results: list, duration: float, arithmetic: str = "") -> str:
+    """docs/results.md: one table per reference; ``arithmetic``: a sentence on how the laws ran
+    when not as Python laws in double (their generated C, float32)."""
     force = PlantParameters.identified().force_constant
     lines = ["# Comparison of the control laws", "",
              f"Offline runs of {duration:g} s on the nonlinear plant (backlash 0.3 mm, Coulomb friction 6 N,",
@@ -85,7 +94,7 @@ def markdown(results: list, duration: float) -> str:
              "within 2 %); steady-state error (rad; square: mean over the last 10 % of each plateau,",
              "sine: peak over the last period); RMS tracking error (rad); high-frequency control",
              "activity: RMS of the command above 100 Hz (full scale = 1), the paper's \"noisy sound\".",
-             "", "Regenerate with `wire-sim compare`.", ""]
+             *([arithmetic] if arithmetic else []), "", "Regenerate with `wire-sim compare`.", ""]
     for shape in dict.fromkeys(result.reference for result in results):
         lines += [f"## {shape.capitalize()} wave", "",
                   "| law | overshoot % | settling s | steady-state error rad | RMS error rad "

@@ -56,10 +56,10 @@ def compile_files(code: GeneratedCode, folder: Path, output: Path, extra: tuple 
     command = [*words, *C_FLAGS, *extra, str(folder / f"{code.name}.c"), *map(str, sources), "-o", str(output)]
     result = subprocess.run(command, capture_output=True, text=True, check=False)
     if result.returncode != 0:
-        lines = [line for line in (result.stderr + result.stdout).splitlines() if line.strip()]
-        first = next((line for line in lines if "error" in line), lines[0] if lines else "no message")
-        raise ConfigError(f"compiling {code.name}.c with {' '.join(words)} failed (status {result.returncode}): "
-                          f"{first.strip()}")
+        lines = [line.strip() for line in (result.stderr + result.stdout).splitlines() if line.strip()]
+        first = next((line for line in lines if "error" in line), lines[0] if lines else "")
+        raise ConfigError(f"compiling {code.name}.c with {' '.join(words)} failed (status {result.returncode})"
+                          + (f": {first}" if first else ""))
 
 
 def load_library(code: GeneratedCode) -> ctypes.CDLL:
@@ -84,9 +84,9 @@ class GeneratedLaw(ControlLaw):
     ``track``'s command goes to the next step. The controller switches to and from it and makes
     its transfer bumpless as for any law (it sees the C's output before the limit, u + r_k)."""
 
-    def __init__(self, law: ControlLaw, precision: str = "double", realization: str = "designed", source=None):
-        self.law, self.name, self.sample_period = law, law.name, law.sample_period
-        self.code = generate(law, law.name, source, precision, realization)
+    def __init__(self, law: ControlLaw, precision: str = "double", realization: str = "designed"):
+        self.law, self.name, self.sample_period, self.source = law, law.name, law.sample_period, law.source
+        self.code = generate(law, precision, realization)
         self.excited = any(field.name == "excitation" for field in self.code.state)
         self._library = load_library(self.code)
         self._state_type = state_type(self.code)

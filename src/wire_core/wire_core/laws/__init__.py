@@ -14,11 +14,13 @@ a file names one: a broken plug-in fails then, in one line naming its package an
 never stops the other laws from loading.
 """
 
+import hashlib
 import importlib
 from importlib.metadata import entry_points
 from collections.abc import Mapping
 import math
 import numbers
+from pathlib import Path
 import pkgutil
 import sys
 
@@ -130,8 +132,11 @@ def build_law(document, source: str = "<memory>", reload_code: bool = False) -> 
 
 def load_law_file(path, reload_code: bool = False) -> ControlLaw:
     """Read and validate one coefficient file (yaml.safe_load: nothing is evaluated as code);
-    ``reload_code``: a plug-in law's module is imported afresh."""
-    return build_law(read_yaml(path), str(path), reload_code)
+    ``reload_code``: a plug-in law's module is imported afresh. The law's ``source`` is the file
+    and the sha256 of its bytes."""
+    law = build_law(read_yaml(path), str(path), reload_code)
+    law.source = (Path(path), hashlib.sha256(Path(path).read_bytes()).hexdigest())
+    return law
 
 
 __all__ = ["Coefficient", "ControlLaw", "LAWS", "Measurement", "PLUGIN_GROUP", "build_law", "known_laws",

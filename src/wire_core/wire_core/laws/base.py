@@ -242,6 +242,7 @@ class ControlLaw:
 
     name: ClassVar[str]
     schema: ClassVar[Mapping[str, Coefficient]]
+    source: tuple | None = None   # (coefficient file, sha256 of its bytes) of a law read from a file
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)

@@ -1,0 +1,94 @@
+"""wire-sim export: a law's C99 library for a DSP or a microcontroller (docs/codegen.md).
+wire-sim dsp: the laws in the DSP's 32-bit float against double, and their cost per sample on the
+TMS320C30: the tables of docs/codegen.md and docs/codegen.png.
+
+    wire-sim export LAW --out DIR [--precision float|double] [--realization designed|schur|delta]
+    wire-sim dsp [--laws pd,...] [--duration 4] [--out docs/codegen.md] [--overwrite]
+"""
+
+from pathlib import Path
+import sys
+
+from wire_core.validation import ConfigError, argument, one_of
+
+from .options import add_duration, add_overwrite, outputs
+
+PRECISIONS = ("double", "float")
+REALIZATIONS = ("designed", "schur", "delta")
+DSP_LAWS = "pd,observer,smc,hinf,hinf_paper,identify,identify_triangle"
+
+
+def add_parser(commands, config_dir) -> None:
+    """Add ``export`` and ``dsp`` to wire-sim's subcommands."""
+    export = commands.add_parser("export", help="write a law's C99 code (one .h, one .c) for a DSP or a microcontroller")
+    export.add_argument("law", help="a law's name (its coefficient file in --controllers-dir) or a coefficient file")
+    export.add_argument("--out", type=Path, required=True, help="the folder of LAW.h and LAW.c (made if missing)")
+    export.add_argument("--precision", default="double", type=argument(one_of, parse=str, choices=PRECISIONS),
+                        help="double (default) or float (the TMS320C30's 32 bits)")
+    export.add_argument("--realization", default="designed", type=argument(one_of, parse=str, choices=REALIZATIONS),
+                        help="the state basis: designed (the law's, default), schur, or delta (the Schur basis in "
+                             "delta-operator form: for float, docs/codegen.md)")
+    export.add_argument("--controllers-dir", type=Path, default=None,
+                        help="the folder of the coefficient files (default config/controllers)")
+    add_overwrite(export)
+    export.set_defaults(func=lambda args: run_export(args, config_dir()))
+    dsp = commands.add_parser("dsp", help="the laws in 32-bit float against double and their cost on the TMS320C30 "
+                                          "(the tables of docs/codegen.md + PNG)")
+    dsp.add_argument("--laws", default=DSP_LAWS, help=f"comma-separated (default {DSP_LAWS})")
+    add_duration(dsp, 4.0)
+    dsp.add_argument("--out", type=Path, default=None,
+                     help="markdown file whose generated tables are replaced (default docs/codegen.md); the PNG next to it")
+    add_overwrite(dsp)
+    dsp.set_defaults(func=lambda args: run_dsp(args, config_dir()))
+
+
+def law_source(text: str, controllers_dir: Path):
+    """The coefficient file a LAW argument names: a .yaml path, else NAME.yaml in the folder."""
+    from wire_sim import coefficient_file
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ConfigError(f"law: no coefficient file {path}")
+        return path
+    return coefficient_file(text, controllers_dir, "law")
+
+
+def run_export(args, config: Path) -> int:
+    import wire_sim
+    from wire_sim.codegen import code_of, write_code
+    from wire_core.codegen import cost
+    from wire_core.dsp_target import CYCLE, cycles
+    files = outputs(args)
+    files.folder("--out", args.out)   # refused before any work
+    law = wire_sim.law(law_source(args.law, args.controllers_dir or config / "controllers"))
+    written = write_code(code_of(law, args.precision, args.realization), args.out, files, "--out")
+    count = cost(*law.realized(args.realization).generated_parts())
+    paired, unpaired = cycles(count)
+    print(f"wrote {written[0]} and {written[1]}: law {written[0].stem} ({law.name}), {args.precision}, "
+          f"{args.realization}; per sample "
+          f"{count.multiplies} multiplies, {count.adds} adds, {count.compares} compares"
+          + (f", {count.divides} division" if count.divides else "")
+          + f": {paired * CYCLE * 1e6:.3g}-{unpaired * CYCLE * 1e6:.3g} us on the TMS320C30-33 "
+          f"(of {law.sample_period * 1e6:g} us)")
+    return 0
+
+
+def run_dsp(args, config: Path) -> int:
+    from wire_core import dsp_target
+    from wire_core.validation import read_text
+    from .compare import law_files
+    laws = law_files(args.laws, config)
+    files = outputs(args)
+    out = files.file("--out", args.out or config.parent / "docs" / "codegen.md")
+    png = files.file("--out", out.with_suffix(".png"))
+    document = read_text(out) if out.exists() else None
+
+    def progress(done, total, case):
+        print(f"dsp: [{done}/{total}] {case.law} on {case.reference}", file=sys.stderr, flush=True)
+
+    cases = dsp_target.study(laws, ["square", "sine"], args.duration, progress=progress)
+    with files:
+        files.write(out, dsp_target.with_tables(document, dsp_target.markdown(cases, laws, args.duration)))
+        files.write(png, dsp_target.figure(cases), dpi=80)
+    print(f"wrote {out} and {png}")
+    return 0

@@ -1,0 +1,260 @@
+"""The laws on the paper's DSP, a TMS320C30 at 33 MHz: their 32-bit floating-point arithmetic
+against double, and their cost per sample (``wire-sim dsp``; the tables of docs/codegen.md).
+
+Arithmetic. Each law runs in double and in float32 (the compiled loop in float32, or its generated
+float C: the two are the same to the bit), in each realization (laws.base.REALIZATIONS), on the
+paper's square and sine. Two differences of the commands: on the same inputs (the double run's
+sampled measurements fed to the float code: the arithmetic's own error), and in the closed loop
+(the float law's own run: the error and where it takes the plant). The law's poles: those of its
+linear-region state matrix (LawForm.linear_model) built from the float32-rounded tables.
+
+Cost. The operations of one generated step (codegen.cost) at the C30's instruction cycle, 60 ns
+for the 33 MHz part (TMS320C30 data sheet, TI SPRS032: 16.7 MIPS, 33.3 MFLOPS peak with a
+multiply and an add in parallel). A multiply and an add paired (MPYF3 || ADDF3: one cycle for
+both, a dot product's term), or each alone; a compare one cycle; the C30 has no divide
+instruction, and a float division (a Newton-Raphson reciprocal and a multiply) is counted as
+DIVIDE_CYCLES, an estimate. Loads and stores, loop control, the ADC and DAC are not counted.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .codegen import Cost, cost
+from .dsp import DspConfig
+from .experiment import offline_run
+from .laws import load_law_file
+from .laws.base import REALIZATIONS, LawForm
+from .reference import Reference
+from .sweep import run_metrics
+
+CYCLE = 60e-9            # s: the TMS320C30-33's instruction cycle (SPRS032)
+DIVIDE_CYCLES = 30       # a float division in software (estimate)
+PAPER_ORDER = 20         # "a 20th order controller at 200 us sampling time can be implemented" (section 5.1)
+PAPER_PERIOD = 200e-6
+METRICS = ("steady_state_error", "overshoot_percent", "rms_error")
+BEGIN, END = "<!-- wire-sim dsp: begin -->", "<!-- wire-sim dsp: end -->"
+
+
+def cycles(count: Cost) -> tuple[int, int]:
+    """(paired, unpaired) instruction cycles of one step: each multiply with an add in one cycle
+    where they pair, or every operation in a cycle of its own."""
+    rest = count.compares + DIVIDE_CYCLES * count.divides
+    return max(count.multiplies, count.adds) + rest, count.multiplies + count.adds + rest
+
+
+def paper_costs(order: int = PAPER_ORDER) -> dict:
+    """The paper's "20th order controller at 200 us": as this generator writes a dense LTI law of
+    that order (a LawForm of three inputs, Hanus anti-windup), and as a plain SISO state space on
+    the error, x+ = A x + B e, u = C x + D e, e = r - y (n^2 + 2n + 1 multiplies, n^2 + n + 1 adds)."""
+    ones = np.ones(order)
+    form = LawForm(A=np.ones((order, order)), B=np.ones((order, 3)), C=ones, D=np.ones(3), F=ones, G=-ones)
+    plain = Cost(order * order + 2 * order + 1, order * order + order + 1, 2, 0, 0)
+    return {"generated": cost(form), "state space": plain}
+
+
+def sampled(trace, period: float, dsp: DspConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(w, u) at each sample of a run: the w = (r, y_m, y) the law saw, the ADC's readings of the
+    trace's positions at the sample ticks, and the command it answered."""
+    dsp = dsp or DspConfig()
+    ticks = np.arange(0, len(trace), round(period / float(trace.time[1] - trace.time[0])))
+
+    def reading(channel, values):
+        return np.array([channel.value(channel.counts(v)) for v in values])
+    inputs = np.column_stack([trace.reference[ticks], reading(dsp.motor_sensor, trace.motor_position[ticks]),
+                              reading(dsp.load_sensor, trace.load_angle[ticks])])
+    return inputs, trace.command[ticks]
+
+
+def replay(generated, inputs: np.ndarray) -> np.ndarray:
+    """The commands of a generated law (sil.GeneratedLaw) stepped through ``inputs``, each step
+    given the command it returned last (the law alone, its own output applied)."""
+    commands, applied = np.empty(len(inputs)), 0.0
+    for k, (reference, motor, angle) in enumerate(inputs):
+        applied = commands[k] = generated.step(reference, motor, angle, applied)
+    return commands
+
+
+def law_poles(form: LawForm, precision: str) -> np.ndarray:
+    """The poles of the law's linear-region state matrix A + (F + G)(C - k S), built from its
+    tables rounded to ``precision`` (the delta-operator form's A - I rounded, then + I)."""
+    kind = np.float32 if precision == "float" else np.float64
+
+    def rounded(matrix):
+        return np.asarray(matrix, dtype=kind).astype(np.float64)
+    n = form.order
+    a = rounded(form.stored_A) + (np.eye(n) if form.delta_operator else 0.0)
+    gain = float(kind(form.eta) / kind(form.phi))
+    matrix = a + np.outer(rounded(form.F) + rounded(form.G), rounded(form.C) - gain * rounded(form.S))
+    return np.linalg.eigvals(matrix) if n else np.zeros(0)
+
+
+def pole_shift(double: np.ndarray, single: np.ndarray) -> float:
+    """The largest distance from a float32 pole to the nearest double one."""
+    return float(max((np.min(np.abs(double - p)) for p in single), default=0.0))
+
+
+@dataclass
+class Case:
+    """One law on one reference: the double run and, per realization, the float run's figures."""
+
+    law: str
+    reference: str
+    sample_period: float
+    double: dict           # metrics of the double run
+    float: dict            # realization -> {"same_inputs", "closed_loop", "metrics", "poles", "pole_shift"}
+    poles: np.ndarray      # the double poles of the designed realization
+    traces: dict           # "double", "float" (designed): the runs; "error": realization -> |du| per sample
+
+
+def run_case(law_file: str, shape: str, duration: float) -> Case:
+    """One law on one reference in double and in float32, every realization (picklable)."""
+    from .sil import GeneratedLaw
+    law, reference = load_law_file(law_file), Reference(shape)
+    double = offline_run(law, reference, duration)
+    inputs, commands = sampled(double, law.sample_period)
+    figures, errors, single = {}, {}, None
+    for realization in REALIZATIONS:
+        realized = law.realized(realization)
+        run = (offline_run(realized, reference, duration, precision="float") if realized.compiled
+               else offline_run(GeneratedLaw(law, "float", realization), reference, duration))
+        single = single or run
+        errors[realization] = np.abs(replay(GeneratedLaw(law, "float", realization), inputs) - commands)
+        form = realized.generated_parts()[0]
+        poles = law_poles(form, "float")
+        metrics = run_metrics(run, reference)
+        figures[realization] = {"same_inputs": float(errors[realization].max()),
+                                "closed_loop": float(np.max(np.abs(run.command - double.command))),
+                                "metrics": metrics, "poles": poles,
+                                "pole_shift": pole_shift(law_poles(form, "double"), poles)}
+    designed = law.generated_parts()[0]
+    return Case(Path(law_file).stem, shape, law.sample_period, run_metrics(double, reference), figures,
+                law_poles(designed, "double"), {"double": double, "float": single, "error": errors})
+
+
+def study(law_files: dict, shapes: list, duration: float, progress=None, workers: int | None = None) -> list:
+    """Every law on every reference (report.in_parallel)."""
+    from .report import in_parallel
+    cases = {(name, shape): (str(law_files[name]), shape, duration) for name in law_files for shape in shapes}
+    results = in_parallel(run_case, cases, progress, workers)
+    return [results[case] for case in cases]
+
+
+def _g(value, digits: int = 3) -> str:
+    return "n/a" if value is None else f"{value:.{digits}g}"
+
+
+def _continuous(pole: complex, period: float) -> str:
+    """A discrete pole as its continuous equivalent ln(z) / T, rad/s."""
+    s = np.log(complex(pole)) / period
+    return f"{s.real:.5g}" + (f" {s.imag:+.4g}j" if abs(s.imag) > 1e-9 else "")
+
+
+def slowest(poles: np.ndarray) -> complex:
+    return complex(poles[np.argmax(np.abs(poles))])
+
+
+def markdown(cases: list, law_files: dict, duration: float) -> str:
+    """The tables of docs/codegen.md: float32 against double, the realizations, the poles, the cost."""
+    lines = [BEGIN, "", f"Generated by `wire-sim dsp` ({duration:g} s runs; `wire_core.dsp_target`). Do not edit "
+             "between these markers.", "", "### float32 against double (designed realization)", "",
+             "Largest command difference |u_float - u_double| (full scale 1; the 12-bit DAC's step is "
+             f"{1 / 2048:.3g}) on the same inputs and in the closed loop, and the metrics side by side "
+             "(double / float).", "",
+             "| law | reference | same inputs | closed loop | steady-state error rad | overshoot % | RMS error rad |",
+             "|---|---|---|---|---|---|---|"]
+    for case in cases:
+        f = case.float["designed"]
+        pair = [f"{_g(case.double.get(m))} / {_g(f['metrics'].get(m))}" for m in METRICS]
+        lines.append(f"| {case.law} | {case.reference} | {f['same_inputs']:.2g} | {f['closed_loop']:.2g} | "
+                     + " | ".join(pair) + " |")
+    laws = list(dict.fromkeys(case.law for case in cases))
+    lines += ["", "### Realizations in float32", "",
+              "The worst command difference on the same inputs over both references, the largest distance "
+              "of a float32 pole of the law (its linear-region state matrix, from the rounded tables) to the "
+              "double ones, and the slowest float32 pole |z|.", "",
+              "| law | " + " | ".join(f"{r}: same inputs, pole shift, slowest \\|z\\|" for r in REALIZATIONS) + " |",
+              "|---|" + "---|" * len(REALIZATIONS)]
+    for name in laws:
+        mine = [case for case in cases if case.law == name]
+        cells = []
+        for realization in REALIZATIONS:
+            worst = max(case.float[realization]["same_inputs"] for case in mine)
+            f = mine[0].float[realization]
+            cells.append(f"{worst:.2g}, {f['pole_shift']:.2g}, {np.max(np.abs(f['poles'])):.10f}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "### The slowest pole in double and float32", "",
+              "The law's slowest pole (largest |z|, its linear-region state matrix) and its continuous "
+              "equivalent ln(z)/T.", "",
+              "| law | T s | double \\|z\\| | double rad/s | float32 designed \\|z\\| | rad/s | float32 delta \\|z\\| | rad/s |",
+              "|---|---|---|---|---|---|---|---|"]
+    for name in laws:
+        case = next(c for c in cases if c.law == name)
+        row = [f"{case.sample_period:g}"]
+        for poles in (case.poles, case.float["designed"]["poles"], case.float["delta"]["poles"]):
+            pole = slowest(poles)
+            row += [f"{abs(pole):.12f}", _continuous(pole, case.sample_period)]
+        lines.append(f"| {name} | " + " | ".join(row) + " |")
+    lines += ["", "### Cost per sample on the TMS320C30-33", "",
+              f"One generated `step` (codegen.cost), float; one instruction cycle {CYCLE * 1e9:g} ns; "
+              f"paired: a multiply and an add in one cycle (MPYF3 \\|\\| ADDF3); a division {DIVIDE_CYCLES} "
+              "cycles (estimate).", "",
+              "| law | order | multiplies (by a 0) | adds | compares | divides | cycles paired / unpaired "
+              "| us paired / unpaired | of the sample period |", "|---|---|---|---|---|---|---|---|---|"]
+    for name in laws:
+        law = load_law_file(law_files[name])
+        count = cost(*law.generated_parts())
+        lines.append(cost_row(name, law.generated_parts()[0].order, count, law.sample_period))
+    paper = paper_costs()
+    for label, count in paper.items():
+        lines.append(cost_row(f"paper: 20th order, {label}", PAPER_ORDER, count, PAPER_PERIOD))
+    lines += ["", END]
+    return "\n".join(lines)
+
+
+def cost_row(name: str, order: int, count: Cost, period: float) -> str:
+    paired, unpaired = cycles(count)
+    return (f"| {name} | {order} | {count.multiplies} ({count.zero_multiplies}) | {count.adds} | {count.compares} | "
+            f"{count.divides} | {paired} / {unpaired} | {paired * CYCLE * 1e6:.3g} / {unpaired * CYCLE * 1e6:.3g} | "
+            f"{100 * paired * CYCLE / period:.2g}-{100 * unpaired * CYCLE / period:.2g} % of {period * 1e6:g} us |")
+
+
+def with_tables(document: str | None, tables: str) -> str:
+    """``document`` with its generated region (between BEGIN and END) replaced by ``tables``; the
+    tables alone when there is no document or no region."""
+    if document is None or BEGIN not in document or END not in document:
+        return tables + "\n"
+    head, rest = document.split(BEGIN, 1)
+    return head + tables + rest.split(END, 1)[1]
+
+
+def figure(cases: list):
+    """Per law: the float32 command error on the same inputs over time, per realization (square
+    wave), over the closed-loop output in double and in float32."""
+    from matplotlib.figure import Figure
+    square = [case for case in cases if case.reference == "square"] or cases
+    fig = Figure(figsize=(11, 1.9 * len(square) + 0.6), layout="constrained")
+    axes = fig.subplots(len(square), 2, squeeze=False, sharex=True)
+    for row, case in enumerate(square):
+        error_axes, loop_axes = axes[row]
+        time = np.arange(len(next(iter(case.traces["error"].values())))) * case.sample_period
+        for index, (realization, error) in enumerate(case.traces["error"].items()):
+            error_axes.semilogy(time, np.maximum(error, 1e-12), lw=0.5, color=f"C{index}", label=realization)
+        error_axes.axhline(1 / 2048, color="0.4", lw=0.8, ls="--")
+        error_axes.set_ylim(1e-10, 1e-2)
+        error_axes.set_ylabel(f"{case.law}\n|du|")
+        double, single = case.traces["double"], case.traces["float"]
+        loop_axes.plot(double.time, double.reference, color="0.6", lw=0.8)
+        loop_axes.plot(double.time, double.load_angle, color="C0", lw=0.8, label="double")
+        loop_axes.plot(single.time, single.load_angle, color="C3", lw=0.6, ls="--", label="float32")
+        loop_axes.set_ylabel("y [rad]")
+        if row == 0:
+            error_axes.set_title("|u_float - u_double| on the same inputs (dashed: the DAC's step)", fontsize=9)
+            loop_axes.set_title("closed loop, square wave: output y", fontsize=9)
+            error_axes.legend(fontsize=7, ncols=len(REALIZATIONS), loc="upper right")
+            loop_axes.legend(fontsize=7, loc="lower right")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    return fig
+
