@@ -23,13 +23,12 @@ from wire_core.dsp import Dsp, DspConfig
 from wire_core.dsp_target import replay, sampled
 from wire_core.experiment import offline_run
 from wire_core.laws import Measurement, load_law_file
-from wire_core.laws.base import REALIZATIONS
 from wire_core.laws.pd import PdLaw
 from wire_core.plant import PlantParameters, WirePlant
 from wire_core.reference import Reference
 from wire_core.sil import C_FLAGS, GeneratedLaw
 from wire_core.simulation import simulate
-from wire_core.validation import ConfigError
+from wire_core.validation import REALIZATIONS, ConfigError
 
 from conftest import REPO
 

@@ -19,8 +19,8 @@ import time
 
 import yaml
 
-from wire_core.validation import (MAX_RATE, TICK, ConfigError, argument, duration, load_yaml, one_of,
-                                  positive, within)
+from wire_core.validation import (MAX_RATE, PRECISIONS, REALIZATIONS, TICK, ConfigError, argument, duration,
+                                  load_yaml, one_of, positive, within)
 from wire_graph import contract
 from wire_graph.parameters import config_dir
 from wire_recorder_node.errors import BagError
@@ -85,9 +85,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--sil", nargs="?", const="", default=None, metavar="LAWS",
                      help="run laws as their generated C, compiled at start-up (software in the loop): the ones "
                           "named (comma-separated), or without LAWS those of --law and --switch")
-    run.add_argument("--sil-precision", type=argument(one_of, parse=str, choices=("double", "float")),
+    run.add_argument("--sil-precision", type=argument(one_of, parse=str, choices=PRECISIONS),
                      help="the generated C's arithmetic: double (default) or float (the TMS320C30's 32 bits)")
-    run.add_argument("--sil-realization", type=argument(one_of, parse=str, choices=("designed", "schur", "delta")),
+    run.add_argument("--sil-realization", type=argument(one_of, parse=str, choices=REALIZATIONS),
                      help="the generated C's state basis (default designed; docs/codegen.md)")
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     add_overwrite(run)

@@ -5,7 +5,7 @@ from pathlib import Path
 import sys
 
 from wire_core.reference import SHAPES
-from wire_core.validation import argument, one_of
+from wire_core.validation import PRECISIONS, argument, one_of
 
 from .options import add_duration, add_overwrite, outputs
 
@@ -19,7 +19,7 @@ def add_parser(commands, config_dir) -> None:
     add_duration(parser, 4.0)
     parser.add_argument("--sil", action="store_true",
                         help="every law as its generated C, compiled with the system's C compiler (docs/codegen.md)")
-    parser.add_argument("--precision", default="double", type=argument(one_of, parse=str, choices=("double", "float")),
+    parser.add_argument("--precision", default="double", type=argument(one_of, parse=str, choices=PRECISIONS),
                         help="the laws' arithmetic: double (default) or float, the TMS320C30's 32 bits")
     parser.add_argument("--out", type=Path, default=None, help="markdown file (default docs/results.md); "
                         "the PNG next to it")

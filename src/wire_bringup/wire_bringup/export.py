@@ -9,12 +9,10 @@ TMS320C30: the tables of docs/codegen.md and docs/codegen.png.
 from pathlib import Path
 import sys
 
-from wire_core.validation import ConfigError, argument, one_of
+from wire_core.validation import PRECISIONS, REALIZATIONS, ConfigError, argument, one_of
 
 from .options import add_duration, add_overwrite, outputs
 
-PRECISIONS = ("double", "float")
-REALIZATIONS = ("designed", "schur", "delta")
 DSP_LAWS = "pd,observer,smc,hinf,hinf_paper,identify,identify_triangle"
 
 

@@ -19,11 +19,10 @@ from wire_interfaces.msg import ActuatorCommand, ControllerStatus
 
 from wire_core.controller import Controller, parse_schedule
 from wire_core.laws import Measurement, load_law_file
-from wire_core.laws.base import PRECISIONS, REALIZATIONS
 from wire_core.sil import GeneratedLaw
 from wire_core.reference import Reference
 from wire_core.simulation import JOINT_NAMES
-from wire_core.validation import ConfigError, non_negative, one_of
+from wire_core.validation import PRECISIONS, REALIZATIONS, ConfigError, non_negative, one_of
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import OneLineRefusals, config_path, config_with, declare_config
 from wire_graph.runtime import LockstepNode, run

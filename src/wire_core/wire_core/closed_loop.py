@@ -18,7 +18,7 @@ from numba import njit, prange
 
 from .dsp import DspConfig, adc_counts, dac_code, pwm_command
 from .laws import ControlLaw
-from .laws.base import PRECISIONS, law_advance, law_output
+from .laws.base import NUMBER_TYPES, law_advance, law_output
 from .plant import (MAX_EVENTS_PER_SUBSTEP, PlantParameters, actuator_force, plant_tick,
                     tick_intervals, tick_tables, wire_force)
 from .reference import Reference, reference_value
@@ -61,7 +61,7 @@ class LoopSetup:
                         *channels, dac_zero, 2 * dac_zero - 1),
                    reference=reference.arguments, tick=float(tick), tick_ns=round(tick * 1e9),
                    substeps=substeps, intervals=tick_intervals(tick, substeps, dsp.output_delay),
-                   limit=PRECISIONS[precision](limit))
+                   limit=NUMBER_TYPES[precision](limit))
 
     def arguments(self) -> tuple:
         return (*self.law, *self.dsp, *self.reference, self.tick, self.tick_ns, self.substeps,

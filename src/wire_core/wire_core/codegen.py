@@ -22,8 +22,8 @@ import re
 import numpy as np
 
 from .laws import ControlLaw
-from .laws.base import PRECISIONS, REALIZATIONS, LawForm
-from .validation import ConfigError, one_of
+from .laws.base import LawForm
+from .validation import PRECISIONS, REALIZATIONS, one_of
 
 GENERATOR = "wire-sim export (wire_core.codegen)"
 WRAP = 96   # characters per line of a table
@@ -119,7 +119,7 @@ def generate(law: ControlLaw, precision: str = "double", realization: str = "des
              name: str | None = None, shown_source: str | None = None) -> GeneratedCode:
     """The C of ``law`` (its ``generated_parts``: a LawForm, and an excitation table for an
     identification law) in ``precision`` (double, or float: the DSP's 32 bits), the state in the
-    given ``realization`` (laws.base.REALIZATIONS: the law is ``law.realized`` first), the command
+    given ``realization`` (laws.base.realize: the law is ``law.realized`` first), the command
     clipped to +-``limit``. ``name``: the C prefix and file stem (default the coefficient file's
     stem, else the law's name); ``shown_source``: how the header names the file (``source_line``)."""
     one_of("precision", precision, PRECISIONS)

@@ -2,7 +2,7 @@
 against double, and their cost per sample (``wire-sim dsp``; the tables of docs/codegen.md).
 
 Arithmetic. Each law runs in double and in float32 (the compiled loop in float32, or its generated
-float C: the two are the same to the bit), in each realization (laws.base.REALIZATIONS), on the
+float C: the two are the same to the bit), in each realization (laws.base.realize), on the
 paper's square and sine. Two differences of the commands: on the same inputs (the double run's
 sampled measurements fed to the float code: the arithmetic's own error), and in the closed loop
 (the float law's own run: the error and where it takes the plant). The law's poles: those of its
@@ -25,9 +25,10 @@ from .codegen import Cost, cost
 from .dsp import DspConfig
 from .experiment import offline_run
 from .laws import load_law_file
-from .laws.base import REALIZATIONS, LawForm
+from .laws.base import LawForm
 from .reference import Reference
 from .sweep import run_metrics
+from .validation import REALIZATIONS
 
 CYCLE = 60e-9            # s: the TMS320C30-33's instruction cycle (SPRS032)
 DIVIDE_CYCLES = 30       # a float division in software (estimate)

@@ -20,12 +20,11 @@ from .closed_loop import LoopSetup
 from .controller import Controller
 from .dsp import Dsp, DspConfig
 from .laws import ControlLaw
-from .laws.base import PRECISIONS
 from .margins import loop_margins, state_space_function
 from .plant import PlantParameters, WirePlant
 from .reference import Reference
 from .simulation import Trace, simulate
-from .validation import ConfigError, one_of
+from .validation import PRECISIONS, ConfigError, one_of
 
 TICK = 200e-6
 HIGH_FREQUENCY = 100.0   # Hz: command power above this is the paper's "noisy sound"

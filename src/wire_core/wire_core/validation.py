@@ -18,6 +18,8 @@ MAX_DURATION = 3600.0    # s of simulated time a run may last (18 M ticks; the t
 MAX_RATE = 1e6           # a replay's speed factor
 MAX_SEED = 2 ** 32 - 1   # numpy's seeds are unsigned 32-bit words
 MAX_SAMPLE_PERIOD = 0.01  # s: a law sampled slower would not see the wire's ~540 rad/s resonance (Nyquist)
+PRECISIONS = ("double", "float")               # a law's arithmetic: C's double, or the DSP's 32-bit float
+REALIZATIONS = ("designed", "schur", "delta")  # a LawForm's state bases (laws.base.realize)
 
 
 class ConfigError(ValueError):

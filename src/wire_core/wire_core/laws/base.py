@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 import scipy.linalg
 
-from ..validation import ConfigError, finite, numeric_array, one_of, positive
+from ..validation import PRECISIONS, REALIZATIONS, ConfigError, finite, numeric_array, one_of, positive
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ class Coefficient:
         return array
 
 
-PRECISIONS = {"double": np.float64, "float": np.float32}   # C's names: 64-bit, and the DSP's 32-bit floating point
+NUMBER_TYPES = dict(zip(PRECISIONS, (np.float64, np.float32)))   # C's double, the DSP's 32-bit float
 
 
 @dataclass
@@ -124,7 +124,7 @@ class LawForm:
         """(stored_A, B, C, D, F, G, S, T, eta, phi, hold_when_saturated, delta_operator) as
         ``law_output`` and ``law_advance`` take them, every number rounded to the ``precision``
         (PRECISIONS: "float" is the DSP's 32-bit arithmetic)."""
-        kind = PRECISIONS[one_of("precision", precision, PRECISIONS)]
+        kind = NUMBER_TYPES[one_of("precision", precision, PRECISIONS)]
         return (*(kind(m) if np.ndim(m) == 0 else np.ascontiguousarray(m, dtype=kind)
                   for m in (self.stored_A, self.B, self.C, self.D, self.F, self.G, self.S, self.T, self.eta,
                             self.phi)),
@@ -211,17 +211,15 @@ def law_reset(C, D, S, T, eta, phi, reset_map, direction, w, command, out):
         out[i] += best * direction[i]
 
 
-REALIZATIONS = {
-    "designed": "the LawForm as the law builds it",
-    "schur": "x = Z z, Z the orthogonal Schur vectors of A: A upper (quasi-)triangular, each pole on the "
-             "diagonal and rounded on its own",
-    "delta": "the Schur basis in delta-operator form: A - I stored, x+ = x + ((A - I) x + ...), a pole near "
-             "z = 1 rounded as its distance from 1",
-}
-
-
 def realize(form: LawForm, realization: str) -> LawForm:
-    """``form`` in one of REALIZATIONS (the same law; in double its commands differ in the last bits)."""
+    """``form`` in one of REALIZATIONS, the same law (in double its commands differ in the last bits):
+
+    - designed: the LawForm as the law builds it;
+    - schur: x = Z z, Z the orthogonal Schur vectors of A: A upper (quasi-)triangular, each pole
+      on its diagonal, rounded on its own;
+    - delta: the Schur basis in delta-operator form: A - I stored, x+ = x + ((A - I) x + ...), a
+      pole near z = 1 rounded as its distance from 1.
+    """
     one_of("realization", realization, REALIZATIONS)
     if realization == "designed" or form.order == 0:
         return form
