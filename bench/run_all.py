@@ -1,5 +1,8 @@
 """Run every benchmark, print its figures and write them all to bench/results.json.
 
+    python bench/run_all.py            # every benchmark (make bench)
+    python bench/run_all.py NAME ...   # these again: their figures replaced, the others kept
+
 One key per figure, ``<benchmark>.<figure>``, next to the machine it was measured on.
 """
 
@@ -7,7 +10,9 @@ import json
 import os
 from pathlib import Path
 import platform
+import sys
 
+import codegen_speed
 import design_time
 import identify_speed
 import loop_rate
@@ -20,13 +25,20 @@ import startup
 RESULTS = Path(__file__).resolve().parent / "results.json"
 BENCHMARKS = {"startup": startup, "param_latency": param_latency, "loop_rate": loop_rate,
               "offline_speed": offline_speed, "python_control": python_control, "design_time": design_time,
-              "identify_speed": identify_speed, "plugin_law_speed": plugin_law_speed}
+              "identify_speed": identify_speed, "plugin_law_speed": plugin_law_speed, "codegen_speed": codegen_speed}
 ARGUMENTS = {"startup": ["--make-run"]}
 
 
-def main():
-    results = {"machine.cores": os.cpu_count(), "machine.python": platform.python_version()}
-    for name, module in BENCHMARKS.items():
+def main(names=None):
+    names = names or list(BENCHMARKS)
+    unknown = sorted(set(names) - set(BENCHMARKS))
+    if unknown:
+        raise SystemExit(f"run_all: no benchmark {unknown[0]} (known: {', '.join(BENCHMARKS)})")
+    results = {} if set(names) == set(BENCHMARKS) or not RESULTS.exists() else {
+        key: value for key, value in json.loads(RESULTS.read_text()).items() if key.split(".")[0] not in names}
+    results.update({"machine.cores": os.cpu_count(), "machine.python": platform.python_version()})
+    for name in names:
+        module = BENCHMARKS[name]
         print(f"== {name}", flush=True)
         for key, value in module.main(ARGUMENTS.get(name, [])).items():
             if not isinstance(value, (list, dict)):
@@ -36,4 +48,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

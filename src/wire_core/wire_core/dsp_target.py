@@ -25,7 +25,7 @@ from .codegen import Cost, cost
 from .dsp import DspConfig
 from .experiment import offline_run
 from .laws import load_law_file
-from .laws.base import LawForm
+from .laws.base import NUMBER_TYPES, LawForm
 from .reference import Reference
 from .sweep import run_metrics
 from .validation import REALIZATIONS
@@ -77,18 +77,24 @@ def replay(generated, inputs: np.ndarray) -> np.ndarray:
     return commands
 
 
+def rounded(matrix, precision: str) -> np.ndarray:
+    """A table as the ``precision``'s code holds it, in double."""
+    return np.asarray(matrix, dtype=NUMBER_TYPES[precision]).astype(np.float64)
+
+
+def form_A(form: LawForm, precision: str) -> np.ndarray:
+    """The state matrix A of the rounded tables (the delta-operator form's A - I rounded, + I)."""
+    return rounded(form.stored_A, precision) + (np.eye(form.order) if form.delta_operator else 0.0)
+
+
 def law_poles(form: LawForm, precision: str) -> np.ndarray:
     """The poles of the law's linear-region state matrix A + (F + G)(C - k S), built from its
-    tables rounded to ``precision`` (the delta-operator form's A - I rounded, then + I)."""
-    kind = np.float32 if precision == "float" else np.float64
-
-    def rounded(matrix):
-        return np.asarray(matrix, dtype=kind).astype(np.float64)
-    n = form.order
-    a = rounded(form.stored_A) + (np.eye(n) if form.delta_operator else 0.0)
+    tables rounded to ``precision``."""
+    kind = NUMBER_TYPES[precision]
     gain = float(kind(form.eta) / kind(form.phi))
-    matrix = a + np.outer(rounded(form.F) + rounded(form.G), rounded(form.C) - gain * rounded(form.S))
-    return np.linalg.eigvals(matrix) if n else np.zeros(0)
+    matrix = form_A(form, precision) + np.outer(rounded(form.F, precision) + rounded(form.G, precision),
+                                                rounded(form.C, precision) - gain * rounded(form.S, precision))
+    return np.linalg.eigvals(matrix) if form.order else np.zeros(0)
 
 
 def pole_shift(double: np.ndarray, single: np.ndarray) -> float:
@@ -124,11 +130,12 @@ def run_case(law_file: str, shape: str, duration: float) -> Case:
         errors[realization] = np.abs(replay(GeneratedLaw(law, "float", realization), inputs) - commands)
         form = realized.generated_parts()[0]
         poles = law_poles(form, "float")
-        metrics = run_metrics(run, reference)
+        own = [np.linalg.eigvals(form_A(form, kind)) for kind in ("double", "float")]
         figures[realization] = {"same_inputs": float(errors[realization].max()),
                                 "closed_loop": float(np.max(np.abs(run.command - double.command))),
-                                "metrics": metrics, "poles": poles,
-                                "pole_shift": pole_shift(law_poles(form, "double"), poles)}
+                                "metrics": run_metrics(run, reference), "poles": poles,
+                                "pole_shift": pole_shift(law_poles(form, "double"), poles),
+                                "A_pole_shift": pole_shift(*own)}
     designed = law.generated_parts()[0]
     return Case(Path(law_file).stem, shape, law.sample_period, run_metrics(double, reference), figures,
                 law_poles(designed, "double"), {"double": double, "float": single, "error": errors})
@@ -171,20 +178,20 @@ def markdown(cases: list, law_files: dict, duration: float) -> str:
         lines.append(f"| {case.law} | {case.reference} | {f['same_inputs']:.2g} | {f['closed_loop']:.2g} | "
                      + " | ".join(pair) + " |")
     laws = list(dict.fromkeys(case.law for case in cases))
+    def columns(what):
+        return " | ".join(f"{what} {realization}" for realization in REALIZATIONS)
     lines += ["", "### Realizations in float32", "",
-              "The worst command difference on the same inputs over both references, the largest distance "
-              "of a float32 pole of the law (its linear-region state matrix, from the rounded tables) to the "
-              "double ones, and the slowest float32 pole |z|.", "",
-              "| law | " + " | ".join(f"{r}: same inputs, pole shift, slowest \\|z\\|" for r in REALIZATIONS) + " |",
-              "|---|" + "---|" * len(REALIZATIONS)]
+              "Per realization: du, the worst command difference on the same inputs over both references; "
+              "the largest distance of a float32 pole to the double ones, of the law (its linear-region state "
+              "matrix A + (F + G)(C - k S), from the rounded tables) and of its A alone.", "",
+              f"| law | {columns('du')} | {columns('law poles')} | {columns('A poles')} |",
+              "|---|" + "---|" * 3 * len(REALIZATIONS)]
     for name in laws:
         mine = [case for case in cases if case.law == name]
-        cells = []
-        for realization in REALIZATIONS:
-            worst = max(case.float[realization]["same_inputs"] for case in mine)
-            f = mine[0].float[realization]
-            cells.append(f"{worst:.2g}, {f['pole_shift']:.2g}, {np.max(np.abs(f['poles'])):.10f}")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        worst = [max(case.float[r]["same_inputs"] for case in mine) for r in REALIZATIONS]
+        shifts = [mine[0].float[r]["pole_shift"] for r in REALIZATIONS]
+        own = [mine[0].float[r]["A_pole_shift"] for r in REALIZATIONS]
+        lines.append(f"| {name} | " + " | ".join(f"{v:.2g}" for v in (*worst, *shifts, *own)) + " |")
     lines += ["", "### The slowest pole in double and float32", "",
               "The law's slowest pole (largest |z|, its linear-region state matrix) and its continuous "
               "equivalent ln(z)/T.", "",
