@@ -330,3 +330,16 @@ def test_the_cost_counts_the_operations_the_kernels_do(name):
     source = codegen.generate(load_law_file(LAW_FILES[name])).source
     output = re.search(r"\nstatic \w+ output\(.*?\n}\n", source, re.S).group(0)
     assert re.sub(r"/\*.*?\*/", "", output, flags=re.S).count(" / ") == count.divides
+
+
+def test_dsp_replaces_its_tables_and_keeps_the_prose_around_them(tmp_path):
+    from wire_core.dsp_target import BEGIN, END
+    page = tmp_path / "page.md"
+    page.write_text(f"# Before\n\n{BEGIN}\nold tables\n{END}\n\nAfter.\n")
+    code, _, stderr = wire_sim_line(["dsp", "--laws", "pd,hinf", "--duration", "0.2", "--out", str(page)])
+    assert code == 2 and "exists already" in stderr and "old tables" in page.read_text()
+    code, stdout, _ = wire_sim_line(["dsp", "--laws", "pd,hinf", "--duration", "0.2", "--out", str(page), "--overwrite"])
+    text = page.read_text()
+    assert code == 0 and text.startswith(f"# Before\n\n{BEGIN}\n") and text.endswith(f"{END}\n\nAfter.\n")
+    assert "old tables" not in text and "| hinf | square |" in text and "| paper: 20th order, state space | 20 | 441 (0) | 421 |" in text
+    assert (tmp_path / "page.png").stat().st_size > 10000

@@ -109,6 +109,7 @@ def test_an_interrupted_write_leaves_the_old_file(tmp_path):
 OFFLINE = [  # (command, its output options and the files they name, relative to the sandbox)
     (["compare", "--laws", "pd", "--reference", "square", "--duration", "0.01", "--out", "r.md"], ["r.md", "r.png"]),
     (["faults", "--laws", "pd", "--duration", "0.01", "--out", "f.md"], ["f.md", "f.png"]),
+    (["dsp", "--laws", "pd", "--duration", "0.01", "--out", "c.md"], ["c.md", "c.png"]),
     (["design", "hinf", "--out", "h.yaml"], ["h.yaml", "h-sensitivity.png", "h-controller.png"]),
     (["design", "hinf_paper", "--out", "p.yaml"], ["p.yaml"]),
     (["sweep", "--laws", "pd", "--n", "1", "--duration", "0.01", "--workers", "1", "--out", "sw"],

@@ -4,8 +4,8 @@ The functions here are what ``wire-sim compare``, ``sweep``, ``design``, ``expor
 without the command line: build a plant, load a law, run the closed loop on the nonlinear plant
 with the DSP's quantized I/O, read the trace as numpy arrays, analyse the loop on the linear
 plant, sweep plant parameters, design the H-infinity controller, write a law's C code and run
-that code as the law, read a recorded bag. Everything is in SI
-units (rad, m, s, N); the command u is normalized (1 = 17 N).
+that code as the law, read a recorded bag. Everything is in SI units (rad, m, s, N); the command
+u is normalized (1 = 17 N).
 
 >>> import wire_sim as ws
 >>> run = ws.simulate(ws.law("hinf"), ws.reference("square"), duration=4.0)
