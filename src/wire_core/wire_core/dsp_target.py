@@ -159,8 +159,8 @@ def _continuous(pole: complex, period: float) -> str:
     return f"{s.real:.5g}" + (f" {s.imag:+.4g}j" if abs(s.imag) > 1e-9 else "")
 
 
-def slowest(poles: np.ndarray) -> complex:
-    return complex(poles[np.argmax(np.abs(poles))])
+def _z(pole: complex) -> str:
+    return f"{pole.real:.12f}" + (f" {pole.imag:+.9f}j" if abs(pole.imag) > 1e-12 else "")
 
 
 def markdown(cases: list, law_files: dict, duration: float) -> str:
@@ -192,18 +192,20 @@ def markdown(cases: list, law_files: dict, duration: float) -> str:
         shifts = [mine[0].float[r]["pole_shift"] for r in REALIZATIONS]
         own = [mine[0].float[r]["A_pole_shift"] for r in REALIZATIONS]
         lines.append(f"| {name} | " + " | ".join(f"{v:.2g}" for v in (*worst, *shifts, *own)) + " |")
-    lines += ["", "### The slowest pole in double and float32", "",
-              "The law's slowest pole (largest |z|, its linear-region state matrix) and its continuous "
-              "equivalent ln(z)/T.", "",
-              "| law | T s | double \\|z\\| | double rad/s | float32 designed \\|z\\| | rad/s | float32 delta \\|z\\| | rad/s |",
-              "|---|---|---|---|---|---|---|---|"]
+    lines += ["", "### The law's poles in double and float32", "",
+              "The poles of each law's linear-region state matrix (complex pairs once), from the double "
+              "tables and, nearest to each, from the float32-rounded ones, designed and delta; s = ln(z)/T "
+              "their continuous equivalents.", "",
+              "| law | z double | s rad/s | z float32 designed | s rad/s | z float32 delta | s rad/s |",
+              "|---|---|---|---|---|---|---|"]
     for name in laws:
         case = next(c for c in cases if c.law == name)
-        row = [f"{case.sample_period:g}"]
-        for poles in (case.poles, case.float["designed"]["poles"], case.float["delta"]["poles"]):
-            pole = slowest(poles)
-            row += [f"{abs(pole):.12f}", _continuous(pole, case.sample_period)]
-        lines.append(f"| {name} | " + " | ".join(row) + " |")
+        for pole in sorted((p for p in case.poles if p.imag >= 0), key=abs, reverse=True):
+            row = [name]
+            for poles in (case.poles, case.float["designed"]["poles"], case.float["delta"]["poles"]):
+                near = complex(poles[np.argmin(np.abs(poles - pole))])
+                row += [_z(near), _continuous(near, case.sample_period)]
+            lines.append("| " + " | ".join(row) + " |")
     lines += ["", "### Cost per sample on the TMS320C30-33", "",
               f"One generated `step` (codegen.cost), float; one instruction cycle {CYCLE * 1e9:g} ns; "
               f"paired: a multiply and an add in one cycle (MPYF3 \\|\\| ADDF3); a division {DIVIDE_CYCLES} "
