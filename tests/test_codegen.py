@@ -15,6 +15,7 @@ import subprocess
 
 import numpy as np
 import pytest
+import yaml
 
 import wire_sim as ws
 from wire_core import codegen
@@ -22,7 +23,7 @@ from wire_core.controller import Controller, parse_schedule
 from wire_core.dsp import Dsp, DspConfig
 from wire_core.dsp_target import replay, sampled
 from wire_core.experiment import offline_run
-from wire_core.laws import Measurement, load_law_file
+from wire_core.laws import Measurement, build_law, load_law_file
 from wire_core.laws.pd import PdLaw
 from wire_core.plant import PlantParameters, WirePlant
 from wire_core.reference import Reference
@@ -67,6 +68,18 @@ def test_the_generated_double_code_gives_the_python_laws_commands_over_a_whole_r
     assert np.max(relative) <= 1e-12
     assert np.array_equal(generated.command, python.command) and np.array_equal(generated.load_angle,
                                                                                 python.load_angle)
+
+
+def test_conditional_integration_in_c_is_the_python_laws():
+    """No shipped law holds its state while saturated; an H-infinity file with D = 0 makes the lti
+    law fall back to conditional integration (lti.py): the C's hold gives the same samples."""
+    document = yaml.safe_load((LAW_FILES["hinf"]).read_text())
+    document["coefficients"]["D"] = [[0.0]]
+    law = build_law(document)
+    assert law.form.hold_when_saturated
+    python = offline_run(law, Reference("square"), 0.5)
+    assert 0.0 < np.mean(np.abs(python.command) == 1.0) < 1.0   # held while saturated, updated otherwise
+    assert np.array_equal(offline_run(GeneratedLaw(law), Reference("square"), 0.5).command, python.command)
 
 
 @pytest.mark.parametrize("name", ["hinf", "observer", "identify"])

@@ -37,11 +37,13 @@ def load_kernels() -> None:
 
 
 def load_offline_kernels() -> None:
-    """The compiled closed loop too (offline runs, sweeps, tuning)."""
+    """The compiled closed loop too (offline runs, sweeps, tuning), and its float32 law (wire-sim dsp)."""
     from . import closed_loop
     setup = closed_loop.LoopSetup.of(build_law(_WARM_UP_LAW), Reference())
     closed_loop.run(setup, PlantParameters.identified(), 2)
     closed_loop.run_many(setup, [PlantParameters.identified()], 2)
+    closed_loop.run(closed_loop.LoopSetup.of(build_law(_WARM_UP_LAW), Reference(), precision="float"),
+                    PlantParameters.identified(), 2)
 
 
 if __name__ == "__main__":   # make setup: fill the cache once, so that no process compiles
