@@ -20,7 +20,7 @@ import time
 import yaml
 
 from wire_core.validation import (MAX_RATE, PRECISIONS, REALIZATIONS, TICK, ConfigError, argument, duration,
-                                  load_yaml, one_of, positive, within)
+                                  load_yaml, one_line, one_of, positive, within)
 from wire_graph import contract
 from wire_graph.parameters import config_dir
 from wire_recorder_node.errors import BagError
@@ -407,10 +407,6 @@ def interrupt(signum, _frame):
     raise KeyboardInterrupt
 
 
-def one_line(text: str) -> str:
-    """A refusal as one line: a newline or another control character of a name in it (a path
-    given with one) written as its escape."""
-    return "".join(character if character.isprintable() else repr(character)[1:-1] for character in text)
 
 
 class ClosedPipeGuard:

@@ -131,10 +131,13 @@ class Outputs:
         """A temporary sibling of a claimed target, to be renamed onto it by ``commit``; the
         caller (or a library: a figure's savefig, a recording stream) writes it."""
         target = Path(target)
-        if target.absolute() not in self.claims and target.absolute().parent not in self.claims:
+        option = self.claims.get(target.absolute()) or self.claims.get(target.absolute().parent)
+        if option is None:
             raise ConfigError(f"{target}: written without being claimed first (outputs.Outputs)")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        scratch = target.with_name(f".{target.name}.partial-{os.getpid()}")
+        with _os_errors(option, target):   # a place the claim could not tell from a good one (/proc)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            scratch = target.with_name(f".{target.name}.partial-{os.getpid()}")
+            scratch.touch()
         self.pending.append((scratch, target))
         return scratch
 
@@ -143,15 +146,16 @@ class Outputs:
         matplotlib figure, in the format of the target's suffix, with ``savefig_options`` such as
         dpi). Renamed by ``commit``."""
         scratch = self.temporary(target)
-        if isinstance(content, str):
-            scratch.write_text(content, encoding="utf-8")
-        elif isinstance(content, (bytes, bytearray)):
-            scratch.write_bytes(content)
-        else:
-            content.savefig(scratch, format=Path(target).suffix.lstrip(".") or "png", **savefig_options)
-            pyplot = sys.modules.get("matplotlib.pyplot")
-            if pyplot is not None:
-                pyplot.close(content)
+        with _os_errors(self.claims.get(Path(target).absolute(), "--out"), target):   # a full disk, say
+            if isinstance(content, str):
+                scratch.write_text(content, encoding="utf-8")
+            elif isinstance(content, (bytes, bytearray)):
+                scratch.write_bytes(content)
+            else:
+                content.savefig(scratch, format=Path(target).suffix.lstrip(".") or "png", **savefig_options)
+                pyplot = sys.modules.get("matplotlib.pyplot")
+                if pyplot is not None:
+                    pyplot.close(content)
         return Path(target)
 
     def commit(self) -> list[Path]:

@@ -187,7 +187,7 @@ def _zoom_on_the_first_step(result, response, error_axes) -> None:
     response.plot(trace.time[shown], trace.reference[shown], color="0.6", lw=1)
     response.plot(trace.time[shown], trace.load_angle[shown], color="C0", lw=1)
     response.set_ylim(level - 0.4 * abs(step), level + 0.35 * abs(step))
-    if m["overshoot_percent"] > 0:
+    if (m["overshoot_percent"] or 0.0) > 0:   # None: no step within the run
         peak = int(np.argmax(trace.load_angle[shown] * math.copysign(1.0, step)))
         response.annotate(f"overshoot {m['overshoot_percent']:.3g} %", (trace.time[peak], trace.load_angle[peak]),
                           xytext=(12, 4), textcoords="offset points", fontsize=9, color="C0",
@@ -201,7 +201,8 @@ def _zoom_on_the_first_step(result, response, error_axes) -> None:
         label = f"settled within {100 * SETTLING_BAND:g} % after {settled:.3g} s"
         for ax in (response, error_axes):
             ax.axvline(settled, color="C2", lw=1, ls="--")
-    response.text(0.98, 0.04, f"{label}\nsteady-state error {1e3 * m['steady_state_error']:.3g} mrad",
+    steady = "n/a" if m["steady_state_error"] is None else f"{1e3 * m['steady_state_error']:.3g} mrad"
+    response.text(0.98, 0.04, f"{label}\nsteady-state error {steady}",
                   transform=response.transAxes, ha="right", va="bottom", fontsize=9, color="C2")
     error_axes.axhspan(-1e3 * band, 1e3 * band, color="C2", alpha=0.25, lw=0)
     error_axes.plot(trace.time[shown], 1e3 * (trace.reference[shown] - trace.load_angle[shown]), color="C3", lw=0.8)

@@ -23,13 +23,20 @@ PRECISIONS = ("double", "float")               # a law's arithmetic: C's double,
 REALIZATIONS = ("designed", "schur", "delta")  # a LawForm's state bases (laws.base.realize)
 
 
+def one_line(text: str) -> str:
+    """A message as one line: a newline or another control character (of a name given with one, a
+    path say) written as its escape."""
+    return "".join(character if character.isprintable() else repr(character)[1:-1] for character in text)
+
+
 class ConfigError(ValueError):
-    """A configuration value is out of range; the message names the field and the reason.
-    ``reason`` is the message without the name (what an argparse type reports)."""
+    """A configuration value is out of range; the message names the field and the reason, in one
+    line whatever the names hold. ``reason`` is the message without the name (what an argparse
+    type reports)."""
 
     def __init__(self, message: str, reason: str | None = None):
-        super().__init__(message)
-        self.reason = reason if reason is not None else message
+        super().__init__(one_line(str(message)))
+        self.reason = one_line(reason) if reason is not None else self.args[0]
 
 
 def refusal(name: str, reason: str) -> ConfigError:

@@ -28,7 +28,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 import yaml
 
-from wire_core.validation import ConfigError, read_yaml
+from wire_core.validation import ConfigError, filesystem_path, read_yaml
 
 from .errors import BagError
 
@@ -253,7 +253,14 @@ def bag_file(path) -> Path:
     """The MCAP file to read for ``path``: a file itself (as rosbag2 reads a lone storage file, from
     its own records), or the file a bag directory's metadata.yaml names (``bag_metadata``); also
     ``NAME.mcap`` for the directory ``NAME`` that ``--bag NAME.mcap`` records."""
-    path = Path(path)
+    path = filesystem_path("bag", path)
+    try:
+        return _bag_file(path)
+    except OSError as error:   # a name too long, a loop of links, a folder it may not enter
+        raise BagError(f"{path}: cannot read ({error.strerror or error})") from None
+
+
+def _bag_file(path: Path) -> Path:
     if path.is_file():
         file = path
     elif path.is_dir() or (path.suffix == ".mcap" and path.with_suffix("").is_dir()):
