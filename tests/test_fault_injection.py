@@ -113,7 +113,8 @@ def test_plant_faults_act_in_their_window_only():
     (dict(channel="wire"), "faults.channel: must be one of"),
     (dict(command_loss=1.5), "faults.command_loss: must be in [0, 1]"),
     (dict(noise=-0.1), "faults.noise: must be >= 0"),
-    (dict(seed=-1), "faults.seed: must be a whole number"),
+    (dict(seed=-1), "faults.seed: must be in 0..4294967295"),
+    (dict(seed=1.5), "faults.seed: must be a whole number"),
 ])
 def test_bad_faults_are_refused(faults, reason):
     with pytest.raises(ConfigError, match=reason.replace("[", r"\[").replace("]", r"\]")):
