@@ -77,6 +77,7 @@ def replay_command(args, config: Path) -> int:
 EXPECTED_TYPES = {"/wire/joint_states": "sensor_msgs/msg/JointState",
                   "/controller/command": "wire_interfaces/msg/ActuatorCommand",
                   "/dsp/pwm": "wire_interfaces/msg/PwmCommand",
+                  "/dsp/adc": "wire_interfaces/msg/AdcSample",
                   "/controller/status": "wire_interfaces/msg/ControllerStatus",
                   "/parameter_events": "rcl_interfaces/msg/ParameterEvent"}
 
@@ -158,13 +159,22 @@ def law_file(parameters: dict, law: str, config: Path) -> Path:
     return path
 
 
+def recorded_dsp(bridge: dict):
+    """The DSP's configuration (wire_core DspConfig) of a run's recorded bridge parameters (its
+    converters, sensor noise and faults; the other node parameters ignored)."""
+    from wire_core.dsp import DspConfig
+    from wire_graph.parameters import config_with
+    dsp_fields = {spec.name for spec in fields(DspConfig)}
+    return config_with(DspConfig(), {name: value for name, value in bridge.items()
+                                     if name.partition(".")[0] in dsp_fields})
+
+
 def recorded_conditions(file: Path, description: dict, parameters: dict, events: list, tick: float) -> dict:
     """What the recorded run ran on: the plant's parameters and faults and the DSP's configuration at
     start-up, the plant's run-time changes {tick: (parameters, faults)} and as [(time, name, value)],
     and whether a sine reference was in use and the last reference frequency. Refuses (BagError)
     what a re-run cannot reproduce: the DSP bridge's run-time changes, or plant changes in a bag
     that did not log them at their ticks."""
-    from wire_core.dsp import DspConfig
     from wire_core.faults import PlantFaults
     from wire_core.plant import RANGES, PlantParameters
     from wire_graph.contract import NODE_NAMES
@@ -177,9 +187,7 @@ def recorded_conditions(file: Path, description: dict, parameters: dict, events:
     plant_values, fault_values = split(plant)
     params = config_with(PlantParameters.identified(), plant_values)
     faults = config_with(PlantFaults(), fault_values, "faults.")
-    dsp_fields = {spec.name for spec in fields(DspConfig)}
-    dsp = config_with(DspConfig(), {name: value for name, value in bridge.items()
-                                    if name.partition(".")[0] in dsp_fields})
+    dsp = recorded_dsp(bridge)
     reference = json.loads(description["reference"])
     sine, frequency = reference["shape"] == "sine", reference["frequency"]
     start = {"params": params, "faults": faults, "dsp": dsp}

@@ -45,8 +45,8 @@ class LoopSetup:
     def of(cls, law: ControlLaw, reference: Reference, dsp: DspConfig | None = None,
            tick: float = 200e-6, substeps: int = 1, limit: float = 1.0) -> "LoopSetup":
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
-        if dsp.faults.active:
-            raise ConfigError("faults: the compiled loop has no fault injection; use simulation.simulate")
+        if dsp.not_compiled:
+            raise ConfigError(f"{dsp.not_compiled}; use simulation.simulate")
         f = law.compiled_form
         channels = []
         for channel in (dsp.motor_sensor, dsp.load_sensor):

@@ -13,7 +13,9 @@ from numba import njit
 import numpy as np
 
 from .faults import DspFaults
-from .validation import ConfigError, non_negative, positive, whole_multiple
+from .validation import ConfigError, non_negative, positive, seed, whole_multiple
+
+SENSOR_NOISE_STREAMS = (2, 3)   # the noise generators of the motor and the load channel: [noise_seed, stream]
 
 
 @njit(cache=True)
@@ -42,8 +44,9 @@ def pwm_command(code, zero_code):
 class AdcChannel:
     """One sensor behind a bipolar ADC.
 
-    The sensor quantizes to ``resolution`` (mid-tread); the ADC maps
-    [-full_scale, full_scale) onto codes 0 .. 2**bits - 1 with zero at 2**(bits-1)
+    The sensor reads its value plus N(0, noise^2) (its own noise in normal operation: 0 by
+    default, seeded by ``DspConfig.noise_seed``), quantizes that to ``resolution`` (mid-tread);
+    the ADC maps [-full_scale, full_scale) onto codes 0 .. 2**bits - 1 with zero at 2**(bits-1)
     and clips outside that range.
     """
 
@@ -51,10 +54,12 @@ class AdcChannel:
     full_scale: float
     resolution: float
     bits: int = 14
+    noise: float = 0.0    # rms of the sensor's noise, in the channel's unit (m, rad)
 
     def __post_init__(self):
         positive(f"{self.name}.full_scale", self.full_scale)
         positive(f"{self.name}.resolution", self.resolution)
+        non_negative(f"{self.name}.noise", self.noise)
         if not isinstance(self.bits, int) or not 1 <= self.bits <= 24:
             raise ConfigError(f"{self.name}.bits: must be a whole number in 1..24 (got {self.bits!r})")
 
@@ -74,6 +79,13 @@ class AdcChannel:
     def counts(self, value: float) -> int:
         """ADC code of a physical value (``adc_counts``)."""
         return adc_counts(value, self.resolution, self.lsb, self.zero_code, self.top_code)
+
+    def read(self, value: float, generator: np.random.Generator) -> int:
+        """ADC code of what the sensor reads at the true ``value``: value + noise * N(0, 1), the draw
+        taken from ``generator`` only when noise > 0 (so a noiseless run draws nothing)."""
+        if self.noise > 0.0:
+            value += self.noise * generator.standard_normal()
+        return self.counts(value)
 
     def value(self, counts: int) -> float:
         """Physical value of an ADC code, in SI units."""
@@ -122,9 +134,11 @@ class DspConfig:
     load_sensor: AdcChannel = field(
         default_factory=lambda: AdcChannel("load_sensor", full_scale=12.288, resolution=0.0015))
     faults: DspFaults = field(default_factory=DspFaults)
+    noise_seed: int = 0   # seed of both sensors' noise (independent streams, SENSOR_NOISE_STREAMS)
 
     def __post_init__(self):
         positive("sample_period", self.sample_period)
+        seed("noise_seed", self.noise_seed)
         non_negative("adc_conversion", self.adc_conversion)
         non_negative("dac_conversion", self.dac_conversion)
         non_negative("compute_time", self.compute_time)
@@ -139,6 +153,20 @@ class DspConfig:
     def output_delay(self) -> float:
         """Time from the sample instant to the new output: ADC + compute + DAC conversion."""
         return self.adc_conversion + self.compute_time + self.dac_conversion
+
+    def noise_generators(self) -> list[np.random.Generator]:
+        """The motor's and the load's sensor noise generators, [noise_seed, stream] each
+        (SENSOR_NOISE_STREAMS): independent of each other and of the faults' streams."""
+        return [np.random.default_rng([self.noise_seed, stream]) for stream in SENSOR_NOISE_STREAMS]
+
+    @property
+    def not_compiled(self) -> str:
+        """Why the compiled loops (``closed_loop``) cannot emulate this DSP, '' if they can: they have
+        no fault injection and no sensor noise (``simulation.simulate`` has both)."""
+        if self.faults.active:
+            return "faults: the compiled loop has no fault injection"
+        noisy = [channel.name for channel in (self.motor_sensor, self.load_sensor) if channel.noise > 0.0]
+        return f"{noisy[0]}.noise: the compiled loop has no sensor noise" if noisy else ""
 
     def replace(self, **changes) -> "DspConfig":
         return replace(self, **changes)
@@ -161,6 +189,7 @@ class Dsp:
         faults = config.faults
         self._noise = np.random.default_rng([faults.seed, 0])   # independent streams per fault
         self._loss = np.random.default_rng([faults.seed, 1])
+        self._sensor_noise = config.noise_generators()
         self._stuck_value = None
         self.lost_commands = 0
 
@@ -168,8 +197,9 @@ class Dsp:
         return tick_index >= self.next_sample
 
     def sample(self, motor_position: float, load_angle: float) -> AdcReading:
-        """Convert the true sensor values (m, rad), through the sensor fault if any (faults.py),
-        to ADC codes and back to SI."""
+        """Convert the true sensor values (m, rad), through the sensor fault if any (faults.py) and
+        each sensor's own noise (``AdcChannel.noise``; nothing is drawn where it is 0), to ADC codes
+        and back to SI."""
         faults = self.config.faults
         if faults.sensor != "none" and self.next_sample * self.tick >= faults.sensor_start:
             value = motor_position if faults.channel == "motor" else load_angle
@@ -182,7 +212,8 @@ class Dsp:
                 value = 0.0
             motor_position, load_angle = (value, load_angle) if faults.channel == "motor" else (motor_position, value)
         motor, load = self.config.motor_sensor, self.config.load_sensor
-        motor_counts, load_counts = motor.counts(motor_position), load.counts(load_angle)
+        motor_counts = motor.read(motor_position, self._sensor_noise[0])
+        load_counts = load.read(load_angle, self._sensor_noise[1])
         return AdcReading(motor_counts, load_counts, motor.value(motor_counts), load.value(load_counts))
 
     def write(self, command: float, sample_period: float | None = None) -> PwmOutput:

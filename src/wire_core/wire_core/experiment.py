@@ -34,10 +34,12 @@ def offline_run(law: ControlLaw, reference: Reference, duration: float,
                 params: PlantParameters | None = None, dsp: DspConfig | None = None,
                 tick: float = TICK) -> Trace:
     """The closed loop on the nonlinear plant for ``duration`` s, the DSP sampling at the law's period:
-    compiled in one piece, or for a law with a Python update only (no LawForm) step by step
-    (``simulation.simulate``, the loop the graph mirrors: the same samples, about 90x slower)."""
+    compiled in one piece, or step by step (``simulation.simulate``, the loop the graph mirrors: the
+    same samples, about 90x slower) for a law with a Python update only (no LawForm) or a DSP the
+    compiled loop does not emulate (``DspConfig.not_compiled``: sensor noise, faults)."""
     params, ticks = params or PlantParameters.identified(), round(duration / tick)
-    if not law.compiled:   # a copy runs: the caller's law keeps its state (an adaptive gain...)
+    if not law.compiled or (dsp is not None and dsp.not_compiled):
+        # a copy runs: the caller's law keeps its state (an adaptive gain...)
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
         return simulate(WirePlant(params, tick=tick), Dsp(dsp, tick), Controller(copy.deepcopy(law), reference), ticks)
     return closed_loop.run(LoopSetup.of(law, reference, dsp, tick), params, ticks)

@@ -490,7 +490,7 @@ def tick_tables(p, h, early, late):
 
 
 @njit(cache=True, parallel=True)
-def _simulate_plants(vectors, commands, delay, tick, substeps, h, early, late, max_events, out):
+def _simulate_plants(vectors, commands, delays, tick, substeps, h, early, late, max_events, out):
     ok = np.ones(vectors.shape[0], dtype=np.bool_)
     for i in prange(vectors.shape[0]):
         v = vectors[i]
@@ -500,7 +500,7 @@ def _simulate_plants(vectors, commands, delay, tick, substeps, h, early, late, m
         previous = 0.0
         for k in range(commands.shape[0]):
             force = actuator_force(commands[k], p)
-            x, fine = plant_tick(x, force, previous, delay, tick, substeps, p, tables, max_events)
+            x, fine = plant_tick(x, force, previous, delays[k], tick, substeps, p, tables, max_events)
             if not fine:
                 ok[i] = False
                 break
@@ -509,16 +509,29 @@ def _simulate_plants(vectors, commands, delay, tick, substeps, h, early, late, m
     return ok
 
 
-def simulate_plants(params: list[PlantParameters], commands, tick: float = 200e-6, delay: float = 0.0,
+def simulate_vectors(vectors, commands, tick: float = 200e-6, delay=0.0, substeps: int = 1):
+    """``simulate_plants`` of parameter vectors (rows of PlantParameters.vector, not validated):
+    (states, ok), ok[i] False where plant i met Zeno-like switching (its states stop there)."""
+    commands = np.ascontiguousarray(commands, dtype=float)
+    delays = np.ascontiguousarray(np.broadcast_to(np.asarray(delay, dtype=float), commands.shape))
+    switching = np.unique(delays[delays != 0.0])
+    if len(switching) > 1:
+        raise ConfigError(f"delay: the ticks' delays must be 0 or one same value (got {switching[:3]})")
+    vectors = np.ascontiguousarray(vectors, dtype=float).reshape(-1, B + 1)   # M .. B: PlantParameters.vector
+    out = np.zeros((len(vectors), len(commands), 4))
+    intervals = tick_intervals(tick, substeps, float(switching[0]) if len(switching) else 0.0)
+    ok = _simulate_plants(vectors, commands, delays, float(tick), substeps, *intervals, MAX_EVENTS_PER_SUBSTEP, out)
+    return out, ok
+
+
+def simulate_plants(params: list[PlantParameters], commands, tick: float = 200e-6, delay=0.0,
                     substeps: int = 1) -> np.ndarray:
     """A batch of plants from rest under one command sequence (one value per tick, switching
-    ``delay`` into each tick), spread over the cores: the state after each tick, shape
-    (len(params), len(commands), 4), as WirePlant.step would give it for each plant."""
-    commands = np.ascontiguousarray(commands, dtype=float)
-    vectors = np.array([p.validated().vector for p in params])
-    out = np.zeros((len(params), len(commands), 4))
-    if not _simulate_plants(vectors, commands, float(delay), float(tick), substeps,
-                            *tick_intervals(tick, substeps, delay), MAX_EVENTS_PER_SUBSTEP, out).all():
+    ``delay`` into each tick: one value, or one per tick, each 0 or one same delay, as a DSP
+    sampling every few ticks holds its output), spread over the cores: the state after each
+    tick, shape (len(params), len(commands), 4), as WirePlant.step would give it for each plant."""
+    out, ok = simulate_vectors([p.validated().vector for p in params], commands, tick, delay, substeps)
+    if not ok.all():
         raise RuntimeError("plant: Zeno-like switching (too many mode changes in one interval)")
     return out
 

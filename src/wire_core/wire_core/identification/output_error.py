@@ -1,0 +1,324 @@
+"""Parametric, nonlinear, on the DSP's readings: the hybrid 2-mass model fitted by output error.
+
+What hardware records is the applied command u (/dsp/pwm, exact) and the sensors' readings
+(/dsp/adc: 0.5 mm motor steps, 1.5 mrad output steps, noise). The compiled plant
+(``plant.simulate_vectors``), run from rest under a record's applied command, gives the positions
+yhat(theta) of a parameter set theta, many sets per call over the cores. The fit minimizes
+
+    V(theta) = sum_records sum_k sum_ch ((y_ch,k - c_ch - yhat_ch,k(theta)) / sigma_ch)^2,
+
+ch the motor and the output channel, c_ch the sensors' zeros (each record's mean residual: solved
+in closed form), sigma_ch the readings' noise (quantization and sensor noise: estimated from the
+readings, then from the residuals). This is output error with the recorded command as input:
+the loop's feedback of the noise into u does not bias it, since yhat_k depends on u before k
+only and the reading's error at k is new then. At the true theta the replay is the plant's own
+trajectory, so the residuals are the readings' errors alone.
+
+The plant integrates: a slightly wrong friction makes the replay drift (0.3 rad of output in
+2.5 s for 1 % of F_c). That drift is information (F_c comes out to 1e-4) but makes V a narrow,
+curved valley far from the minimum. Hence the stages:
+
+1. ``starting_guess``: a rigid-body fit of the low-passed readings, (M + L) a + k_a v +
+   (F_c + F_cL) sign(v) = k_f u on the steady parts of the sweep, the stretch's jump between
+   sweeps for b, then a grid of resonances, mass splits and wire dampings (and any candidates
+   given: the eq. (2)-structure fit's plant) scored by the high-passed V on the first seconds.
+2. Levenberg-Marquardt on the high-passed residuals (HIGH_PASS Hz: the drift left out), then
+3. on V itself, in z = log(M, k_a, F_c, L, k_j/L, d_j/L, F_cL/L, b): the load's own dynamics
+   (k_j/L, d_j/L, F_cL/L: its response to a stretch) and the mass L that scales its reaction on
+   the motor, which the records determine last; in these coordinates that sloppy direction is one
+   axis, which Levenberg-Marquardt's diagonal scaling then follows.
+
+Finite-difference Jacobians (steps of 1e-4 in z, relative: the replay is smooth in theta at that
+scale although friction and backlash switch modes). Stopping: the Gauss-Newton step left is
+within TOLERANCE of the minimum in the metric of the standard errors. Standard errors: the block
+sandwich A^-1 (sum_b g_b g_b^T) A^-1, A = J^T J, g_b = J_b^T r_b over blocks of SANDWICH_BLOCK s
+(residuals of quantized readings are correlated in time where the signal moves slowly), beside
+the naive (J^T J)^-1 s^2.
+"""
+
+import itertools
+import math
+
+import numpy as np
+import scipy.signal
+
+from ..plant import RANGES, PlantParameters, simulate_vectors
+from .record import FORCE_CONSTANT, Recording, _fail
+from .results import TWO_MASS, OutputErrorFit, ReplayedRecord, resonance
+
+__all__ = ["starting_guess", "fit_output_error", "noise_floor", "OUTPUT_ERROR_ITERATIONS"]
+
+STEP = 1e-4                   # finite-difference step in z (natural-log units: relative)
+TOLERANCE = 1e-2              # stop when the Gauss-Newton decrease left is below this (0.1 standard error)
+START_TOLERANCE = 1.0         # the high-passed stage only needs to come within a standard error of its minimum
+OUTPUT_ERROR_ITERATIONS = 40  # Levenberg-Marquardt iterations per stage before the fit is refused
+MAX_LOG_STEP = 1.0            # a step changes no parameter by more than a factor e
+HIGH_PASS = 8.0               # Hz: the starting stages' residual filter (2nd-order Butterworth)
+GRID_SECONDS = 2.0            # s of the first record that score the starting grid
+LOW_PASS = 20.0               # Hz: the rigid-body fit's filter (well below any wire resonance)
+SANDWICH_BLOCK = 0.1          # s
+RESONANCE_MARGIN = 1.5       # the excitation's band must reach this many times the resonance
+MISFIT = 3.0                  # residual rms above this many times the readings' noise: the model does not fit
+LOAD_SHARES = (0.01, 0.02, 0.04, 0.08, 0.16, 0.32)   # L / (M + L) on the grid
+DAMPING_RATIOS = (0.05, 0.2, 0.5)                    # of the wire mode, on the grid
+RESONANCES = 14                                      # on the grid, log-spaced over the excitation's band
+
+
+def _physical(z: np.ndarray) -> np.ndarray:
+    """(M, L, k_a, k_j, d_j, F_c, F_cL, b) (TWO_MASS order) of z = log(M, k_a, F_c, L, k_j/L, d_j/L, F_cL/L, b)."""
+    M, k_a, F_c, L, stiffness, damping, friction, b = np.exp(z)
+    return np.array([M, L, k_a, stiffness * L, damping * L, F_c, friction * L, b])
+
+
+def _coordinates(theta) -> np.ndarray:
+    M, L, k_a, k_j, d_j, F_c, F_cL, b = theta
+    return np.log([M, k_a, F_c, L, k_j / L, d_j / L, F_cL / L, b])
+
+
+def _with_resonance(z: np.ndarray) -> np.ndarray:
+    theta = _physical(z)
+    return np.append(theta, math.sqrt(theta[3] * (1.0 / theta[0] + 1.0 / theta[1])))
+
+
+def noise_floor(readings: np.ndarray, step: float) -> float:
+    """rms of a channel's reading errors from its third differences (20 sigma^2 for white errors; a
+    smooth signal adds (w T)^3 of itself), at least step / sqrt(12) (the quantization alone)."""
+    third = np.diff(readings, 3)
+    return max(math.sqrt(float(np.mean(third ** 2)) / 20.0), step / math.sqrt(12.0))
+
+
+class _Replay:
+    """The records, their applied commands and readings, replayed for many parameter sets at once."""
+
+    def __init__(self, records: list[Recording], base: PlantParameters):
+        self.records, self.base = records, base
+        self.readings = [np.column_stack([r.motor_position, r.output_angle]) for r in records]
+        self.simulations = 0
+
+    def vectors(self, thetas) -> tuple[np.ndarray, np.ndarray]:
+        """PlantParameters.vector rows of TWO_MASS values over the base plant, and which are in RANGES."""
+        base = np.array(self.base.vector)
+        rows = np.repeat(base[None, :], len(thetas), axis=0)
+        rows[:, [0, 1, 2, 3, 4, 7, 8, 9]] = thetas        # M, L, k_a, k_j, d_j, F_c, F_cL, b in the vector
+        inside = np.ones(len(thetas), dtype=bool)
+        for column, name in zip(range(len(TWO_MASS)), TWO_MASS):
+            low, high = RANGES[name]
+            inside &= (thetas[:, column] >= low) & (thetas[:, column] <= high)
+        return rows, inside & np.all(np.isfinite(thetas), axis=1)
+
+    def positions(self, thetas, record: int, samples: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(yhat (n, samples, 2): y_m and y at each sample, from rest; ok (n,))."""
+        recording = self.records[record]
+        samples = samples or len(recording.time)
+        rows, ok = self.vectors(np.atleast_2d(thetas))
+        out = np.zeros((len(rows), samples, 2))
+        if ok.any():
+            states, fine = simulate_vectors(rows[ok], recording.command[:samples - 1], recording.sample_period,
+                                            recording.command_delay)
+            out[ok, 1:, 0], out[ok, 1:, 1] = states[:, :, 0], states[:, :, 2] * recording.k_t
+            ok[np.nonzero(ok)[0][~fine]] = False
+            self.simulations += int(np.count_nonzero(ok))
+        return out, ok
+
+
+class _Cost:
+    """Normalized residuals of parameter sets z: the readings less the replay, less the sensors'
+    zeros (``high_pass`` None) or high-passed (``high_pass`` Hz), over ``sigma`` per channel."""
+
+    def __init__(self, replay: _Replay, sigma: np.ndarray, high_pass: float | None = None,
+                 samples: int | None = None):
+        self.replay, self.sigma, self.samples = replay, np.asarray(sigma, dtype=float), samples
+        self.filter = None
+        if high_pass is not None:
+            period = replay.records[0].sample_period
+            self.filter = scipy.signal.butter(2, 2.0 * high_pass * period, "high")
+
+    def residuals(self, zs) -> np.ndarray:
+        """(n, N): every record's residuals, channels interleaved per sample; inf where the plant
+        could not be run (out of RANGES, Zeno-like switching)."""
+        thetas = np.array([_physical(z) for z in zs])
+        parts, valid = [], np.ones(len(zs), dtype=bool)
+        for number, readings in enumerate(self.replay.readings):
+            samples = self.samples or len(readings)
+            yhat, ok = self.replay.positions(thetas, number, samples)
+            error = readings[None, :samples] - yhat
+            if self.filter is None:
+                error -= error.mean(axis=1, keepdims=True)
+            else:
+                error = scipy.signal.lfilter(*self.filter, error, axis=1)
+            parts.append((error / self.sigma).reshape(len(zs), -1))
+            valid &= ok
+        residuals = np.concatenate(parts, axis=1)
+        residuals[~valid] = np.inf
+        return residuals
+
+
+def _levenberg_marquardt(cost: _Cost, z: np.ndarray, tolerance: float, max_iterations: int, stage: str):
+    """Levenberg-Marquardt on the normalized residuals: the Jacobian by forward differences (one
+    batch of len(z) replays), two damped steps tried per batch, (A + lambda diag A) dz = -J^T r.
+    Returns (z, residuals, jacobian at z, iterations); refuses after max_iterations."""
+    residuals = cost.residuals([z])[0]
+    if not np.all(np.isfinite(residuals)):
+        _fail(f"the output-error fit's {stage} starts at a plant the simulator cannot run ({_describe(z)})")
+    value, damping = float(residuals @ residuals), 1e-3
+    for iteration in range(max_iterations + 1):
+        shifted = cost.residuals([z + STEP * unit for unit in np.eye(len(z))])
+        jacobian = ((shifted - residuals) / STEP).T
+        if not np.all(np.isfinite(jacobian)):
+            _fail(f"the output-error fit's {stage} reached a plant the simulator cannot run ({_describe(z)})")
+        gradient, normal = jacobian.T @ residuals, jacobian.T @ jacobian
+        newton = np.linalg.lstsq(normal, -gradient, rcond=None)[0]
+        left = float(-gradient @ newton)       # the decrease a Gauss-Newton step would bring
+        if left < tolerance:
+            return z, residuals, jacobian, iteration
+        if iteration == max_iterations:
+            break
+        scale = np.diag(np.diag(normal))
+        while True:
+            trials = (damping / 10.0, damping)
+            steps = [np.clip(np.linalg.solve(normal + trial * scale, -gradient), -MAX_LOG_STEP, MAX_LOG_STEP)
+                     for trial in trials]
+            tried = cost.residuals([z + step for step in steps])
+            values = np.sum(tried ** 2, axis=1)
+            best = int(np.argmin(values))
+            if values[best] < value:
+                z, residuals, value = z + steps[best], tried[best], float(values[best])
+                damping = trials[best] / 3.0 if best == 0 else trials[best]
+                break
+            damping *= 10.0
+            if damping > 1e8:          # no step decreases V: the minimum, as far as the differences tell
+                return z, residuals, jacobian, iteration
+    _fail(f"the output-error fit did not converge in {max_iterations} iterations ({stage}): the Gauss-Newton step "
+          f"left would still lower the cost by {left:.3g} (in units of the readings' noise; converged is below "
+          f"{tolerance:g}); the record may not excite the plant enough, or it is not this 2-mass model "
+          f"(docs/identification.md)")
+
+
+def _describe(z) -> str:
+    return ", ".join(f"{name} {value:.4g}" for name, value in zip(TWO_MASS, _physical(z)))
+
+
+def _rigid_body(record: Recording, force_constant: float) -> tuple[float, float, float, float]:
+    """(M + L, k_a, F_c + F_cL, stretch jump) from the readings low-passed at LOW_PASS Hz: below the
+    wire's resonance both masses move as one, (M + L) a + k_a v + (F_c + F_cL) sign(v) = k_f u, by
+    least squares where the output moves at more than half its median speed (the steady parts of
+    the sweep); the jump of y_m - y_p between the two directions is b (+ 2 F_cL / k_j)."""
+    period = record.sample_period
+    b, a = scipy.signal.butter(4, 2.0 * LOW_PASS * period)
+    smooth = [scipy.signal.filtfilt(b, a, signal) for signal in (record.command, record.motor_position,
+                                                                 record.load_position)]
+    velocity = np.gradient(smooth[2], period)
+    acceleration = np.gradient(velocity, period)
+    moving = np.abs(velocity) > 0.5 * np.median(np.abs(velocity))
+    edge = round(0.1 / period)
+    moving[:edge] = moving[-edge:] = False
+    direction = np.sign(velocity[moving])
+    if np.count_nonzero(direction > 0) < edge or np.count_nonzero(direction < 0) < edge:
+        _fail("the record does not move the output both ways at a steady speed: the output-error fit's start "
+              "needs a sweep (a triangle reference, docs/identification.md)")
+    rows = np.column_stack([acceleration[moving], velocity[moving], direction])
+    mass, damping, friction = np.linalg.lstsq(rows, force_constant * smooth[0][moving], rcond=None)[0]
+    stretch = (smooth[1] - smooth[2])[moving]
+    jump = float(np.mean(stretch[direction > 0]) - np.mean(stretch[direction < 0]))
+    return float(mass), float(damping), float(friction), jump
+
+
+def starting_guess(records: list[Recording], band: tuple[float, float], base: PlantParameters,
+                   candidates=(), sigma=None) -> np.ndarray:
+    """TWO_MASS values to start the fit from, derived from the records: the rigid-body fit gives
+    M + L, k_a, F_c + F_cL (2 % of it on the load) and b; a grid of RESONANCES resonances over
+    [4 f0, f1] of the excitation's band (Hz), LOAD_SHARES and DAMPING_RATIOS sets M, L, k_j, d_j;
+    the grid and ``candidates`` ({TWO_MASS name: value}, the rest from the rigid-body fit) are
+    scored by the high-passed cost of the first GRID_SECONDS of the first record, the least wins."""
+    record = records[0]
+    total, k_a, friction, jump = _rigid_body(record, base.force_constant)
+    if total <= 0.0 or k_a <= 0.0 or friction <= 0.0:
+        _fail(f"the rigid-body fit of the readings gives no physical start (M + L {total:.3g} kg, k_a {k_a:.3g} N s/m, "
+              f"friction {friction:.3g} N): the record does not move the plant enough")
+    frictions = dict(coulomb_friction=0.98 * friction, load_coulomb_friction=0.02 * friction, backlash=max(jump, 1e-6))
+    grid = []
+    for omega, share, ratio in itertools.product(np.geomspace(2 * math.pi * 4 * band[0], 2 * math.pi * band[1],
+                                                              RESONANCES), LOAD_SHARES, DAMPING_RATIOS):
+        M, L = total * (1.0 - share), total * share
+        reduced = M * L / total
+        stiffness = omega ** 2 * reduced
+        grid.append((M, L, k_a, stiffness, 2.0 * ratio * math.sqrt(stiffness * reduced), *frictions.values()))
+    grid += [tuple({**frictions, **candidate}[name] for name in TWO_MASS) for candidate in candidates]
+    replay = _Replay(records[:1], base)
+    samples = min(len(record.time), round(GRID_SECONDS / record.sample_period))
+    sigma = sigma if sigma is not None else _noise_floors(records[0])
+    cost = _Cost(replay, sigma, HIGH_PASS, samples)
+    residuals = cost.residuals([_coordinates(theta) for theta in grid])
+    return np.array(grid[int(np.argmin(np.sum(residuals ** 2, axis=1)))])
+
+
+def _noise_floors(record: Recording) -> np.ndarray:
+    steps = record.sensor_steps or (0.0, 0.0)
+    return np.array([noise_floor(record.motor_position, steps[0] or 1e-12),
+                     noise_floor(record.output_angle, steps[1] or 1e-12)])
+
+
+def fit_output_error(records: list[Recording], band: tuple[float, float], force_constant: float = FORCE_CONSTANT,
+                     candidates=(), max_iterations: int = OUTPUT_ERROR_ITERATIONS,
+                     base: PlantParameters | None = None) -> OutputErrorFit:
+    """Fit TWO_MASS (k_f fixed) to the readings of ``records`` (the excitation record first; its
+    excitation's ``band`` in Hz) by output error, from ``starting_guess``; see the module.
+    ``base`` gives the fields not fitted (k_f, F_max, r; default eq. (2)'s with ``force_constant``)."""
+    base = (base or PlantParameters.identified(force_constant=force_constant)).replace(force_constant=force_constant)
+    records = list(records)
+    floors = [_noise_floors(record) for record in records]
+    sigma = np.mean(floors, axis=0)
+    start = starting_guess(records, band, base, candidates, sigma)
+    replay = _Replay(records, base)
+    z, residuals, _, first = _levenberg_marquardt(_Cost(replay, sigma, HIGH_PASS), _coordinates(start),
+                                                  START_TOLERANCE, max_iterations, "high-passed stage")
+    settled = residuals.reshape(-1, 2)[round(1.0 / (HIGH_PASS * records[0].sample_period)):]
+    sigma = sigma * np.sqrt(np.mean(settled ** 2, axis=0))      # the readings' noise, from the residuals
+    cost = _Cost(replay, sigma)
+    z, residuals, jacobian, second = _levenberg_marquardt(cost, z, TOLERANCE, max_iterations, "final stage")
+    naive, sandwich = _covariances(jacobian, residuals, records)
+    derivative = np.array([(_with_resonance(z + 1e-6 * unit) - _with_resonance(z - 1e-6 * unit)) / 2e-6
+                           for unit in np.eye(len(z))]).T
+    names = (*TWO_MASS, "resonance")
+    errors = [dict(zip(names, map(float, np.sqrt(np.diag(derivative @ c @ derivative.T))))) for c in (sandwich, naive)]
+    theta = _physical(z)
+    parameters = base.replace(**dict(zip(TWO_MASS, map(float, theta))))
+    replayed = []
+    for number, record in enumerate(records):
+        yhat = replay.positions(theta[None, :], number)[0][0]
+        error = replay.readings[number] - yhat
+        offsets = error.mean(axis=0)
+        replayed.append(ReplayedRecord(yhat, offsets, np.sqrt(np.mean((error - offsets) ** 2, axis=0)),
+                                       floors[number]))
+    fit = OutputErrorFit(parameters, errors[0], errors[1], base.replace(**dict(zip(TWO_MASS, map(float, start)))),
+                         first + second, replay.simulations, tuple(replayed))
+    excited = 2.0 * math.pi * band[1] / resonance(parameters)
+    if excited < RESONANCE_MARGIN:
+        _fail(f"the record does not excite the resonance: its excitation reaches {band[1]:g} Hz "
+              f"({2 * math.pi * band[1]:.0f} rad/s), and the fit puts the resonance at {resonance(parameters):.0f} "
+              f"rad/s (+- {errors[0]['resonance']:.2g}); excite beyond {RESONANCE_MARGIN:g} times it "
+              "(docs/identification.md)")
+    misfit = max(record.residual_rms[1] / record.noise_floor[1] for record in replayed)
+    if misfit > MISFIT:
+        _fail(f"the identified model does not explain the readings: the output's residual is {misfit:.3g} times the "
+              "readings' own noise (a plant that changed during the run, a sensor fault, or no 2-mass plant)")
+    return fit
+
+
+def _covariances(jacobian, residuals, records) -> tuple[np.ndarray, np.ndarray]:
+    """(naive (J^T J)^-1 s^2, block sandwich) of z; blocks of SANDWICH_BLOCK s in each record, the
+    sandwich scaled by G/(G - 1) for G blocks."""
+    inverse = np.linalg.inv(jacobian.T @ jacobian)
+    count, size = len(residuals), len(jacobian[0])
+    offsets = 2 * len(records)                    # the sensors' zeros fitted with theta
+    naive = inverse * float(residuals @ residuals) / (count - size - offsets)
+    labels, first, label = np.empty(count, dtype=int), 0, 0
+    for record in records:
+        samples = 2 * len(record.time)
+        block = 2 * max(1, round(SANDWICH_BLOCK / record.sample_period))
+        labels[first:first + samples] = label + np.arange(samples) // block
+        label, first = int(labels[first + samples - 1]) + 1, first + samples
+    scores = np.array([np.bincount(labels, weights=jacobian[:, j] * residuals, minlength=label)
+                       for j in range(size)]).T
+    sandwich = inverse @ (scores.T @ scores) @ inverse * label / (label - 1)
+    return naive, sandwich
