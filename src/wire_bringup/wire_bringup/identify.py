@@ -1,15 +1,17 @@
-"""wire-sim identify BAG [--triangle BAG2] [--out FILE]: the plant from a recorded identification
-experiment (paper section 2; docs/identification.md).
+"""wire-sim identify BAG [--triangle BAG2] [--out FILE] [--readings]: the plant from a recorded
+identification experiment (paper section 2; docs/identification.md).
 
-The record is rebuilt from the bag alone: the plant's exact positions every tick
-(/wire/joint_states), the command the DSP applied (/dsp/pwm: duty x SIGN, from stamp + delay)
-and, for the excitation record, the excitation r: deterministic, from the run's law file
-(``laws.identify``, named on /controller/command, in the run's controllers_dir) and the law's
-first tick. The triangle's and the sweep's timing come from the recorded reference. A bag
-recorded elsewhere (``ros2 bag record`` of the contract's topics) has no wire-sim run
-description: the plant's k_t and k_f are then the defaults, the law files those of
-``--controllers-dir``, and the triangle is read off the reference samples on
-/controller/command.
+The record is rebuilt from the bag alone: the positions every tick, the command the DSP applied
+(/dsp/pwm: duty x SIGN, from stamp + delay) and, for the excitation record, the excitation r:
+deterministic, from the run's law file (``laws.identify``, named on /controller/command, in the
+run's controllers_dir) and the law's first tick. The positions are the plant's exact ones
+(/wire/joint_states, which only a simulation publishes: the two-mass fit) or, for a bag without
+them (a bag of hardware, or ``ros2 bag record`` of the DSP's topics) and with ``--readings``, the
+DSP's readings (/dsp/adc codes through the run's converters: the output-error fit). The
+triangle's and the sweep's timing come from the recorded reference. A bag recorded elsewhere has
+no wire-sim run description: the plant's k_t and k_f and the DSP's converters are then the
+defaults, the law files those of ``--controllers-dir``, and the triangle is read off the
+reference samples on /controller/command.
 Writes FILE (``wire_plant: ros__parameters:``, for ``wire-sim run --params``), FILE.md and its
 PNGs next to it, all or nothing (wire_core.outputs: none of them may exist, unless --overwrite).
 """
@@ -21,13 +23,15 @@ import sys
 
 import numpy as np
 
-from wire_core.validation import ConfigError
+from wire_core.validation import ConfigError, argument, whole_number
 
-from .bag_commands import EXPECTED_TYPES, law_file
+from .bag_commands import EXPECTED_TYPES, law_file, recorded_dsp
 from .options import add_overwrite, outputs
 from wire_recorder_node.bagfile import BagError, bag_file, bag_info, read_messages, read_metadata
 
-TOPICS = ("/wire/joint_states", "/dsp/pwm", "/controller/command")
+POSITIONS = "/wire/joint_states"   # the plant's exact positions: a simulation's bag only
+READINGS = "/dsp/adc"              # what the DSP read: any bag of the contract's topics
+TOPICS = (POSITIONS, "/dsp/pwm", "/controller/command")
 WRITTEN = ("motor_mass", "load_mass", "motor_damping", "wire_stiffness", "wire_damping", "coulomb_friction",
            "load_coulomb_friction", "backlash", "force_constant", "load_pulley_radius")
 UNITS = {"motor_mass": "kg", "load_mass": "kg", "motor_damping": "N s/m", "wire_stiffness": "N/m",
@@ -48,16 +52,30 @@ def add_parser(commands, config_dir) -> None:
                         help="where the run's law files are, instead of the controllers_dir the bag's run "
                              "description names (for a bag recorded elsewhere, without one: default the "
                              "project's config/controllers)")
+    parser.add_argument("--readings", action="store_true",
+                        help="identify from the DSP's readings (/dsp/adc: quantized, noisy, as hardware records "
+                             "them; the output-error fit) even when the bag holds the plant's exact positions "
+                             "(/wire/joint_states); without it the readings are used when the bag lacks those")
+    parser.add_argument("--max-iterations", type=argument(whole_number, int, low=1, high=1000), default=None,
+                        help="the output-error fit's iterations per stage before it is refused "
+                             "(default 40)")
     add_overwrite(parser)
     parser.set_defaults(func=lambda args: run(args, config_dir()))
+
+
+def has_positions(bag: Path) -> bool:
+    """Whether the bag holds the plant's exact positions (messages on /wire/joint_states)."""
+    return any(topic.topic == POSITIONS and topic.count > 0 for topic in bag_info(bag_file(bag))["topics"])
 
 
 class Experiment:
     """One recorded run rebuilt as an identification.Recording: ``law`` (the controller's law
     object), ``reference`` (wire_core Reference), ``plant`` (the run's PlantParameters, for k_t and
-    k_f), ``recording``."""
+    k_f), ``dsp`` (the run's DspConfig), ``recording``: the plant's positions, or with
+    ``readings`` the DSP's (every tick: the experiment's laws sample at 200 us)."""
 
-    def __init__(self, bag: Path, config: Path, progress: bool, controllers_dir: Path | None = None):
+    def __init__(self, bag: Path, config: Path, progress: bool, controllers_dir: Path | None = None,
+                 readings: bool = False):
         from wire_core.identification import Recording
         from wire_core.laws import load_law_file
         from wire_core.plant import PlantParameters
@@ -71,14 +89,20 @@ class Experiment:
             parameters.setdefault("controller", {})["controllers_dir"] = str(controllers_dir or config / "controllers")
         recorded = parameters.get("plant", {})
         self.plant = PlantParameters.with_fields(recorded)
-        total = sum(topic.count for topic in bag_info(file)["topics"] if topic.topic in TOPICS)
+        self.dsp = dsp = recorded_dsp(parameters.get("bridge", {}))
+        topics = ((READINGS,) if readings else (POSITIONS,)) + TOPICS[1:]
+        total = sum(topic.count for topic in bag_info(file)["topics"] if topic.topic in topics)
         states, pwm, laws, references, count = {}, {}, {}, {}, 0
-        for topic, type_name, log_time, data in read_messages(file, topics=list(TOPICS)):
+        channels = (dsp.motor_sensor, dsp.load_sensor)
+        for topic, type_name, log_time, data in read_messages(file, topics=list(topics)):
             if type_name != EXPECTED_TYPES[topic]:
                 raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
-            if topic == TOPICS[0]:
+            if topic == POSITIONS:
                 _, positions, _, _ = wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)
                 states[log_time] = positions
+            elif topic == READINGS:
+                codes = wire_format.decode_adc(data)[1:]
+                states[log_time] = tuple(channel.value(code) for channel, code in zip(channels, codes))
             elif topic == TOPICS[1]:
                 _, _, duty, sign, delay, _ = wire_format.decode_pwm(data)
                 pwm[log_time] = (duty if sign else -duty, delay)
@@ -90,14 +114,19 @@ class Experiment:
                       end="", file=sys.stderr, flush=True)
         if progress and count >= PROGRESS_EVERY:
             print(file=sys.stderr)
-        for topic, messages in zip(TOPICS, (states, pwm, laws)):
+        needs = "identify from the DSP's readings needs" if readings else "identify needs"
+        for topic, messages in zip(topics, (states, pwm, laws)):
             if not messages:
-                raise BagError(f"{file}: no {topic} messages: identify needs {', '.join(TOPICS)}")
+                raise BagError(f"{file}: no {topic} messages: {needs} {', '.join(topics)}")
         stamps = np.array(sorted(states))
         missing = [stamp for stamp in stamps if stamp not in pwm]
         if missing:
             raise BagError(f"{file}: /dsp/pwm is missing at {len(missing)} of {len(stamps)} ticks "
                            f"(first at {missing[0] * 1e-9:.4f} s): the applied command is unknown there")
+        tick = float(parameters.get("plant", {}).get("tick", 200e-6))
+        if readings and np.any(np.diff(stamps) != round(tick * 1e9)):
+            raise BagError(f"{file}: {READINGS} does not hold a sample at every tick (a law sampled every "
+                           f"{tick * 1e6:g} us): identify from the readings needs them all")
         self.reference = (Reference(**json.loads(description["reference"])) if "reference" in description
                           else recorded_triangle(references))
         self.law_name = laws.get(stamps[0], description.get("law", ""))
@@ -116,9 +145,11 @@ class Experiment:
             excitation = np.concatenate([excitation, np.zeros(max(0, len(stamps) - len(excitation)))])[:len(stamps)]
         delays = {pwm[stamp][1] for stamp in stamps}
         position = np.array([states[stamp] for stamp in stamps])
+        steps = tuple(channel.resolution for channel in channels) if readings else None
         try:
             self.recording = Recording(stamps * 1e-9, [pwm[stamp][0] for stamp in stamps], position[:, 0],
-                                       position[:, 1], excitation, command_delay=max(delays), k_t=self.plant.k_t)
+                                       position[:, 1], excitation, command_delay=max(delays), k_t=self.plant.k_t,
+                                       sensor_steps=steps)
         except ConfigError as error:
             raise BagError(f"{file}: {error}") from None
 
@@ -196,17 +227,19 @@ def response_figure(result, truth_label: str):
     response = result.response
     omega = response.omega
     dense = np.geomspace(omega[0], omega[-1], 600)
-    models = {"identified plant (two-mass fit)": (response_coefficients(result.plant), "C1", "-"),
-              "eq. (2) structure fitted to the response": (np.array(list(result.linear_fit.coefficients.values())),
-                                                          "C2", "--"),
-              "eq. (2) as printed (paper)": (response_coefficients(PlantParameters.identified()), "k", ":")}
+    identified = f"identified plant ({result.estimator})"
+    models = {identified: (response_coefficients(result.plant), "C1", "-")}
+    if result.linear_fit.coefficients:       # (from readings the fit may find too little coherent response)
+        models["eq. (2) structure fitted to the response"] = (np.array(list(result.linear_fit.coefficients.values())),
+                                                               "C2", "--")
+    models["eq. (2) as printed (paper)"] = (response_coefficients(PlantParameters.identified()), "k", ":")
     figure, axes = plt.subplots(3, 2, figsize=(12, 9), sharex=True, gridspec_kw={"height_ratios": [3, 2, 1.2]})
     for column, (name, measured, coherence, channel) in enumerate((
             ("output y_p (m)", response.output, response.output_coherence, 0),
             ("motor y_m (m)", response.motor, response.motor_coherence, 1))):
         magnitude, phase, coherent = axes[0, column], axes[1, column], axes[2, column]
         magnitude.loglog(omega, np.abs(measured), ".", color="C0", markersize=4, label=f"measured ({response.estimator})")
-        plant = _models(models["identified plant (two-mass fit)"][0], 1j * omega)[channel]
+        plant = _models(models[identified][0], 1j * omega)[channel]
         phase.semilogx(omega, np.degrees(measured_phase(measured, plant)), ".", color="C0", markersize=4)
         for label, (theta, color, style) in models.items():
             model = _models(theta, 1j * dense)[channel]
@@ -309,46 +342,137 @@ def plant_document(plant, sources: list[Path]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def report(result, experiment, triangle, out: Path, figures: list[str]) -> str:
+def readings_figure(experiment, result):
+    """The output-error fit on the excitation record: the recorded readings (/dsp/adc) against the
+    identified model's simulated readings (its positions plus the sensors' zeros, through the
+    sensors' quantization), over the whole record and over 60 ms about a turn, and the residuals
+    (reading - model position - zero) with the quantization step (+- half a sensor step) and the
+    residuals' rms marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    record, replayed = experiment.recording, result.output_error.records[0]
+    time = record.time
+    # 60 ms about the sweep's turn nearest the middle (the output's 50 ms mean turns): slow there,
+    # the sensors' steps show
+    window = max(1, round(0.05 / record.sample_period))
+    slow = np.convolve(replayed.simulated[:, 1], np.ones(window) / window, mode="valid")
+    turns = np.nonzero(np.diff(np.sign(np.diff(slow))) != 0)[0] + window // 2
+    middle = turns[np.argmin(np.abs(time[turns] - 0.5 * time[-1]))] if len(turns) else len(time) // 2
+    zoom = np.abs(time - time[middle]) <= 0.03
+    channels = ((experiment.dsp.motor_sensor, record.motor_position, 1e3, "motor position y_m", "mm"),
+                (experiment.dsp.load_sensor, record.output_angle, 1e3, "output angle y", "mrad"))
+    figure, axes = plt.subplots(3, 2, figsize=(12, 9), gridspec_kw={"height_ratios": [2, 2, 1.6]})
+    for column, (channel, readings, scale, name, unit) in enumerate(channels):
+        model = replayed.simulated[:, column] + replayed.offsets[column]
+        model_readings = np.array([channel.value(channel.counts(value)) for value in model])
+        whole, close, residual = axes[:, column]
+        whole.plot(time, readings * scale, ".", color="C0", markersize=1, label="recorded readings (/dsp/adc)")
+        whole.plot(time, model * scale, "-", color="C1", linewidth=0.7, label="identified model (replayed)")
+        close.step(time[zoom], readings[zoom] * scale, where="post", color="C0", label="recorded readings")
+        close.step(time[zoom], model_readings[zoom] * scale, where="post", color="C1", linestyle="--",
+                   label="the model's readings (its position through the sensor)")
+        close.plot(time[zoom], model[zoom] * scale, "-", color="k", linewidth=0.7, label="the model's position")
+        error = (readings - model) * scale
+        step = channel.resolution * scale
+        residual.plot(time, error, "-", color="C2", linewidth=0.3, label="residual")
+        window = max(1, round(0.02 / record.sample_period))
+        residual.plot(time, np.convolve(error, np.ones(window) / window, mode="same"), "-", color="k",
+                      linewidth=0.8, label="its mean over 20 ms")
+        for level, style, label in ((step / 2, "--", f"+- half the sensor's {step:g} {unit} step"),
+                                    (replayed.residual_rms[column] * scale, ":",
+                                     f"residual rms {replayed.residual_rms[column] * scale:.3g} {unit}")):
+            residual.axhline(level, color="k", linestyle=style, linewidth=0.9, label=label)
+            residual.axhline(-level, color="k", linestyle=style, linewidth=0.9)
+        whole.set_title(f"{name}: recorded against the identified model")
+        close.set_title(f"{name} at the turn at {time[middle]:.3g} s: the sensor's {step:g} {unit} steps")
+        residual.set_title(f"residual: reading - model ({unit})")
+        whole.set_ylabel(unit)
+        close.set_ylabel(unit)
+        residual.set_ylabel(unit)
+        residual.set_xlabel("time (s)")
+        for axis in (whole, close, residual):
+            axis.grid(True, alpha=0.3)
+            axis.legend(fontsize=7, loc="best")
+    figure.suptitle(f"Output-error fit on the DSP's readings of {experiment.file.parent.name}")
+    figure.tight_layout()
+    return figure
+
+
+def report(result, experiment, triangle, out: Path, figures: dict) -> str:
     from wire_core.identification import resonance
     from wire_core.plant import PlantParameters
     plant, recorded = result.plant, experiment.plant
-    errors = dict(result.two_mass.standard_errors)
-    if result.friction is not None:
-        errors.update(coulomb_friction=result.friction.coulomb_friction_error, backlash=result.friction.backlash_error)
+    errors = result.standard_errors
+    fit = result.output_error
+    naive = fit.naive_errors if fit is not None else {}
     rows = []
     for name in (*WRITTEN[:8], "resonance"):
         value = resonance(plant) if name == "resonance" else getattr(plant, name)
         run = resonance(recorded) if name == "resonance" else getattr(recorded, name)
         paper = resonance(PlantParameters.identified()) if name == "resonance" else getattr(PlantParameters.identified(), name)
         error = errors.get(name, math.nan)
-        rows.append(f"| {name} | {UNITS[name]} | {value:.5g} | {error:.2g} | {run:.5g} | "
+        also = f" {naive[name]:.2g} |" if fit is not None else ""
+        rows.append(f"| {name} | {UNITS[name]} | {value:.5g} | {error:.2g} |{also} {run:.5g} | "
                     f"{100 * (value / run - 1) if run else math.nan:+.2f} % | {paper:.5g} |")
     linear = result.linear_fit
-    lines = [f"# Identified plant: {out.name}", "",
-             f"From the excitation run `{experiment.file.parent}` (law `{experiment.law_name}`, "
-             f"{experiment.recording.duration:g} s, {len(experiment.recording.time)} ticks)"
-             + (f" and the triangle run `{triangle.file.parent}` ({triangle.recording.duration:g} s)." if triangle
-                else "; no triangle run: friction and backlash are the two-mass fit's."), "",
+    record = experiment.recording
+    source = (f"From the excitation run `{experiment.file.parent}` (law `{experiment.law_name}`, "
+              f"{record.duration:g} s, {len(record.time)} ticks)"
+              + (f" and the triangle run `{triangle.file.parent}` ({triangle.recording.duration:g} s)." if triangle
+                 else "." if fit is not None else "; no triangle run: friction and backlash are the two-mass fit's."))
+    if fit is not None:
+        steps = record.sensor_steps
+        estimator = [f"Estimator: **output error on the DSP's readings** (/dsp/adc: motor steps {steps[0] * 1e3:g} mm, "
+                     f"output steps {steps[1] * 1e3:g} mrad), the compiled plant replaying the applied command "
+                     f"(/dsp/pwm){' of both runs together' if triangle else ''}, started from a guess of the "
+                     f"records' own; {fit.iterations} iterations, {fit.simulations} replays"
+                     + (" (the bag's /wire/joint_states, the simulator's exact positions, were not used)."
+                        if has_positions(experiment.file) else " (the bag holds no /wire/joint_states).")]
+        header = ["| parameter | unit | identified | standard error | naive | recorded run's plant | difference | eq. (2) |",
+                  "|---|---|---|---|---|---|---|---|"]
+        note = ("Standard errors: block sandwich over 0.1 s blocks of the output-error fit's residuals (they stay "
+                "correlated where a quantized reading moves slowly); naive: (J^T J)^-1 s^2. The recorded run's plant "
+                "is what the bag says the simulation ran on (on hardware: unknown).")
+        start = fit.start
+        started = ("Started from: " + ", ".join(f"{name} {getattr(start, name):.4g} {UNITS[name]}" for name in WRITTEN[:8])
+                   + f" (resonance {resonance(start):.4g} rad/s): the rigid-body fit of the low-passed readings and the "
+                   "best of a grid of resonances, mass splits and wire dampings.")
+        residuals = ["## The readings against the identified model", "", f"![readings]({figures['readings']})", "",
+                     "| run | channel | residual rms | readings' noise (third differences) | quantization alone (step/sqrt 12) |",
+                     "|---|---|---|---|---|"]
+        for run_name, replayed in zip(("excitation", "triangle"), fit.records):
+            for column, (label, scale, unit) in enumerate((("motor", 1e3, "mm"), ("output", 1e3, "mrad"))):
+                residuals.append(f"| {run_name} | {label} | {replayed.residual_rms[column] * scale:.4g} {unit} | "
+                                 f"{replayed.noise_floor[column] * scale:.4g} {unit} | "
+                                 f"{steps[column] * scale / math.sqrt(12):.4g} {unit} |")
+        estimator += ["", started]
+        residuals.append("")
+    else:
+        estimator = ["Estimator: **the two-mass fit on the plant's exact positions** (/wire/joint_states, which only "
+                     "a simulation publishes; `--readings` identifies from the DSP's readings instead)."]
+        header = ["| parameter | unit | identified | standard error | recorded run's plant | difference | eq. (2) |",
+                  "|---|---|---|---|---|---|---|"]
+        note = ("Standard errors: block bootstrap of the two-mass fit; friction and backlash: spread over the "
+                "triangle's sweeps. The recorded run's plant is what the bag says the simulation ran on "
+                "(on hardware: unknown).")
+        residuals = []
+    lines = [f"# Identified plant: {out.name}", "", source, "", *estimator, "",
              "k_f is the free scale (docs/plant-model.md): the recorded plant's "
              f"{plant.force_constant:g} N per unit command.", "",
-             "| parameter | unit | identified | standard error | recorded run's plant | difference | eq. (2) |",
-             "|---|---|---|---|---|---|---|", *rows, "",
-             "Standard errors: block bootstrap of the two-mass fit; friction and backlash: spread over the "
-             "triangle's sweeps. The recorded run's plant is what the bag says the simulation ran on "
-             "(on hardware: unknown).", "",
+             *header, *rows, "", note, "", *residuals,
              f"## Frequency response ({result.response.estimator}, {result.response.averages} averages)", "",
-             f"![frequency response]({figures[0]})", "",
+             f"![frequency response]({figures['response']})", "",
              "The eq. (2)-structure fit to the response alone: "
              + (", ".join(f"{n} {getattr(linear.parameters, n):.4g} +- {linear.standard_errors[n]:.2g} {UNITS[n]}"
                           for n in WRITTEN[:5])
                 + f", resonance {resonance(linear.parameters):.4g} +- {linear.standard_errors['resonance']:.2g} rad/s"
                 if linear.parameters else linear.problem)
              + f" (chi^2 per degree of freedom {linear.chi_square:.3g}). Coulomb friction and the backlash bias it "
-             "on the load side; the plant written is the time-domain two-mass fit.", "",
-             "## The paper's Figure 3, redrawn", "", f"![Figure 3]({figures[2]})", ""]
+             f"on the load side; the plant written is the {result.estimator} fit's.", "",
+             "## The paper's Figure 3, redrawn", "", f"![Figure 3]({figures['figure3']})", ""]
     if result.friction is not None:
-        lines += ["## Friction and backlash (triangle run)", "", f"![friction and backlash]({figures[1]})", "",
+        lines += ["## Friction and backlash (triangle run)", "", f"![friction and backlash]({figures['friction']})", "",
                   "| sweep | motor speed (mm/s) | mean force (N) | mean stretch (mm) |", "|---|---|---|---|",
                   *(f"| {i + 1} | {1e3 * v:.4g} | {f:.4g} | {1e3 * s:.4g} |" for i, (v, f, s) in enumerate(
                       zip(result.friction.speeds, result.friction.forces, result.friction.stretches))), ""]
@@ -359,19 +483,19 @@ def run(args, config: Path) -> int:
     from wire_core import identification
     progress = sys.stderr.isatty()
     excitation_file = bag_file(args.bag)
+    readings = args.readings or not has_positions(excitation_file)
     files = outputs(args)   # claimed before the bags are read: a target that exists is refused at once
     out = files.file("--out", args.out or excitation_file.parent.with_name(excitation_file.parent.name + "-plant.yaml"))
     if out.suffix == ".md":
         raise ConfigError(f"--out: {out}: name the plant parameter file (.yaml); its report goes next to it as .md")
-    figures = [out.with_name(out.stem + suffix) for suffix in ("-response.png", "-friction.png", "-figure3.png")]
-    for figure in (figures if args.triangle else figures[::2]):
-        files.file("--out", figure)
+    roles = ("response", "figure3") + (("readings",) if readings else ("friction",) if args.triangle else ())
+    figures = {role: files.file("--out", out.with_name(f"{out.stem}-{role}.png")) for role in roles}
     report_file = files.file("--out", out.with_suffix(".md"))
-    experiment = Experiment(args.bag, config, progress, args.controllers_dir)
+    experiment = Experiment(args.bag, config, progress, args.controllers_dir, readings)
     if getattr(experiment.law, "excitation", None) is None:
         raise BagError(f"{experiment.file}: the run's law {experiment.law_name} adds no excitation at the actuator "
                        "input (record the experiment with --law identify: docs/identification.md)")
-    triangle = Experiment(args.triangle, config, progress, args.controllers_dir) if args.triangle else None
+    triangle = Experiment(args.triangle, config, progress, args.controllers_dir, readings) if args.triangle else None
     if triangle is not None and triangle.triangle is None:
         shape = triangle.reference.shape if triangle.reference else "not one (read off /controller/command)"
         raise BagError(f"{triangle.file}: the triangle run's reference is {shape}, not a triangle "
@@ -381,25 +505,32 @@ def run(args, config: Path) -> int:
         raise BagError(f"{triangle.file}: the triangle run{same} has law {triangle.law_name}, which adds an "
                        "excitation at the actuator input: the friction test needs the slow triangle alone "
                        "(record it with --law identify_triangle: docs/identification.md)")
+    estimator = "output error on the DSP's readings" if readings else "the two-mass fit on the plant's positions"
     if progress:
         print(f"wire-sim identify: identifying {experiment.recording.duration:g} s"
-              + (f" and {triangle.recording.duration:g} s" if triangle else "") + " of record", file=sys.stderr)
+              + (f" and {triangle.recording.duration:g} s" if triangle else "") + f" of record ({estimator})",
+              file=sys.stderr)
+    options = {} if args.max_iterations is None else {"max_iterations": args.max_iterations}
     try:
         result = identification.identify(experiment.recording, experiment.law.signal,
                                          triangle.recording if triangle else None,
                                          triangle.triangle if triangle else None, sweep=experiment.triangle,
-                                         force_constant=experiment.plant.force_constant)
+                                         force_constant=experiment.plant.force_constant, base=experiment.plant,
+                                         **options)
     except ConfigError as error:
         raise BagError(f"{experiment.file.parent}: {str(error).removeprefix('identification: ')}") from None
     sources = [run.file.parent.absolute() for run in (experiment, triangle) if run is not None]
     written = {out: plant_document(result.plant, sources),
-               report_file: report(result, experiment, triangle, out, [f.name for f in figures]),
-               figures[0]: response_figure(result, experiment.file.parent.name), figures[2]: paper_figure(result)}
-    if triangle:
-        written[figures[1]] = friction_figure(triangle, result)
+               report_file: report(result, experiment, triangle, out, {role: path.name for role, path in figures.items()}),
+               figures["response"]: response_figure(result, experiment.file.parent.name),
+               figures["figure3"]: paper_figure(result)}
+    if "friction" in figures:
+        written[figures["friction"]] = friction_figure(triangle, result)
+    if "readings" in figures:
+        written[figures["readings"]] = readings_figure(experiment, result)
     with files:
         for path, content in written.items():
             files.write(path, content, **({} if isinstance(content, str) else {"dpi": 110}))
-    print(f"wrote {out} (resonance {identification.resonance(result.plant):.2f} rad/s), {report_file}, "
+    print(f"wrote {out} (resonance {identification.resonance(result.plant):.2f} rad/s; {estimator}), {report_file}, "
           + ", ".join(str(path) for path in written if path.suffix == ".png"))
     return 0
