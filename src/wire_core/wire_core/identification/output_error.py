@@ -58,6 +58,7 @@ GRID_SECONDS = 2.0            # s of the first record that score the starting gr
 LOW_PASS = 20.0               # Hz: the rigid-body fit's filter (well below any wire resonance)
 SANDWICH_BLOCK = 0.1          # s
 RESONANCE_MARGIN = 1.5       # the excitation's band must reach this many times the resonance
+RESONANCE_SPREAD = 0.02      # a resonance with a larger relative standard error is not determined
 MISFIT = 3.0                  # residual rms above this many times the readings' noise: the model does not fit
 LOAD_SHARES = (0.01, 0.02, 0.04, 0.08, 0.16, 0.32)   # L / (M + L) on the grid
 DAMPING_RATIOS = (0.05, 0.2, 0.5)                    # of the wire mode, on the grid
@@ -272,6 +273,7 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
     replay = _Replay(records, base)
     z, residuals, _, first = _levenberg_marquardt(_Cost(replay, sigma, HIGH_PASS), _coordinates(start),
                                                   START_TOLERANCE, max_iterations, "high-passed stage")
+    _refuse_unexcited(band, resonance(base.replace(**dict(zip(TWO_MASS, _physical(z))))), "")
     settled = residuals.reshape(-1, 2)[round(1.0 / (HIGH_PASS * records[0].sample_period)):]
     sigma = sigma * np.sqrt(np.mean(settled ** 2, axis=0))      # the readings' noise, from the residuals
     cost = _Cost(replay, sigma)
@@ -292,17 +294,27 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
                                        floors[number]))
     fit = OutputErrorFit(parameters, errors[0], errors[1], base.replace(**dict(zip(TWO_MASS, map(float, start)))),
                          first + second, replay.simulations, tuple(replayed))
-    excited = 2.0 * math.pi * band[1] / resonance(parameters)
-    if excited < RESONANCE_MARGIN:
-        _fail(f"the record does not excite the resonance: its excitation reaches {band[1]:g} Hz "
-              f"({2 * math.pi * band[1]:.0f} rad/s), and the fit puts the resonance at {resonance(parameters):.0f} "
-              f"rad/s (+- {errors[0]['resonance']:.2g}); excite beyond {RESONANCE_MARGIN:g} times it "
-              "(docs/identification.md)")
     misfit = max(record.residual_rms[1] / record.noise_floor[1] for record in replayed)
     if misfit > MISFIT:
         _fail(f"the identified model does not explain the readings: the output's residual is {misfit:.3g} times the "
               "readings' own noise (a plant that changed during the run, a sensor fault, or no 2-mass plant)")
+    peak, spread = resonance(parameters), errors[0]["resonance"]
+    _refuse_unexcited(band, peak, f" (+- {spread:.2g} rad/s)")
+    if spread > RESONANCE_SPREAD * peak:
+        _fail(f"the record does not determine the resonance: {peak:.0f} +- {spread:.2g} rad/s (more than "
+              f"{RESONANCE_SPREAD:.0%}); excite it longer or harder (docs/identification.md)")
     return fit
+
+
+def _refuse_unexcited(band: tuple[float, float], peak: float, spread: str) -> None:
+    """Refuse a record whose excitation (``band``, Hz) does not reach RESONANCE_MARGIN times the
+    resonance ``peak`` (rad/s) the fit finds: checked after the high-passed stage already, whose
+    resonance is close, and again at the end."""
+    if 2.0 * math.pi * band[1] < RESONANCE_MARGIN * peak:
+        _fail(f"the record does not excite the resonance: its excitation reaches {band[1]:g} Hz "
+              f"({2 * math.pi * band[1]:.0f} rad/s), less than {RESONANCE_MARGIN:g} times the resonance the fit "
+              f"finds from transients alone ({peak:.0f} rad/s{spread}); excite beyond it (the shipped multisine "
+              "reaches 300 Hz: docs/identification.md)")
 
 
 def _covariances(jacobian, residuals, records) -> tuple[np.ndarray, np.ndarray]:

@@ -142,6 +142,9 @@ def fit_two_mass(recording: Recording, force_constant: float = FORCE_CONSTANT, b
     Standard errors: bootstrap over blocks of BOOTSTRAP_BLOCK s of the equations, the wire modes
     held at the estimate.
     """
+    if recording.readings:
+        _fail("the two-mass fit needs the plant's exact positions at every sample, and this record holds the DSP's "
+              "readings: fit them by output error (output_error.fit_output_error)")
     data = _TwoMassData(recording, force_constant)
     limit = backlash_range if backlash_range is not None else 2.0 * float(np.max(np.abs(data.delta_all)))
     candidates = np.linspace(0.0, max(limit, 1e-9), grid)
