@@ -1,14 +1,18 @@
-"""Time of the identification of a 20 s experiment, stage by stage, side by side.
+"""Time of the identification of a 20 s experiment, stage by stage, side by side: from the plant's
+exact positions (the two-mass fit) and from the DSP's readings (the output-error fit).
 
     python bench/identify_speed.py [--duration 20] [--repeats 3] [--json]
 
 The records are made first (not timed) by the offline loop that mirrors the graph
-(simulation.simulate, DSP quantization): a multisine (2-300 Hz, 2 Hz lines, 0.25 peak) added
-at the command of the stabilizing PD loop while it follows a +-10 rad sweep at 8 rad/s for
-``--duration`` s, and the slow triangle (1 rad, 1 rad/s, 8 s). Then wire_core.identification:
-the frequency response, the eq. (2) fit, the two-mass fit, friction and backlash, and
-``identify`` as a whole. Figures: the least of ``--repeats`` runs (the machine is shared).
-Target: identify under 5 s for 20 s.
+(simulation.simulate, DSP quantization, the sensors' noise of half a step rms on both channels:
+0.25 mm, 0.75 mrad): a multisine (2-300 Hz, 2 Hz lines, 0.25 peak) added at the command of the
+stabilizing PD loop while it follows a +-10 rad sweep at 8 rad/s for ``--duration`` s, and the
+slow triangle (1 rad, 1 rad/s, 8 s). Then wire_core.identification: the frequency response, the
+eq. (2) fit, the two-mass fit, friction and backlash, ``identify`` as a whole on the exact
+positions; the output-error fit of the readings of the ``--duration`` s record alone, and
+``identify`` on the readings of both records (``--duration`` + 8 s). Figures: the least of
+``--repeats`` runs (the machine is shared). Targets: identify under 5 s for 20 s of exact
+positions, the output-error fit under 10 s for 20 s of readings.
 """
 
 import argparse
@@ -24,6 +28,8 @@ try:
 except ImportError:  # run from a checkout without the workspace sourced
     sys.path.insert(0, str(REPO / "src" / "wire_core"))
     from wire_core import identification
+from dataclasses import replace
+
 from wire_core.controller import Controller
 from wire_core.dsp import Dsp, DspConfig
 from wire_core.excitation import ExcitedLaw, Multisine, Triangle
@@ -39,12 +45,19 @@ STABILIZER = {"law": "pd", "sample_period": TICK,
 SLOW = Triangle(amplitude=1.0, speed=1.0, cycles=2)
 
 
+DSP = DspConfig()
+NOISY = DSP.replace(motor_sensor=replace(DSP.motor_sensor, noise=0.25e-3),
+                    load_sensor=replace(DSP.load_sensor, noise=0.75e-3))
+
+
 def record(params, reference, ticks, excitation=None):
+    """(exact positions, readings) records of one run with the sensors' noise."""
     law = build_law(STABILIZER)
     if excitation is not None:
         law = ExcitedLaw(law, excitation)
-    trace = simulate(WirePlant(params, tick=TICK), Dsp(DspConfig(), TICK), Controller({"pd": law}, reference), ticks)
-    return identification.Recording.from_trace(trace, excitation)
+    trace = simulate(WirePlant(params, tick=TICK), Dsp(NOISY, TICK), Controller({"pd": law}, reference), ticks)
+    return tuple(identification.Recording.from_trace(trace, excitation, NOISY, readings=readings)
+                 for readings in (False, True))
 
 
 def main(argv=None) -> dict:
@@ -59,8 +72,8 @@ def main(argv=None) -> dict:
     print(f"recording {sweep.duration:g} s of excitation and {SLOW.duration:g} s of triangle "
           "(simulation.simulate)...", file=sys.stderr)
     samples = signal.samples(TICK)
-    excitation = record(params, sweep, len(samples), samples)
-    slow = record(params, SLOW, round(SLOW.duration / TICK))
+    excitation, excitation_readings = record(params, sweep, len(samples), samples)
+    slow, slow_readings = record(params, SLOW, round(SLOW.duration / TICK))
     keep = identification.steady_mask(excitation, sweep)
     response = identification.excitation_response(excitation, signal, keep=keep)
     model = identification.fit_two_mass(excitation).parameters
@@ -71,11 +84,17 @@ def main(argv=None) -> dict:
         "friction_backlash": lambda: identification.friction_and_backlash(
             slow, SLOW, model.motor_damping, model.wire_stiffness, model.load_coulomb_friction),
         "identify": lambda: identification.identify(excitation, signal, slow, SLOW, sweep=sweep),
+        "output_error_fit": lambda: identification.fit_output_error([excitation_readings], signal.band(TICK)),
+        "identify_readings": lambda: identification.identify(excitation_readings, signal, slow_readings, SLOW,
+                                                             sweep=sweep),
     }
     results = {f"{name}_s": best_of(args.repeats, function) for name, function in stages.items()}
     plant = identification.identify(excitation, signal, slow, SLOW, sweep=sweep).plant
+    fit = identification.fit_output_error([excitation_readings], signal.band(TICK))
     results.update(experiment_s=sweep.duration, samples=len(excitation.time),
-                   resonance_error=identification.resonance(plant) / identification.resonance(params) - 1.0)
+                   resonance_error=identification.resonance(plant) / identification.resonance(params) - 1.0,
+                   readings_resonance_error=identification.resonance(fit.parameters) / identification.resonance(params)
+                   - 1.0, output_error_iterations=fit.iterations, output_error_replays=fit.simulations)
     if args.json:
         print(json.dumps(results))
     else:
@@ -83,7 +102,10 @@ def main(argv=None) -> dict:
               f"and an {SLOW.duration:g} s triangle, least of {args.repeats}:")
         for name in stages:
             print(f"  {name:<18} {results[f'{name}_s']:7.3f} s")
-        print(f"  (target identify < 5 s; resonance found {results['resonance_error'] * 100:+.3f} % off)")
+        print(f"  (exact positions: target identify < 5 s; resonance found {results['resonance_error'] * 100:+.3f} % off)")
+        print(f"  (readings: target output_error_fit < 10 s; resonance found "
+              f"{results['readings_resonance_error'] * 100:+.3f} % off; {fit.iterations} iterations, "
+              f"{fit.simulations} replays of the {sweep.duration:g} s record)")
     return results
 
 

@@ -1,0 +1,206 @@
+"""Identification from the DSP's readings through the graph (issue 21): the experiment recorded by
+`wire-sim run` with sensor noise on both channels (half a step rms: 0.25 mm, 0.75 mrad), its
+bags rewritten without /wire/joint_states (what a hardware recording holds), identified by
+`wire-sim identify` on three plants: the default; wire stiffness -30 %, friction 3 N, backlash
+0.5 mm; load mass +20 %, wire damping x2. Then the paper's workflow on the identified plant, and
+the bags the fit cannot use.
+
+References: the true parameters the runs were given and the issue's tolerances (M, L, k_j 5 %;
+k_a, d_j 15 %; F_c, b 10 %; the resonance 2 %; each true value within 4 standard errors of its
+estimate, as the report gives them); the H-infinity design on the true plant.
+"""
+
+import json
+import shutil
+
+import pytest
+import yaml
+
+from wire_core.identification import resonance
+from wire_core.plant import PlantParameters
+
+from conftest import REPO, ros_environment
+from test_identify_graph import EXCITATION, TRIANGLE, plant_file, wire_sim
+
+DEFAULT = PlantParameters.identified()
+PLANTS = {"default": {},
+          "other": {"wire_stiffness": 0.7 * DEFAULT.wire_stiffness, "coulomb_friction": 3.0, "backlash": 0.0005},
+          "heavy": {"load_mass": 1.2 * DEFAULT.load_mass, "wire_damping": 2.0 * DEFAULT.wire_damping}}
+NOISE = {"motor_sensor": {"noise": 0.00025}, "load_sensor": {"noise": 0.00075}}
+TOLERANCES = {"resonance": 0.02, "motor_mass": 0.05, "load_mass": 0.05, "wire_stiffness": 0.05,
+              "motor_damping": 0.15, "wire_damping": 0.15, "coulomb_friction": 0.10, "backlash": 0.10}
+ESTIMATED = ("motor_mass", "load_mass", "motor_damping", "wire_stiffness", "wire_damping", "coulomb_friction",
+             "load_coulomb_friction", "backlash", "resonance")
+
+
+def run_file(path, plant: dict, bridge: dict = NOISE, controller: dict | None = None):
+    """A --params file: the plant's changes, the bridge's sensor noise (and the controller's)."""
+    document = {"wire_plant": {"ros__parameters": plant}, "dsp_bridge": {"ros__parameters": bridge}}
+    if plant == {}:
+        document.pop("wire_plant")
+    if controller:
+        document["wire_controller"] = {"ros__parameters": controller}
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+def without_topics(source, target, drop=("/wire/joint_states",)):
+    """The bag with the topics ``drop`` left out, its run description kept: a hardware recording
+    has no /wire/joint_states."""
+    from rclpy.qos import QoSProfile
+    from wire_recorder_node.bagfile import BagWriter, read_messages_list, read_metadata
+    messages, error = read_messages_list(source)
+    assert error is None
+    writer, topics = BagWriter(target, read_metadata(source)), set()
+    for topic, type_name, log_time, data in messages:
+        if topic in drop:
+            continue
+        if topic not in topics:
+            writer.add_topic(topic, type_name, QoSProfile(depth=10))
+            topics.add(topic)
+        writer.write(topic, data, log_time)
+    writer.close()
+    return target
+
+
+def report_errors(report: str) -> dict:
+    """{parameter: (identified, standard error)} of the report's table."""
+    rows = {}
+    for line in report.splitlines():
+        cells = [cell.strip() for cell in line.strip("|").split("|")]
+        if len(cells) == 8 and cells[0] in ESTIMATED:
+            rows[cells[0]] = (float(cells[2]), float(cells[3]))
+    return rows
+
+
+@pytest.fixture(scope="module", params=list(PLANTS))
+def experiment(request, tmp_path_factory):
+    """(plant's name, true plant, folder, identify's result on the bags without /wire/joint_states)
+    of one plant: the two runs of docs/identification.md with the sensors' noise, as on hardware."""
+    folder = tmp_path_factory.mktemp(request.param)
+    env = ros_environment()
+    params = run_file(folder / "true.yaml", PLANTS[request.param])
+    for bag, args in (("ident", EXCITATION), ("triangle", TRIANGLE)):
+        result = wire_sim(env, folder, "run", *args, "--params", params, "--bag", folder / bag)
+        assert result.returncode == 0, result.stderr
+    (folder / "hardware").mkdir()
+    for bag in ("ident", "triangle"):
+        without_topics(folder / bag, folder / "hardware" / bag)
+    identified = wire_sim(env, folder, "identify", folder / "hardware/ident", "--triangle", folder / "hardware/triangle",
+                          "--out", folder / "plant.yaml")
+    return request.param, DEFAULT.replace(**PLANTS[request.param]), folder, identified
+
+
+def test_identify_from_readings_finds_the_plant_within_the_issues_tolerances(experiment):
+    """Within the tolerances, each true value within 4 of the report's standard errors; the
+    report says which estimator ran and draws the readings against the model."""
+    name, truth, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    assert "output error on the DSP's readings" in identified.stdout
+    assert sorted(path.name for path in folder.glob("plant*")) == [
+        "plant-figure3.png", "plant-readings.png", "plant-response.png", "plant.md", "plant.yaml"]
+    values = yaml.safe_load((folder / "plant.yaml").read_text())["wire_plant"]["ros__parameters"]
+    found = PlantParameters.identified().replace(**values)
+    report = (folder / "plant.md").read_text()
+    assert "Estimator: **output error on the DSP's readings**" in report and "holds no /wire/joint_states" in report
+    table = report_errors(report)
+    assert sorted(table) == sorted(ESTIMATED)
+    for parameter in ESTIMATED:
+        value = resonance(found) if parameter == "resonance" else getattr(found, parameter)
+        true = resonance(truth) if parameter == "resonance" else getattr(truth, parameter)
+        if parameter in TOLERANCES:
+            assert value == pytest.approx(true, rel=TOLERANCES[parameter]), parameter
+        assert table[parameter][0] == pytest.approx(value, rel=1e-4), parameter      # the table is the file's plant
+        assert abs(value - true) <= 4.0 * table[parameter][1], (parameter, value, true, table[parameter][1])
+    for parameter in PLANTS[name]:          # it identifies, and does not return the defaults
+        assert abs(getattr(found, parameter) / getattr(DEFAULT, parameter) - 1) > 0.15, parameter
+
+
+@pytest.mark.parametrize("experiment", ["default"], indirect=True)
+def test_readings_on_request_give_the_same_plant_from_the_whole_bag(experiment, tmp_path):
+    """--readings on the bags as recorded (with /wire/joint_states): the same plant as from the
+    bags without them, to the last digit written."""
+    _, _, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    result = wire_sim(ros_environment(), tmp_path, "identify", folder / "ident", "--triangle", folder / "triangle",
+                      "--readings", "--out", tmp_path / "plant.yaml")
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "plant.yaml").read_text().splitlines()[5:] == (folder / "plant.yaml").read_text().splitlines()[5:]
+    assert "were not used" in (tmp_path / "plant.md").read_text()
+
+
+def test_the_papers_workflow_end_to_end_from_readings(experiment, ros_env):
+    """Identify from the readings, design H-infinity on the identified plant (gamma < 1), run it in
+    the graph on the true plant: its steady-state error on the paper's square wave (0.5 Hz, 0 to
+    1 rad, 4 s) within a factor of 1.5 of the design on the true plant."""
+    name, truth, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    controllers = folder / "controllers"
+    true_plant = plant_file(folder / "truth.yaml", {name: getattr(truth, name) for name in
+                                                    ("wire_stiffness", "coulomb_friction", "backlash", "load_mass",
+                                                     "wire_damping")})
+    for design, plant in (("identified", folder / "plant.yaml"), ("true", true_plant)):
+        designed = wire_sim(ros_env, folder, "design", "hinf", "--plant", plant, "--out", controllers / f"{design}.yaml")
+        assert designed.returncode == 0, designed.stderr
+        assert "WARNING" not in designed.stdout
+    document = yaml.safe_load((controllers / "identified.yaml").read_text())
+    assert document["provenance"]["synthesis"]["gamma"] < 1.0
+    params = run_file(folder / "square.yaml", PLANTS[name], NOISE, {"controllers_dir": "controllers", "reference": {
+                          "shape": "square", "frequency": 0.5, "amplitude": 0.5, "offset": 0.5}})
+    summaries = {}
+    for design in ("identified", "true"):
+        ran = wire_sim(ros_env, folder, "run", "--params", params, "--law", design, "--duration", "4", "--json")
+        assert ran.returncode == 0, ran.stderr
+        summaries[design] = json.loads(ran.stdout)
+    for summary in summaries.values():
+        assert summary["ticks"] == 20000 and summary["safe_state_samples"] == 0
+        assert summary["max_abs_error"] < 1.1 and summary["steady_state_error"] < 0.01
+    assert summaries["identified"]["steady_state_error"] <= 1.5 * summaries["true"]["steady_state_error"]
+
+
+@pytest.fixture(scope="module")
+def unusable(tmp_path_factory):
+    """Bags the output-error fit cannot use, recorded with the sensors' noise: an excitation that
+    stops at 20 Hz (a copy of config/ with such an identify law), and a sweep too fast for the
+    actuator (saturated most of the time)."""
+    folder = tmp_path_factory.mktemp("unusable")
+    shutil.copytree(REPO / "config", folder / "config")
+    law = folder / "config/controllers/identify.yaml"
+    law.write_text(law.read_text().replace("f1: 300.0", "f1: 20.0"))
+    env = dict(ros_environment(), WIRE_SIM_CONFIG=str(folder / "config"))
+    params = run_file(folder / "noise.yaml", {})
+    low = wire_sim(env, folder, "run", *EXCITATION, "--params", params, "--bag", folder / "low")
+    fast = EXCITATION[:EXCITATION.index("--frequency") + 1] + ["1.0", "--duration", "3"]
+    saturated = wire_sim(env, folder, "run", *fast, "--params", params, "--bag", folder / "fast")
+    assert low.returncode == 0 and saturated.returncode == 0, low.stderr + saturated.stderr
+    for bag in ("low", "fast"):
+        without_topics(folder / bag, folder / f"{bag}-hardware")
+    return folder
+
+
+@pytest.mark.parametrize("case", ["no adc", "no pwm", "not converging", "not exciting the resonance", "saturated"])
+@pytest.mark.parametrize("experiment", ["default"], indirect=True)
+def test_bags_the_fit_cannot_use_are_one_line_and_leave_nothing(experiment, unusable, case, tmp_path):
+    """One line naming what is missing or wrong, status 2, nothing written."""
+    _, _, folder, _ = experiment
+    bags = {"no adc": (without_topics(folder / "hardware/ident", tmp_path / "no-adc", ("/dsp/adc",)), [],
+                       "no /dsp/adc messages: identify from the DSP's readings needs /dsp/adc, /dsp/pwm, "
+                       "/controller/command"),
+            "no pwm": (without_topics(folder / "hardware/ident", tmp_path / "no-pwm", ("/dsp/pwm",)), [],
+                       "no /dsp/pwm messages: identify from the DSP's readings needs /dsp/adc, /dsp/pwm, "
+                       "/controller/command"),
+            "not converging": (folder / "hardware/ident", ["--max-iterations", "1"],
+                               "the output-error fit did not converge in 1 iterations"),
+            "not exciting the resonance": (unusable / "low-hardware", [],
+                                           "the record does not excite the resonance: its excitation reaches 20 Hz "
+                                           "(126 rad/s), less than 1.5 times the resonance"),
+            "saturated": (unusable / "fast-hardware", [], "of the excitation record: the loop was saturated")}
+    bag, options, reason = bags[case]
+    out = tmp_path / "out"
+    out.mkdir()
+    env = dict(ros_environment(), WIRE_SIM_CONFIG=str(unusable / "config"))
+    result = wire_sim(env, tmp_path, "identify", bag, *options, "--out", out / "plant.yaml")
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr.startswith("wire-sim: ") and result.stderr.count("\n") == 1 and reason in result.stderr, \
+        result.stderr
+    assert list(out.iterdir()) == []
