@@ -38,10 +38,13 @@ dsp_bridge:
       full_scale: 0.1          # m
       resolution: 0.0005       # m
       bits: 14
+      noise: 0.0               # m rms, the sensor's own noise in normal operation (0.00025: half a step)
     load_sensor:
       full_scale: 12.288       # rad
       resolution: 0.0015       # rad
       bits: 14
+      noise: 0.0               # rad rms (0.00075: half a step)
+    noise_seed: 0              # seed of both sensors' noise (independent streams)
     faults:                    # injected DSP faults (docs/faults.md); these values: none
       sensor: none             # none | stuck | noise | dropout
       channel: load            # motor | load

@@ -204,3 +204,14 @@ def test_bags_the_fit_cannot_use_are_one_line_and_leave_nothing(experiment, unus
     assert result.stderr.startswith("wire-sim: ") and result.stderr.count("\n") == 1 and reason in result.stderr, \
         result.stderr
     assert list(out.iterdir()) == []
+
+
+@pytest.mark.parametrize("bridge, message", [
+    ({"motor_sensor": {"noise": -0.001}}, "wire-sim: dsp_bridge: motor_sensor.noise: must be >= 0 (got -0.001)\n"),
+    ({"noise_seed": -1}, "wire-sim: dsp_bridge: noise_seed: must be in 0..4294967295 (got -1)\n"),
+    ({"load_sensor": {"noise": "much"}}, "wire-sim: dsp_bridge: load_sensor.noise: must be a number (got 'much')\n"),
+])
+def test_bad_sensor_noise_is_one_line_before_the_run(ros_env, tmp_path, bridge, message):
+    result = wire_sim(ros_env, tmp_path, "run", "--params", run_file(tmp_path / "bad.yaml", {}, bridge), "--duration",
+                      "0.1")
+    assert result.returncode == 2 and result.stderr == message

@@ -67,20 +67,28 @@ def value(params, name):
 
 
 def accuracy():
+    """One row per parameter; per plant the exact positions' and the readings' difference from
+    the truth (%), the readings' standard error beside it."""
     sweep, slow = Triangle(10.0, 8.0, 0.0, 3), Triangle(1.0, 1.0, 0.0, 2)
+    found = {}
     for label, truth in PLANTS.items():
         excitation, triangle, law = runs(truth)
         exact = identify(excitation[0], law.signal, triangle[0], slow, sweep=sweep)
         start = time.perf_counter()
         readings = identify(excitation[1], law.signal, triangle[1], slow, sweep=sweep)
-        seconds = time.perf_counter() - start
-        print(f"\n{label} (readings: {seconds:.1f} s, {readings.output_error.iterations} iterations)\n")
-        print("| parameter | true | exact positions | difference | readings | standard error | difference |")
-        print("|---|---|---|---|---|---|---|")
-        for name in NAMES:
-            true, found, read = value(truth, name), value(exact.plant, name), value(readings.plant, name)
-            print(f"| {name} | {true:.5g} | {found:.5g} | {100 * (found / true - 1):+.2f} % | {read:.5g} | "
-                  f"{readings.standard_errors[name]:.2g} | {100 * (read / true - 1):+.2f} % |")
+        print(f"{label}: readings identified in {time.perf_counter() - start:.1f} s, "
+              f"{readings.output_error.iterations} iterations, {readings.output_error.simulations} replays")
+        found[label] = (truth, exact, readings)
+    print("\n| parameter | " + " | ".join(f"{label}: exact positions | readings (+- SE)" for label in PLANTS) + " |")
+    print("|---" * (2 * len(PLANTS) + 1) + "|")
+    for name in NAMES:
+        cells = []
+        for truth, exact, readings in found.values():
+            true = value(truth, name)
+            cells += [f"{100 * (value(exact.plant, name) / true - 1):+.3f} %",
+                      f"{100 * (value(readings.plant, name) / true - 1):+.3f} +- "
+                      f"{100 * readings.standard_errors[name] / true:.2g} %"]
+        print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 def consistency():
