@@ -12,6 +12,7 @@ estimate, as the report gives them); the H-infinity design on the true plant.
 
 import json
 import shutil
+import subprocess
 
 import pytest
 import yaml
@@ -117,15 +118,30 @@ def test_identify_from_readings_finds_the_plant_within_the_issues_tolerances(exp
 
 
 @pytest.mark.parametrize("experiment", ["default"], indirect=True)
-def test_readings_on_request_give_the_same_plant_from_the_whole_bag(experiment, tmp_path):
-    """--readings on the bags as recorded (with /wire/joint_states): the same plant as from the
-    bags without them, to the last digit written."""
+def test_the_documented_readings_commands_run_as_written(experiment, tmp_path):
+    """docs/identification.md's block for the readings, typed as it is: its two recordings are this
+    module's (the same arguments, the noise of config/sensor_noise.yaml), and its identify, with
+    --readings on the bags as recorded (with /wire/joint_states), gives the plant of the bags
+    without them, to the last digit."""
     _, _, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
-    result = wire_sim(ros_environment(), tmp_path, "identify", folder / "ident", "--triangle", folder / "triangle",
-                      "--readings", "--out", tmp_path / "plant.yaml")
+    block = (REPO / "docs/identification.md").read_text().split("```\n")[3].replace("\\\n", " ")
+    commands = [line.split() for line in block.splitlines() if line.strip()]
+    recordings = [words for words in commands if "--bag" in words]
+    noise = ["--params", "config/sensor_noise.yaml"]
+    assert [words[2:words.index("--bag")] for words in recordings] == [EXCITATION + noise, TRIANGLE + noise]
+    shipped = yaml.safe_load((REPO / "config/sensor_noise.yaml").read_text())
+    assert shipped == {"dsp_bridge": {"ros__parameters": {**NOISE, "noise_seed": 0}}}
+    (tmp_path / "bags").mkdir()
+    for words, made in zip(recordings, ("ident", "triangle")):
+        (tmp_path / words[words.index("--bag") + 1]).symlink_to(folder / made)
+    (identify,) = [words for words in commands if words[:2] == ["wire-sim", "identify"]]
+    assert "--readings" in identify
+    result = subprocess.run(identify, env=ros_environment(), cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
-    assert (tmp_path / "plant.yaml").read_text().splitlines()[5:] == (folder / "plant.yaml").read_text().splitlines()[5:]
+    ours, theirs = (yaml.safe_load(path.read_text())["wire_plant"]["ros__parameters"]
+                    for path in (folder / "plant.yaml", tmp_path / "plant.yaml"))
+    assert theirs == ours
     assert "were not used" in (tmp_path / "plant.md").read_text()
 
 

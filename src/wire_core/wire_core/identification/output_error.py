@@ -42,6 +42,7 @@ import math
 import numpy as np
 import scipy.signal
 
+from .. import plant as kernel
 from ..plant import RANGES, PlantParameters, simulate_vectors
 from .record import FORCE_CONSTANT, Recording, _fail
 from .results import TWO_MASS, OutputErrorFit, ReplayedRecord, resonance
@@ -63,6 +64,8 @@ MISFIT = 3.0                  # residual rms above this many times the readings'
 LOAD_SHARES = (0.01, 0.02, 0.04, 0.08, 0.16, 0.32)   # L / (M + L) on the grid
 DAMPING_RATIOS = (0.05, 0.2, 0.5)                    # of the wire mode, on the grid
 RESONANCES = 14                                      # on the grid, log-spaced over the excitation's band
+# where TWO_MASS sit in PlantParameters.vector, the compiled kernels' parameters
+VECTOR_COLUMNS = [kernel.M, kernel.L, kernel.K_A, kernel.K_J, kernel.D_J, kernel.F_C, kernel.F_CL, kernel.B]
 
 
 def _physical(z: np.ndarray) -> np.ndarray:
@@ -76,9 +79,10 @@ def _coordinates(theta) -> np.ndarray:
     return np.log([M, k_a, F_c, L, k_j / L, d_j / L, F_cL / L, b])
 
 
-def _with_resonance(z: np.ndarray) -> np.ndarray:
+def _with_resonance(z: np.ndarray, base: PlantParameters) -> np.ndarray:
+    """TWO_MASS values of z and the resonance (rad/s) of that plant."""
     theta = _physical(z)
-    return np.append(theta, math.sqrt(theta[3] * (1.0 / theta[0] + 1.0 / theta[1])))
+    return np.append(theta, resonance(base.replace(**dict(zip(TWO_MASS, map(float, theta))))))
 
 
 def noise_floor(readings: np.ndarray, step: float) -> float:
@@ -100,7 +104,7 @@ class _Replay:
         """PlantParameters.vector rows of TWO_MASS values over the base plant, and which are in RANGES."""
         base = np.array(self.base.vector)
         rows = np.repeat(base[None, :], len(thetas), axis=0)
-        rows[:, [0, 1, 2, 3, 4, 7, 8, 9]] = thetas        # M, L, k_a, k_j, d_j, F_c, F_cL, b in the vector
+        rows[:, VECTOR_COLUMNS] = thetas
         inside = np.ones(len(thetas), dtype=bool)
         for column, name in zip(range(len(TWO_MASS)), TWO_MASS):
             low, high = RANGES[name]
@@ -279,7 +283,7 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
     cost = _Cost(replay, sigma)
     z, residuals, jacobian, second = _levenberg_marquardt(cost, z, TOLERANCE, max_iterations, "final stage")
     naive, sandwich = _covariances(jacobian, residuals, records)
-    derivative = np.array([(_with_resonance(z + 1e-6 * unit) - _with_resonance(z - 1e-6 * unit)) / 2e-6
+    derivative = np.array([(_with_resonance(z + 1e-6 * unit, base) - _with_resonance(z - 1e-6 * unit, base)) / 2e-6
                            for unit in np.eye(len(z))]).T
     names = (*TWO_MASS, "resonance")
     errors = [dict(zip(names, map(float, np.sqrt(np.diag(derivative @ c @ derivative.T))))) for c in (sandwich, naive)]
