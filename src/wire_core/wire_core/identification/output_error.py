@@ -79,10 +79,11 @@ def _coordinates(theta) -> np.ndarray:
     return np.log([M, k_a, F_c, L, k_j / L, d_j / L, F_cL / L, b])
 
 
-def _with_resonance(z: np.ndarray, base: PlantParameters) -> np.ndarray:
-    """TWO_MASS values of z and the resonance (rad/s) of that plant."""
-    theta = _physical(z)
-    return np.append(theta, resonance(base.replace(**dict(zip(TWO_MASS, map(float, theta))))))
+def _with_resonance(z: np.ndarray) -> np.ndarray:
+    """TWO_MASS values of z and their resonance sqrt(k_j (1/M + 1/L)) (``results.resonance`` of
+    the plant; on the bare values, so that a difference quotient may step past RANGES)."""
+    M, L, k_a, k_j, *rest = theta = _physical(z)
+    return np.append(theta, math.sqrt(k_j * (1.0 / M + 1.0 / L)))
 
 
 def noise_floor(readings: np.ndarray, step: float) -> float:
@@ -283,7 +284,7 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
     cost = _Cost(replay, sigma)
     z, residuals, jacobian, second = _levenberg_marquardt(cost, z, TOLERANCE, max_iterations, "final stage")
     naive, sandwich = _covariances(jacobian, residuals, records)
-    derivative = np.array([(_with_resonance(z + 1e-6 * unit, base) - _with_resonance(z - 1e-6 * unit, base)) / 2e-6
+    derivative = np.array([(_with_resonance(z + 1e-6 * unit) - _with_resonance(z - 1e-6 * unit)) / 2e-6
                            for unit in np.eye(len(z))]).T
     names = (*TWO_MASS, "resonance")
     errors = [dict(zip(names, map(float, np.sqrt(np.diag(derivative @ c @ derivative.T))))) for c in (sandwich, naive)]
