@@ -171,8 +171,9 @@ def test_the_output_error_fit_finds_each_plant_from_noisy_readings(name):
 
 def test_more_data_comes_closer_to_the_truth():
     """Consistency: 5.5, 10.5 and 20.5 s of one experiment (the first seconds of the longest
-    record): the standard errors shrink at least as 1/sqrt(T) (faster for what the replay's drift
-    tells: L's with T^-1.2 here) and each estimate stays within 4 of them."""
+    record): every standard error falls with each doubling, by a quarter or more from 5.5 to
+    20.5 s (1/sqrt(T) is 0.52; what the replay's drift tells falls faster, L's as T^-1.2 here),
+    and each estimate stays within 4 of them and within the tolerances."""
     law, record = recorded("default", 20.5, periods=40)
     errors = {}
     for seconds in (5.5, 10.5, 20.5):

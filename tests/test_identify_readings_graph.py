@@ -14,6 +14,7 @@ import json
 import shutil
 import subprocess
 
+import numpy as np
 import pytest
 import yaml
 
@@ -143,6 +144,29 @@ def test_the_documented_readings_commands_run_as_written(experiment, tmp_path):
                     for path in (folder / "plant.yaml", tmp_path / "plant.yaml"))
     assert theirs == ours
     assert "were not used" in (tmp_path / "plant.md").read_text()
+
+
+@pytest.mark.parametrize("experiment", ["default"], indirect=True)
+def test_the_graphs_readings_are_the_offline_loops_to_the_bit(experiment):
+    """The sensors' noise is the same in the graph and offline: the readings of the bag (its
+    /dsp/adc codes through the run's converters) are those of simulation.simulate with the same
+    DSP (the bridge's recorded parameters, noise and seed included), sample by sample."""
+    from wire_bringup.identify import Experiment
+    from wire_core.controller import Controller
+    from wire_core.dsp import Dsp
+    from wire_core.identification import Recording
+    from wire_core.plant import WirePlant
+    from wire_core.simulation import simulate
+    _, truth, folder, _ = experiment
+    run = Experiment(folder / "hardware/ident", REPO / "config", progress=False, readings=True)
+    assert run.dsp.motor_sensor.noise == NOISE["motor_sensor"]["noise"]
+    assert run.dsp.load_sensor.noise == NOISE["load_sensor"]["noise"]
+    ticks = len(run.recording.time)
+    trace = simulate(WirePlant(truth, tick=200e-6), Dsp(run.dsp, 200e-6), Controller({"identify": run.law},
+                     run.reference), ticks)
+    offline = Recording.from_trace(trace, run.law.excitation, run.dsp, readings=True)
+    for name in ("command", "motor_position", "output_angle"):
+        assert np.array_equal(getattr(run.recording, name), getattr(offline, name)), name
 
 
 def test_the_papers_workflow_end_to_end_from_readings(experiment, ros_env):
