@@ -45,7 +45,7 @@ def add_parser(commands, config_dir) -> None:
                                  "(a plant parameter file + a report)")
     parser.add_argument("bag", type=Path, help="the excitation run (wire-sim run --law identify ... --bag BAG)")
     parser.add_argument("--triangle", type=Path, help="the slow triangle run, for Coulomb friction and backlash "
-                        "(default: the two-mass fit's own)")
+                        "(default: the two-mass fit's own; from the readings it is fitted with the excitation run)")
     parser.add_argument("--out", type=Path, help="plant parameter file (default: BAG-plant.yaml next to the bag); "
                         "the report FILE.md and its PNGs next to it")
     parser.add_argument("--controllers-dir", type=Path, default=None,
@@ -56,6 +56,7 @@ def add_parser(commands, config_dir) -> None:
                         help="identify from the DSP's readings (/dsp/adc: quantized, noisy, as hardware records "
                              "them; the output-error fit) even when the bag holds the plant's exact positions "
                              "(/wire/joint_states); without it the readings are used when the bag lacks those")
+    # default None: identification.OUTPUT_ERROR_ITERATIONS (40; not imported here, the CLI starts without numba)
     parser.add_argument("--max-iterations", type=argument(whole_number, int, low=1, high=1000), default=None,
                         help="the output-error fit's iterations per stage before it is refused "
                              "(default 40)")
