@@ -48,8 +48,8 @@ class LoopSetup:
         32-bit "float" (its measurements, state, command and limit rounded to float32; the plant
         and the DSP emulation stay in double)."""
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
-        if dsp.faults.active:
-            raise ConfigError("faults: the compiled loop has no fault injection; use simulation.simulate")
+        if dsp.not_compiled:
+            raise ConfigError(f"{dsp.not_compiled}; use simulation.simulate")
         f = law.compiled_form
         channels = []
         for channel in (dsp.motor_sensor, dsp.load_sensor):

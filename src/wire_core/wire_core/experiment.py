@@ -35,13 +35,15 @@ def offline_run(law: ControlLaw, reference: Reference, duration: float,
                 params: PlantParameters | None = None, dsp: DspConfig | None = None,
                 tick: float = TICK, precision: str = "double") -> Trace:
     """The closed loop on the nonlinear plant for ``duration`` s, the DSP sampling at the law's period:
-    compiled in one piece, the law in ``precision`` (double, or the DSP's 32-bit float), or for a
-    law with a Python update (no LawForm, or its generated C: ``sil.GeneratedLaw``) step by step
-    (``simulation.simulate``, the loop the graph mirrors: the same samples, about 90x slower)."""
+    compiled in one piece, the law in ``precision`` (double, or the DSP's 32-bit float), or step by
+    step (``simulation.simulate``, the loop the graph mirrors: the same samples, about 90x slower) for
+    a law with a Python update (no LawForm, or its generated C: ``sil.GeneratedLaw``) or a DSP the
+    compiled loop does not emulate (``DspConfig.not_compiled``: sensor noise, faults)."""
     params, ticks = params or PlantParameters.identified(), round(duration / tick)
-    if not law.compiled:   # a copy runs: the caller's law keeps its state (an adaptive gain...)
+    if not law.compiled or (dsp is not None and dsp.not_compiled):
+        # a copy runs: the caller's law keeps its state (an adaptive gain...)
         if one_of("precision", precision, PRECISIONS) != "double":
-            raise ConfigError(f"precision: law {law.name} has a Python update, which runs in double; its "
+            raise ConfigError(f"precision: law {law.name} or this DSP runs step by step, in double; a law's "
                               "generated C runs in float (sil.GeneratedLaw, --sil)")
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
         return simulate(WirePlant(params, tick=tick), Dsp(dsp, tick), Controller(copy.deepcopy(law), reference), ticks)
