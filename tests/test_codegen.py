@@ -7,6 +7,7 @@ reset is the command), hashlib for the header's sha256, and the C example of doc
 compiled as it stands.
 """
 
+import dataclasses
 import hashlib
 import os
 import re
@@ -273,6 +274,10 @@ def test_the_api_runs_the_float_law_and_refuses_float_for_a_python_update():
                           run.trace.command)
     with pytest.raises(ConfigError, match=r"^precision: law identify has a Python update, which runs in double; "):
         ws.simulate("identify", "square", 0.1, precision="float")
+    noisy = DspConfig().replace(motor_sensor=dataclasses.replace(DspConfig().motor_sensor, noise=1e-6))
+    with pytest.raises(ConfigError, match=r"^precision: this DSP \(motor_sensor\.noise: the compiled loop has no "
+                                          r"sensor noise\) runs step by step, in double; "):
+        ws.simulate("hinf", "square", 0.1, dsp=noisy, precision="float")
 
 
 class Counted(float):

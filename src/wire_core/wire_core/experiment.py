@@ -43,8 +43,9 @@ def offline_run(law: ControlLaw, reference: Reference, duration: float,
     if not law.compiled or (dsp is not None and dsp.not_compiled):
         # a copy runs: the caller's law keeps its state (an adaptive gain...)
         if one_of("precision", precision, PRECISIONS) != "double":
-            raise ConfigError(f"precision: law {law.name} or this DSP runs step by step, in double; a law's "
-                              "generated C runs in float (sil.GeneratedLaw, --sil)")
+            runs = (f"law {law.name} has a Python update, which runs" if not law.compiled
+                    else f"this DSP ({dsp.not_compiled}) runs step by step,")
+            raise ConfigError(f"precision: {runs} in double; its generated C runs in float (sil.GeneratedLaw, --sil)")
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)
         return simulate(WirePlant(params, tick=tick), Dsp(dsp, tick), Controller(copy.deepcopy(law), reference), ticks)
     return closed_loop.run(LoopSetup.of(law, reference, dsp, tick, precision=precision), params, ticks)

@@ -2,7 +2,7 @@
 
 A lockstep observer, in its own process or composed with the graph (``drain``): it subscribes to the six lockstep topics (the nodes wait for it before
 tick 0) and to controller/status, /diagnostics and /parameter_events, writes each message as
-received (serialized), and counts what it received against the publishers' sequence numbers.
+received (serialized; those of the shared topics in stamp order, ``hold``), and counts what it received against the publishers' sequence numbers.
 It stops by itself once it has every message of ``expected_ticks`` ticks, or on SIGINT/SIGTERM;
 either way the bag is closed and complete. Messages of another graph on the same domain (or of a
 replay) on the lockstep topics are never written (``StampGuard``): the first is named in the log and
@@ -14,6 +14,8 @@ parameters between publishing tick k and integrating it), so that a replay can a
 """
 
 from collections import deque
+import heapq
+import itertools
 import json
 import sys
 
@@ -76,6 +78,8 @@ class Recorder(Node):
         self.tally = LockstepTally()
         self.clocks = deque(maxlen=CLOCK_HISTORY)   # (source timestamp, stamp) of the last /clock messages
         self.pending_events = []                    # (source timestamp, data) published after the last /clock
+        self.held = []                              # heap of (log time, arrival, topic, data): see hold
+        self.arrivals = itertools.count()           # arrival order, kept among equal log times
         self.received, self.lost, self.next_sequence = {}, {}, {}
         for topic, message_type, qos in TOPICS:
             resolved = self.resolve_topic_name(topic)
@@ -99,8 +103,10 @@ class Recorder(Node):
                 return
             if topic == "/parameter_events":
                 self.parameter_event(data, info["source_timestamp"])
-            else:
+            elif lockstep:
                 self.bag.write(topic, data, stamp_ns(data))
+            else:
+                self.hold(topic, data, stamp_ns(data))
             self.received[topic] += 1
             sequence = info.get("publication_sequence_number")
             if single_publisher and sequence:
@@ -133,18 +139,31 @@ class Recorder(Node):
         self.guard.refused += 1
         return False
 
+    def hold(self, topic: str, data: bytes, log_time: int) -> None:
+        """Write a message of a shared topic (several publishers: received a little out of stamp
+        order) once no message of this run can come stamped before it: on_timeline accepts none
+        stamped more than SHARED_WINDOW before the last /clock, so those older than that are
+        released, in stamp order (``release``), and each topic's chunks are in log-time order."""
+        heapq.heappush(self.held, (log_time, next(self.arrivals), topic, data))
+
+    def release(self, before: int | None = None) -> None:
+        while self.held and (before is None or self.held[0][0] < before):
+            log_time, _, topic, data = heapq.heappop(self.held)
+            self.bag.write(topic, data, log_time)
+
     def clock(self, published: int, stamp: int) -> None:
         """A /clock published at ``published`` (ns, wall clock): the pending events published
-        before it are placed at the previous tick."""
+        before it are placed at the previous tick; the held messages SHARED_WINDOW before it written."""
         previous = self.clocks[-1][1] if self.clocks else 0
         self.clocks.append((published, stamp))
         later = []
         for source, data in self.pending_events:
             if source < published:
-                self.bag.write("/parameter_events", data, previous)
+                self.hold("/parameter_events", data, previous)
             else:
                 later.append((source, data))
         self.pending_events = later
+        self.release(before=stamp - SHARED_WINDOW)
 
     def parameter_event(self, data: bytes, published: int) -> None:
         """Log at the stamp of the last /clock published before the event (0 before the first);
@@ -153,12 +172,13 @@ class Recorder(Node):
             self.pending_events.append((published, data))
             return
         earlier = [stamp for source, stamp in self.clocks if source <= published]
-        self.bag.write("/parameter_events", data, earlier[-1] if earlier else self.clocks[0][1])
+        self.hold("/parameter_events", data, earlier[-1] if earlier else self.clocks[0][1])
 
     def close(self) -> None:
         for _, data in self.pending_events:
-            self.bag.write("/parameter_events", data, self.clocks[-1][1] if self.clocks else 0)
+            self.hold("/parameter_events", data, self.clocks[-1][1] if self.clocks else 0)
         self.pending_events = []
+        self.release()
         self.bag.close({"received": json.dumps(self.received, sort_keys=True),
                         "lost": json.dumps(self.lost, sort_keys=True),
                         **({"foreign": json.dumps({"refused": self.guard.refused, "first": self.guard.foreign})}
