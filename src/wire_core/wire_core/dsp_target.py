@@ -154,7 +154,9 @@ def _g(value, digits: int = 3) -> str:
 
 
 def _continuous(pole: complex, period: float) -> str:
-    """A discrete pole as its continuous equivalent ln(z) / T, rad/s."""
+    """A discrete pole as its continuous equivalent ln(z) / T, rad/s (none for z = 0: a delay)."""
+    if pole == 0:
+        return "none (z = 0: a one-sample delay)"
     s = np.log(complex(pole)) / period
     return f"{s.real:.5g}" + (f" {s.imag:+.4g}j" if abs(s.imag) > 1e-9 else "")
 
