@@ -17,8 +17,10 @@ through rclpy instead, so any valid message is accepted.
 
 from functools import lru_cache
 from operator import itemgetter
+import re
 import struct
 
+import numpy as np
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -26,6 +28,8 @@ from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
 ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR, little-endian, no options
 SIZES = {"b": 1, "?": 1, "B": 1, "H": 2, "h": 2, "I": 4, "i": 4, "Q": 8, "q": 8, "d": 8}
+DTYPES = {"b": "i1", "?": "?", "B": "u1", "H": "<u2", "h": "<i2", "I": "<u4", "i": "<i4", "Q": "<u8", "q": "<i8",
+          "d": "<f8"}
 
 
 class Layout:
@@ -38,6 +42,7 @@ class Layout:
         self.slots = [0]           # per struct argument: index into constants, or None (a value)
         self.offset = 0            # bytes after the encapsulation header
         self.pending = b""
+        self.at = [0]              # per struct argument: its offset in the message
 
     def _align(self, size: int) -> None:
         """Padding: written as zeros, skipped when read (serializers leave it undefined)."""
@@ -52,6 +57,7 @@ class Layout:
             self.codes.append(f"{len(self.pending)}s")
             self.slots.append(len(self.constants))
             self.constants.append(self.pending)
+            self.at.append(len(ENCAPSULATION) + self.offset - len(self.pending))
             self.pending = b""
 
     def value(self, code: str) -> "Layout":
@@ -59,6 +65,7 @@ class Layout:
         self._flush()
         self.codes.append(code)
         self.slots.append(None)
+        self.at.append(len(ENCAPSULATION) + self.offset)
         self.offset += SIZES[code]
         return self
 
@@ -85,17 +92,21 @@ class Layout:
         self._flush()
         padding = (-self.offset) % 4
         return Codec(struct.Struct("".join(self.codes) + (f"{padding}x" if padding else "")), self.constants,
-                     self.slots, padding)
+                     self.slots, padding, self.at)
 
 
 class Codec:
-    """pack(*values) -> bytes; unpack(data) -> the values, or None if data has another shape."""
+    """pack(*values) -> bytes; unpack(data) -> the values, or None if data has another shape;
+    unpack_rows(rows) the same for many messages at once (a bag read in columns)."""
 
-    def __init__(self, packer: struct.Struct, constants: list, slots: list, padding: int):
+    def __init__(self, packer: struct.Struct, constants: list, slots: list, padding: int, at: list):
         self.struct = packer
         self.sizes = (packer.size, packer.size - padding)   # padded, or as serialize_message gives it
         values = [index for index, slot in enumerate(slots) if slot is None]
         constant_at = {index: constants[slot] for index, slot in enumerate(slots) if slot is not None}
+        codes = _codes(packer.format)
+        self._columns = [(at[index], np.dtype(DTYPES[codes[index]])) for index in values]
+        self._constant_bytes = [(at[index], np.frombuffer(value, np.uint8)) for index, value in constant_at.items()]
         self._constants = _tuple_getter(list(constant_at))
         self._expected = tuple(constant_at.values())
         self._values = _tuple_getter(values)
@@ -106,6 +117,16 @@ class Codec:
         exec(f"def pack(*v):\n    return s.pack({arguments})", scope)   # noqa: S102 (fixed template)
         self.pack = scope["pack"]
 
+    def unpack_rows(self, rows: np.ndarray) -> tuple[list, np.ndarray]:
+        """(value columns, shaped): ``rows`` holds one message a row (uint8, the padded size, a
+        shorter message zero-filled); ``shaped`` marks the rows of this shape (the others'
+        values are meaningless: decode them one by one)."""
+        shaped = np.ones(len(rows), dtype=bool)
+        for offset, constant in self._constant_bytes:
+            shaped &= np.all(rows[:, offset:offset + len(constant)] == constant, axis=1)
+        columns = [rows[:, offset:offset + kind.itemsize].copy().view(kind)[:, 0] for offset, kind in self._columns]
+        return columns, shaped
+
     def unpack(self, data: bytes):
         if len(data) not in self.sizes:
             return None
@@ -113,6 +134,12 @@ class Codec:
         if self._constants(fields) != self._expected:
             return None
         return self._values(fields)
+
+
+def _codes(format_text: str) -> list[str]:
+    """The struct codes of a format, one per argument ("4s" is one, padding "3x" none)."""
+    return [count + code if code == "s" else code
+            for count, code in re.findall(r"(\d*)([a-zA-Z?])", format_text.lstrip("<")) if code != "x"]
 
 
 def _tuple_getter(indexes: list):

@@ -1,7 +1,9 @@
-"""Bags in the rosbag2 layout: a directory with ``<name>_0.mcap`` and ``metadata.yaml``.
+"""Bags in the rosbag2 layout: a directory with ``<name>_0.mcap`` (and, split, ``<name>_1.mcap``,
+...) and ``metadata.yaml``.
 
 A directory is read as rosbag2 reads it, through its metadata.yaml (``bag_metadata``: what
-rosbag2 refuses is refused in one line); a lone .mcap file is read from its own records.
+rosbag2 refuses is refused in one line), its files one bag; a lone .mcap file is read from its own
+records. Every reader goes through one streaming reader (``bag_reader.BagReader``).
 
 The MCAP file has profile ``ros2``, ``ros2msg`` schemas with their dependencies, ``cdr``
 messages, channel metadata ``offered_qos_profiles``, zstd chunks, message indexes and a
@@ -13,6 +15,8 @@ sequence as YAML text (what rosbag2_storage_mcap writes and parses).
 """
 
 from dataclasses import dataclass
+import heapq
+import os
 from pathlib import Path
 import pickle
 import re
@@ -21,19 +25,21 @@ import subprocess
 import sys
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from mcap.exceptions import EndOfFile, McapError
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 import yaml
 
 from wire_core.validation import ConfigError, filesystem_path, read_yaml
 
+from .bag_reader import BagReader, scan
 from .errors import BagError
 
 
 CHUNK_SIZE = 256 * 1024  # bytes: after a SIGKILL at most one chunk (~0.1 s of a run) is lost
+# ns of log time the writer holds messages back to write them in log-time order: a recorder receives
+# them a little out of order (a composed run's recorder by topic, 50 ticks at a time: 10 ms)
+REORDER_WINDOW = 100_000_000
 # The run description's note that /parameter_events are logged at the tick from which each change
 # applies (the recorder's rule; a replay needs it to apply them there)
 EVENT_TIMES_KEY, EVENT_TIMES = "parameter_event_times", "the tick each change applies from"
@@ -117,54 +123,108 @@ def offered_qos_profiles(profile) -> list[dict]:
 
 
 class BagWriter:
-    """Writes one bag; ``close`` completes the MCAP summary and writes metadata.yaml."""
+    """Writes one bag, in log-time order (each message held until REORDER_WINDOW of later log time
+    has come: a recorder receives them a little out of order). Split as rosbag2's SequentialWriter
+    splits (``ros2 bag record --max-bag-size/--max-bag-duration``): before a message, once the file
+    holds ``max_bag_size`` bytes or the message is more than ``max_bag_duration`` s after the
+    file's first, the file is completed and ``NAME_<n>.mcap`` opened; metadata.yaml is then written
+    (replaced atomically) listing the files completed so far, and at ``close`` all of them. A file
+    that exists is never replaced."""
 
-    def __init__(self, path, metadata: dict | None = None):
+    def __init__(self, path, metadata: dict | None = None, max_bag_size: int = 0, max_bag_duration: float = 0.0):
         self.directory, self.file = bag_paths(path)
         self.directory.mkdir(parents=True, exist_ok=True)
-        self.stream = open(self.file, "wb")
+        self.description = {key: str(value) for key, value in (metadata or {}).items()}
+        self.max_bag_size, self.max_bag_duration = int(max_bag_size), round(max_bag_duration * 1e9)
+        self.topics = {}     # topic -> [type, offered QoS profiles, count]
+        self.files = []      # per file: [name, first log time, last log time, messages] (rosbag2's FileInformation)
+        self.held = []       # heap of (log time, arrival, topic, data) not written yet
+        self.arrivals = 0
+        self.first = self.last = None
+        self._open(self.file)
+
+    def _open(self, file: Path) -> None:
+        self.stream = open(file, "xb")
         self.writer = Writer(self.stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         self.writer.start(profile="ros2", library="wire_recorder_node")
-        if metadata:
-            self.writer.add_metadata("wire_sim", {key: str(value) for key, value in metadata.items()})
-        self.topics = {}  # topic -> [channel id, type, offered QoS profiles, count]
-        self.first = self.last = None
+        if self.description:
+            self.writer.add_metadata("wire_sim", self.description)
+        self.files.append([file.name, None, None, 0])
+        self.channels = {topic: self._register(topic, *entry[:2]) for topic, entry in self.topics.items()}
+
+    def _register(self, topic: str, type_name: str, offered: list) -> int:
+        schema = self.writer.register_schema(type_name, "ros2msg", message_definition(type_name).encode())
+        return self.writer.register_channel(topic, "cdr", schema, {"offered_qos_profiles": _plain_yaml(offered)})
 
     def add_topic(self, topic: str, type_name: str, qos) -> None:
         """``qos``: the offered QoSProfile, or its offered_qos_profiles list."""
-        schema = self.writer.register_schema(type_name, "ros2msg", message_definition(type_name).encode())
         offered = qos if isinstance(qos, list) else offered_qos_profiles(qos)
-        channel = self.writer.register_channel(topic, "cdr", schema, {"offered_qos_profiles": _plain_yaml(offered)})
-        self.topics[topic] = [channel, type_name, offered, 0]
+        self.topics[topic] = [type_name, offered, 0]
+        self.channels[topic] = self._register(topic, type_name, offered)
 
     def write(self, topic: str, data: bytes, log_time: int | None = None) -> None:
         """Store one serialized message; its log and publish time is its stamp unless ``log_time`` is given."""
-        entry = self.topics[topic]
+        if topic not in self.topics:
+            raise KeyError(topic)
         time = stamp_ns(data) if log_time is None else log_time
-        entry[3] += 1
-        self.writer.add_message(entry[0], log_time=time, data=data, publish_time=time, sequence=entry[3])
+        heapq.heappush(self.held, (time, self.arrivals, topic, data))
+        self.arrivals += 1
+        newest = time if self.last is None else max(self.last, time)
+        while self.held and self.held[0][0] < newest - REORDER_WINDOW:
+            self._write(*heapq.heappop(self.held))
+
+    def _write(self, time: int, _, topic: str, data: bytes) -> None:
+        current = self.files[-1]
+        if current[3] and ((self.max_bag_size and self.stream.tell() >= self.max_bag_size)
+                           or (self.max_bag_duration and time - current[1] > self.max_bag_duration)):
+            self._complete()
+            self._write_metadata({"recording": f"going on into {self.directory.name}_{len(self.files)}.mcap: the "
+                                               "files listed are complete"})
+            self._open(self.directory / f"{self.directory.name}_{len(self.files)}.mcap")
+            current = self.files[-1]
+        entry = self.topics[topic]
+        entry[2] += 1
+        self.writer.add_message(self.channels[topic], log_time=time, data=data, publish_time=time, sequence=entry[2])
+        current[1] = time if current[1] is None else min(current[1], time)
+        current[2] = time if current[2] is None else max(current[2], time)
+        current[3] += 1
         self.first = time if self.first is None else min(self.first, time)
         self.last = time if self.last is None else max(self.last, time)
 
-    def close(self, custom_data: dict | None = None) -> None:
+    def _complete(self) -> None:
         self.writer.finish()
         self.stream.close()
-        start, end = self.first or 0, self.last or 0
-        total = sum(entry[3] for entry in self.topics.values())
+
+    def close(self, custom_data: dict | None = None) -> None:
+        while self.held:
+            self._write(*heapq.heappop(self.held))
+        self._complete()
+        self._write_metadata(custom_data or {})
+
+    def _write_metadata(self, custom_data: dict) -> None:
+        """metadata.yaml (version 9, as rosbag2 Jazzy writes it) of the files completed: every file
+        and message written so far (the writer is between two files, or closed)."""
+        def span(first, last) -> dict:   # in the order of rosbag2's FileInformation
+            return {"starting_time": {"nanoseconds_since_epoch": first or 0},
+                    "duration": {"nanoseconds": (last or 0) - (first or 0)}}
+        whole = span(self.first, self.last)
         info = {"rosbag2_bagfile_information": {
-            "version": 9, "storage_identifier": "mcap", "duration": {"nanoseconds": end - start},
-            "starting_time": {"nanoseconds_since_epoch": start}, "message_count": total,
+            "version": 9, "storage_identifier": "mcap", "duration": whole["duration"],
+            "starting_time": whole["starting_time"],
+            "message_count": sum(entry[2] for entry in self.topics.values()),
             "topics_with_message_count": [
-                {"topic_metadata": {"name": topic, "type": entry[1], "serialization_format": "cdr",
-                                    "offered_qos_profiles": entry[2], "type_description_hash": ""},
-                 "message_count": entry[3]} for topic, entry in self.topics.items()],
+                {"topic_metadata": {"name": topic, "type": entry[0], "serialization_format": "cdr",
+                                    "offered_qos_profiles": entry[1], "type_description_hash": ""},
+                 "message_count": entry[2]} for topic, entry in self.topics.items()],
             "compression_format": "", "compression_mode": "",
-            "relative_file_paths": [self.file.name],
-            "files": [{"path": self.file.name, "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": end - start}, "message_count": total}],
-            "custom_data": {key: str(value) for key, value in (custom_data or {}).items()},
+            "relative_file_paths": [name for name, *_ in self.files],
+            "files": [{"path": name, **span(first, last), "message_count": count}
+                      for name, first, last, count in self.files],
+            "custom_data": {key: str(value) for key, value in custom_data.items()},
             "ros_distro": "jazzy"}}
-        (self.directory / "metadata.yaml").write_text(_plain_yaml(info))
+        scratch = self.directory / f".metadata.yaml.partial-{os.getpid()}"
+        scratch.write_text(_plain_yaml(info))
+        os.replace(scratch, self.directory / "metadata.yaml")
 
 
 class BackgroundBagWriter:
@@ -177,12 +237,12 @@ class BackgroundBagWriter:
 
     BATCH = 400   # messages per send (about 60 ticks)
 
-    def __init__(self, path, metadata: dict | None = None):
+    def __init__(self, path, metadata: dict | None = None, max_bag_size: int = 0, max_bag_duration: float = 0.0):
         self.directory, self.file = bag_paths(path)
         self.process = subprocess.Popen([sys.executable, "-m", "wire_recorder_node.bagfile"], stdin=subprocess.PIPE,
                                         stdout=subprocess.PIPE, start_new_session=True)
         self.pending = []
-        self._send(("open", str(path), metadata))
+        self._send(("open", str(path), metadata, max_bag_size, max_bag_duration))
 
     def _send(self, item) -> None:
         try:
@@ -220,8 +280,8 @@ class BackgroundBagWriter:
 def _serve_writer() -> None:
     """The child of BackgroundBagWriter: pickled items on stdin, "closed" on stdout at the end."""
     source = sys.stdin.buffer
-    _, path, metadata = pickle.load(source)
-    writer = BagWriter(path, metadata)
+    _, *options = pickle.load(source)
+    writer = BagWriter(*options)
     custom_data = {"closed": "the recording process ended without closing the bag"}
     try:
         while True:
@@ -249,27 +309,33 @@ class TopicInfo:
     count: int
 
 
-def bag_file(path) -> Path:
-    """The MCAP file to read for ``path``: a file itself (as rosbag2 reads a lone storage file, from
-    its own records), or the file a bag directory's metadata.yaml names (``bag_metadata``); also
-    ``NAME.mcap`` for the directory ``NAME`` that ``--bag NAME.mcap`` records."""
+def bag_files(path) -> list[Path]:
+    """The MCAP files to read for ``path``, in order: a file itself (as rosbag2 reads a lone storage
+    file, from its own records), or the files a bag directory's metadata.yaml lists (``bag_metadata``);
+    also ``NAME.mcap`` for the directory ``NAME`` that ``--bag NAME.mcap`` records."""
     path = filesystem_path("bag", path)
     try:
-        return _bag_file(path)
+        return _bag_files(path)
     except OSError as error:   # a name too long, a loop of links, a folder it may not enter
         raise BagError(f"{path}: cannot read ({error.strerror or error})") from None
 
 
-def _bag_file(path: Path) -> Path:
+def bag_file(path) -> Path:
+    """The first of ``bag_files``: the file a bag is named by (its folder is the bag's)."""
+    return bag_files(path)[0]
+
+
+def _bag_files(path: Path) -> list[Path]:
     if path.is_file():
-        file = path
+        files = [path]
     elif path.is_dir() or (path.suffix == ".mcap" and path.with_suffix("").is_dir()):
-        file = bag_metadata(path if path.is_dir() else path.with_suffix(""))[1]
+        files = bag_metadata(path if path.is_dir() else path.with_suffix(""))[1]
     else:
         raise BagError(f"{path}: no such bag (neither an MCAP file nor a bag directory)")
-    if file.stat().st_size == 0:
-        raise BagError(f"{file}: empty file, not an MCAP bag")
-    return file
+    for file in files:
+        if file.stat().st_size == 0:
+            raise BagError(f"{file}: empty file, not an MCAP bag")
+    return files
 
 
 def _is_scalar(value) -> bool:
@@ -337,11 +403,11 @@ def _metadata_problems(info: dict, version: int):
             yield f"custom_data: {key!r}: must be a string (got {value!r})"
 
 
-def bag_metadata(directory: Path) -> tuple[dict, Path]:
-    """(rosbag2_bagfile_information, the MCAP file) of a bag directory, refused in one line where
-    rosbag2 refuses it: no metadata.yaml, a field its decoder needs missing or of the wrong kind,
-    topics of different serialization formats, a file that is not there. And where wire-sim cannot
-    read what rosbag2 can: storage other than mcap, non-CDR messages, compressed files, a split bag."""
+def bag_metadata(directory: Path) -> tuple[dict, list[Path]]:
+    """(rosbag2_bagfile_information, its MCAP files in order) of a bag directory, refused in one line
+    where rosbag2 refuses it: no metadata.yaml, a field its decoder needs missing or of the wrong
+    kind, topics of different serialization formats, a file that is not there. And where wire-sim
+    cannot read what rosbag2 can: storage other than mcap, non-CDR messages, compressed files."""
     path = directory / "metadata.yaml"
     if not path.is_file():
         found = sorted(directory.glob("*.mcap"))
@@ -373,30 +439,13 @@ def bag_metadata(directory: Path) -> tuple[dict, Path]:
     names = [str(name) for name in info["relative_file_paths"]]
     if not names:
         raise BagError(f"{path}: relative_file_paths is empty: the bag has no file to read")
-    if len(names) > 1:
-        raise BagError(f"{path}: relative_file_paths names {len(names)} files: wire-sim reads a bag of one file")
-    # rosbag2 resolves the names against the bag directory (its parent before version 4)
-    file = (directory if version >= 4 else directory.parent) / names[0]
-    if not file.is_file():
-        raise BagError(f"{path}: relative_file_paths names {names[0]}, and {file} is not there")
-    return info, file
-
-
-def _stream(file: Path, visit) -> tuple[int, str | None]:
-    """Pass each record of the file in order to ``visit`` until it returns True, streaming (a file
-    cut short by a crash too); returns (records read, error text or None)."""
-    read = 0
-    with open(file, "rb") as stream:
-        try:
-            for record in StreamReader(stream, skip_magic=False).records:
-                read += 1
-                if visit(record):
-                    break
-        except (EndOfFile, EOFError, struct.error):
-            return read, "cut short"
-        except (McapError, ValueError) as error:
-            return read, str(error) or type(error).__name__
-    return read, None
+    # rosbag2 resolves the names against the bag directory (its parent before version 4), and reads
+    # them one after another (SequentialReader); an absolute name stays as it is
+    files = [(directory if version >= 4 else directory.parent) / name for name in names]
+    for name, file in zip(names, files):
+        if not file.is_file():
+            raise BagError(f"{path}: relative_file_paths names {name}, and {file} is not there")
+    return info, files
 
 
 def cut_short(file: Path, readable: int, reason: str) -> BagError:
@@ -406,84 +455,77 @@ def cut_short(file: Path, readable: int, reason: str) -> BagError:
                     "complete chunks")
 
 
+def open_bag(path, topics=None, progress: str | None = None) -> BagReader:
+    """The bag at ``path`` (a directory, split or not, or a file) to read in one pass (``BagReader``);
+    ``check`` it at the end."""
+    return BagReader(bag_files(path), topics, progress)
+
+
+def check(reader: BagReader) -> None:
+    """BagError (``cut_short``) if a file of the bag read turned out cut short."""
+    if reader.problem:
+        raise cut_short(*reader.problem)
+
+
 def bag_info(path) -> dict:
-    """Topics with types and counts, start, duration and size of a bag (from the MCAP summary)."""
-    file = bag_file(path)
-    with open(file, "rb") as stream:
-        try:
-            summary = make_reader(stream).get_summary()
-        except (McapError, ValueError, EOFError, struct.error, OSError):   # OSError: a file shorter than the footer
-            summary = None
+    """Topics with types and counts, start, duration and size of a bag (from each file's MCAP summary)."""
+    files = bag_files(path)
+    topics, start, end, total = {}, None, None, 0
+    for file in files:
+        with open(file, "rb") as stream:
+            try:
+                summary = make_reader(stream).get_summary()
+            except (McapError, ValueError, EOFError, struct.error, OSError):   # OSError: shorter than the footer
+                summary = None
         if summary is None or summary.statistics is None:
-            _, readable, error = _read(file)
-            raise cut_short(file, readable, error or "no summary section")
-        counts = summary.statistics.channel_message_counts
-        topics = [TopicInfo(channel.topic, summary.schemas[channel.schema_id].name, counts.get(channel_id, 0))
-                  for channel_id, channel in sorted(summary.channels.items())]
-        start, end = summary.statistics.message_start_time, summary.statistics.message_end_time
-    return {"file": str(file), "size_bytes": file.stat().st_size, "start_ns": start, "duration_ns": end - start,
-            "message_count": summary.statistics.message_count, "topics": topics}
+            reader = BagReader([file], topics=())
+            for _ in reader.batches():
+                pass
+            raise cut_short(file, reader.readable[0], (reader.problem or (0, 0, "no summary section"))[2])
+        statistics = summary.statistics
+        for channel_id, channel in sorted(summary.channels.items()):
+            key = (channel.topic, summary.schemas[channel.schema_id].name)
+            topics[key] = topics.get(key, 0) + statistics.channel_message_counts.get(channel_id, 0)
+        if statistics.message_count:
+            start = statistics.message_start_time if start is None else min(start, statistics.message_start_time)
+            end = statistics.message_end_time if end is None else max(end, statistics.message_end_time)
+        total += statistics.message_count
+    return {"file": str(files[0]), "files": [str(file) for file in files],
+            "size_bytes": sum(file.stat().st_size for file in files), "start_ns": start or 0,
+            "duration_ns": (end or 0) - (start or 0), "message_count": total,
+            "topics": [TopicInfo(topic, type_name, count) for (topic, type_name), count in topics.items()]}
 
 
-def _read(file: Path, topics=None):
-    """(messages of ``topics`` in log-time order, messages readable on every topic, error or None)."""
-    schemas, channels, messages, readable = {}, {}, [], 0
-
-    def visit(record) -> None:
-        nonlocal readable
-        if isinstance(record, Message):
-            readable += 1
-            topic, type_name = channels.get(record.channel_id, (None, ""))
-            if topic is not None and (topics is None or topic in topics):
-                messages.append((topic, type_name, record.log_time, record.data))
-        elif isinstance(record, Schema):
-            schemas[record.id] = record.name
-        elif isinstance(record, Channel):
-            channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
-    read, error = _stream(file, visit)
-    if not read:
-        raise BagError(f"{file}: not an MCAP file ({error})")
-    messages.sort(key=lambda entry: entry[2])  # stable: arrival order within a tick is kept
-    return messages, readable, error
+def read_messages(path, topics=None):
+    """(topic, type, log time ns, serialized data) of every message, in log-time order; after those
+    of a file cut short, BagError says it was (``cut_short``)."""
+    reader = open_bag(path, topics)
+    yield from reader.messages()
+    check(reader)
 
 
 def read_messages_list(path, topics=None):
     """([(topic, type, log time ns, serialized data)] in log-time order, error or None): every message
     of the complete chunks, also of a file cut short by a crash."""
-    messages, _, error = _read(bag_file(path), topics)
-    return messages, error
-
-
-def read_messages(path, topics=None):
-    """Messages in log-time order; after those of a truncated file, BagError says it was cut short
-    (``cut_short``)."""
-    file = bag_file(path)
-    messages, readable, error = _read(file, topics)
-    yield from messages
-    if error:
-        raise cut_short(file, readable, error)
+    reader = open_bag(path, topics)
+    messages = list(reader.messages())
+    return messages, reader.problem[2] if reader.problem else None
 
 
 def read_metadata(path) -> dict:
-    """The run description wire-sim stores in the bag (MCAP metadata record ``wire_sim``, written
-    before the first chunk: the file is read up to it); {} if it has none, ``cut_short`` if it may
-    have been in the part that is missing."""
+    """The run description wire-sim stores in the bag (MCAP metadata record ``wire_sim`` of its first
+    file, written before the first chunk); {} if it has none, ``cut_short`` if it may have been in
+    the part that is missing."""
     file = bag_file(path)
-    found, messages = [], 0
-
-    def visit(record) -> bool:
-        nonlocal messages
-        messages += isinstance(record, Message)
-        if isinstance(record, Metadata) and record.name == "wire_sim":
-            found.append(dict(record.metadata))
-        return bool(found)
-    read, error = _stream(file, visit)
-    if not read:
-        raise BagError(f"{file}: not an MCAP file ({error})")
+    layout = scan(file)
+    found = [values for name, values in layout.metadata if name == "wire_sim"]
     if found:
         return found[0]
-    if error:
-        raise cut_short(file, messages, error)
+    if layout.error:
+        reader = BagReader([file], topics=())
+        for _ in reader.batches():
+            pass
+        raise cut_short(file, reader.readable[0], layout.error)
     return {}
 
 
