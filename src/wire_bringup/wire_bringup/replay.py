@@ -1,5 +1,12 @@
-"""Republishing a bag on a DDS domain with its original timing (``/clock`` comes from the bag)."""
+"""Republishing a bag on a DDS domain with its recorded timing (``/clock`` comes from the bag).
 
+The recorded bytes are published as they are (no decode, no re-encode), read in one pass as the
+replay goes. Message k goes out at start + (t_k - t_0) / rate of wall time: the replay sleeps only
+while it is ahead, so it keeps the recorded timing at any rate this machine can publish at, and a
+rate beyond that is said once, at the end, with the rate it held.
+"""
+
+from dataclasses import dataclass
 import importlib
 import time
 
@@ -10,11 +17,12 @@ from rclpy.signals import SignalHandlerOptions
 
 from wire_graph import contract
 
-from wire_recorder_node.bagfile import read_messages
+from wire_recorder_node.bagfile import check, open_bag
 
 LOCKSTEP_TOPICS = {"/" + name.lstrip("/") for name in (contract.CLOCK, contract.JOINT_STATES, contract.ADC,
                                                         contract.MEASURED_JOINT_STATES, contract.COMMAND, contract.PWM)}
 DISCOVERY_WAIT = 5.0  # s to wait for subscribers before the first message
+HELD = 0.98           # a replay that takes longer than 1 / HELD of the recorded time / rate did not hold the rate
 
 
 def message_class(type_name: str):
@@ -22,8 +30,27 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
-def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool) -> int:
-    """Publish every message of ``topics`` ({topic: type}) at log time / rate; return how many."""
+@dataclass
+class Pace:
+    """What a replay kept: messages published, the recorded time they span (s), the wall time their
+    publishing took (s), and the latest a message went out after its time (s)."""
+    messages: int = 0
+    recorded: float = 0.0
+    wall: float = 0.0
+    worst_lag: float = 0.0
+
+    def held(self) -> float | None:
+        """The rate the replay held (None when its messages span no time)."""
+        return self.recorded / self.wall if self.recorded and self.wall else None
+
+    def kept(self, rate: float) -> bool:
+        held = self.held()
+        return held is None or held >= HELD * rate
+
+
+def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool, progress: str | None = None) -> Pace:
+    """Publish every message of ``topics`` ({topic: type}) at its log time / rate, in one pass over
+    the bag each time round (``loop``: until stopped); what was kept (the last time round)."""
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -35,20 +62,38 @@ def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool) -> in
         deadline = time.monotonic() + DISCOVERY_WAIT
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in publishers.values()):
             time.sleep(0.05)
-        count = 0
         while True:
-            start_wall, start_log = time.monotonic(), None
-            for topic, _, log_time, data in read_messages(bag, topics=list(topics)):
-                start_log = log_time if start_log is None else start_log
-                delay = start_wall + (log_time - start_log) * 1e-9 / rate - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
-                publishers[topic].publish(data)
-                count += 1
+            pace = _publish(open_bag(bag, list(topics), progress), publishers, rate)
             if not loop:
                 break
         for publisher in publishers.values():
             publisher.wait_for_all_acked(Duration(seconds=5.0))
-        return count
+        return pace
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def _publish(reader, publishers: dict, rate: float) -> Pace:
+    pace, scale = Pace(), 1e-9 / rate
+    start = first = last = None
+    clock, sleep = time.monotonic, time.sleep
+    for batch in reader.batches():
+        targets = [publishers[topic].publish for topic, _ in batch.topics]
+        buffers = {owner: data for owner, (data, _) in batch.buffers.items()}
+        for topic, stamp, owner, begin, length in zip(batch.topic.tolist(), batch.time.tolist(), batch.buffer.tolist(),
+                                                      batch.start.tolist(), batch.length.tolist()):
+            if start is None:
+                start, first = clock(), stamp
+            due = start + (stamp - first) * scale
+            now = clock()
+            if due > now:
+                sleep(due - now)
+            elif now - due > pace.worst_lag:
+                pace.worst_lag = now - due
+            targets[topic](buffers[owner][begin:begin + length])
+            pace.messages += 1
+            last = stamp
+    check(reader)
+    if start is not None:
+        pace.recorded, pace.wall = (last - first) * 1e-9, clock() - start
+    return pace

@@ -1,7 +1,7 @@
 """A recorded run re-run offline through a law: the recording's reference replayed sample by sample,
 and the plant's parameters and faults changed at the ticks at which the run changed them.
 
-The loop is ``simulation.simulate`` (the graph's order of events, so the recorded law re-run on a
+The loop is ``simulation.Loop`` (the graph's order of events, so the recorded law re-run on a
 recording gives its samples to the bit); ``ChangingPlant`` does what the plant node does with a
 run-time parameter change between two ticks: the change applies from the next integration.
 """
@@ -13,14 +13,16 @@ from .dsp import Dsp, DspConfig
 from .faults import PlantFaults
 from .laws import ControlLaw
 from .plant import PlantParameters, WirePlant
-from .simulation import Trace, simulate
+from .simulation import Loop, Trace
 
 
 class RecordedReference:
     """The reference a recorded controller computed, one value per plant tick (held between its
     samples), standing in for ``Reference``: called at a sample time it gives the recorded value of
     that tick. ``plateaus`` are its constant stretches (what the metrics measure steps on), none
-    when a sine was in use; ``frequency`` is the last one in use (the metrics' sine tail)."""
+    when a wave without plateaus was in use (``sine``: a sine or a triangle); ``frequency`` is the
+    last one in use (the metrics' tail of the last period). ``extend`` adds the values of the next
+    ticks, and ``forget`` drops those before a tick (a long run read a stretch at a time)."""
 
     def __init__(self, values, tick: float, frequency: float, sine: bool = False):
         self.values = np.asarray(values, dtype=float)
@@ -28,10 +30,18 @@ class RecordedReference:
         self.tick_ns = round(tick * 1e9)
         self.frequency = float(frequency)
         self.sine = sine
+        self.first = 0       # the tick of values[0]
 
     def __call__(self, t: float) -> float:
-        k = min(max(round(t * 1e9 / self.tick_ns), 0), len(self.values) - 1)
+        k = min(max(round(t * 1e9 / self.tick_ns) - self.first, 0), len(self.values) - 1)
         return float(self.values[k])
+
+    def extend(self, values) -> None:
+        self.values = np.concatenate([self.values, np.asarray(values, dtype=float)])
+
+    def forget(self, tick: int) -> None:
+        drop = min(max(tick - self.first, 0), len(self.values))
+        self.values, self.first = self.values[drop:], self.first + drop
 
     def plateaus(self, duration: float) -> list[tuple[float, float, float]]:
         """(start, end, level) of each stretch of equal values, times as the recorded stamps give them."""
@@ -49,7 +59,7 @@ class ChangingPlant(WirePlant):
 
     def __init__(self, params: PlantParameters, changes: dict, tick: float, faults: PlantFaults):
         super().__init__(params, tick=tick, faults=faults)
-        self.changes = dict(changes)
+        self.changes = changes   # the caller's: it may add changes for ticks still to run
 
     def step(self, command: float, previous_command: float | None = None, delay: float = 0.0):
         change = self.changes.get(self.ticks)
@@ -58,8 +68,28 @@ class ChangingPlant(WirePlant):
         return super().step(command, previous_command, delay)
 
 
+class Rerun:
+    """``law`` alone from rest on the recorded reference, with the recorded plant, DSP and changes
+    ({tick: (parameters, faults)}), a stretch of ticks at a time (``run``); ``advance(values)``
+    runs the ticks of the recorded reference's next ``values`` (a long run read as it is recorded:
+    ``changes`` may grow meanwhile, for ticks still to run)."""
+
+    def __init__(self, law: ControlLaw, reference: RecordedReference, params: PlantParameters, faults: PlantFaults,
+                 dsp: DspConfig, changes: dict):
+        self.reference, self.changes = reference, changes
+        plant = ChangingPlant(params, changes, reference.tick, faults)
+        self.loop = Loop(plant, Dsp(dsp, reference.tick), Controller(law, reference))
+
+    def run(self, ticks: int) -> Trace:
+        return self.loop.run(ticks)
+
+    def advance(self, values) -> Trace:
+        self.reference.forget(self.loop.ticks)
+        self.reference.extend(values)
+        return self.loop.run(len(values))
+
+
 def rerun(law: ControlLaw, reference: RecordedReference, ticks: int, params: PlantParameters,
           faults: PlantFaults, dsp: DspConfig, changes: dict) -> Trace:
     """``law`` alone from rest on the recorded reference, with the recorded plant, DSP and changes."""
-    plant = ChangingPlant(params, changes, reference.tick, faults)
-    return simulate(plant, Dsp(dsp, reference.tick), Controller(law, reference), ticks)
+    return Rerun(law, reference, params, faults, dsp, dict(changes)).run(ticks)

@@ -174,21 +174,36 @@ def tick_row(time, joints, reference, command) -> tuple:
             reference, command)
 
 
+class Loop:
+    """The closed loop, run a stretch of ticks at a time (``run``), each stretch going on from where
+    the last ended: a long run in memory bounded by the stretch."""
+
+    def __init__(self, plant: WirePlant, dsp: Dsp, controller: Controller):
+        self.plant, self.dsp, self.controller = plant, dsp, controller
+        self.ticks, self.reference, self.command = 0, 0.0, 0.0
+        self.tick_ns = round(plant.tick * 1e9)
+
+    def run(self, ticks: int) -> Trace:
+        """The next ``ticks`` plant ticks."""
+        plant, dsp, controller, rows = self.plant, self.dsp, self.controller, []
+        reference, command = self.reference, self.command
+        for k in range(self.ticks, self.ticks + ticks):
+            time = k * self.tick_ns * 1e-9
+            joints = joint_state(plant)
+            if dsp.is_sample_tick(k):
+                reading = dsp.sample(joints[0][0], joints[0][1])
+                output = controller.sample(time, Measurement(reading.motor_position, reading.load_angle))
+                reference, command = output.reference, output.command
+                pwm: PwmOutput = dsp.write(command, output.sample_period)
+            else:
+                pwm = dsp.hold()
+            rows.append(tick_row(time, joints, reference, command))
+            plant.step(pwm.command, delay=pwm.delay)
+        self.ticks += ticks
+        self.reference, self.command = reference, command
+        return Trace.from_rows(rows)
+
+
 def simulate(plant: WirePlant, dsp: Dsp, controller: Controller, ticks: int) -> Trace:
     """Run the closed loop for ``ticks`` plant ticks."""
-    rows = []
-    reference = command = 0.0
-    tick_ns = round(plant.tick * 1e9)
-    for k in range(ticks):
-        time = k * tick_ns * 1e-9
-        joints = joint_state(plant)
-        if dsp.is_sample_tick(k):
-            reading = dsp.sample(joints[0][0], joints[0][1])
-            output = controller.sample(time, Measurement(reading.motor_position, reading.load_angle))
-            reference, command = output.reference, output.command
-            pwm: PwmOutput = dsp.write(command, output.sample_period)
-        else:
-            pwm = dsp.hold()
-        rows.append(tick_row(time, joints, reference, command))
-        plant.step(pwm.command, delay=pwm.delay)
-    return Trace.from_rows(rows)
+    return Loop(plant, dsp, controller).run(ticks)
