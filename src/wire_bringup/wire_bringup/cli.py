@@ -19,8 +19,8 @@ import time
 
 import yaml
 
-from wire_core.validation import (MAX_RATE, PRECISIONS, REALIZATIONS, TICK, ConfigError, argument, duration,
-                                  load_yaml, one_line, one_of, positive, within)
+from wire_core.validation import (MAX_RATE, PRECISIONS, REALIZATIONS, TICK, ConfigError, argument, bag_duration,
+                                  bag_size, duration, load_yaml, one_line, one_of, positive, within)
 from wire_graph import contract
 from wire_graph.parameters import config_dir
 from wire_recorder_node.errors import BagError
@@ -75,6 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trace", type=Path, help="write every tick to this CSV file")
     run.add_argument("--bag", type=Path, help="record every topic to this bag (rosbag2 layout, MCAP): "
                                               "bags/NAME or bags/NAME.mcap -> bags/NAME/NAME_0.mcap")
+    run.add_argument("--max-bag-size", type=argument(bag_size, parse=int), default=0, metavar="BYTES",
+                     help="split the bag into files of this size, as ros2 bag record does "
+                          "(NAME_0.mcap, NAME_1.mcap, ... in one metadata.yaml; default 0: one file)")
+    run.add_argument("--max-bag-duration", type=argument(bag_duration, parse=int), default=0, metavar="SECONDS",
+                     help="split the bag into files of this much simulated time (default 0: no splitting)")
     run.add_argument("--log-dir", type=Path, default=None,
                      help="keep the nodes' logs and parameter file here (default log/wire-sim/<time>-<pid>)")
     run.add_argument("--rerun", action="store_true", help="live dashboard in a spawned Rerun viewer")
@@ -181,6 +186,9 @@ def run_command(args) -> int:
     files = outputs(args)
     if args.bag:
         files.recording("--bag", bag_paths(args.bag)[0])
+    for option in ("max_bag_size", "max_bag_duration"):
+        if getattr(args, option) and not args.bag:
+            raise ConfigError(f"--{option.replace('_', '-')}: splits the bag of --bag, and no --bag was given")
     for option in ("trace", "rrd"):
         if getattr(args, option):
             files.file(f"--{option}", getattr(args, option))
@@ -205,6 +213,7 @@ def run_command(args) -> int:
                      duration=run_duration, tick=TICK, log_dir=args.log_dir,
                      timeout=args.timeout if args.timeout is not None else (600.0 if run_duration else float("inf")),
                      progress=sys.stderr.isatty() and not args.json, bag=args.bag,
+                     bag_split={"max_bag_size": args.max_bag_size, "max_bag_duration": args.max_bag_duration},
                      description={"law": first_law, "duration": run_duration,
                                   "reference": json.dumps(asdict(reference)),
                                   "parameters": json.dumps(parameters, sort_keys=True)},

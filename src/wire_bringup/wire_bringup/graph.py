@@ -86,6 +86,7 @@ class GraphRun:
     log_dir: Path | None = None   # where the nodes' logs and the parameter file go (default: a temp dir)
     bag: Path | None = None       # record every topic to this bag
     description: dict = field(default_factory=dict)  # what the run was, stored in the bag
+    bag_split: dict = field(default_factory=dict)    # the recorder's max_bag_size, max_bag_duration (0: one file)
     dashboard: object = None      # a dashboard.Dashboard fed live, a batch of ticks at a time
     progress: bool = False
     composed: bool = True         # False: one process per node (and for the recorder)
@@ -117,7 +118,7 @@ class GraphRun:
         if self.bag:
             document["wire_recorder"] = {"ros__parameters": {
                 "bag": str(self.bag), "expected_ticks": round(self.duration / self.tick), "tick": self.tick,
-                "run_description": json.dumps(self.description, sort_keys=True)}}
+                "run_description": json.dumps(self.description, sort_keys=True), **self.bag_split}}
         path = directory / "graph_parameters.yaml"
         path.write_text(yaml.safe_dump(document, sort_keys=True))
         return path

@@ -18,6 +18,7 @@ TICK = 200e-6            # s: the plant's tick, the paper's 200 us sample time
 MAX_DURATION = 3600.0    # s of simulated time a run may last (18 M ticks; the trace of an offline run is ~1.3 GB)
 MAX_RATE = 1e6           # a replay's speed factor
 MAX_SEED = 2 ** 32 - 1   # numpy's seeds are unsigned 32-bit words
+MIN_BAG_SIZE = 256 * 1024  # bytes: a split bag's smallest file size (one chunk of the bag writer; rosbag2 has a minimum too)
 MAX_SAMPLE_PERIOD = 0.01  # s: a law sampled slower would not see the wire's ~540 rad/s resonance (Nyquist)
 PRECISIONS = ("double", "float")               # a law's arithmetic: C's double, or the DSP's 32-bit float
 REALIZATIONS = ("designed", "schur", "delta")  # a LawForm's state bases (laws.base.realize)
@@ -172,6 +173,23 @@ def whole_number(name: str, value, low: int, high: int | None = None) -> int:
 def seed(name: str, value) -> int:
     """A random seed: a whole number in 0..2**32 - 1 (numpy's)."""
     return whole_number(name, value, 0, MAX_SEED)
+
+
+def bag_size(name: str, value) -> int:
+    """A split bag's file size (bytes, ``--max-bag-size`` as rosbag2 has it): 0 (one file, no
+    splitting) or a whole number >= MIN_BAG_SIZE (the writer splits between chunks of that size)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or (value != 0 and value < MIN_BAG_SIZE):
+        raise refusal(name, f"must be 0 (no splitting) or a whole number of bytes >= {MIN_BAG_SIZE} (got {value!r})")
+    return int(value)
+
+
+def bag_duration(name: str, value) -> int:
+    """A split bag's file duration (whole seconds of simulated time, ``--max-bag-duration`` as
+    rosbag2 has it): 0 (no splitting) or 1..MAX_DURATION."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not (value == 0 or 1 <= value <= MAX_DURATION):
+        raise refusal(name, f"must be 0 (no splitting) or a whole number of seconds in 1..{MAX_DURATION:g} "
+                            f"(got {value!r})")
+    return int(value)
 
 
 def rate(name: str, value) -> float:

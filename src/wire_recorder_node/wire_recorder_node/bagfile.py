@@ -37,9 +37,10 @@ from .errors import BagError
 
 
 CHUNK_SIZE = 256 * 1024  # bytes: after a SIGKILL at most one chunk (~0.1 s of a run) is lost
-# ns of log time the writer holds messages back to write them in log-time order: a recorder receives
-# them a little out of order (a composed run's recorder by topic, 50 ticks at a time: 10 ms)
-REORDER_WINDOW = 100_000_000
+# ns of log time the writer holds messages back to write them in log-time order, the bag's one
+# reordering: a recorder receives them a little out of order (a composed run's by topic, 50 ticks at a
+# time: 10 ms; the shared topics, several publishers, up to the recorder's SHARED_WINDOW = half this)
+REORDER_WINDOW = 2_000_000_000
 # The run description's note that /parameter_events are logged at the tick from which each change
 # applies (the recorder's rule; a replay needs it to apply them there)
 EVENT_TIMES_KEY, EVENT_TIMES = "parameter_event_times", "the tick each change applies from"
@@ -123,8 +124,11 @@ def offered_qos_profiles(profile) -> list[dict]:
 
 
 class BagWriter:
-    """Writes one bag, in log-time order (each message held until REORDER_WINDOW of later log time
-    has come: a recorder receives them a little out of order). Split as rosbag2's SequentialWriter
+    """Writes one bag, in log-time order: each message is held until one REORDER_WINDOW later in log
+    time has come (at most REORDER_WINDOW of messages in memory), so messages given no more than
+    REORDER_WINDOW behind the newest given before them are written in log-time order (equal log
+    times in the order given); one given later than that is written at once (out of order, which
+    MCAP allows and every reader here sorts). Split as rosbag2's SequentialWriter
     splits (``ros2 bag record --max-bag-size/--max-bag-duration``): before a message, once the file
     holds ``max_bag_size`` bytes or the message is more than ``max_bag_duration`` s after the
     file's first, the file is completed and ``NAME_<n>.mcap`` opened; metadata.yaml is then written

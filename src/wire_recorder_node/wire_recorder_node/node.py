@@ -2,7 +2,9 @@
 
 A lockstep observer, in its own process or composed with the graph (``drain``): it subscribes to the six lockstep topics (the nodes wait for it before
 tick 0) and to controller/status, /diagnostics and /parameter_events, writes each message as
-received (serialized; those of the shared topics in stamp order, ``hold``), and counts what it received against the publishers' sequence numbers.
+received (serialized; the bag writer writes them in log-time order, ``bagfile.REORDER_WINDOW``), and counts what it received against the publishers' sequence numbers.
+The bag is split as ``ros2 bag record`` splits it (``max_bag_size`` bytes, ``max_bag_duration`` s;
+0: one file): NAME_0.mcap, NAME_1.mcap, ... in one metadata.yaml, rewritten at each split.
 It stops by itself once it has every message of ``expected_ticks`` ticks, or on SIGINT/SIGTERM;
 either way the bag is closed and complete. Messages of another graph on the same domain (or of a
 replay) on the lockstep topics are never written (``StampGuard``): the first is named in the log and
@@ -14,8 +16,6 @@ parameters between publishing tick k and integrating it), so that a replay can a
 """
 
 from collections import deque
-import heapq
-import itertools
 import json
 import sys
 
@@ -29,22 +29,24 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
-from wire_core.validation import ConfigError
+from wire_core.validation import ConfigError, bag_duration, bag_size
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import refuse
 from wire_graph.pump import SubscriptionPump
 from wire_graph.runtime import stop_on_signals
 from wire_graph.tally import LockstepTally, StampGuard
 
-from .bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BackgroundBagWriter, stamp_ns
+from .bagfile import EVENT_TIMES, EVENT_TIMES_KEY, REORDER_WINDOW, BackgroundBagWriter, stamp_ns
 
 STATUS_QOS = QoSProfile(depth=10)
 # /clock stamps kept with their source timestamps to place parameter events: 10,000 ticks (2 s
 # simulated), far more than a lockstep observer can fall behind the plant
 CLOCK_HISTORY = 10_000
 # ns: a status, diagnostics or parameter event of this run is stamped within this of the last /clock
-# (every node runs on simulated time); another graph's, on its own timeline, is not recorded
-SHARED_WINDOW = 1_000_000_000
+# (every node runs on simulated time); another graph's, on its own timeline, is not recorded. Half
+# the writer's window: a message accepted is then never more than REORDER_WINDOW behind the newest
+# written (the last /clock, or a lockstep message of a few ticks after it), so the bag is in log-time order
+SHARED_WINDOW = REORDER_WINDOW // 2
 TOPICS = [(contract.CLOCK, Clock, contract.LOCKSTEP_QOS),
           (contract.JOINT_STATES, JointState, contract.LOCKSTEP_QOS),
           (contract.ADC, AdcSample, contract.LOCKSTEP_QOS),
@@ -74,12 +76,12 @@ class Recorder(Node):
         self.guard = StampGuard({self.resolve_topic_name(topic) for topic in contract.EVERY_TICK}, round(tick * 1e9))
         lockstep = {self.resolve_topic_name(topic) for topic, _, qos in TOPICS if qos is contract.LOCKSTEP_QOS}
         description = json.loads(self.declare_parameter("run_description", "{}").value or "{}")
-        self.bag = BackgroundBagWriter(path, {**description, EVENT_TIMES_KEY: EVENT_TIMES})
+        split = {name: rule(name, self.declare_parameter(name, 0).value)
+                 for name, rule in (("max_bag_size", bag_size), ("max_bag_duration", bag_duration))}
+        self.bag = BackgroundBagWriter(path, {**description, EVENT_TIMES_KEY: EVENT_TIMES}, **split)
         self.tally = LockstepTally()
         self.clocks = deque(maxlen=CLOCK_HISTORY)   # (source timestamp, stamp) of the last /clock messages
         self.pending_events = []                    # (source timestamp, data) published after the last /clock
-        self.held = []                              # heap of (log time, arrival, topic, data): see hold
-        self.arrivals = itertools.count()           # arrival order, kept among equal log times
         self.received, self.lost, self.next_sequence = {}, {}, {}
         for topic, message_type, qos in TOPICS:
             resolved = self.resolve_topic_name(topic)
@@ -103,10 +105,8 @@ class Recorder(Node):
                 return
             if topic == "/parameter_events":
                 self.parameter_event(data, info["source_timestamp"])
-            elif lockstep:
-                self.bag.write(topic, data, stamp_ns(data))
             else:
-                self.hold(topic, data, stamp_ns(data))
+                self.bag.write(topic, data, stamp_ns(data))
             self.received[topic] += 1
             sequence = info.get("publication_sequence_number")
             if single_publisher and sequence:
@@ -139,31 +139,18 @@ class Recorder(Node):
         self.guard.refused += 1
         return False
 
-    def hold(self, topic: str, data: bytes, log_time: int) -> None:
-        """Write a message of a shared topic (several publishers: received a little out of stamp
-        order) once no message of this run can come stamped before it: on_timeline accepts none
-        stamped more than SHARED_WINDOW before the last /clock, so those older than that are
-        released, in stamp order (``release``), and each topic's chunks are in log-time order."""
-        heapq.heappush(self.held, (log_time, next(self.arrivals), topic, data))
-
-    def release(self, before: int | None = None) -> None:
-        while self.held and (before is None or self.held[0][0] < before):
-            log_time, _, topic, data = heapq.heappop(self.held)
-            self.bag.write(topic, data, log_time)
-
     def clock(self, published: int, stamp: int) -> None:
         """A /clock published at ``published`` (ns, wall clock): the pending events published
-        before it are placed at the previous tick; the held messages SHARED_WINDOW before it written."""
+        before it are placed at the previous tick."""
         previous = self.clocks[-1][1] if self.clocks else 0
         self.clocks.append((published, stamp))
         later = []
         for source, data in self.pending_events:
             if source < published:
-                self.hold("/parameter_events", data, previous)
+                self.bag.write("/parameter_events", data, previous)
             else:
                 later.append((source, data))
         self.pending_events = later
-        self.release(before=stamp - SHARED_WINDOW)
 
     def parameter_event(self, data: bytes, published: int) -> None:
         """Log at the stamp of the last /clock published before the event (0 before the first);
@@ -172,13 +159,12 @@ class Recorder(Node):
             self.pending_events.append((published, data))
             return
         earlier = [stamp for source, stamp in self.clocks if source <= published]
-        self.hold("/parameter_events", data, earlier[-1] if earlier else self.clocks[0][1])
+        self.bag.write("/parameter_events", data, earlier[-1] if earlier else self.clocks[0][1])
 
     def close(self) -> None:
         for _, data in self.pending_events:
-            self.hold("/parameter_events", data, self.clocks[-1][1] if self.clocks else 0)
+            self.bag.write("/parameter_events", data, self.clocks[-1][1] if self.clocks else 0)
         self.pending_events = []
-        self.release()
         self.bag.close({"received": json.dumps(self.received, sort_keys=True),
                         "lost": json.dumps(self.lost, sort_keys=True),
                         **({"foreign": json.dumps({"refused": self.guard.refused, "first": self.guard.foreign})}
