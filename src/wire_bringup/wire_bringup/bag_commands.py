@@ -7,7 +7,7 @@ import sys
 
 from wire_core.validation import ConfigError, argument, rate
 
-from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, read_messages, read_metadata
+from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, read_metadata
 from .domains import own_domain_id
 from .options import add_overwrite, outputs
 
@@ -78,79 +78,34 @@ def replay_command(args, config: Path) -> int:
     return 0
 
 
-EXPECTED_TYPES = {"/wire/joint_states": "sensor_msgs/msg/JointState",
-                  "/controller/command": "wire_interfaces/msg/ActuatorCommand",
-                  "/dsp/pwm": "wire_interfaces/msg/PwmCommand",
-                  "/dsp/adc": "wire_interfaces/msg/AdcSample",
-                  "/controller/status": "wire_interfaces/msg/ControllerStatus",
-                  "/parameter_events": "rcl_interfaces/msg/ParameterEvent"}
-
-
-def read_run(bag, with_dsp: bool = False, with_events: bool = False) -> dict:
-    """A recorded run, decoded: states [(stamp, positions, velocities, efforts)] in tick order,
-    commands {stamp: (reference, command, law)}; with ``with_dsp`` also pwm {stamp: (duty, sign)}
-    and compute [(time s, compute time s)] from controller/status; with ``with_events`` the
-    parameter changes [(log time, node name, {parameter: value})] of /parameter_events."""
-    from rcl_interfaces.msg import ParameterEvent
-    from rclpy.parameter import parameter_value_to_python
-    from rclpy.serialization import deserialize_message
-    from wire_core.simulation import JOINT_NAMES
-    from wire_graph import contract, wire_format
-    from wire_interfaces.msg import ControllerStatus
-    run = {"states": [], "commands": {}, "pwm": {}, "compute": [], "events": []}
-    wanted = (["/wire/joint_states", "/controller/command"] + (["/dsp/pwm", "/controller/status"] if with_dsp else [])
-              + (["/parameter_events"] if with_events else []))
-    file = bag_file(bag)
-    for topic, type_name, log_time, data in read_messages(file, topics=wanted):
-        if type_name != EXPECTED_TYPES[topic]:
-            raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
-        if topic == "/wire/joint_states":   # the graph's codecs (other shapes through rclpy)
-            _, positions, velocities, efforts = wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)
-            run["states"].append((log_time, positions, velocities, efforts))
-        elif topic == "/controller/command":
-            _, command, reference, law, _, _ = wire_format.decode_command(data)
-            run["commands"][log_time] = (reference, command, law)
-        elif topic == "/dsp/pwm":
-            _, _, duty, sign, _, _ = wire_format.decode_pwm(data)
-            run["pwm"][log_time] = (duty, sign)
-        elif topic == "/controller/status":
-            run["compute"].append((log_time * 1e-9, deserialize_message(data, ControllerStatus).compute_time_mean))
-        else:
-            event = deserialize_message(data, ParameterEvent)
-            if event.changed_parameters:
-                run["events"].append((log_time, event.node.rsplit("/", 1)[-1],
-                                      {p.name: parameter_value_to_python(p.value) for p in event.changed_parameters}))
-    if not run["states"]:
-        raise BagError(f"{file}: no /wire/joint_states messages")
-    run["states"].sort()
-    return run
-
-
 def rrd_command(args) -> int:
-    """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file."""
-    from .dashboard import Dashboard, open_stream, ticks_from_messages
+    """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file: read in one
+    pass a batch at a time (``recorded.RunReader``), each batch sent as it is read."""
+    from .dashboard import Dashboard, Ticks, open_stream
+    from .recorded import COMMANDS, PWM, STATES, STATUS, HeldCommands, RunReader
+    radius = 5e-3   # m: the load pulley's, as the live dashboard shows the load
     directory = bag_file(args.bag).parent
     files = outputs(args)
     out = files.file("--out", args.out or directory / f"{directory.name}.rrd")
-    run = read_run(args.bag, with_dsp=True)
+    reader = RunReader(args.bag, [STATES, COMMANDS, PWM, STATUS], progress="rrd")
+    held, ticks = HeldCommands(), 0
     with files:
         stream, _ = open_stream(save=files.temporary(out))
         dashboard = Dashboard(stream)
-        dashboard.send(ticks_from_messages(run["states"], run["commands"], run["pwm"]))
-        dashboard.compute_time(*zip(*run["compute"]) if run["compute"] else ((), ()))
+        for batch in reader.batches():
+            reference, command, law = held.at_states(batch)
+            duty, sign = batch.pwm_at_states()
+            joints, names = batch.joints, reader.laws
+            dashboard.send(Ticks(batch.state_stamps * 1e-9, reference, joints[:, 1], joints[:, 0], joints[:, 1] * radius,
+                                 joints[:, 5] / radius, command, duty, sign.astype(float),
+                                 [names[k] if k >= 0 else "" for k in law.tolist()]))
+            dashboard.compute_time(*batch.compute)
+            ticks += len(batch.state_stamps)
+        if not ticks:
+            raise BagError(f"{reader.file}: no /wire/joint_states messages")
         stream.flush()
-    print(f"wrote {out} ({len(run['states'])} ticks)")
+    print(f"wrote {out} ({ticks} ticks)")
     return 0
-
-
-def law_switches(run: dict) -> list[tuple[float, str]]:
-    """(time s, law) of the first tick of each stretch of one law in the recorded run, in order."""
-    switches = []
-    for stamp, *_ in run["states"]:
-        sample = run["commands"].get(stamp)
-        if sample is not None and (not switches or sample[2] != switches[-1][1]):
-            switches.append((stamp * 1e-9, sample[2]))
-    return switches
 
 
 def law_file(parameters: dict, law: str, config: Path) -> Path:
@@ -226,7 +181,7 @@ def rerun_with_law(args, config: Path) -> int:
     from wire_core.laws import load_law_file
     from wire_core.metrics import tracking_metrics
     from wire_core.recorded_run import RecordedReference, rerun
-    from wire_core.simulation import Trace
+    from .recorded import read_ticks
     file = bag_file(args.bag)
     description = read_metadata(file)
     if "reference" not in description:
@@ -236,14 +191,14 @@ def rerun_with_law(args, config: Path) -> int:
     files = outputs(args)
     out = files.file("--out", args.out or file.parent / f"replay-{args.law}.png")
     law = load_law_file(path)
-    run = read_run(file, with_events=True)
+    run = read_ticks(args.bag, with_events=True, progress="replay --law")
     tick = float(parameters.get("plant", {}).get("tick", TICK))
-    conditions = recorded_conditions(file, description, parameters, run["events"], tick)
-    recorded = Trace.from_messages(run["states"], run["commands"])
+    conditions = recorded_conditions(file, description, parameters, run.events, tick)
+    recorded = run.trace
     reference = RecordedReference(recorded.reference, tick, conditions["frequency"], conditions["sine"])
     rerun_trace = rerun(law, reference, len(recorded), conditions["params"], conditions["faults"],
                         conditions["dsp"], conditions["changes"])
-    switches = law_switches(run)
+    switches = run.switches()
     label = "->".join(name for _, name in switches)
     results = {name: tracking_metrics(trace.time, trace.reference, trace.load_angle, reference)
                for name, trace in ((f"{label} (recorded)", recorded), (f"{args.law} (re-run)", rerun_trace))}

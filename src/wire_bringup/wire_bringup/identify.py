@@ -25,7 +25,8 @@ import numpy as np
 
 from wire_core.validation import ConfigError, argument, whole_number
 
-from .bag_commands import EXPECTED_TYPES, law_file, recorded_dsp
+from .bag_commands import law_file, recorded_dsp
+from .recorded import EXPECTED_TYPES
 from .options import add_overwrite, outputs
 from wire_recorder_node.bagfile import BagError, bag_file, bag_info, read_messages, read_metadata
 
@@ -66,7 +67,7 @@ def add_parser(commands, config_dir) -> None:
 
 def has_positions(bag: Path) -> bool:
     """Whether the bag holds the plant's exact positions (messages on /wire/joint_states)."""
-    return any(topic.topic == POSITIONS and topic.count > 0 for topic in bag_info(bag_file(bag))["topics"])
+    return any(topic.topic == POSITIONS and topic.count > 0 for topic in bag_info(bag)["topics"])
 
 
 class Experiment:
@@ -92,10 +93,10 @@ class Experiment:
         self.plant = PlantParameters.with_fields(recorded)
         self.dsp = dsp = recorded_dsp(parameters.get("bridge", {}))
         topics = ((READINGS,) if readings else (POSITIONS,)) + TOPICS[1:]
-        total = sum(topic.count for topic in bag_info(file)["topics"] if topic.topic in topics)
+        total = sum(topic.count for topic in bag_info(bag)["topics"] if topic.topic in topics)
         states, pwm, laws, references, count = {}, {}, {}, {}, 0
         channels = (dsp.motor_sensor, dsp.load_sensor)
-        for topic, type_name, log_time, data in read_messages(file, topics=list(topics)):
+        for topic, type_name, log_time, data in read_messages(bag, topics=list(topics)):
             if type_name != EXPECTED_TYPES[topic]:
                 raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
             if topic == POSITIONS:
@@ -491,7 +492,7 @@ def default_plant_file(bag) -> Path:
 def run(args, config: Path) -> int:
     from wire_core import identification
     progress = sys.stderr.isatty()
-    readings = args.readings or not has_positions(bag_file(args.bag))
+    readings = args.readings or not has_positions(args.bag)
     files = outputs(args)   # claimed before the bags are read: a target that exists is refused at once
     out = files.file("--out", args.out or default_plant_file(args.bag))
     if out.suffix == ".md":

@@ -223,3 +223,53 @@ def _events(batch, indexes) -> list:
             events.append((int(batch.time[index]), event.node.rsplit("/", 1)[-1],
                            {p.name: parameter_value_to_python(p.value) for p in event.changed_parameters}))
     return events
+
+
+@dataclass
+class RecordedTicks:
+    """Every tick of a recorded run as arrays: ``trace`` (a Trace, the command held between samples),
+    ``laws`` the law in effect at each tick (an index into ``law_names``; -1 before the first
+    command), ``events`` the parameter changes (log time, node, {name: value}) and ``last_pwm`` the
+    stamp of the last PWM (None: none)."""
+    trace: object
+    laws: np.ndarray
+    law_names: list
+    events: list
+    last_pwm: int | None
+
+    def switches(self) -> list[tuple[float, str]]:
+        """(time s, law) of the first tick of each stretch of one law, in order."""
+        known = np.flatnonzero(self.laws >= 0)
+        if not len(known):
+            return []
+        laws = self.laws[known]
+        starts = known[np.concatenate([[True], laws[1:] != laws[:-1]])]
+        return [(float(self.trace.time[k]), self.law_names[self.laws[k]]) for k in starts.tolist()]
+
+
+def read_ticks(bag, with_events: bool = False, progress: str | None = None) -> RecordedTicks:
+    """The run of ``bag`` (split or not) in one pass: arrays of its ticks, allocated once from the
+    bag's summary counts (the reading's overhead beyond them is a batch), refused in one line if it
+    has no /wire/joint_states."""
+    from wire_core.simulation import Trace
+    from wire_recorder_node.bagfile import bag_info
+    capacity = sum(topic.count for topic in bag_info(bag)["topics"] if topic.topic == STATES)
+    columns = np.empty((9, capacity))
+    laws = np.empty(capacity, np.int32)
+    reader = RunReader(bag, [STATES, COMMANDS, PWM] + ([EVENTS] if with_events else []), progress)
+    held, events, last_pwm, count = HeldCommands(), [], None, 0
+    for batch in reader.batches():
+        end = count + len(batch.state_stamps)
+        if end > capacity:
+            raise BagError(f"{reader.file}: more /wire/joint_states messages than its summary counts")
+        reference, command, law = held.at_states(batch)
+        columns[0, count:end] = batch.state_stamps * 1e-9
+        columns[1:7, count:end] = batch.joints.T
+        columns[7, count:end], columns[8, count:end], laws[count:end] = reference, command, law
+        count = end
+        events += batch.events
+        if len(batch.pwm_stamps):
+            last_pwm = int(batch.pwm_stamps[-1])
+    if not count:
+        raise BagError(f"{reader.file}: no /wire/joint_states messages")
+    return RecordedTicks(Trace(*columns[:, :count]), laws[:count], reader.laws, events, last_pwm)

@@ -148,17 +148,18 @@ def read_bag(path) -> Run:
         ``wire_recorder_node.errors.BagError``, a ConfigError of bags).
     """
     import json
-    from wire_bringup.bag_commands import read_run
+    from wire_bringup.recorded import read_ticks
+    from wire_core.simulation import Trace
     from wire_recorder_node.bagfile import bag_file, read_metadata
     filesystem_path("path", path)
-    from wire_core.simulation import Trace
-    recorded = read_run(path, with_dsp=True)
+    recorded = read_ticks(path, progress="read_bag")
     description = read_metadata(bag_file(path))
     run_reference = (Reference(**json.loads(description["reference"])) if "reference" in description
                      else Reference("square"))
     recorded_plant = json.loads(description.get("parameters", "{}")).get("plant", {})
-    last_answered = max(recorded["pwm"], default=None)
-    states = [state for state in recorded["states"] if last_answered is None or state[0] <= last_answered]
-    first = next(iter(recorded["commands"].values()), (0.0, 0.0, ""))
-    return Run(first[2], run_reference, PlantParameters.with_fields(recorded_plant),
-               Trace.from_messages(states, recorded["commands"]))
+    trace = recorded.trace
+    if recorded.last_pwm is not None:   # the ticks the loop answered: stamped at or before the last PWM
+        answered = int(np.searchsorted(trace.time, recorded.last_pwm * 1e-9, side="right"))
+        trace = Trace(*(getattr(trace, spec.name)[:answered] for spec in fields(Trace)))
+    first = next(iter(recorded.switches()), (0.0, ""))
+    return Run(first[1], run_reference, PlantParameters.with_fields(recorded_plant), trace)
