@@ -68,10 +68,10 @@ def replay_command(args, config: Path) -> int:
     if missing:
         raise BagError(f"{info['file']}: no topic {missing[0]} (has {', '.join(available)})")
     domain_id = own_domain_id(args.domain_id, "replay")
-    print(f"replaying {info['file']} on ROS_DOMAIN_ID {domain_id}", file=sys.stderr, flush=True)
+    print(f"replaying {args.bag} on ROS_DOMAIN_ID {domain_id}", file=sys.stderr, flush=True)
     pace = replay_bag(args.bag, {topic: available[topic] for topic in topics}, domain_id, args.rate, args.loop,
                       progress="replay")
-    print(f"replayed {pace.messages} messages from {info['file']}")
+    print(f"replayed {pace.messages} messages from {args.bag}: {pace.recorded:.3f} s of recording in {pace.wall:.3f} s")
     if not pace.kept(args.rate):
         print(f"wire-sim replay: --rate {args.rate:g} not held: this machine published at rate {pace.held():.3g} "
               f"({pace.recorded:.3f} s recorded in {pace.wall:.3f} s)", file=sys.stderr)

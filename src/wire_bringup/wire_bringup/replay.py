@@ -78,7 +78,8 @@ def _publish(reader, publishers: dict, rate: float) -> Pace:
     start = first = last = None
     clock, sleep = time.monotonic, time.sleep
     for batch in reader.batches():
-        targets = [publishers[topic].publish for topic, _ in batch.topics]
+        # the reader's table holds every topic of the bag; a batch only those replayed
+        targets = [publishers[topic].publish if topic in publishers else None for topic, _ in batch.topics]
         buffers = {owner: data for owner, (data, _) in batch.buffers.items()}
         for topic, stamp, owner, begin, length in zip(batch.topic.tolist(), batch.time.tolist(), batch.buffer.tolist(),
                                                       batch.start.tolist(), batch.length.tolist()):

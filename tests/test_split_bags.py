@@ -1,0 +1,200 @@
+"""Split bags (wire-sim run --max-bag-size / --max-bag-duration) read as one bag by every reader, and
+a replay's pace, checked against independent readers (rosbags, the rosbag2 Jazzy decoder port)."""
+
+import json
+from pathlib import Path
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+import yaml
+
+import wire_sim
+from wire_bringup.replay import LOCKSTEP_TOPICS, message_class
+from wire_graph.contract import LOCKSTEP_QOS
+from wire_recorder_node.bagfile import read_messages_list
+
+from conftest import LiveRun, ros_environment
+from rosbag2_jazzy_metadata import check_bag
+
+DURATION, TICK_NS = 2.0, 200_000
+TICKS = round(DURATION * 1e9 / TICK_NS)
+RATE = 0.25   # the replay's, in the re-recording test
+SPLITS = {"composed, by size": ("--max-bag-size", "262144"),
+          "processes, by duration": ("--max-bag-duration", "1", "--processes")}
+
+
+def wire_sim_command(env, *args, timeout=300):
+    return subprocess.run(["wire-sim", *args], env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module", params=list(SPLITS))
+def split(request, tmp_path_factory):
+    bag = tmp_path_factory.mktemp(request.param.split(",")[0]) / "long"
+    result = wire_sim_command(ros_environment(), "run", "--duration", str(DURATION), "--bag", str(bag), "--json",
+                              *SPLITS[request.param])
+    assert result.returncode == 0, result.stderr
+    return bag, json.loads(result.stdout)
+
+
+def listed_files(bag: Path) -> list[str]:
+    return yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["relative_file_paths"]
+
+
+def test_the_bag_is_split_into_the_files_its_metadata_lists(split):
+    bag, _ = split
+    files = listed_files(bag)
+    assert len(files) >= 2 and files == [f"long_{n}.mcap" for n in range(len(files))]
+    assert sorted(path.name for path in bag.glob("*.mcap")) == sorted(files)
+
+
+def test_the_projects_reader_reads_the_split_bag_tick_complete_in_order(split):
+    bag, summary = split
+    messages, error = read_messages_list(bag)
+    assert error is None
+    times = [log_time for _, _, log_time, _ in messages]
+    assert times == sorted(times)
+    for topic in LOCKSTEP_TOPICS:   # PD samples every tick: one message of each topic a tick
+        stamps = [log_time for name, _, log_time, _ in messages if name == topic]
+        assert stamps == [k * TICK_NS for k in range(TICKS)], topic
+    assert summary["lost_messages"] == 0 and summary["recorded_messages"] == len(messages)
+
+
+def test_rosbags_reads_the_split_bag_tick_complete(split):
+    bag, summary = split
+    store = get_typestore(Stores.ROS2_JAZZY)
+    clock = []
+    with Reader(bag) as reader:
+        counts = {connection.topic: connection.msgcount for connection in reader.connections}
+        for connection, _, raw in reader.messages():
+            if connection.topic == "/clock":
+                stamp = store.deserialize_cdr(raw, connection.msgtype).clock
+                clock.append(stamp.sec * 1_000_000_000 + stamp.nanosec)
+    assert sum(counts.values()) == summary["recorded_messages"]
+    assert sorted(clock) == [k * TICK_NS for k in range(TICKS)]
+
+
+def test_the_rosbag2_decoder_accepts_the_split_bag(split):
+    bag, summary = split
+    read = check_bag(bag)
+    info = read.metadata
+    assert [Path(name).name for name in read.files] == listed_files(bag)
+    totals = {}
+    for file in read.files.values():   # each file's summary counts add up to metadata.yaml's
+        for topic, count in file.message_counts.items():
+            totals[topic] = totals.get(topic, 0) + count
+    assert totals == {topic["name"]: topic["message_count"] for topic in info["topics"]}
+    assert sum(entry["message_count"] for entry in info["files"]) == info["message_count"] == summary["recorded_messages"]
+    spans = [(entry["starting_time"], entry["starting_time"] + entry["duration"]) for entry in info["files"]]
+    assert all(end <= start for (_, end), (start, _) in zip(spans, spans[1:]))   # in log-time order
+
+
+def test_read_bag_and_the_bag_tools_read_the_split_bag_as_one(split, ros_env, tmp_path):
+    bag, summary = split
+    store = get_typestore(Stores.ROS2_JAZZY)
+    positions = []
+    with Reader(bag) as reader:   # the reference: the plant's positions as rosbags decodes them
+        wanted = [connection for connection in reader.connections if connection.topic == "/wire/joint_states"]
+        for connection, _, raw in reader.messages(connections=wanted):
+            positions.append(store.deserialize_cdr(raw, connection.msgtype).position[:2])
+    run = wire_sim.read_bag(bag)
+    assert len(run.trace) == TICKS
+    assert np.array_equal(np.column_stack([run.trace.motor_position, run.trace.load_angle]), np.array(positions))
+    info = json.loads(wire_sim_command(ros_env, "bag", "info", str(bag), "--json").stdout)
+    assert info["message_count"] == summary["recorded_messages"] and len(info["files"]) == len(listed_files(bag))
+    result = wire_sim_command(ros_env, "rrd", str(bag), "-o", str(tmp_path / "long.rrd"))
+    assert result.returncode == 0 and f"({TICKS} ticks)" in result.stdout, result.stderr
+    result = wire_sim_command(ros_env, "replay", str(bag), "--law", "pd", "--json", "--out", str(tmp_path / "pd.png"))
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads(result.stdout)["metrics"]
+    assert metrics["pd (recorded)"] == metrics["pd (re-run)"]   # the whole run re-run, to the bit
+
+
+def test_a_ctrl_c_mid_split_leaves_every_file_readable(ros_env, tmp_path):
+    bag = tmp_path / "cut"
+    run = LiveRun(ros_env, "--duration", "0", "--bag", str(bag), "--max-bag-size", "262144",
+                  "--log-dir", str(tmp_path / "logs"))
+    run.wait_running()
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list(bag.glob("*.mcap"))) < 3:
+        time.sleep(0.2)
+    run.send_signal(signal.SIGINT)
+    run.communicate(timeout=120)
+    assert run.returncode == 130, "".join(run.stderr_lines)
+    files = listed_files(bag)
+    assert len(files) >= 3 and sorted(path.name for path in bag.glob("*.mcap")) == sorted(files)
+    check_bag(bag)
+    messages, error = read_messages_list(bag)
+    assert error is None
+    clock = [log_time for topic, _, log_time, _ in messages if topic == "/clock"]
+    assert clock == [k * TICK_NS for k in range(len(clock))]
+
+
+@pytest.fixture(scope="module")
+def short_bag(tmp_path_factory):
+    bag = tmp_path_factory.mktemp("short") / "short"
+    result = wire_sim_command(ros_environment(), "run", "--duration", "1", "--bag", str(bag))
+    assert result.returncode == 0, result.stderr
+    return bag
+
+
+def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_spacing(short_bag, ros_env, tmp_path):
+    """The recorder node (as ros2 run starts it) re-records a replay; a subscriber of this test notes
+    when each /clock arrives: at the recorded spacing / rate (the span within 3 %, each within 50 ms).
+    RATE is one two cores hold with the test suite beside them (rate 1 is 30,000 messages/s to two
+    subscribers here; bench/long_bag.py measures the rates held)."""
+    expected = {}
+    for topic, _, log_time, data in read_messages_list(short_bag, topics=list(LOCKSTEP_TOPICS))[0]:
+        expected.setdefault(topic, []).append((log_time, bytes(data)))
+    ticks = len(expected["/clock"])
+    prefix = subprocess.run(["python", "-c", "from ament_index_python.packages import get_package_prefix;"
+                             "print(get_package_prefix('wire_recorder_node'))"], env=ros_env, capture_output=True,
+                            text=True, check=True).stdout.strip()
+    copy = tmp_path / "again"
+    recorder = subprocess.Popen([f"{prefix}/lib/wire_recorder_node/wire_recorder", "--ros-args", "-p",
+                                 f"bag:={copy}", "-p", f"expected_ticks:={ticks}"], env=ros_env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = rclpy.create_node("pace_check", context=context)
+        arrivals = []
+        node.create_subscription(message_class("rosgraph_msgs/msg/Clock"), "/clock",
+                                 lambda _: arrivals.append(time.monotonic()), LOCKSTEP_QOS, raw=True)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + 60   # the recorder up before the replay starts (it waits 5 s for subscribers)
+        while time.monotonic() < deadline and "wire_recorder" not in node.get_node_names():
+            executor.spin_once(timeout_sec=0.05)
+        replay = subprocess.Popen(["wire-sim", "replay", str(short_bag), "--rate", str(RATE), "--topics", *expected,
+                                   "--domain-id", ros_env["ROS_DOMAIN_ID"]], env=ros_env, stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and (len(arrivals) < ticks or replay.poll() is None):
+            executor.spin_once(timeout_sec=0.05)
+        stdout, stderr = replay.communicate(timeout=60)
+        assert replay.returncode == 0, stderr
+        recorder.communicate(timeout=60)
+        assert recorder.returncode == 0
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+            recorder.wait()
+        rclpy.try_shutdown(context=context)
+    again = {}
+    for topic, _, log_time, data in read_messages_list(copy, topics=list(LOCKSTEP_TOPICS))[0]:
+        again.setdefault(topic, []).append((log_time, bytes(data)))
+    assert again == expected   # the same bytes at the same times, in order, on every topic
+    assert len(arrivals) == ticks
+    recorded = np.array([log_time for log_time, _ in expected["/clock"]]) * 1e-9
+    waited = np.array(arrivals) - arrivals[0]
+    span = (recorded[-1] - recorded[0]) / RATE
+    assert abs(waited[-1] - span) <= 0.03 * span, stdout + stderr
+    assert np.max(np.abs(waited - (recorded - recorded[0]) / RATE)) <= 0.05, stdout + stderr
