@@ -6,6 +6,8 @@ recording gives its samples to the bit); ``ChangingPlant`` does what the plant n
 run-time parameter change between two ticks: the change applies from the next integration.
 """
 
+from dataclasses import fields
+
 import numpy as np
 
 from .controller import Controller
@@ -89,7 +91,17 @@ class Rerun:
         return self.loop.run(len(values))
 
 
+STRETCH = 50_000   # ticks run at a time by ``rerun`` (10 s simulated): what it holds beyond its result
+
+
 def rerun(law: ControlLaw, reference: RecordedReference, ticks: int, params: PlantParameters,
           faults: PlantFaults, dsp: DspConfig, changes: dict) -> Trace:
-    """``law`` alone from rest on the recorded reference, with the recorded plant, DSP and changes."""
-    return Rerun(law, reference, params, faults, dsp, dict(changes)).run(ticks)
+    """``law`` alone from rest on the recorded reference, with the recorded plant, DSP and changes;
+    run STRETCH ticks at a time into the Trace's arrays, allocated once."""
+    runner = Rerun(law, reference, params, faults, dsp, dict(changes))
+    names = [spec.name for spec in fields(Trace)]
+    columns = np.empty((len(names), ticks))
+    for start in range(0, ticks, STRETCH):
+        part = runner.run(min(STRETCH, ticks - start))
+        columns[:, start:start + len(part)] = [getattr(part, name) for name in names]
+    return Trace(*columns)
