@@ -59,8 +59,8 @@ import yaml
 import wire_sim as ws
 from wire_bringup import cli, domains
 from wire_core import fault_study, report, tuning
-from wire_core.validation import (ConfigError, argument, duration, finite, non_negative, numeric_array, positive,
-                                  rate, read_text, read_yaml, sample_period, seed as seed_rule, whole_number, within)
+from wire_core.validation import (MIN_BAG_SIZE, ConfigError, argument, bag_duration, bag_size, duration, finite,
+                                  non_negative, numeric_array, positive, rate, read_text, read_yaml, sample_period, seed as seed_rule, whole_number, within)
 
 from conftest import REPO, ros_environment
 
@@ -588,6 +588,8 @@ RULES = {
     "sample_period": lambda value: sample_period("x", value),
     "numeric_array": lambda value: numeric_array("x", value),
     "numeric_array_shape": lambda value: numeric_array("x", value, (2,)),
+    "bag_size": lambda value: bag_size("x", value),
+    "bag_duration": lambda value: bag_duration("x", value),
 }
 
 
@@ -603,6 +605,9 @@ def test_every_rule_returns_a_checked_value_or_refuses_in_one_line(rule, value):
         return
     if rule in ("whole_number", "seed"):
         assert type(checked) is int and (1 <= checked <= 10 if rule == "whole_number" else 0 <= checked < 2 ** 32)
+    elif rule.startswith("bag_"):
+        assert type(checked) is int and (checked == 0 or (checked >= MIN_BAG_SIZE if rule == "bag_size" else
+                                                          1 <= checked <= 3600))
     elif rule.startswith("numeric_array"):
         assert checked.dtype == float and np.all(np.isfinite(checked)) and (rule == "numeric_array" or
                                                                             checked.shape == (2,))
@@ -618,6 +623,7 @@ ARGUMENTS = {
     "duration": argument(duration, until_stopped=True), "positive": argument(positive),
     "within": argument(within, low=0.0, high=1e6), "n": argument(whole_number, int, low=1, high=1_000_000),
     "seed": argument(seed_rule, int), "rate": argument(rate),
+    "bag_size": argument(bag_size, int), "bag_duration": argument(bag_duration, int),
 }
 
 
@@ -991,7 +997,9 @@ def run_command_lines(draw) -> list:
             "--real-time-factor": numbers_text(["0", "1", "1e6"]),
             "--domain-id": st.sampled_from(["7", "0", "232", "233", "300", "-1", "abc", "", "1.5", "2" * 30]),
             "--timeout": numbers_text(["1", "600"]), "--trace": TARGETS, "--bag": TARGETS, "--log-dir": TARGETS,
-            "--rrd": TARGETS, "--rerun-connect": URLS, "--json": None, "--processes": None, "--overwrite": None}
+            "--rrd": TARGETS, "--rerun-connect": URLS, "--json": None, "--processes": None, "--overwrite": None,
+            "--max-bag-size": numbers_text(["0", "262144", "100000000"]),
+            "--max-bag-duration": numbers_text(["0", "1", "60", "3600"])}
     return ["run", *options(draw, pool, at_most=6)]
 
 
@@ -1031,14 +1039,18 @@ def subprocess_runs(draw) -> list:
     if draw(st.integers(0, 3)) == 0:
         return ["run", "--duration", "0.002", *options(draw, {"--bag": st.sampled_from(["newbag", "bag", "folder"]),
                                                               "--trace": TARGETS, "--json": None, "--law": LAW_NAMES,
-                                                              "--overwrite": None}, at_most=3)]
+                                                              "--overwrite": None,
+                                                              "--max-bag-size": st.sampled_from(["262144", "0", "5"]),
+                                                              "--max-bag-duration": st.sampled_from(["1", "0", "-1"])},
+                                                       at_most=3)]
     pool = {"--law": LAW_NAMES, "--reference": SHAPES, "--frequency": numbers_text(["0.5", "2400"]),
             "--amplitude": numbers_text(["0.5"]), "--switch": SCHEDULES, "--params": st.just("fuzzed.yaml"),
             "--real-time-factor": st.sampled_from(["-1", "nan", "1e7", "abc", "0", "1"]),
             "--domain-id": st.sampled_from(["300", "-1", "abc"]),
             "--timeout": st.sampled_from(["0", "-1", "nan", "0.5"]),
             "--trace": TARGETS, "--bag": TARGETS, "--rrd": TARGETS, "--rerun": None, "--rerun-connect": URLS,
-            "--processes": None, "--json": None}
+            "--processes": None, "--json": None, "--max-bag-size": st.sampled_from(["1e8", "262143", "abc"]),
+            "--max-bag-duration": st.sampled_from(["1", "0.5", "3601"])}
     duration_text = draw(st.one_of(st.just("0.002"), SHORT.filter(lambda text: text not in ("0", "-0") and not (
         _short_run(text) or text.strip() in ("0.05", "5e-2")))))
     return ["run", "--duration", duration_text, *options(draw, pool, at_most=4)]

@@ -20,7 +20,7 @@ import json
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.msg import ParameterDescriptor, ParameterEvent
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import qos_profile_parameter_events, QoSProfile
@@ -76,7 +76,8 @@ class Recorder(Node):
         self.guard = StampGuard({self.resolve_topic_name(topic) for topic in contract.EVERY_TICK}, round(tick * 1e9))
         lockstep = {self.resolve_topic_name(topic) for topic, _, qos in TOPICS if qos is contract.LOCKSTEP_QOS}
         description = json.loads(self.declare_parameter("run_description", "{}").value or "{}")
-        split = {name: rule(name, self.declare_parameter(name, 0).value)
+        anything = ParameterDescriptor(dynamic_typing=True)   # any value reaches the rule, refused in its words
+        split = {name: rule(name, self.declare_parameter(name, 0, anything).value)
                  for name, rule in (("max_bag_size", bag_size), ("max_bag_duration", bag_duration))}
         self.bag = BackgroundBagWriter(path, {**description, EVENT_TIMES_KEY: EVENT_TIMES}, **split)
         self.tally = LockstepTally()
