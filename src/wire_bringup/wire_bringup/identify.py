@@ -26,9 +26,9 @@ import numpy as np
 from wire_core.validation import ConfigError, argument, whole_number
 
 from .bag_commands import law_file, recorded_dsp
-from .recorded import EXPECTED_TYPES
+from .recorded import RunReader
 from .options import add_overwrite, outputs
-from wire_recorder_node.bagfile import BagError, bag_file, bag_info, read_messages, read_metadata
+from wire_recorder_node.bagfile import BagError, bag_file, bag_info, read_metadata
 
 POSITIONS = "/wire/joint_states"   # the plant's exact positions: a simulation's bag only
 READINGS = "/dsp/adc"              # what the DSP read: any bag of the contract's topics
@@ -38,7 +38,6 @@ WRITTEN = ("motor_mass", "load_mass", "motor_damping", "wire_stiffness", "wire_d
 UNITS = {"motor_mass": "kg", "load_mass": "kg", "motor_damping": "N s/m", "wire_stiffness": "N/m",
          "wire_damping": "N s/m", "coulomb_friction": "N", "load_coulomb_friction": "N", "backlash": "m",
          "resonance": "rad/s", "force_constant": "N per unit command", "load_pulley_radius": "m"}
-PROGRESS_EVERY = 20000   # messages between progress updates
 
 
 def add_parser(commands, config_dir) -> None:
@@ -82,8 +81,6 @@ class Experiment:
         from wire_core.laws import load_law_file
         from wire_core.plant import PlantParameters
         from wire_core.reference import Reference
-        from wire_core.simulation import JOINT_NAMES
-        from wire_graph import contract, wire_format
         self.file = file = bag_file(bag)
         description = read_metadata(file)
         parameters = json.loads(description["parameters"]) if "parameters" in description else {}
@@ -93,48 +90,50 @@ class Experiment:
         self.plant = PlantParameters.with_fields(recorded)
         self.dsp = dsp = recorded_dsp(parameters.get("bridge", {}))
         topics = ((READINGS,) if readings else (POSITIONS,)) + TOPICS[1:]
-        total = sum(topic.count for topic in bag_info(bag)["topics"] if topic.topic in topics)
-        states, pwm, laws, references, count = {}, {}, {}, {}, 0
         channels = (dsp.motor_sensor, dsp.load_sensor)
-        for topic, type_name, log_time, data in read_messages(bag, topics=list(topics)):
-            if type_name != EXPECTED_TYPES[topic]:
-                raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
-            if topic == POSITIONS:
-                _, positions, _, _ = wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)
-                states[log_time] = positions
-            elif topic == READINGS:
-                codes = wire_format.decode_adc(data)[1:]
-                states[log_time] = tuple(channel.value(code) for channel, code in zip(channels, codes))
-            elif topic == TOPICS[1]:
-                _, _, duty, sign, delay, _ = wire_format.decode_pwm(data)
-                pwm[log_time] = (duty if sign else -duty, delay)
+        reader = RunReader(bag, topics, progress="identify" if progress else None)
+        parts = {"states": [], "positions": [], "pwm": [], "applied": [], "commands": [], "references": [], "laws": []}
+        for batch in reader.batches():   # one pass, as columns
+            if readings:
+                parts["states"].append(batch.reading_stamps)
+                parts["positions"].append(np.column_stack([channel.value(batch.readings[:, k])
+                                                           for k, channel in enumerate(channels)]))
             else:
-                _, _, references[log_time], laws[log_time], _, _ = wire_format.decode_command(data)
-            count += 1
-            if progress and count % PROGRESS_EVERY == 0:
-                print(f"\rwire-sim identify: reading {file.parent.name}: {count}/{total} messages",
-                      end="", file=sys.stderr, flush=True)
-        if progress and count >= PROGRESS_EVERY:
-            print(file=sys.stderr)
+                parts["states"].append(batch.state_stamps)
+                parts["positions"].append(batch.joints[:, :2])
+            parts["pwm"].append(batch.pwm_stamps)
+            parts["applied"].append(np.column_stack([np.where(batch.signs, batch.duties, -batch.duties), batch.delays]))
+            parts["commands"].append(batch.command_stamps)
+            parts["references"].append(batch.references)
+            parts["laws"].append(batch.laws)
+        columns = {name: np.concatenate(arrays) if arrays else np.zeros(0) for name, arrays in parts.items()}
         needs = "identify from the DSP's readings needs" if readings else "identify needs"
-        for topic, messages in zip(topics, (states, pwm, laws)):
-            if not messages:
+        for topic, name in zip(topics, ("states", "pwm", "commands")):
+            if not len(columns[name]):
                 raise BagError(f"{file}: no {topic} messages: {needs} {', '.join(topics)}")
-        stamps = np.array(sorted(states))
-        missing = [stamp for stamp in stamps if stamp not in pwm]
-        if missing:
+        stamps, position = columns["states"], columns["positions"]
+        at = np.minimum(np.searchsorted(columns["pwm"], stamps), len(columns["pwm"]) - 1)
+        missing = stamps[columns["pwm"][at] != stamps]
+        if len(missing):
             raise BagError(f"{file}: /dsp/pwm is missing at {len(missing)} of {len(stamps)} ticks "
                            f"(first at {missing[0] * 1e-9:.4f} s): the applied command is unknown there")
+        applied = columns["applied"][at]
         tick = float(parameters.get("plant", {}).get("tick", 200e-6))
         if readings and np.any(np.diff(stamps) != round(tick * 1e9)):
             raise BagError(f"{file}: {READINGS} does not hold a sample at every tick (a law sampled every "
                            f"{tick * 1e6:g} us): identify from the readings needs them all")
         self.reference = (Reference(**json.loads(description["reference"])) if "reference" in description
-                          else recorded_triangle(references))
-        self.law_name = laws.get(stamps[0], description.get("law", ""))
-        stretch = np.array([laws.get(stamp) == self.law_name for stamp in stamps])
+                          else recorded_triangle(dict(zip(columns["commands"].tolist(),
+                                                          columns["references"].tolist()))))
+        # the law of each tick that has a command (None where none is stamped at it)
+        where = np.minimum(np.searchsorted(columns["commands"], stamps), len(columns["commands"]) - 1)
+        commanded = columns["commands"][where] == stamps
+        names = np.array(reader.laws + [None], dtype=object)
+        tick_laws = np.where(commanded, names[columns["laws"].astype(np.int64)[where]], None)
+        self.law_name = tick_laws[0] if commanded[0] else description.get("law", "")
+        stretch = commanded & (tick_laws == self.law_name)
         end = len(stamps) if stretch.all() else int(np.argmin(stretch))   # up to the first switch away
-        stamps = stamps[:end]
+        stamps, position, applied = stamps[:end], position[:end], applied[:end]
         try:
             path = law_file(parameters, self.law_name, config)
         except ConfigError:
@@ -145,12 +144,10 @@ class Experiment:
         excitation = getattr(self.law, "excitation", None)
         if excitation is not None:
             excitation = np.concatenate([excitation, np.zeros(max(0, len(stamps) - len(excitation)))])[:len(stamps)]
-        delays = {pwm[stamp][1] for stamp in stamps}
-        position = np.array([states[stamp] for stamp in stamps])
         steps = tuple(channel.resolution for channel in channels) if readings else None
         try:
-            self.recording = Recording(stamps * 1e-9, [pwm[stamp][0] for stamp in stamps], position[:, 0],
-                                       position[:, 1], excitation, command_delay=max(delays), k_t=self.plant.k_t,
+            self.recording = Recording(stamps * 1e-9, applied[:, 0], position[:, 0], position[:, 1], excitation,
+                                       command_delay=float(np.max(applied[:, 1])), k_t=self.plant.k_t,
                                        sensor_steps=steps)
         except ConfigError as error:
             raise BagError(f"{file}: {error}") from None
