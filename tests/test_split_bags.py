@@ -48,6 +48,10 @@ def listed_files(bag: Path) -> list[str]:
     return yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["relative_file_paths"]
 
 
+def custom_data(bag: Path) -> dict:
+    return yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"] or {}
+
+
 def test_the_bag_is_split_into_the_files_its_metadata_lists(split):
     bag, _ = split
     files = listed_files(bag)
@@ -117,7 +121,10 @@ def test_read_bag_and_the_bag_tools_read_the_split_bag_as_one(split, ros_env, tm
     assert metrics["pd (recorded)"] == metrics["pd (re-run)"]   # the whole run re-run, to the bit
 
 
-def test_a_ctrl_c_mid_split_leaves_every_file_readable(ros_env, tmp_path):
+@pytest.mark.parametrize("stop, status", [(signal.SIGINT, 130), (signal.SIGKILL, -signal.SIGKILL)])
+def test_a_stop_mid_split_leaves_every_file_readable(ros_env, tmp_path, stop, status):
+    """Ctrl-C, or kill -9 of wire-sim run (its bag writer process then completes the bag with what it
+    was sent), once the third file is being written: every file listed and readable, the ticks from 0."""
     bag = tmp_path / "cut"
     run = LiveRun(ros_env, "--duration", "0", "--bag", str(bag), "--max-bag-size", "262144",
                   "--log-dir", str(tmp_path / "logs"))
@@ -125,16 +132,19 @@ def test_a_ctrl_c_mid_split_leaves_every_file_readable(ros_env, tmp_path):
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and len(list(bag.glob("*.mcap"))) < 3:
         time.sleep(0.2)
-    run.send_signal(signal.SIGINT)
+    run.send_signal(stop)
     run.communicate(timeout=120)
-    assert run.returncode == 130, "".join(run.stderr_lines)
+    assert run.returncode == status, "".join(run.stderr_lines)
+    deadline = time.monotonic() + 60   # after a kill -9 the writer process closes the bag by itself
+    while stop == signal.SIGKILL and time.monotonic() < deadline and "closed" not in custom_data(bag):
+        time.sleep(0.2)
     files = listed_files(bag)
     assert len(files) >= 3 and sorted(path.name for path in bag.glob("*.mcap")) == sorted(files)
     check_bag(bag)
     messages, error = read_messages_list(bag)
     assert error is None
     clock = [log_time for topic, _, log_time, _ in messages if topic == "/clock"]
-    assert clock == [k * TICK_NS for k in range(len(clock))]
+    assert len(clock) > 1000 and clock == [k * TICK_NS for k in range(len(clock))]
 
 
 @pytest.fixture(scope="module")

@@ -49,7 +49,8 @@ def info_command(args) -> int:
     if args.json:
         print(json.dumps({**info, "topics": [vars(topic) for topic in info["topics"]]}))
         return 0
-    print(f"bag      {info['file']}\nsize     {info['size_bytes'] / 1e6:.3f} MB\n"
+    files = f" (and {len(info['files']) - 1} more files)" if len(info["files"]) > 1 else ""
+    print(f"bag      {info['file']}{files}\nsize     {info['size_bytes'] / 1e6:.3f} MB\n"
           f"start    {info['start_ns'] * 1e-9:.6f} s (simulated)\nduration {info['duration_ns'] * 1e-9:.6f} s\n"
           f"messages {info['message_count']}")
     for topic in info["topics"]:
