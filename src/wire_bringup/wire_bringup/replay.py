@@ -44,6 +44,7 @@ class Pace:
         return self.recorded / self.wall if self.recorded and self.wall else None
 
     def kept(self, rate: float) -> bool:
+        """Whether the replay held ``rate``: it took no longer than 1 / HELD of recorded / rate."""
         held = self.held()
         return held is None or held >= HELD * rate
 
