@@ -200,6 +200,9 @@ def main(argv=None) -> dict:
     previous = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
     figures = {key.removeprefix("long_bag."): value for key, value in previous.items() if key.startswith("long_bag.")}
     figures[f"load_before_{'_'.join(steps)}"] = os.getloadavg()[0]
+    if "record" not in steps:   # the bags recorded before
+        for name, duration in (("default", 4.0), ("short", args.short_minutes * 60)):
+            describe(args.dir, name, duration, figures)
     for step in steps:
         if step == "record":
             record(args.dir, env, args.minutes, args.short_minutes, figures, args.record_long)
