@@ -197,8 +197,11 @@ def rerun_with_law(args, config: Path) -> int:
     conditions = recorded_conditions(file, description, parameters, run.events, tick)
     recorded = run.trace
     reference = RecordedReference(recorded.reference, tick, conditions["frequency"], conditions["sine"])
-    rerun_trace = rerun(law, reference, len(recorded), conditions["params"], conditions["faults"],
-                        conditions["dsp"], conditions["changes"])
+    from tqdm import tqdm
+    with tqdm(total=len(recorded), unit="tick", desc=f"replay --law {args.law}", file=sys.stderr, delay=2.0,
+              disable=not sys.stderr.isatty(), leave=False) as bar:
+        rerun_trace = rerun(law, reference, len(recorded), conditions["params"], conditions["faults"],
+                            conditions["dsp"], conditions["changes"], progress=lambda done, _: bar.update(done - bar.n))
     switches = run.switches()
     label = "->".join(name for _, name in switches)
     results = {name: tracking_metrics(trace.time, trace.reference, trace.load_angle, reference)
@@ -225,21 +228,39 @@ def rerun_with_law(args, config: Path) -> int:
     return 0
 
 
+PLOT_POINTS = 20_000   # points a line of the overlay plot draws at most (the figure is 810 pixels wide)
+
+
+def envelope(time, values):
+    """(time, values) of a line to draw: as they are up to PLOT_POINTS, else each of PLOT_POINTS / 2
+    buckets' first time with its minimum and its maximum (every peak stays; memory and drawing time
+    do not grow with the run)."""
+    import numpy as np
+    if len(values) <= PLOT_POINTS:
+        return time, values
+    size = -(-len(values) // (PLOT_POINTS // 2))   # samples a bucket
+    buckets = -(-len(values) // size)
+    padded = np.concatenate([values, np.full(size * buckets - len(values), values[-1])]).reshape(buckets, size)
+    starts = time[::size]
+    return np.repeat(starts, 2), np.column_stack([padded.min(axis=1), padded.max(axis=1)]).ravel()
+
+
 def overlay_plot(recorded, rerun, recorded_label: str, law: str, switches: list,
                  changes: list):
     """The figure of the output angle and the command of both runs; the recorded run's law
-    switches as dashed lines (named), its plant changes as dotted ones."""
+    switches as dashed lines (named), its plant changes as dotted ones; each line its ``envelope``."""
     import numpy as np
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, (response, command) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    response.plot(recorded.time, recorded.reference, color="0.6", lw=1, label="reference (recorded)")
-    response.plot(recorded.time, recorded.load_angle, lw=1, label=f"{recorded_label} (recorded)")
-    response.plot(rerun.time, rerun.load_angle, lw=1, ls="--", label=f"{law} (re-run)")
+    response.plot(*envelope(recorded.time, recorded.reference), color="0.6", lw=1, label="reference (recorded)")
+    response.plot(*envelope(recorded.time, recorded.load_angle), lw=1, label=f"{recorded_label} (recorded)")
+    response.plot(*envelope(rerun.time, rerun.load_angle), lw=1, ls="--", label=f"{law} (re-run)")
     response.set_ylabel("output angle (rad)")
-    command.plot(recorded.time, np.clip(recorded.command, -1, 1), lw=0.6, label=f"{recorded_label} (recorded)")
-    command.plot(rerun.time, np.clip(rerun.command, -1, 1), lw=0.6, ls="--", label=f"{law} (re-run)")
+    command.plot(*envelope(recorded.time, np.clip(recorded.command, -1, 1)), lw=0.6,
+                 label=f"{recorded_label} (recorded)")
+    command.plot(*envelope(rerun.time, np.clip(rerun.command, -1, 1)), lw=0.6, ls="--", label=f"{law} (re-run)")
     command.set_ylabel("command u")
     command.set_xlabel("time (s)")
     marks = response.get_xaxis_transform()

@@ -92,21 +92,19 @@ class Experiment:
         topics = ((READINGS,) if readings else (POSITIONS,)) + TOPICS[1:]
         channels = (dsp.motor_sensor, dsp.load_sensor)
         reader = RunReader(bag, topics, progress="identify" if progress else None)
-        parts = {"states": [], "positions": [], "pwm": [], "applied": [], "commands": [], "references": [], "laws": []}
-        for batch in reader.batches():   # one pass, as columns
+        counts = {topic.topic: topic.count for topic in bag_info(bag)["topics"]}
+        states, pwm, commands = (Columns(counts.get(topic, 0)) for topic in topics)
+        for batch in reader.batches():   # one pass, into arrays allocated once from the summary's counts
             if readings:
-                parts["states"].append(batch.reading_stamps)
-                parts["positions"].append(np.column_stack([channel.value(batch.readings[:, k])
-                                                           for k, channel in enumerate(channels)]))
+                states.add(file, batch.reading_stamps, *(channel.value(batch.readings[:, k])
+                                                         for k, channel in enumerate(channels)))
             else:
-                parts["states"].append(batch.state_stamps)
-                parts["positions"].append(batch.joints[:, :2])
-            parts["pwm"].append(batch.pwm_stamps)
-            parts["applied"].append(np.column_stack([np.where(batch.signs, batch.duties, -batch.duties), batch.delays]))
-            parts["commands"].append(batch.command_stamps)
-            parts["references"].append(batch.references)
-            parts["laws"].append(batch.laws)
-        columns = {name: np.concatenate(arrays) if arrays else np.zeros(0) for name, arrays in parts.items()}
+                states.add(file, batch.state_stamps, batch.joints[:, 0], batch.joints[:, 1])
+            pwm.add(file, batch.pwm_stamps, np.where(batch.signs, batch.duties, -batch.duties), batch.delays)
+            commands.add(file, batch.command_stamps, batch.references, batch.laws)
+        columns = {"states": states.stamps(), "pwm": pwm.stamps(), "commands": commands.stamps(),
+                   "positions": states.values(), "applied": pwm.values(), "references": commands.values()[:, 0],
+                   "laws": commands.values()[:, 1]}
         needs = "identify from the DSP's readings needs" if readings else "identify needs"
         for topic, name in zip(topics, ("states", "pwm", "commands")):
             if not len(columns[name]):
@@ -125,13 +123,12 @@ class Experiment:
         self.reference = (Reference(**json.loads(description["reference"])) if "reference" in description
                           else recorded_triangle(dict(zip(columns["commands"].tolist(),
                                                           columns["references"].tolist()))))
-        # the law of each tick that has a command (None where none is stamped at it)
+        # the law of each tick that has a command (-1 where none is stamped at it)
         where = np.minimum(np.searchsorted(columns["commands"], stamps), len(columns["commands"]) - 1)
         commanded = columns["commands"][where] == stamps
-        names = np.array(reader.laws + [None], dtype=object)
-        tick_laws = np.where(commanded, names[columns["laws"].astype(np.int64)[where]], None)
-        self.law_name = tick_laws[0] if commanded[0] else description.get("law", "")
-        stretch = commanded & (tick_laws == self.law_name)
+        tick_laws = np.where(commanded, columns["laws"][where], -1)   # index into reader.laws
+        self.law_name = reader.laws[int(tick_laws[0])] if commanded[0] else description.get("law", "")
+        stretch = tick_laws == (reader.laws.index(self.law_name) if self.law_name in reader.laws else -2)
         end = len(stamps) if stretch.all() else int(np.argmin(stretch))   # up to the first switch away
         stamps, position, applied = stamps[:end], position[:end], applied[:end]
         try:
@@ -162,6 +159,27 @@ class Experiment:
         period = 1.0 / reference.frequency
         return Triangle(reference.amplitude, 4.0 * reference.amplitude * reference.frequency, reference.offset,
                         max(1, math.ceil(self.recording.duration / period)))
+
+
+class Columns:
+    """A topic's stamps and two values per message, in arrays of the bag summary's count for it."""
+
+    def __init__(self, capacity: int):
+        self.times, self.columns, self.count = np.empty(capacity, np.int64), np.empty((capacity, 2)), 0
+
+    def add(self, file, stamps, first, second) -> None:
+        end = self.count + len(stamps)
+        if end > len(self.times):
+            raise BagError(f"{file}: more messages than its summary counts")
+        self.times[self.count:end] = stamps
+        self.columns[self.count:end, 0], self.columns[self.count:end, 1] = first, second
+        self.count = end
+
+    def stamps(self) -> np.ndarray:
+        return self.times[:self.count]
+
+    def values(self) -> np.ndarray:
+        return self.columns[:self.count]
 
 
 def recorded_triangle(references: dict):

@@ -95,13 +95,16 @@ STRETCH = 50_000   # ticks run at a time by ``rerun`` (10 s simulated): what it 
 
 
 def rerun(law: ControlLaw, reference: RecordedReference, ticks: int, params: PlantParameters,
-          faults: PlantFaults, dsp: DspConfig, changes: dict) -> Trace:
+          faults: PlantFaults, dsp: DspConfig, changes: dict, progress=None) -> Trace:
     """``law`` alone from rest on the recorded reference, with the recorded plant, DSP and changes;
-    run STRETCH ticks at a time into the Trace's arrays, allocated once."""
+    run STRETCH ticks at a time into the Trace's arrays, allocated once; ``progress(done, ticks)``
+    after each stretch."""
     runner = Rerun(law, reference, params, faults, dsp, dict(changes))
     names = [spec.name for spec in fields(Trace)]
     columns = np.empty((len(names), ticks))
     for start in range(0, ticks, STRETCH):
         part = runner.run(min(STRETCH, ticks - start))
         columns[:, start:start + len(part)] = [getattr(part, name) for name in names]
+        if progress:
+            progress(start + len(part), ticks)
     return Trace(*columns)
