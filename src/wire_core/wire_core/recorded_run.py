@@ -23,8 +23,7 @@ class RecordedReference:
     samples), standing in for ``Reference``: called at a sample time it gives the recorded value of
     that tick. ``plateaus`` are its constant stretches (what the metrics measure steps on), none
     when a wave without plateaus was in use (``sine``: a sine or a triangle); ``frequency`` is the
-    last one in use (the metrics' tail of the last period). ``extend`` adds the values of the next
-    ticks, and ``forget`` drops those before a tick (a long run read a stretch at a time)."""
+    last one in use (the metrics' tail of the last period)."""
 
     def __init__(self, values, tick: float, frequency: float, sine: bool = False):
         self.values = np.asarray(values, dtype=float)
@@ -32,18 +31,10 @@ class RecordedReference:
         self.tick_ns = round(tick * 1e9)
         self.frequency = float(frequency)
         self.sine = sine
-        self.first = 0       # the tick of values[0]
 
     def __call__(self, t: float) -> float:
-        k = min(max(round(t * 1e9 / self.tick_ns) - self.first, 0), len(self.values) - 1)
+        k = min(max(round(t * 1e9 / self.tick_ns), 0), len(self.values) - 1)
         return float(self.values[k])
-
-    def extend(self, values) -> None:
-        self.values = np.concatenate([self.values, np.asarray(values, dtype=float)])
-
-    def forget(self, tick: int) -> None:
-        drop = min(max(tick - self.first, 0), len(self.values))
-        self.values, self.first = self.values[drop:], self.first + drop
 
     def plateaus(self, duration: float) -> list[tuple[float, float, float]]:
         """(start, end, level) of each stretch of equal values, times as the recorded stamps give them."""
@@ -61,34 +52,13 @@ class ChangingPlant(WirePlant):
 
     def __init__(self, params: PlantParameters, changes: dict, tick: float, faults: PlantFaults):
         super().__init__(params, tick=tick, faults=faults)
-        self.changes = changes   # the caller's: it may add changes for ticks still to run
+        self.changes = dict(changes)
 
     def step(self, command: float, previous_command: float | None = None, delay: float = 0.0):
         change = self.changes.get(self.ticks)
         if change is not None:
             self.params, self.faults = change
         return super().step(command, previous_command, delay)
-
-
-class Rerun:
-    """``law`` alone from rest on the recorded reference, with the recorded plant, DSP and changes
-    ({tick: (parameters, faults)}), a stretch of ticks at a time (``run``); ``advance(values)``
-    runs the ticks of the recorded reference's next ``values`` (a long run read as it is recorded:
-    ``changes`` may grow meanwhile, for ticks still to run)."""
-
-    def __init__(self, law: ControlLaw, reference: RecordedReference, params: PlantParameters, faults: PlantFaults,
-                 dsp: DspConfig, changes: dict):
-        self.reference, self.changes = reference, changes
-        plant = ChangingPlant(params, changes, reference.tick, faults)
-        self.loop = Loop(plant, Dsp(dsp, reference.tick), Controller(law, reference))
-
-    def run(self, ticks: int) -> Trace:
-        return self.loop.run(ticks)
-
-    def advance(self, values) -> Trace:
-        self.reference.forget(self.loop.ticks)
-        self.reference.extend(values)
-        return self.loop.run(len(values))
 
 
 STRETCH = 50_000   # ticks run at a time by ``rerun`` (10 s simulated): what it holds beyond its result
@@ -99,11 +69,12 @@ def rerun(law: ControlLaw, reference: RecordedReference, ticks: int, params: Pla
     """``law`` alone from rest on the recorded reference, with the recorded plant, DSP and changes;
     run STRETCH ticks at a time into the Trace's arrays, allocated once; ``progress(done, ticks)``
     after each stretch."""
-    runner = Rerun(law, reference, params, faults, dsp, dict(changes))
+    plant = ChangingPlant(params, changes, reference.tick, faults)
+    loop = Loop(plant, Dsp(dsp, reference.tick), Controller(law, reference))
     names = [spec.name for spec in fields(Trace)]
     columns = np.empty((len(names), ticks))
     for start in range(0, ticks, STRETCH):
-        part = runner.run(min(STRETCH, ticks - start))
+        part = loop.run(min(STRETCH, ticks - start))
         columns[:, start:start + len(part)] = [getattr(part, name) for name in names]
         if progress:
             progress(start + len(part), ticks)
