@@ -132,7 +132,8 @@ def read_bag(path) -> Run:
     Parameters
     ----------
     path : str or Path
-        The bag folder (metadata.yaml read with rosbag2's rules) or its .mcap file.
+        The bag folder (metadata.yaml read with rosbag2's rules; a split bag's files read as one)
+        or its .mcap file. Read in one pass into the Run's arrays, allocated once.
 
     Returns
     -------
