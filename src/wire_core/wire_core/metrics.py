@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 
-from .reference import Reference
 
 SETTLING_BAND = 0.02       # fraction of the step size
 STEADY_STATE_TAIL = 0.1    # fraction of each plateau averaged for the steady-state error
