@@ -7,7 +7,7 @@ import sys
 
 from wire_core.validation import ConfigError, argument, rate
 
-from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, read_messages, read_metadata
+from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, read_metadata
 from .domains import own_domain_id
 from .options import add_overwrite, outputs
 
@@ -49,7 +49,8 @@ def info_command(args) -> int:
     if args.json:
         print(json.dumps({**info, "topics": [vars(topic) for topic in info["topics"]]}))
         return 0
-    print(f"bag      {info['file']}\nsize     {info['size_bytes'] / 1e6:.3f} MB\n"
+    files = f" (and {len(info['files']) - 1} more files)" if len(info["files"]) > 1 else ""
+    print(f"bag      {info['file']}{files}\nsize     {info['size_bytes'] / 1e6:.3f} MB\n"
           f"start    {info['start_ns'] * 1e-9:.6f} s (simulated)\nduration {info['duration_ns'] * 1e-9:.6f} s\n"
           f"messages {info['message_count']}")
     for topic in info["topics"]:
@@ -68,85 +69,44 @@ def replay_command(args, config: Path) -> int:
     if missing:
         raise BagError(f"{info['file']}: no topic {missing[0]} (has {', '.join(available)})")
     domain_id = own_domain_id(args.domain_id, "replay")
-    print(f"replaying {info['file']} on ROS_DOMAIN_ID {domain_id}", file=sys.stderr, flush=True)
-    count = replay_bag(info["file"], {topic: available[topic] for topic in topics}, domain_id, args.rate, args.loop)
-    print(f"replayed {count} messages from {info['file']}")
+    print(f"replaying {args.bag} on ROS_DOMAIN_ID {domain_id}", file=sys.stderr, flush=True)
+    pace = replay_bag(args.bag, {topic: available[topic] for topic in topics}, domain_id, args.rate, args.loop,
+                      progress="replay")
+    print(f"replayed {pace.messages} messages from {args.bag}: {pace.recorded:.3f} s of recording in {pace.wall:.3f} s")
+    if not pace.kept(args.rate):
+        print(f"wire-sim replay: --rate {args.rate:g} not held: this machine published at rate {pace.held():.3g} "
+              f"({pace.recorded:.3f} s recorded in {pace.wall:.3f} s)", file=sys.stderr)
     return 0
-
-
-EXPECTED_TYPES = {"/wire/joint_states": "sensor_msgs/msg/JointState",
-                  "/controller/command": "wire_interfaces/msg/ActuatorCommand",
-                  "/dsp/pwm": "wire_interfaces/msg/PwmCommand",
-                  "/dsp/adc": "wire_interfaces/msg/AdcSample",
-                  "/controller/status": "wire_interfaces/msg/ControllerStatus",
-                  "/parameter_events": "rcl_interfaces/msg/ParameterEvent"}
-
-
-def read_run(bag, with_dsp: bool = False, with_events: bool = False) -> dict:
-    """A recorded run, decoded: states [(stamp, positions, velocities, efforts)] in tick order,
-    commands {stamp: (reference, command, law)}; with ``with_dsp`` also pwm {stamp: (duty, sign)}
-    and compute [(time s, compute time s)] from controller/status; with ``with_events`` the
-    parameter changes [(log time, node name, {parameter: value})] of /parameter_events."""
-    from rcl_interfaces.msg import ParameterEvent
-    from rclpy.parameter import parameter_value_to_python
-    from rclpy.serialization import deserialize_message
-    from wire_core.simulation import JOINT_NAMES
-    from wire_graph import contract, wire_format
-    from wire_interfaces.msg import ControllerStatus
-    run = {"states": [], "commands": {}, "pwm": {}, "compute": [], "events": []}
-    wanted = (["/wire/joint_states", "/controller/command"] + (["/dsp/pwm", "/controller/status"] if with_dsp else [])
-              + (["/parameter_events"] if with_events else []))
-    file = bag_file(bag)
-    for topic, type_name, log_time, data in read_messages(file, topics=wanted):
-        if type_name != EXPECTED_TYPES[topic]:
-            raise BagError(f"{file}: {topic} has type {type_name or 'unknown'}, not {EXPECTED_TYPES[topic]}")
-        if topic == "/wire/joint_states":   # the graph's codecs (other shapes through rclpy)
-            _, positions, velocities, efforts = wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)
-            run["states"].append((log_time, positions, velocities, efforts))
-        elif topic == "/controller/command":
-            _, command, reference, law, _, _ = wire_format.decode_command(data)
-            run["commands"][log_time] = (reference, command, law)
-        elif topic == "/dsp/pwm":
-            _, _, duty, sign, _, _ = wire_format.decode_pwm(data)
-            run["pwm"][log_time] = (duty, sign)
-        elif topic == "/controller/status":
-            run["compute"].append((log_time * 1e-9, deserialize_message(data, ControllerStatus).compute_time_mean))
-        else:
-            event = deserialize_message(data, ParameterEvent)
-            if event.changed_parameters:
-                run["events"].append((log_time, event.node.rsplit("/", 1)[-1],
-                                      {p.name: parameter_value_to_python(p.value) for p in event.changed_parameters}))
-    if not run["states"]:
-        raise BagError(f"{file}: no /wire/joint_states messages")
-    run["states"].sort()
-    return run
 
 
 def rrd_command(args) -> int:
-    """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file."""
-    from .dashboard import Dashboard, open_stream, ticks_from_messages
+    """The bag's ticks through the same Dashboard as a live run, saved to an .rrd file: read in one
+    pass a batch at a time (``recorded.RunReader``), each batch sent as it is read."""
+    from .dashboard import Dashboard, Ticks, open_stream
+    from .recorded import COMMANDS, PWM, STATES, STATUS, HeldCommands, RunReader
+    radius = 5e-3   # m: the load pulley's, as the live dashboard shows the load
     directory = bag_file(args.bag).parent
     files = outputs(args)
     out = files.file("--out", args.out or directory / f"{directory.name}.rrd")
-    run = read_run(args.bag, with_dsp=True)
+    reader = RunReader(args.bag, [STATES, COMMANDS, PWM, STATUS], progress="rrd")
+    held, ticks = HeldCommands(), 0
     with files:
         stream, _ = open_stream(save=files.temporary(out))
         dashboard = Dashboard(stream)
-        dashboard.send(ticks_from_messages(run["states"], run["commands"], run["pwm"]))
-        dashboard.compute_time(*zip(*run["compute"]) if run["compute"] else ((), ()))
+        for batch in reader.batches():
+            reference, command, law = held.at_states(batch)
+            duty, sign = batch.pwm_at_states()
+            joints, names = batch.joints, reader.laws
+            dashboard.send(Ticks(batch.state_stamps * 1e-9, reference, joints[:, 1], joints[:, 0], joints[:, 1] * radius,
+                                 joints[:, 5] / radius, command, duty, sign.astype(float),
+                                 [names[k] if k >= 0 else "" for k in law.tolist()]))
+            dashboard.compute_time(*batch.compute)
+            ticks += len(batch.state_stamps)
+        if not ticks:
+            raise BagError(f"{reader.file}: no /wire/joint_states messages")
         stream.flush()
-    print(f"wrote {out} ({len(run['states'])} ticks)")
+    print(f"wrote {out} ({ticks} ticks)")
     return 0
-
-
-def law_switches(run: dict) -> list[tuple[float, str]]:
-    """(time s, law) of the first tick of each stretch of one law in the recorded run, in order."""
-    switches = []
-    for stamp, *_ in run["states"]:
-        sample = run["commands"].get(stamp)
-        if sample is not None and (not switches or sample[2] != switches[-1][1]):
-            switches.append((stamp * 1e-9, sample[2]))
-    return switches
 
 
 def law_file(parameters: dict, law: str, config: Path) -> Path:
@@ -222,7 +182,7 @@ def rerun_with_law(args, config: Path) -> int:
     from wire_core.laws import load_law_file
     from wire_core.metrics import tracking_metrics
     from wire_core.recorded_run import RecordedReference, rerun
-    from wire_core.simulation import Trace
+    from .recorded import read_ticks
     file = bag_file(args.bag)
     description = read_metadata(file)
     if "reference" not in description:
@@ -232,14 +192,17 @@ def rerun_with_law(args, config: Path) -> int:
     files = outputs(args)
     out = files.file("--out", args.out or file.parent / f"replay-{args.law}.png")
     law = load_law_file(path)
-    run = read_run(file, with_events=True)
+    run = read_ticks(args.bag, with_events=True, progress="replay --law")
     tick = float(parameters.get("plant", {}).get("tick", TICK))
-    conditions = recorded_conditions(file, description, parameters, run["events"], tick)
-    recorded = Trace.from_messages(run["states"], run["commands"])
+    conditions = recorded_conditions(file, description, parameters, run.events, tick)
+    recorded = run.trace
     reference = RecordedReference(recorded.reference, tick, conditions["frequency"], conditions["sine"])
-    rerun_trace = rerun(law, reference, len(recorded), conditions["params"], conditions["faults"],
-                        conditions["dsp"], conditions["changes"])
-    switches = law_switches(run)
+    from tqdm import tqdm
+    with tqdm(total=len(recorded), unit="tick", desc=f"replay --law {args.law}", file=sys.stderr, delay=2.0,
+              disable=not sys.stderr.isatty(), leave=False) as bar:
+        rerun_trace = rerun(law, reference, len(recorded), conditions["params"], conditions["faults"],
+                            conditions["dsp"], conditions["changes"], progress=lambda done, _: bar.update(done - bar.n))
+    switches = run.switches()
     label = "->".join(name for _, name in switches)
     results = {name: tracking_metrics(trace.time, trace.reference, trace.load_angle, reference)
                for name, trace in ((f"{label} (recorded)", recorded), (f"{args.law} (re-run)", rerun_trace))}
@@ -265,21 +228,39 @@ def rerun_with_law(args, config: Path) -> int:
     return 0
 
 
+PLOT_POINTS = 20_000   # points a line of the overlay plot draws at most (the figure is 810 pixels wide)
+
+
+def envelope(time, values):
+    """(time, values) of a line to draw: as they are up to PLOT_POINTS, else each of PLOT_POINTS / 2
+    buckets' first time with its minimum and its maximum (every peak stays; memory and drawing time
+    do not grow with the run)."""
+    import numpy as np
+    if len(values) <= PLOT_POINTS:
+        return time, values
+    size = -(-len(values) // (PLOT_POINTS // 2))   # samples a bucket
+    buckets = -(-len(values) // size)
+    padded = np.concatenate([values, np.full(size * buckets - len(values), values[-1])]).reshape(buckets, size)
+    starts = time[::size]
+    return np.repeat(starts, 2), np.column_stack([padded.min(axis=1), padded.max(axis=1)]).ravel()
+
+
 def overlay_plot(recorded, rerun, recorded_label: str, law: str, switches: list,
                  changes: list):
     """The figure of the output angle and the command of both runs; the recorded run's law
-    switches as dashed lines (named), its plant changes as dotted ones."""
+    switches as dashed lines (named), its plant changes as dotted ones; each line its ``envelope``."""
     import numpy as np
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, (response, command) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    response.plot(recorded.time, recorded.reference, color="0.6", lw=1, label="reference (recorded)")
-    response.plot(recorded.time, recorded.load_angle, lw=1, label=f"{recorded_label} (recorded)")
-    response.plot(rerun.time, rerun.load_angle, lw=1, ls="--", label=f"{law} (re-run)")
+    response.plot(*envelope(recorded.time, recorded.reference), color="0.6", lw=1, label="reference (recorded)")
+    response.plot(*envelope(recorded.time, recorded.load_angle), lw=1, label=f"{recorded_label} (recorded)")
+    response.plot(*envelope(rerun.time, rerun.load_angle), lw=1, ls="--", label=f"{law} (re-run)")
     response.set_ylabel("output angle (rad)")
-    command.plot(recorded.time, np.clip(recorded.command, -1, 1), lw=0.6, label=f"{recorded_label} (recorded)")
-    command.plot(rerun.time, np.clip(rerun.command, -1, 1), lw=0.6, ls="--", label=f"{law} (re-run)")
+    command.plot(*envelope(recorded.time, np.clip(recorded.command, -1, 1)), lw=0.6,
+                 label=f"{recorded_label} (recorded)")
+    command.plot(*envelope(rerun.time, np.clip(rerun.command, -1, 1)), lw=0.6, ls="--", label=f"{law} (re-run)")
     command.set_ylabel("command u")
     command.set_xlabel("time (s)")
     marks = response.get_xaxis_transform()

@@ -1,10 +1,12 @@
 """A recorded run re-run offline through a law: the recording's reference replayed sample by sample,
 and the plant's parameters and faults changed at the ticks at which the run changed them.
 
-The loop is ``simulation.simulate`` (the graph's order of events, so the recorded law re-run on a
+The loop is ``simulation.Loop`` (the graph's order of events, so the recorded law re-run on a
 recording gives its samples to the bit); ``ChangingPlant`` does what the plant node does with a
 run-time parameter change between two ticks: the change applies from the next integration.
 """
+
+from dataclasses import fields
 
 import numpy as np
 
@@ -13,14 +15,15 @@ from .dsp import Dsp, DspConfig
 from .faults import PlantFaults
 from .laws import ControlLaw
 from .plant import PlantParameters, WirePlant
-from .simulation import Trace, simulate
+from .simulation import Loop, Trace
 
 
 class RecordedReference:
     """The reference a recorded controller computed, one value per plant tick (held between its
     samples), standing in for ``Reference``: called at a sample time it gives the recorded value of
     that tick. ``plateaus`` are its constant stretches (what the metrics measure steps on), none
-    when a sine was in use; ``frequency`` is the last one in use (the metrics' sine tail)."""
+    when a wave without plateaus was in use (``sine``: a sine or a triangle); ``frequency`` is the
+    last one in use (the metrics' tail of the last period)."""
 
     def __init__(self, values, tick: float, frequency: float, sine: bool = False):
         self.values = np.asarray(values, dtype=float)
@@ -58,8 +61,21 @@ class ChangingPlant(WirePlant):
         return super().step(command, previous_command, delay)
 
 
+STRETCH = 50_000   # ticks run at a time by ``rerun`` (10 s simulated): what it holds beyond its result
+
+
 def rerun(law: ControlLaw, reference: RecordedReference, ticks: int, params: PlantParameters,
-          faults: PlantFaults, dsp: DspConfig, changes: dict) -> Trace:
-    """``law`` alone from rest on the recorded reference, with the recorded plant, DSP and changes."""
+          faults: PlantFaults, dsp: DspConfig, changes: dict, progress=None) -> Trace:
+    """``law`` alone from rest on the recorded reference, with the recorded plant, DSP and changes;
+    run STRETCH ticks at a time into the Trace's arrays, allocated once; ``progress(done, ticks)``
+    after each stretch."""
     plant = ChangingPlant(params, changes, reference.tick, faults)
-    return simulate(plant, Dsp(dsp, reference.tick), Controller(law, reference), ticks)
+    loop = Loop(plant, Dsp(dsp, reference.tick), Controller(law, reference))
+    names = [spec.name for spec in fields(Trace)]
+    columns = np.empty((len(names), ticks))
+    for start in range(0, ticks, STRETCH):
+        part = loop.run(min(STRETCH, ticks - start))
+        columns[:, start:start + len(part)] = [getattr(part, name) for name in names]
+        if progress:
+            progress(start + len(part), ticks)
+    return Trace(*columns)
