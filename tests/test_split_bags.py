@@ -214,3 +214,48 @@ def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_sp
         assert abs(waited[-1] - due[-1]) <= 0.03 * due[-1], stdout + stderr
     else:              # a machine too loaded for RATE: the rate it says it held is the one the subscriber saw
         assert waited[-1] == pytest.approx(due[-1] * RATE / float(held.group(1)), rel=0.05), stdout + stderr
+
+
+@pytest.mark.parametrize("args, reason", [
+    (("--max-bag-size", "10"), "wire-sim run: argument --max-bag-size: must be 0 (no splitting) or a whole number of "
+                               "bytes >= 262144 (got 10)"),
+    (("--max-bag-size", "1e8"), "wire-sim run: argument --max-bag-size: must be a whole number (got '1e8')"),
+    (("--max-bag-duration", "3601"), "wire-sim run: argument --max-bag-duration: must be 0 (no splitting) or a whole "
+                                     "number of seconds in 1..3600 (got 3601)"),
+    (("--max-bag-duration", "0.5"), "wire-sim run: argument --max-bag-duration: must be a whole number (got '0.5')"),
+    (("--max-bag-size", "262144"), "wire-sim: --max-bag-size: splits the bag of --bag, and no --bag was given"),
+    (("--max-bag-duration", "1"), "wire-sim: --max-bag-duration: splits the bag of --bag, and no --bag was given")])
+def test_bad_split_options_are_refused_in_one_line(ros_env, tmp_path, args, reason):
+    result = subprocess.run(["wire-sim", "run", *args], env=ros_env, capture_output=True, text=True, timeout=60,
+                            cwd=tmp_path)
+    assert result.returncode == 2 and result.stderr.strip() == reason
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("parameter, value", [("max_bag_size", "100"), ("max_bag_duration", "-1"),
+                                              ("max_bag_size", "true")])
+def test_the_recorder_node_refuses_a_bad_split_in_one_line(ros_env, tmp_path, parameter, value):
+    from ament_index_python.packages import get_package_prefix
+    executable = f"{get_package_prefix('wire_recorder_node')}/lib/wire_recorder_node/wire_recorder"
+    result = subprocess.run([executable, "--ros-args", "-p", f"bag:={tmp_path / 'bag'}", "-p", f"{parameter}:={value}"],
+                            env=ros_env, capture_output=True, text=True, timeout=60)
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.returncode == 2
+    assert len(lines) == 1 and lines[0].startswith(f"wire_recorder: {parameter}: must be 0 (no splitting)"), lines
+    assert not (tmp_path / "bag").exists()
+
+
+@pytest.mark.parametrize("parameter, value, reason", [
+    ("expected_ticks", "true", "expected_ticks: must be a whole number (got True)"),
+    ("tick", "'x'", "tick: must be a floating-point number (got 'x')"),
+    ("bag", "5", "bag: must be a string (got 5)")])
+def test_the_recorder_node_refuses_a_parameter_of_the_wrong_type_in_one_line(ros_env, tmp_path, parameter, value,
+                                                                             reason):
+    """The recorder's parameters are refused as every node's are (OneLineRefusals), not by an rclpy traceback."""
+    from ament_index_python.packages import get_package_prefix
+    executable = f"{get_package_prefix('wire_recorder_node')}/lib/wire_recorder_node/wire_recorder"
+    arguments = [] if parameter == "bag" else ["-p", f"bag:={tmp_path / 'bag'}"]
+    result = subprocess.run([executable, "--ros-args", *arguments, "-p", f"{parameter}:={value}"],
+                            env=ros_env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and result.stderr == f"wire_recorder: {reason}\n", result.stderr
+    assert not (tmp_path / "bag").exists()

@@ -108,8 +108,8 @@ def check_range(parameter: Parameter, descriptor: ParameterDescriptor) -> None:
 
 
 class OneLineRefusals:
-    """For a LockstepNode class (listed before it): every refusal of a parameter, at start-up and
-    at run time, in the project's words, ``NAME: reason (got VALUE)``.
+    """For a node class (listed before it: a LockstepNode, the recorder): every refusal of a
+    parameter, at start-up and at run time, in the project's words, ``NAME: reason (got VALUE)``.
 
     rclpy checks a few things before the node's own callbacks see a value, and words them its
     way: an undeclared name ("Invalid access to undeclared parameter(s): []"), a value outside
@@ -119,7 +119,26 @@ class OneLineRefusals:
     parameter``, ``NAME: fixed at start-up``, ``NAME: must be in [LOW, HIGH] (got
     VALUE)``, ``NAME: must be a string (got 5)``. The descriptors keep their ranges (tools read
     them). Both parameter services, set_parameters and set_parameters_atomically, call
-    ``set_parameters_atomically``; every node's declaration calls ``declare_parameter``."""
+    ``set_parameters_atomically``; every node's declaration calls ``declare_parameter``. A
+    parameter outside RUN_TIME is fixed at start-up (``fixed_refusal``), and one given to the node
+    that it does not declare is refused (``refuse_unknown_overrides``)."""
+
+    RUN_TIME: tuple = ()   # parameter names, or prefixes ending in "." (e.g. "faults.")
+
+    def fixed_refusal(self, parameters) -> SetParametersResult | None:
+        """The refusal of a change to a parameter outside RUN_TIME (None: every one may change)."""
+        for parameter in parameters:
+            name = parameter.name
+            if name != "use_sim_time" and not any(name == allowed or (allowed.endswith(".") and name.startswith(allowed))
+                                                  for allowed in self.RUN_TIME):
+                return SetParametersResult(successful=False, reason=f"{name}: fixed at start-up")
+        return None
+
+    def refuse_unknown_overrides(self) -> None:
+        """A parameter given to this node that it does not declare is a mistake: refuse it."""
+        unknown = sorted(set(self._parameter_overrides) - set(self._parameters))
+        if unknown:
+            raise ConfigError(f"{unknown[0]}: unknown parameter")
 
     def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False):
         given = None if ignore_override else self._parameter_overrides.get(name)

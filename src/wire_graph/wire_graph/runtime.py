@@ -15,7 +15,7 @@ import signal
 import sys
 import time
 
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
@@ -59,9 +59,8 @@ def stop_on_signals(stop, ignore_once_stopped: bool = False):
 
 class LockstepNode(Node):
     """A node of the lockstep loop. Subclasses list the peers they need, what ``start`` does and
-    which parameters may change at run time (RUN_TIME); every other one is read at start-up."""
-
-    RUN_TIME: tuple = ()   # parameter names, or prefixes ending in "." (e.g. "faults.")
+    which parameters may change at run time (``OneLineRefusals.RUN_TIME``); every other one is
+    read at start-up."""
 
     def __init__(self, name: str):
         super().__init__(name)
@@ -142,21 +141,6 @@ class LockstepNode(Node):
 
     def check_timeouts(self) -> None:
         """The node's wall-clock timeouts (poll). Default: none."""
-
-    def fixed_refusal(self, parameters) -> SetParametersResult | None:
-        """The refusal of a change to a parameter outside RUN_TIME (None: every one may change)."""
-        for parameter in parameters:
-            name = parameter.name
-            if name != "use_sim_time" and not any(name == allowed or (allowed.endswith(".") and name.startswith(allowed))
-                                                  for allowed in self.RUN_TIME):
-                return SetParametersResult(successful=False, reason=f"{name}: fixed at start-up")
-        return None
-
-    def refuse_unknown_overrides(self) -> None:
-        """A parameter given to this node that it does not declare is a mistake: refuse it."""
-        unknown = sorted(set(self._parameter_overrides) - set(self._parameters))
-        if unknown:
-            raise ConfigError(f"{unknown[0]}: unknown parameter")
 
     def peers_matched(self) -> bool:
         for endpoint, needed in self.required_peers():

@@ -31,7 +31,7 @@ from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, Pw
 
 from wire_core.validation import ConfigError, bag_duration, bag_size
 from wire_graph import contract, diagnostics, wire_format
-from wire_graph.parameters import refuse
+from wire_graph.parameters import OneLineRefusals, refuse
 from wire_graph.pump import SubscriptionPump
 from wire_graph.runtime import stop_on_signals
 from wire_graph.tally import LockstepTally, StampGuard
@@ -63,7 +63,7 @@ def type_name(message_type) -> str:
     return f"{module}/msg/{message_type.__name__}"
 
 
-class Recorder(Node):
+class Recorder(OneLineRefusals, Node):
     NODE_NAME = "wire_recorder"
 
     def __init__(self):
