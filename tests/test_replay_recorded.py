@@ -110,6 +110,9 @@ def test_replay_through_the_recorded_law_reproduces_a_run_changed_while_it_ran(c
     at_its_tick = {friction_tick: (changed, PlantFaults())}
     exact = rerun(law, per_tick, ticks, identified, PlantFaults(), DspConfig(), at_its_tick)
     assert np.array_equal(exact.load_angle, angles)
+    # the replay took its metrics a batch at a time as it read: those of the whole run at once
+    time = np.arange(ticks) * TICK_NS * 1e-9
+    assert replay["metrics"]["pd_run (recorded)"] == tracking_metrics(time, per_tick.values, angles, per_tick)
     unchanged_plant = rerun(law, per_tick, ticks, identified, PlantFaults(), DspConfig(), {})
     assert not np.array_equal(unchanged_plant.load_angle, angles)
     start_up = RecordedReference([Reference("sine", 2.0)(k * TICK_NS * 1e-9) for k in range(ticks)],
@@ -213,3 +216,38 @@ def test_a_plant_fault_set_while_the_run_ran_is_applied_from_its_tick(switched_r
     expected = tracking_metrics(trace.time, trace.reference, trace.load_angle, Reference())
     assert replay["metrics"]["pd (re-run)"] == expected
     assert replay["metrics"]["pd->hinf->smc (recorded)"] != expected     # the spike changed the run
+
+
+@pytest.mark.parametrize("total", [7, 20_000, 20_001, 1_234_567])
+def test_a_plot_line_given_in_blocks_keeps_every_bucket_s_first_time_minimum_and_maximum(total):
+    """Envelope, fed in blocks of random sizes, against each bucket's extremes taken on the whole line."""
+    from wire_bringup.bag_commands import PLOT_POINTS, Envelope
+    generator = np.random.default_rng(total)
+    time, values = np.arange(total) * 2e-4, generator.standard_normal(total).cumsum()
+    line, start = Envelope(total), 0
+    while start < total:
+        size = int(generator.integers(1, 40_000))
+        line.add(time[start:start + size], values[start:start + size])
+        start += size
+    drawn_time, drawn = line.line()
+    if total <= PLOT_POINTS:
+        assert np.array_equal(drawn_time, time) and np.array_equal(drawn, values)
+        return
+    size = -(-total // (PLOT_POINTS // 2))
+    starts = np.arange(0, total, size)
+    assert len(starts) <= PLOT_POINTS // 2
+    assert np.array_equal(drawn_time, np.repeat(time[starts], 2))
+    assert np.array_equal(drawn[0::2], [values[k:k + size].min() for k in starts])
+    assert np.array_equal(drawn[1::2], [values[k:k + size].max() for k in starts])
+
+
+def test_law_switches_given_in_blocks_are_those_of_the_whole_run():
+    from wire_bringup.recorded import LawSwitches
+    laws = np.array([-1, -1, 0, 0, 1, 1, 1, 0, 2, 2], dtype=np.int32)
+    time = np.arange(len(laws)) * 0.1
+    whole, blocks = LawSwitches(), LawSwitches()
+    whole.add(time, laws, ["pd", "hinf", "smc"])
+    for start in range(0, len(laws), 3):
+        blocks.add(time[start:start + 3], laws[start:start + 3], ["pd", "hinf", "smc"])
+    expected = [(time[2], "pd"), (time[4], "hinf"), (time[7], "pd"), (time[8], "smc")]
+    assert whole.found == expected and blocks.found == expected

@@ -11,7 +11,6 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
@@ -20,7 +19,8 @@ import yaml
 import wire_sim
 from wire_bringup.replay import LOCKSTEP_TOPICS, message_class
 from wire_graph.contract import LOCKSTEP_QOS
-from wire_recorder_node.bagfile import read_messages_list
+from wire_graph.pump import SubscriptionPump
+from wire_recorder_node.bagfile import read_messages_list, stamp_ns
 
 from conftest import LiveRun, ros_environment
 from rosbag2_jazzy_metadata import check_bag
@@ -158,9 +158,10 @@ def short_bag(tmp_path_factory):
 
 def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_spacing(short_bag, ros_env, tmp_path):
     """The recorder node (as ros2 run starts it) re-records a replay; a subscriber of this test notes
-    when each /clock arrives: never before its recorded time / rate, and at the recorded spacing (the
-    span within 3 %) unless the replay says it did not hold RATE, and then at the rate it says it
-    held. RATE is one two cores hold (rate 1 is 30,000 messages/s to two subscribers here;
+    when each /clock was published (its source timestamp: the replay's pace, not this reader's):
+    never before its recorded time / rate, and at the recorded spacing (the span within 3 %) unless
+    the replay says it did not hold RATE, and then at the rate it says it held (the replay's every
+    message is checked in the re-recorded bag). RATE is one two cores hold (rate 1 is 30,000 messages/s to two subscribers here;
     bench/long_bag.py measures the rates held)."""
     expected = {}
     for topic, _, log_time, data in read_messages_list(short_bag, topics=list(LOCKSTEP_TOPICS))[0]:
@@ -178,19 +179,19 @@ def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_sp
     try:
         node = rclpy.create_node("pace_check", context=context)
         arrivals = []
-        node.create_subscription(message_class("rosgraph_msgs/msg/Clock"), "/clock",
-                                 lambda _: arrivals.append(time.monotonic()), LOCKSTEP_QOS, raw=True)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+        clock = node.create_subscription(message_class("rosgraph_msgs/msg/Clock"), "/clock",
+                                         lambda data, info: arrivals.append((info["source_timestamp"], stamp_ns(data))),
+                                         LOCKSTEP_QOS, raw=True)
+        pump = SubscriptionPump(context, [clock], with_info=True)   # takes as fast as the recorder does
         deadline = time.monotonic() + 60   # the recorder up before the replay starts (it waits 5 s for subscribers)
         while time.monotonic() < deadline and "wire_recorder" not in node.get_node_names():
-            executor.spin_once(timeout_sec=0.05)
+            pump.pump(timeout_sec=0.05)
         replay = subprocess.Popen(["wire-sim", "replay", str(short_bag), "--rate", str(RATE), "--topics", *expected,
                                    "--domain-id", ros_env["ROS_DOMAIN_ID"]], env=ros_env, stdout=subprocess.PIPE,
                                   stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and (len(arrivals) < ticks or replay.poll() is None):
-            executor.spin_once(timeout_sec=0.05)
+        while time.monotonic() < deadline and (replay.poll() is None or pump.pump(timeout_sec=0.5)):
+            pump.pump(timeout_sec=0.05)
         stdout, stderr = replay.communicate(timeout=60)
         assert replay.returncode == 0, stderr
         recorder.communicate(timeout=60)
@@ -204,10 +205,12 @@ def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_sp
     for topic, _, log_time, data in read_messages_list(copy, topics=list(LOCKSTEP_TOPICS))[0]:
         again.setdefault(topic, []).append((log_time, bytes(data)))
     assert again == expected   # the same bytes at the same times, in order, on every topic
-    assert len(arrivals) == ticks
-    recorded = np.array([log_time for log_time, _ in expected["/clock"]]) * 1e-9
-    waited = np.array(arrivals) - arrivals[0]
-    due = (recorded - recorded[0]) / RATE
+    # this reader may be matched after the first messages (discovery on a loaded machine): the pace of
+    # those it got, which run on to the last, over at least half the recording
+    published, stamps = (np.array(column, dtype=np.int64) for column in zip(*arrivals))
+    assert np.array_equal(stamps, [log_time for log_time, _ in expected["/clock"]][-len(stamps):])
+    assert len(stamps) >= ticks // 2, f"{len(stamps)} of {ticks} /clock messages reached the test's reader"
+    waited, due = (published - published[0]) * 1e-9, (stamps - stamps[0]) * 1e-9 / RATE
     assert np.min(waited - due) >= -0.05, stdout + stderr   # never ahead of its time (but the first one's latency)
     held = re.search(r"published at rate ([\d.e+-]+)", stderr)
     if held is None:   # it held the rate: the recorded spacing, the span within 3 %

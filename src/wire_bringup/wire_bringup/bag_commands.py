@@ -129,60 +129,70 @@ def recorded_dsp(bridge: dict):
                                      if name.partition(".")[0] in dsp_fields})
 
 
-def recorded_conditions(file: Path, description: dict, parameters: dict, events: list, tick: float) -> dict:
+class RecordedConditions:
     """What the recorded run ran on: the plant's parameters and faults and the DSP's configuration at
-    start-up, the plant's run-time changes {tick: (parameters, faults)} and as [(time, name, value)],
-    and whether a sine reference was in use and the last reference frequency. Refuses (BagError)
-    what a re-run cannot reproduce: the DSP bridge's run-time changes, or plant changes in a bag
-    that did not log them at their ticks."""
-    from wire_core.faults import PlantFaults
-    from wire_core.plant import RANGES, PlantParameters
-    from wire_graph.contract import NODE_NAMES
-    from wire_graph.parameters import config_with
+    start-up (``params``, ``faults``, ``dsp``), then, as the run's parameter events are read in
+    order (``apply``), the plant's run-time changes {tick: (parameters, faults)} (``changes``) and
+    as [(time, name, value)] (``applied``), whether a sine reference was in use (``sine``) and the
+    last reference frequency (``frequency``). Refuses (BagError) what a re-run cannot reproduce: the
+    DSP bridge's run-time changes, or plant changes in a bag that did not log them at their ticks."""
 
-    def split(values: dict) -> tuple[dict, dict]:
+    def __init__(self, file: Path, description: dict, parameters: dict, tick: float):
+        from wire_core.faults import PlantFaults
+        from wire_core.plant import PlantParameters
+        from wire_graph.parameters import config_with
+        self.file, self.description, self.tick_ns = file, description, round(tick * 1e9)
+        plant_values, fault_values = self._split(parameters.get("plant", {}))
+        self.params = config_with(PlantParameters.identified(), plant_values)
+        self.faults = config_with(PlantFaults(), fault_values, "faults.")
+        self.dsp = recorded_dsp(parameters.get("bridge", {}))
+        reference = json.loads(description["reference"])
+        self.sine, self.frequency = reference["shape"] == "sine", reference["frequency"]
+        self.changes, self.applied = {}, []
+
+    @staticmethod
+    def _split(values: dict) -> tuple[dict, dict]:
+        from wire_core.plant import RANGES
         return ({name: value for name, value in values.items() if name in RANGES},
                 {name.removeprefix("faults."): value for name, value in values.items() if name.startswith("faults.")})
-    plant, bridge = parameters.get("plant", {}), parameters.get("bridge", {})
-    plant_values, fault_values = split(plant)
-    params = config_with(PlantParameters.identified(), plant_values)
-    faults = config_with(PlantFaults(), fault_values, "faults.")
-    dsp = recorded_dsp(bridge)
-    reference = json.loads(description["reference"])
-    sine, frequency = reference["shape"] == "sine", reference["frequency"]
-    start = {"params": params, "faults": faults, "dsp": dsp}
-    by_tick, applied = {}, []
-    for log_time, node, values in events:
+
+    def apply(self, log_time: int, node: str, values: dict) -> None:
+        """One parameter event (log time ns, node name, {parameter: value}) of the run, in order."""
+        from wire_graph.contract import NODE_NAMES
+        from wire_graph.parameters import config_with
         when = f"at {log_time * 1e-9:.4f} s"
         if node == NODE_NAMES["bridge"]:
-            raise BagError(f"{file}: {node} changed {', '.join(values)} {when}: the offline re-run cannot "
+            raise BagError(f"{self.file}: {node} changed {', '.join(values)} {when}: the offline re-run cannot "
                            "reproduce a DSP change made during the run")
         if node == NODE_NAMES["controller"]:   # in the recorded reference and law of every sample
-            sine = sine or values.get("reference.shape") == "sine"
-            frequency = values.get("reference.frequency", frequency)
+            self.sine = self.sine or values.get("reference.shape") == "sine"
+            self.frequency = values.get("reference.frequency", self.frequency)
         if node != NODE_NAMES["plant"]:
-            continue
-        plant_values, fault_values = split(values)
+            return
+        plant_values, fault_values = self._split(values)
         unknown = sorted(set(values) - set(plant_values) - {f"faults.{name}" for name in fault_values})
         if unknown:
-            raise BagError(f"{file}: {node} changed {', '.join(unknown)} {when}: the offline re-run cannot "
+            raise BagError(f"{self.file}: {node} changed {', '.join(unknown)} {when}: the offline re-run cannot "
                            "reproduce it")
-        if description.get(EVENT_TIMES_KEY) != EVENT_TIMES:
-            raise BagError(f"{file}: {node} changed {', '.join(values)} {when}, in a bag recorded before "
+        if self.description.get(EVENT_TIMES_KEY) != EVENT_TIMES:
+            raise BagError(f"{self.file}: {node} changed {', '.join(values)} {when}, in a bag recorded before "
                            "changes were logged at their ticks: the re-run cannot place it")
-        params, faults = config_with(params, plant_values), config_with(faults, fault_values, "faults.")
-        by_tick[log_time // round(tick * 1e9)] = (params, faults)
-        applied += [(log_time * 1e-9, name, value) for name, value in values.items()]
-    return {**start, "changes": by_tick, "applied": applied, "sine": sine, "frequency": frequency}
+        self.params = config_with(self.params, plant_values)
+        self.faults = config_with(self.faults, fault_values, "faults.")
+        self.changes[log_time // self.tick_ns] = (self.params, self.faults)
+        self.applied += [(log_time * 1e-9, name, value) for name, value in values.items()]
 
 
 def rerun_with_law(args, config: Path) -> int:
     """The recorded reference through another law, offline on the recorded plant with its run-time
-    changes at their ticks; metrics of both and a plot."""
+    changes at their ticks; metrics of both and a plot. One pass over the bag, a batch at a time:
+    each batch's events, then its ticks re-run (``recorded_run.Rerun``), both runs' metrics
+    (``TrackingMetrics``) and plot lines (``Envelope``) taken as they go, so memory does not grow
+    with the run."""
     from wire_core.laws import load_law_file
-    from wire_core.metrics import tracking_metrics
-    from wire_core.recorded_run import RecordedReference, rerun
-    from .recorded import read_ticks
+    from wire_core.metrics import TrackingMetrics
+    from wire_core.recorded_run import Rerun
+    from .recorded import COMMANDS, EVENTS, PWM, STATES, HeldCommands, LawSwitches, RunReader
     file = bag_file(args.bag)
     description = read_metadata(file)
     if "reference" not in description:
@@ -192,37 +202,49 @@ def rerun_with_law(args, config: Path) -> int:
     files = outputs(args)
     out = files.file("--out", args.out or file.parent / f"replay-{args.law}.png")
     law = load_law_file(path)
-    run = read_ticks(args.bag, with_events=True, progress="replay --law")
     tick = float(parameters.get("plant", {}).get("tick", TICK))
-    conditions = recorded_conditions(file, description, parameters, run.events, tick)
-    recorded = run.trace
-    reference = RecordedReference(recorded.reference, tick, conditions["frequency"], conditions["sine"])
-    from tqdm import tqdm
-    with tqdm(total=len(recorded), unit="tick", desc=f"replay --law {args.law}", file=sys.stderr, delay=2.0,
-              disable=not sys.stderr.isatty(), leave=False) as bar:
-        rerun_trace = rerun(law, reference, len(recorded), conditions["params"], conditions["faults"],
-                            conditions["dsp"], conditions["changes"], progress=lambda done, _: bar.update(done - bar.n))
-    switches = run.switches()
-    label = "->".join(name for _, name in switches)
-    results = {name: tracking_metrics(trace.time, trace.reference, trace.load_angle, reference)
-               for name, trace in ((f"{label} (recorded)", recorded), (f"{args.law} (re-run)", rerun_trace))}
+    conditions = RecordedConditions(file, description, parameters, tick)
+    ticks = sum(topic.count for topic in bag_info(args.bag)["topics"] if topic.topic == STATES)
+    rerun = Rerun(law, tick, conditions.params, conditions.faults, conditions.dsp, conditions.changes)
+    metrics = [TrackingMetrics(conditions.sine, conditions.frequency) for _ in range(2)]
+    lines = {name: Envelope(ticks) for name in ("reference", "recorded", "rerun", "recorded command", "rerun command")}
+    reader, held, switches, count = RunReader(args.bag, [STATES, COMMANDS, PWM, EVENTS], "replay --law"), \
+        HeldCommands(), LawSwitches(), 0
+    for batch in reader.batches():
+        for event in batch.events:
+            conditions.apply(*event)
+        reference, command, laws = held.at_states(batch)
+        time, output = batch.state_stamps * 1e-9, batch.joints[:, 1]
+        again = rerun.advance(reference)
+        for run_metrics, run_output in zip(metrics, (output, again.load_angle)):
+            run_metrics.wave(conditions.sine, conditions.frequency)
+            run_metrics.add(time, reference, run_output, reference)
+        for name, values in (("reference", reference), ("recorded", output), ("rerun", again.load_angle),
+                             ("recorded command", command), ("rerun command", again.command)):
+            lines[name].add(time, values)
+        switches.add(time, laws, reader.laws)
+        count += len(time)
+    if not count:
+        raise BagError(f"{reader.file}: no /wire/joint_states messages")
+    label = "->".join(name for _, name in switches.found)
+    results = {f"{label} (recorded)": metrics[0].result(), f"{args.law} (re-run)": metrics[1].result()}
     with files:
-        files.write(out, overlay_plot(recorded, rerun_trace, label, args.law, switches, conditions["applied"]),
-                    dpi=90)
+        files.write(out, overlay_plot(lines, label, args.law, switches.found, conditions.applied), dpi=90)
     if args.json:
-        print(json.dumps({"metrics": results, "recorded_laws": [{"time": t, "law": name} for t, name in switches],
+        print(json.dumps({"metrics": results, "recorded_laws": [{"time": t, "law": name} for t, name in switches.found],
                           "plant_changes": [{"time": t, "name": name, "value": value}
-                                            for t, name, value in conditions["applied"]],
+                                            for t, name, value in conditions.applied],
                           "law_file": str(path), "plot": str(out)}))
         return 0
     def number(value, unit):
         return "n/a" if value is None else f"{value:.4g} {unit}"
     width = max(map(len, results))
-    for name, metrics in results.items():
-        print(f"{name:<{width}}  RMS error {number(metrics['rms_error'], 'rad')}, steady-state error "
-              f"{number(metrics['steady_state_error'], 'rad')}, overshoot {number(metrics['overshoot_percent'], '%')}")
-    print("recorded laws  " + ", ".join(f"{name} from {t:.4g} s" for t, name in switches))
-    for t, name, value in conditions["applied"]:
+    for name, run_metrics in results.items():
+        print(f"{name:<{width}}  RMS error {number(run_metrics['rms_error'], 'rad')}, steady-state error "
+              f"{number(run_metrics['steady_state_error'], 'rad')}, overshoot "
+              f"{number(run_metrics['overshoot_percent'], '%')}")
+    print("recorded laws  " + ", ".join(f"{name} from {t:.4g} s" for t, name in switches.found))
+    for t, name, value in conditions.applied:
         print(f"plant change   {name} = {value!r} from {t:.4f} s (applied in the re-run)")
     print(f"law file       {path}\nplot           {out}")
     return 0
@@ -231,36 +253,57 @@ def rerun_with_law(args, config: Path) -> int:
 PLOT_POINTS = 20_000   # points a line of the overlay plot draws at most (the figure is 810 pixels wide)
 
 
-def envelope(time, values):
-    """(time, values) of a line to draw: as they are up to PLOT_POINTS, else each of PLOT_POINTS / 2
-    buckets' first time with its minimum and its maximum (every peak stays; memory and drawing time
-    do not grow with the run)."""
-    import numpy as np
-    if len(values) <= PLOT_POINTS:
-        return time, values
-    size = -(-len(values) // (PLOT_POINTS // 2))   # samples a bucket
-    buckets = -(-len(values) // size)
-    padded = np.concatenate([values, np.full(size * buckets - len(values), values[-1])]).reshape(buckets, size)
-    starts = time[::size]
-    return np.repeat(starts, 2), np.column_stack([padded.min(axis=1), padded.max(axis=1)]).ravel()
+class Envelope:
+    """A line of the overlay plot, given a block at a time, of ``total`` samples in all: the
+    samples as they are up to PLOT_POINTS, else each of PLOT_POINTS / 2 buckets' first time with its
+    minimum and its maximum (every peak stays; memory and drawing time do not grow with the run)."""
+
+    def __init__(self, total: int):
+        import numpy as np
+        self.size = 1 if total <= PLOT_POINTS else -(-total // (PLOT_POINTS // 2))   # samples a bucket
+        buckets = -(-max(total, 1) // self.size)
+        self.time, self.low, self.high = np.zeros(buckets), np.full(buckets, np.inf), np.full(buckets, -np.inf)
+        self.count = 0
+
+    def add(self, time, values) -> None:
+        import numpy as np
+        if not len(values):
+            return
+        bucket = (self.count + np.arange(len(values))) // self.size
+        starts = np.flatnonzero(np.diff(bucket, prepend=-1))
+        which = bucket[starts]
+        first = (self.count + starts) % self.size == 0
+        self.time[which[first]] = np.asarray(time)[starts[first]]
+        self.low[which] = np.minimum(self.low[which], np.minimum.reduceat(values, starts))
+        self.high[which] = np.maximum(self.high[which], np.maximum.reduceat(values, starts))
+        self.count += len(values)
+
+    def line(self):
+        """(time, values) to draw."""
+        import numpy as np
+        buckets = -(-self.count // self.size)
+        if self.size == 1:
+            return self.time[:buckets], self.low[:buckets]
+        return (np.repeat(self.time[:buckets], 2),
+                np.column_stack([self.low[:buckets], self.high[:buckets]]).ravel())
 
 
-def overlay_plot(recorded, rerun, recorded_label: str, law: str, switches: list,
-                 changes: list):
-    """The figure of the output angle and the command of both runs; the recorded run's law
-    switches as dashed lines (named), its plant changes as dotted ones; each line its ``envelope``."""
+def overlay_plot(lines: dict, recorded_label: str, law: str, switches: list, changes: list):
+    """The figure of the output angle and the command of both runs (``lines``: their Envelopes);
+    the recorded run's law switches as dashed lines (named), its plant changes as dotted ones."""
     import numpy as np
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, (response, command) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    response.plot(*envelope(recorded.time, recorded.reference), color="0.6", lw=1, label="reference (recorded)")
-    response.plot(*envelope(recorded.time, recorded.load_angle), lw=1, label=f"{recorded_label} (recorded)")
-    response.plot(*envelope(rerun.time, rerun.load_angle), lw=1, ls="--", label=f"{law} (re-run)")
+    response.plot(*lines["reference"].line(), color="0.6", lw=1, label="reference (recorded)")
+    response.plot(*lines["recorded"].line(), lw=1, label=f"{recorded_label} (recorded)")
+    response.plot(*lines["rerun"].line(), lw=1, ls="--", label=f"{law} (re-run)")
     response.set_ylabel("output angle (rad)")
-    command.plot(*envelope(recorded.time, np.clip(recorded.command, -1, 1)), lw=0.6,
-                 label=f"{recorded_label} (recorded)")
-    command.plot(*envelope(rerun.time, np.clip(rerun.command, -1, 1)), lw=0.6, ls="--", label=f"{law} (re-run)")
+    recorded_time, recorded_command = lines["recorded command"].line()
+    command.plot(recorded_time, np.clip(recorded_command, -1, 1), lw=0.6, label=f"{recorded_label} (recorded)")
+    rerun_time, rerun_command = lines["rerun command"].line()
+    command.plot(rerun_time, np.clip(rerun_command, -1, 1), lw=0.6, ls="--", label=f"{law} (re-run)")
     command.set_ylabel("command u")
     command.set_xlabel("time (s)")
     marks = response.get_xaxis_transform()

@@ -238,13 +238,27 @@ class RecordedTicks:
     last_pwm: int | None
 
     def switches(self) -> list[tuple[float, str]]:
-        """(time s, law) of the first tick of each stretch of one law, in order."""
-        known = np.flatnonzero(self.laws >= 0)
+        """(time s, law) of the first tick of each stretch of one law, in order (``LawSwitches``)."""
+        switches = LawSwitches()
+        switches.add(self.trace.time, self.laws, self.law_names)
+        return switches.found
+
+
+class LawSwitches:
+    """(time s, law) of the first tick of each stretch of one law (``found``), given the laws in
+    effect (indexes into ``names``; -1: none yet) a block of ticks at a time."""
+
+    def __init__(self):
+        self.found, self.last = [], -1
+
+    def add(self, time, laws, names) -> None:
+        known = np.flatnonzero(laws >= 0)
         if not len(known):
-            return []
-        laws = self.laws[known]
-        starts = known[np.concatenate([[True], laws[1:] != laws[:-1]])]
-        return [(float(self.trace.time[k]), self.law_names[self.laws[k]]) for k in starts.tolist()]
+            return
+        chosen = laws[known]
+        starts = known[np.concatenate([[chosen[0] != self.last], chosen[1:] != chosen[:-1]])]
+        self.found += [(float(time[k]), names[laws[k]]) for k in starts.tolist()]
+        self.last = int(chosen[-1])
 
 
 def read_ticks(bag, with_events: bool = False, progress: str | None = None) -> RecordedTicks:
