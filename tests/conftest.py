@@ -1,5 +1,6 @@
 """Shared test fixtures: a DDS domain of each test's own, and a check that no node is left running."""
 
+import fcntl
 import itertools
 import os
 from pathlib import Path
@@ -60,6 +61,16 @@ def ros_environment(claim: domains.DomainClaim | None = None) -> dict:
         claim = _session_claims[-1]
     return dict(os.environ, ROS_DOMAIN_ID=str(claim.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                 WIRE_SIM_CONFIG=str(REPO / "config"))
+
+
+@pytest.fixture
+def viewer_ports():
+    """The Rerun viewer's fixed ports on 127.0.0.1 (dashboard.GRPC_PORT, WEB_VIEWER_PORT) for this
+    test alone on this machine: a test of another suite on the same machine that serves or spawns
+    a viewer waits for them (an flock, released when the test ends or its process dies)."""
+    with open("/tmp/wire-sim-tests-viewer-ports.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
 
 
 @pytest.fixture

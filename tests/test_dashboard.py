@@ -17,6 +17,8 @@ from cdp import free_port
 from conftest import LiveRun, ros_environment
 from wire_bringup.dashboard import GRPC_PORT, WEB_VIEWER_PORT
 
+pytestmark = pytest.mark.usefixtures("viewer_ports")   # the viewer's fixed ports, one test at a time
+
 TICKS = 1500  # 0.3 s
 PACED_RUN = ["--duration", "3", "--real-time-factor", "1"]  # 15000 ticks, at least 3 s of wall time
 PACED_TICKS = 15000

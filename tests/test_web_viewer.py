@@ -8,10 +8,13 @@ import time
 
 import matplotlib.image
 import numpy as np
+import pytest
 
 from cdp import page, screenshot
 from conftest import LiveRun
 from wire_bringup.dashboard import GRPC_PORT, SERIES, WEB_VIEWER_PORT
+
+pytestmark = pytest.mark.usefixtures("viewer_ports")   # the viewer's fixed ports, one test at a time
 
 VIEWER_URL = f"http://127.0.0.1:{WEB_VIEWER_PORT}/?url=rerun%2Bhttp://127.0.0.1:{GRPC_PORT}/proxy"
 

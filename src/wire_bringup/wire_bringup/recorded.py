@@ -1,7 +1,8 @@
 """A recorded run read from its bag in one pass: the contract's topics decoded a batch at a time, as
 numpy columns (``RunReader``), and the command in effect at each tick carried from one batch to the
 next (``HeldCommands``). Every tool that reads a run from a bag (rrd, replay --law, identify,
-wire_sim.read_bag) reads it so, in memory that does not grow with the bag.
+wire_sim.read_bag) reads it so: the reading holds a batch, whatever the bag's length (read_bag's
+result, and the record identify fits, are arrays of the run's ticks).
 
 A batch holds every message of the log times it covers (the reader releases equal log times
 together), so a tick's state, command and PWM are in the same batch. Messages of the graph's own
