@@ -21,10 +21,11 @@ from .simulation import Loop, Trace
 class RecordedReference:
     """The reference a recorded controller computed, one value per plant tick (held between its
     samples), standing in for ``Reference``: called at a sample time it gives the recorded value of
-    that tick. ``plateaus`` are its constant stretches (what the metrics measure steps on), none
-    when a wave without plateaus was in use (``sine``: a sine or a triangle); ``frequency`` is the
-    last one in use (the metrics' tail of the last period). A long run is given a stretch at a time:
-    ``extend`` adds the values of the next ticks, ``forget`` drops those before a tick."""
+    that tick. Its stretches of equal values are the plateaus the metrics measure steps on
+    (``metrics.TrackingMetrics``), none when a wave without plateaus was in use (``sine``: a sine
+    or a triangle); ``frequency`` is the last one in use (the metrics' tail of the last period).
+    A long run is given a stretch at a time: ``extend`` adds the values of the next ticks,
+    ``forget`` drops those before a tick."""
 
     def __init__(self, values, tick: float, frequency: float, sine: bool = False):
         self.values = np.asarray(values, dtype=float)
@@ -44,15 +45,6 @@ class RecordedReference:
     def forget(self, tick: int) -> None:
         drop = min(max(tick - self.first, 0), len(self.values))
         self.values, self.first = self.values[drop:], self.first + drop
-
-    def plateaus(self, duration: float) -> list[tuple[float, float, float]]:
-        """(start, end, level) of each stretch of equal values, times as the recorded stamps give them."""
-        if self.sine or not len(self.values):
-            return []
-        edges = [0, *(np.flatnonzero(np.diff(self.values)) + 1)]
-        ends = [*edges[1:], None]
-        return [(k * self.tick_ns * 1e-9, duration if end is None else end * self.tick_ns * 1e-9,
-                 float(self.values[k])) for k, end in zip(edges, ends)]
 
 
 class ChangingPlant(WirePlant):
