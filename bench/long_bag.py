@@ -3,11 +3,9 @@
 
     python bench/long_bag.py [--minutes 10] [--short-minutes 2] [--dir DIR] [--only STEP ...]
 
-Steps: ``record`` (the default 4 s bag, the short bag split into --max-bag-size files, and with
-``--record-long`` the long one too), ``tile`` (else the long bag: the short recording's messages
-repeated until --minutes, their stamps and log times shifted by the short bag's length each time,
-written by the recorder's own BagWriter split into the same files: a recording of 10 minutes takes
-about an hour on two loaded cores), ``pace`` (the 4 s bag replayed at rates 1, 2 and 5), ``tools`` (bag info, rrd, replay --law,
+Steps: ``record`` (the default 4 s bag; the short and the long bag, split into 100 MB files, of
+the identification experiment run for their length: 10 minutes record in 10 to 15 on two cores),
+``pace`` (the 4 s bag replayed at rates 1, 2 and 5), ``tools`` (bag info, rrd, replay --law,
 identify and wire_sim.read_bag on the short and the long bag), ``replay`` (the long bag at rate
 1). Each tool runs as its own process; its peak memory is that process's maximum resident set
 (wait4's ru_maxrss), its time the wall clock. The figures are merged into bench/results.json as
@@ -26,6 +24,10 @@ import time
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
 SPLIT_SIZE = 100_000_000   # bytes: the files of the split bags
+# the short and the long bag run the identification experiment (docs/identification.md) for their
+# length, so that identify has its excitation to read; the default bag is `wire-sim run`'s
+EXPERIMENT = ["--law", "identify", "--reference", "triangle", "--amplitude", "10", "--offset", "0",
+              "--frequency", "0.2"]
 READ_BAG = ("import sys, wire_sim; run = wire_sim.read_bag(sys.argv[1]); "
             "print(sum(getattr(run.trace, name).nbytes for name in run.trace.__dataclass_fields__))")
 
@@ -80,10 +82,10 @@ def describe(folder: Path, name: str, duration: float, figures: dict) -> None:
     figures[f"{name}_bag_messages"] = bag_info(bag)["message_count"]
 
 
-def record(folder: Path, env: dict, minutes: float, short_minutes: float, figures: dict, long: bool) -> None:
-    split = ["--max-bag-size", str(SPLIT_SIZE)]
+def record(folder: Path, env: dict, minutes: float, short_minutes: float, figures: dict) -> None:
+    split = ["--max-bag-size", str(SPLIT_SIZE), *EXPERIMENT]
     for name, duration, split in (("default", 4.0, []), ("short", short_minutes * 60, split),
-                                  *((("long", minutes * 60, split),) if long else ())):
+                                  ("long", minutes * 60, split)):
         bag = folder / name
         result = checked(run_measured(["wire-sim", "run", "--duration", f"{duration:g}", "--bag", str(bag),
                                        "--overwrite", "--timeout", "20000", "--json", "--log-dir", str(folder / f"{name}-logs"),
@@ -92,51 +94,6 @@ def record(folder: Path, env: dict, minutes: float, short_minutes: float, figure
         figures[f"{name}_record_wall_s"] = result["wall_s"]
         print(f"recorded {name}: {duration:g} s in {result['wall_s']:.1f} s, {bag_size(bag) / 1e6:.1f} MB, "
               f"{figures[f'{name}_bag_files']} files", flush=True)
-
-
-def tile(folder: Path, minutes: float, figures: dict) -> None:
-    """The long bag from the short one: its messages written again and again, each time shifted by
-    the short bag's span (one tick past its last log time), their stamps (bytes 4..12 of every message
-    recorded here: the Time that opens it) rewritten to the new log time's shift."""
-    import numpy as np
-    from wire_recorder_node.bagfile import BagWriter, bag_metadata, open_bag, read_metadata
-    short, long = folder / "short", folder / "long"
-    if long.exists():
-        import shutil
-        shutil.rmtree(long)
-    info, _ = bag_metadata(short)
-    start = time.monotonic()
-    writer = BagWriter(long, read_metadata(short), max_bag_size=SPLIT_SIZE)
-    for topic in info["topics_with_message_count"]:
-        meta = topic["topic_metadata"]
-        writer.add_topic(meta["name"], meta["type"], meta["offered_qos_profiles"])
-    tick = 200_000
-    span = -(-info["duration"]["nanoseconds"] // tick) * tick   # the short run's ticks: the next copy's tick 0 follows
-    copies = max(1, round(minutes * 60e9 / span))
-    for copy in range(copies):
-        shift = copy * span
-        for batch in open_bag(short).batches():
-            names = [name for name, _ in batch.topics]
-            patched = {}
-            for owner, (_, array) in batch.buffers.items():   # every stamp of the batch shifted at once
-                data = array.copy()
-                mine = batch.buffer == owner
-                at = batch.start[mine][:, None] + np.arange(4, 12)
-                fields = data[at].view("<i4").reshape(-1, 2).astype(np.int64)
-                stamps = fields[:, 0] * 1_000_000_000 + fields[:, 1] + shift
-                data[at] = np.column_stack([stamps // 1_000_000_000, stamps % 1_000_000_000]).astype("<u4").view(
-                    np.uint8).reshape(-1, 8)
-                patched[owner] = data.tobytes()
-            for topic, log_time, owner, begin, length in zip(batch.topic.tolist(), batch.time.tolist(),
-                                                             batch.buffer.tolist(), batch.start.tolist(),
-                                                             batch.length.tolist()):
-                writer.write(names[topic], patched[owner][begin:begin + length], log_time + shift)
-    writer.close({"tiled": f"{copies} copies of {short.name}"})
-    describe(folder, "long", copies * span * 1e-9, figures)
-    figures["long_tiled_from_short_copies"] = copies
-    figures["long_tile_wall_s"] = time.monotonic() - start
-    print(f"tiled long: {copies} x {short.name}, {figures['long_bag_mb']:.1f} MB, {figures['long_bag_files']} files, "
-          f"{figures['long_tile_wall_s']:.0f} s", flush=True)
 
 
 def pace(folder: Path, env: dict, figures: dict) -> None:
@@ -162,12 +119,11 @@ def tools(folder: Path, env: dict, figures: dict) -> None:
                     "read_bag": [sys.executable, "-c", READ_BAG, bag]}
         for tool, command in commands.items():
             result = run_measured(command, env)
-            if tool != "identify":   # identify refuses the PD run (no excitation) after reading it whole
-                checked(result, f"{tool} {name}")
+            checked(result, f"{tool} {name}")
             figures[f"{name}_{tool}_peak_mb"] = result["peak_mb"]
             figures[f"{name}_{tool}_wall_s"] = result["wall_s"]
             if tool == "identify":
-                figures[f"{name}_identify_answer"] = (result["stderr"].strip().splitlines() or [""])[-1][:300]
+                figures[f"{name}_identify_answer"] = (result["stdout"] + result["stderr"]).strip()[:400]
             if tool == "read_bag":
                 figures[f"{name}_read_bag_arrays_mb"] = int(result["stdout"].split()[-1]) / 1e6
             print(f"{tool} {name}: {result['wall_s']:.1f} s, {result['peak_mb']:.0f} MB peak", flush=True)
@@ -191,23 +147,20 @@ def main(argv=None) -> dict:
     parser.add_argument("--short-minutes", type=float, default=2.0)
     parser.add_argument("--dir", type=Path, default=Path("/tmp/wire-sim-long-bag"))
     parser.add_argument("--domain-id", type=int, default=93)
-    parser.add_argument("--record-long", action="store_true", help="record the long bag (about an hour) instead of tiling it")
-    parser.add_argument("--only", nargs="+", choices=["record", "tile", "pace", "tools", "replay"])
+    parser.add_argument("--only", nargs="+", choices=["record", "pace", "tools", "replay"])
     args = parser.parse_args(argv)
     args.dir.mkdir(parents=True, exist_ok=True)
     env = environment(args.domain_id)
-    steps = args.only or ["record", *([] if args.record_long else ["tile"]), "pace", "tools", "replay"]
+    steps = args.only or ["record", "pace", "tools", "replay"]
     previous = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
     figures = {key.removeprefix("long_bag."): value for key, value in previous.items() if key.startswith("long_bag.")}
     figures[f"load_before_{'_'.join(steps)}"] = os.getloadavg()[0]
     if "record" not in steps:   # the bags recorded before
-        for name, duration in (("default", 4.0), ("short", args.short_minutes * 60)):
+        for name, duration in (("default", 4.0), ("short", args.short_minutes * 60), ("long", args.minutes * 60)):
             describe(args.dir, name, duration, figures)
     for step in steps:
         if step == "record":
-            record(args.dir, env, args.minutes, args.short_minutes, figures, args.record_long)
-        elif step == "tile":
-            tile(args.dir, args.minutes, figures)
+            record(args.dir, env, args.minutes, args.short_minutes, figures)
         elif step == "pace":
             pace(args.dir, env, figures)
         elif step == "tools":

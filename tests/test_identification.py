@@ -415,7 +415,7 @@ def test_a_triangle_is_read_off_its_samples_at_any_frequency(frequency):
     for amplitude, offset in ((1.0, 0.0), (10.0, 0.0), (0.5, 0.5)):
         truth = Reference("triangle", frequency, amplitude, offset)
         stamps = np.arange(round(2.2 / frequency / TICK)) * round(TICK * 1e9)
-        found = recorded_triangle({int(t): truth(t * 1e-9) for t in stamps})
+        found = recorded_triangle(stamps, np.array([truth(t * 1e-9) for t in stamps]))
         assert found.frequency == pytest.approx(frequency, rel=1e-6)
         assert (found.amplitude, found.offset) == pytest.approx((amplitude, offset), abs=1e-6 * amplitude)
 
@@ -426,4 +426,4 @@ def test_what_is_no_triangle_is_not_read_as_one(shape, seconds):
     from wire_bringup.identify import recorded_triangle
     truth = Reference(shape, 0.25, 1.0, 0.0)
     stamps = np.arange(round(seconds / TICK)) * round(TICK * 1e9)
-    assert recorded_triangle({int(t): truth(t * 1e-9) for t in stamps}) is None
+    assert recorded_triangle(stamps, np.array([truth(t * 1e-9) for t in stamps])) is None

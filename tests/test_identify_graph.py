@@ -108,7 +108,7 @@ def test_figure_3_draws_the_lag_near_the_resonance_as_lag(experiment):
     truth, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
     run = Experiment(folder / "ident", REPO / "config", progress=False)
-    triangle = Experiment(folder / "triangle", REPO / "config", progress=False)
+    triangle = Experiment(folder / "triangle", REPO / "config", progress=False, role="triangle")
     result = identify(run.recording, run.law.signal, triangle.recording, triangle.triangle, sweep=run.triangle,
                       force_constant=run.plant.force_constant)
     omega = result.response.omega
@@ -157,6 +157,40 @@ def test_a_bag_recorded_elsewhere_identifies_the_same_plant(experiment, tmp_path
     ours = yaml.safe_load((folder / "plant.yaml").read_text())["wire_plant"]["ros__parameters"]
     theirs = yaml.safe_load((tmp_path / "plant.yaml").read_text())["wire_plant"]["ros__parameters"]
     assert theirs == pytest.approx(ours, rel=1e-4)
+
+
+def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, tmp_path, monkeypatch):
+    """identify reads the excitation run up to the excitation's last sample and the triangle run
+    for at most TRIANGLE_RECORD s, whatever the bag's length (bounded memory, issue 23): the same
+    experiment recorded 3 s longer gives the same record and the same identified plant, to the bit,
+    and says in one line what it did not read. Reference: the recording of the experiment alone
+    (runs are deterministic)."""
+    from wire_bringup import identify
+    truth, folder, identified = experiment
+    assert identified.returncode == 0, identified.stderr
+    params = ["--params", folder / "true.yaml"] if (folder / "true.yaml").exists() else []
+    longer = tmp_path / "longer"
+    recorded = wire_sim(ros_environment(), tmp_path, "run", *EXCITATION[:-1], "13.5", *params, "--bag", longer)
+    assert recorded.returncode == 0, recorded.stderr
+    alone = identify.Experiment(folder / "ident", REPO / "config", progress=False)
+    past = identify.Experiment(longer, REPO / "config", progress=False)
+    assert past.cut and not alone.cut
+    for name in ("time", "command", "motor_position", "output_angle", "excitation"):
+        assert np.array_equal(getattr(past.recording, name), getattr(alone.recording, name)), name
+    result = wire_sim(ros_environment(), tmp_path, "identify", longer, "--triangle", folder / "triangle",
+                      "--out", tmp_path / "plant.yaml")
+    assert result.returncode == 0, result.stderr
+    assert yaml.safe_load((tmp_path / "plant.yaml").read_text()) == yaml.safe_load((folder / "plant.yaml").read_text())
+    assert result.stderr == (f"wire-sim identify: {longer}: read the excitation run's first {alone.read:g} s of "
+                             f"{past.recorded:g} s (the excitation ends there)\n")
+    # the triangle run's bound, set below its 8 s: the first 4 s of the whole record
+    whole = identify.Experiment(folder / "triangle", REPO / "config", progress=False, role="triangle")
+    monkeypatch.setattr(identify, "TRIANGLE_RECORD", 4.0)
+    bounded = identify.Experiment(folder / "triangle", REPO / "config", progress=False, role="triangle")
+    kept = whole.recording.time - whole.recording.time[0] < 4.0 - 1e-9
+    assert bounded.cut and not whole.cut and bounded.read == pytest.approx(4.0 - 200e-6)
+    for name in ("time", "command", "motor_position", "output_angle"):
+        assert np.array_equal(getattr(bounded.recording, name), getattr(whole.recording, name)[kept]), name
 
 
 def test_the_papers_workflow_end_to_end(experiment, ros_env):
