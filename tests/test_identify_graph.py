@@ -181,14 +181,14 @@ def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, t
                       "--out", tmp_path / "plant.yaml")
     assert result.returncode == 0, result.stderr
     assert yaml.safe_load((tmp_path / "plant.yaml").read_text()) == yaml.safe_load((folder / "plant.yaml").read_text())
-    assert result.stderr == (f"wire-sim identify: {longer}: read the excitation run's first {alone.read:g} s of "
+    assert result.stderr == (f"wire-sim identify: {longer}: read the excitation run's first {alone.recording.duration:g} s of "
                              f"{past.recorded:g} s (the excitation ends there)\n")
     # the triangle run's bound, set below its 8 s: the first 4 s of the whole record
     whole = identify.Experiment(folder / "triangle", REPO / "config", progress=False, role="triangle")
     monkeypatch.setattr(identify, "TRIANGLE_RECORD", 4.0)
     bounded = identify.Experiment(folder / "triangle", REPO / "config", progress=False, role="triangle")
     kept = whole.recording.time - whole.recording.time[0] < 4.0 - 1e-9
-    assert bounded.cut and not whole.cut and bounded.read == pytest.approx(4.0 - 200e-6)
+    assert bounded.cut and not whole.cut and bounded.recording.duration == pytest.approx(4.0)
     for name in ("time", "command", "motor_position", "output_angle"):
         assert np.array_equal(getattr(bounded.recording, name), getattr(whole.recording, name)[kept]), name
 

@@ -96,3 +96,28 @@ def test_a_square_slower_than_the_run_is_measured_as_the_step():
 def test_no_sample_gives_no_metric():
     """A run stopped before its first tick: every metric None (n/a), no error."""
     assert set(tracking_metrics([], [], [], Reference()).values()) == {None}
+
+
+@pytest.mark.parametrize("shape", ["square", "sine", "step", "triangle"])
+def test_a_recorded_reference_given_in_blocks_has_the_metrics_of_its_shape(shape):
+    """What replay --law computes of a recorded run (``TrackingMetrics`` over the recorded
+    reference's values, a block at a time, told whether the shape is a wave without plateaus,
+    ``reference.WAVES``) against ``tracking_metrics`` of the Reference itself: the same figures.
+    A triangle's every tick is a new value, not a plateau: no plateau is kept (bounded memory)."""
+    from wire_core.metrics import TrackingMetrics
+    from wire_core.reference import WAVES
+    reference = Reference(shape, 0.5, 1.0, 0.0)
+    tick = 200e-6
+    t = np.arange(round(6.0 / tick)) * tick
+    r = np.array([reference(x) for x in t])
+    y = np.convolve(r, np.full(200, 1 / 200))[:len(t)] + 1e-3 * np.sin(40 * t)   # a lagging, wavy output
+    streamed = TrackingMetrics(shape in WAVES, reference.frequency)
+    for start in range(0, len(t), 7001):
+        block = slice(start, start + 7001)
+        streamed.add(t[block], r[block], y[block], r[block])
+    assert len(streamed.figures) <= len(reference.plateaus(6.0))
+    expected = tracking_metrics(t, r, y, reference)
+    found = streamed.result()
+    assert found.keys() == expected.keys()
+    for name, value in expected.items():
+        assert found[name] == pytest.approx(value, rel=1e-9, abs=1e-12) if value is not None else found[name] is None, name

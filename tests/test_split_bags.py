@@ -101,6 +101,25 @@ def test_the_rosbag2_decoder_accepts_the_split_bag(split):
     assert all(end <= start for (_, end), (start, _) in zip(spans, spans[1:]))   # in log-time order
 
 
+def test_bag_info_gives_each_file_of_the_split_bag(split, ros_env):
+    """`bag info --json`'s per_file rows against the mcap library's reading of each file alone
+    (its messages, first and last log time) and the file's size; the text lists every file."""
+    from mcap.reader import make_reader
+    bag, _ = split
+    info = json.loads(wire_sim_command(ros_env, "bag", "info", str(bag), "--json").stdout)
+    assert [Path(entry["path"]).name for entry in info["per_file"]] == listed_files(bag)
+    for entry in info["per_file"]:
+        with open(entry["path"], "rb") as stream:
+            times = [message.log_time for _, _, message in make_reader(stream).iter_messages(log_time_order=False)]
+        assert entry["message_count"] == len(times) > 0
+        assert (entry["start_ns"], entry["duration_ns"]) == (min(times), max(times) - min(times))
+        assert entry["size_bytes"] == Path(entry["path"]).stat().st_size
+    assert sum(entry["message_count"] for entry in info["per_file"]) == info["message_count"]
+    text = wire_sim_command(ros_env, "bag", "info", str(bag)).stdout
+    rows = [line.split() for line in text.splitlines() if line.strip().startswith("long_")]
+    assert [(row[0], int(row[-1])) for row in rows] == [(Path(e["path"]).name, e["message_count"]) for e in info["per_file"]]
+
+
 def test_read_bag_and_the_bag_tools_read_the_split_bag_as_one(split, ros_env, tmp_path):
     bag, summary = split
     store = get_typestore(Stores.ROS2_JAZZY)

@@ -55,6 +55,11 @@ def info_command(args) -> int:
           f"messages {info['message_count']}")
     for topic in info["topics"]:
         print(f"  {topic.topic:<30} {topic.type:<40} {topic.count:>8}")
+    if len(info["files"]) > 1:
+        print(f"files    {len(info['files'])}\n  {'file':<30} {'size':>13} {'start':>14} {'duration':>14} {'messages':>9}")
+        for entry in info["per_file"]:
+            print(f"  {Path(entry['path']).name:<30} {entry['size_bytes'] / 1e6:>10.3f} MB "
+                  f"{entry['start_ns'] * 1e-9:>12.6f} s {entry['duration_ns'] * 1e-9:>12.6f} s {entry['message_count']:>9}")
     return 0
 
 
@@ -133,7 +138,8 @@ class RecordedConditions:
     """What the recorded run ran on: the plant's parameters and faults and the DSP's configuration at
     start-up (``params``, ``faults``, ``dsp``), then, as the run's parameter events are read in
     order (``apply``), the plant's run-time changes {tick: (parameters, faults)} (``changes``) and
-    as [(time, name, value)] (``applied``), whether a sine reference was in use (``sine``) and the
+    as [(time, name, value)] (``applied``), whether a wave without plateaus (reference.WAVES: a
+    sine or a triangle) was in use (``sine``) and the
     last reference frequency (``frequency``). Refuses (BagError) what a re-run cannot reproduce: the
     DSP bridge's run-time changes, or plant changes in a bag that did not log them at their ticks."""
 
@@ -146,8 +152,9 @@ class RecordedConditions:
         self.params = config_with(PlantParameters.identified(), plant_values)
         self.faults = config_with(PlantFaults(), fault_values, "faults.")
         self.dsp = recorded_dsp(parameters.get("bridge", {}))
+        from wire_core.reference import WAVES
         reference = json.loads(description["reference"])
-        self.sine, self.frequency = reference["shape"] == "sine", reference["frequency"]
+        self.sine, self.frequency = reference["shape"] in WAVES, reference["frequency"]
         self.changes, self.applied = {}, []
 
     @staticmethod
@@ -158,6 +165,7 @@ class RecordedConditions:
 
     def apply(self, log_time: int, node: str, values: dict) -> None:
         """One parameter event (log time ns, node name, {parameter: value}) of the run, in order."""
+        from wire_core.reference import WAVES
         from wire_graph.contract import NODE_NAMES
         from wire_graph.parameters import config_with
         when = f"at {log_time * 1e-9:.4f} s"
@@ -165,7 +173,7 @@ class RecordedConditions:
             raise BagError(f"{self.file}: {node} changed {', '.join(values)} {when}: the offline re-run cannot "
                            "reproduce a DSP change made during the run")
         if node == NODE_NAMES["controller"]:   # in the recorded reference and law of every sample
-            self.sine = self.sine or values.get("reference.shape") == "sine"
+            self.sine = self.sine or values.get("reference.shape") in WAVES
             self.frequency = values.get("reference.frequency", self.frequency)
         if node != NODE_NAMES["plant"]:
             return

@@ -79,8 +79,8 @@ class Experiment:
 
     The bag is read in one pass up to the end of the experiment, so that identify's memory does not
     grow with the bag: an excitation run (``role`` "excitation") up to its excitation's last sample,
-    a triangle run up to TRIANGLE_RECORD s (``read`` s of the bag's ``recorded``; ``cut``: the bag
-    goes on past them). A run whose law
+    a triangle run up to TRIANGLE_RECORD s (of the bag's ``recorded`` s; ``cut``: the bag goes on
+    past them). A run whose law
     does not fit its role is refused at its first tick; ``excitation_file`` names the excitation
     run when this is its triangle run."""
 
@@ -168,11 +168,6 @@ class Experiment:
                                        sensor_steps=steps)
         except ConfigError as error:
             raise BagError(f"{file}: {error}") from None
-
-    @property
-    def read(self) -> float:
-        """Seconds of the bag in the record (from its first tick to its last)."""
-        return float(self.recording.time[-1] - self.recording.time[0])
 
     def _load_law(self, name: str) -> None:
         """The run's law ``name`` from its coefficient file, refused if it does not fit the role."""
@@ -590,7 +585,7 @@ def run(args, config: Path) -> int:
     for run_read in (experiment, triangle):
         if run_read is not None and run_read.cut:
             print(f"wire-sim identify: {run_read.file.parent}: read the {run_read.role} run's first "
-                  f"{run_read.read:g} s of {run_read.recorded:g} s ({run_read.bound})", file=sys.stderr)
+                  f"{run_read.recording.duration:g} s of {run_read.recorded:g} s ({run_read.bound})", file=sys.stderr)
     estimator = "output error on the DSP's readings" if readings else "the two-mass fit on the plant's positions"
     if progress:
         print(f"wire-sim identify: identifying {experiment.recording.duration:g} s"

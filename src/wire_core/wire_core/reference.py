@@ -16,6 +16,7 @@ from .dsp import DspConfig
 from .validation import ConfigError, finite, one_of
 
 SHAPES = ("square", "sine", "step", "triangle")
+WAVES = ("sine", "triangle")   # the shapes without plateaus: no step to measure an overshoot on
 _DSP = DspConfig()
 SENSOR_RANGE = _DSP.load_sensor.full_scale   # rad: the output angle sensor reads +-12.288 rad
 NYQUIST = 0.5 / _DSP.sample_period           # Hz: 2500 at the DSP's 200 us sample
@@ -73,7 +74,7 @@ class Reference:
     def plateaus(self, duration: float) -> list[tuple[float, float, float]]:
         """(start, end, level) of each constant stretch up to duration; empty for the sine and
         the triangle."""
-        if self.shape in ("sine", "triangle"):
+        if self.shape in WAVES:
             return []
         if self.shape == "step":
             return [(0.0, duration, self(0.0))]

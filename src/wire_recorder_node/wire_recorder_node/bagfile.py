@@ -472,9 +472,11 @@ def check(reader: BagReader) -> None:
 
 
 def bag_info(path) -> dict:
-    """Topics with types and counts, start, duration and size of a bag (from each file's MCAP summary)."""
+    """Topics with types and counts, start, duration and size of a bag, and ``per_file`` the same of
+    each of its files (path, size_bytes, start_ns, duration_ns, message_count), from each file's
+    MCAP summary."""
     files = bag_files(path)
-    topics, start, end, total = {}, None, None, 0
+    topics, start, end, total, per_file = {}, None, None, 0, []
     for file in files:
         with open(file, "rb") as stream:
             try:
@@ -494,7 +496,12 @@ def bag_info(path) -> dict:
             start = statistics.message_start_time if start is None else min(start, statistics.message_start_time)
             end = statistics.message_end_time if end is None else max(end, statistics.message_end_time)
         total += statistics.message_count
-    return {"file": str(files[0]), "files": [str(file) for file in files],
+        counted = statistics.message_count > 0
+        per_file.append({"path": str(file), "size_bytes": file.stat().st_size,
+                         "start_ns": statistics.message_start_time if counted else 0,
+                         "duration_ns": statistics.message_end_time - statistics.message_start_time if counted else 0,
+                         "message_count": statistics.message_count})
+    return {"file": str(files[0]), "files": [str(file) for file in files], "per_file": per_file,
             "size_bytes": sum(file.stat().st_size for file in files), "start_ns": start or 0,
             "duration_ns": (end or 0) - (start or 0), "message_count": total,
             "topics": [TopicInfo(topic, type_name, count) for (topic, type_name), count in topics.items()]}
