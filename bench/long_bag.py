@@ -1,5 +1,6 @@
 """Long recordings (issue 23): replay's pace, and every bag tool's time and peak memory on a split
-10-minute bag beside a 2-minute one. Not in CI, not in run_all (about half an hour):
+10-minute bag beside a 2-minute one. Not in CI, not in run_all (about 45 minutes, most of it
+recording):
 
     python bench/long_bag.py [--minutes 10] [--short-minutes 2] [--dir DIR] [--only STEP ...]
 

@@ -42,6 +42,32 @@ def plant_file(path, values):
     return path
 
 
+SQUARE = {"shape": "square", "frequency": 0.5, "amplitude": 0.5, "offset": 0.5}   # the paper's: 0 to 1 rad
+
+
+def designed_and_run(env, folder, true_plant, run_file) -> dict:
+    """The section-4 design (`wire-sim design hinf`) on the identified plant (folder/plant.yaml) and
+    on ``true_plant``, into folder/controllers, then each law run 4 s in the graph with ``run_file``
+    (the true plant, the square wave SQUARE): {"identified"|"true": the run's summary}. Checked:
+    no warning, gamma < 1 for the identified design, every run stable, bounded by its 1 rad steps
+    and settled on each (LSB 1.5 mrad)."""
+    controllers = folder / "controllers"
+    for name, plant in (("identified", folder / "plant.yaml"), ("true", true_plant)):
+        designed = wire_sim(env, folder, "design", "hinf", "--plant", plant, "--out", controllers / f"{name}.yaml")
+        assert designed.returncode == 0, designed.stderr
+        assert "WARNING" not in designed.stdout
+    assert yaml.safe_load((controllers / "identified.yaml").read_text())["provenance"]["synthesis"]["gamma"] < 1.0
+    summaries = {}
+    for name in ("identified", "true"):
+        ran = wire_sim(env, folder, "run", "--params", run_file, "--law", name, "--duration", "4", "--json")
+        assert ran.returncode == 0, ran.stderr
+        summaries[name] = json.loads(ran.stdout)
+    for summary in summaries.values():
+        assert summary["ticks"] == 20000 and summary["safe_state_samples"] == 0
+        assert summary["max_abs_error"] < 1.1 and summary["steady_state_error"] < 0.01
+    return summaries
+
+
 @pytest.fixture(scope="module", params=["default", "other"])
 def experiment(request, tmp_path_factory):
     """(true plant, folder, identify's result) of the recorded experiment on one plant."""
@@ -162,16 +188,18 @@ def test_a_bag_recorded_elsewhere_identifies_the_same_plant(experiment, tmp_path
 def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, tmp_path, monkeypatch):
     """identify reads the excitation run up to the excitation's last sample and the triangle run
     for at most TRIANGLE_RECORD s, whatever the bag's length (bounded memory, issue 23): the same
-    experiment recorded 3 s longer gives the same record and the same identified plant, to the bit,
-    and says in one line what it did not read. Reference: the recording of the experiment alone
-    (runs are deterministic)."""
+    experiment recorded 3 s longer, split into 4 s files, gives the same record and the same
+    identified plant, to the bit, and says in one line what it did not read. Reference: the
+    recording of the experiment alone (runs are deterministic)."""
     from wire_bringup import identify
     truth, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
     params = ["--params", folder / "true.yaml"] if (folder / "true.yaml").exists() else []
     longer = tmp_path / "longer"
-    recorded = wire_sim(ros_environment(), tmp_path, "run", *EXCITATION[:-1], "13.5", *params, "--bag", longer)
+    recorded = wire_sim(ros_environment(), tmp_path, "run", *EXCITATION[:-1], "13.5", *params, "--bag", longer,
+                        "--max-bag-duration", "4")
     assert recorded.returncode == 0, recorded.stderr
+    assert len(list(longer.glob("longer_*.mcap"))) == 4
     alone = identify.Experiment(folder / "ident", REPO / "config", progress=False)
     past = identify.Experiment(longer, REPO / "config", progress=False)
     assert past.cut and not alone.cut
@@ -199,29 +227,15 @@ def test_the_papers_workflow_end_to_end(experiment, ros_env):
     square wave (0.5 Hz, 1 rad wide) within a factor of 2 of the controller designed on the true plant."""
     truth, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
-    controllers = folder / "controllers"
     true_plant = plant_file(folder / "truth.yaml", {name: getattr(truth, name) for name in OTHER})
-    for name, plant in (("identified", folder / "plant.yaml"), ("true", true_plant)):
-        designed = wire_sim(ros_env, folder, "design", "hinf", "--plant", plant, "--out", controllers / f"{name}.yaml")
-        assert designed.returncode == 0, designed.stderr
-        assert "WARNING" not in designed.stdout
-    document = yaml.safe_load((controllers / "identified.yaml").read_text())
-    assert document["provenance"]["plant"]["file"] == str(folder / "plant.yaml")
-    assert document["provenance"]["synthesis"]["gamma"] < 1.0
     run_file = folder / "run.yaml"
     run_file.write_text(yaml.safe_dump({
         "wire_plant": {"ros__parameters": {name: getattr(truth, name) for name in OTHER}},
-        "wire_controller": {"ros__parameters": {"controllers_dir": "controllers", "reference": {
-            "shape": "square", "frequency": 0.5, "amplitude": 0.5, "offset": 0.5}}}}))   # 0 to 1 rad
-    summaries = {}
-    for name in ("identified", "true"):
-        ran = wire_sim(ros_env, folder, "run", "--params", run_file, "--law", name, "--duration", "4", "--json")
-        assert ran.returncode == 0, ran.stderr
-        summaries[name] = json.loads(ran.stdout)
-    for summary in summaries.values():
-        assert summary["ticks"] == 20000 and summary["safe_state_samples"] == 0
-        assert summary["max_abs_error"] < 1.1                 # bounded: the 1 rad steps themselves
-        assert summary["steady_state_error"] < 0.01           # settles on every step (LSB 1.5 mrad)
+        "wire_controller": {"ros__parameters": {"controllers_dir": "controllers", "reference": SQUARE}}}))
+    summaries = designed_and_run(ros_env, folder, true_plant, run_file)
+    controllers = folder / "controllers"
+    assert yaml.safe_load((controllers / "identified.yaml").read_text())["provenance"]["plant"]["file"] == \
+        str(folder / "plant.yaml")
     assert summaries["identified"]["steady_state_error"] <= 2.0 * summaries["true"]["steady_state_error"]
     gammas = [yaml.safe_load((controllers / f"{name}.yaml").read_text())["provenance"]["synthesis"]["gamma"]
               for name in ("identified", "true")]

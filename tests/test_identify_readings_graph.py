@@ -10,7 +10,6 @@ k_a, d_j 15 %; F_c, b 10 %; the resonance 2 %; each true value within 4 standard
 estimate, as the report gives them); the H-infinity design on the true plant.
 """
 
-import json
 import shutil
 import subprocess
 
@@ -22,7 +21,7 @@ from wire_core.identification import resonance
 from wire_core.plant import PlantParameters
 
 from conftest import REPO, ros_environment
-from test_identify_graph import EXCITATION, TRIANGLE, plant_file, wire_sim
+from test_identify_graph import EXCITATION, SQUARE, TRIANGLE, designed_and_run, plant_file, wire_sim
 
 DEFAULT = PlantParameters.identified()
 PLANTS = {"default": {},
@@ -175,26 +174,12 @@ def test_the_papers_workflow_end_to_end_from_readings(experiment, ros_env):
     1 rad, 4 s) within a factor of 1.5 of the design on the true plant."""
     name, truth, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
-    controllers = folder / "controllers"
     true_plant = plant_file(folder / "truth.yaml", {name: getattr(truth, name) for name in
                                                     ("wire_stiffness", "coulomb_friction", "backlash", "load_mass",
                                                      "wire_damping")})
-    for design, plant in (("identified", folder / "plant.yaml"), ("true", true_plant)):
-        designed = wire_sim(ros_env, folder, "design", "hinf", "--plant", plant, "--out", controllers / f"{design}.yaml")
-        assert designed.returncode == 0, designed.stderr
-        assert "WARNING" not in designed.stdout
-    document = yaml.safe_load((controllers / "identified.yaml").read_text())
-    assert document["provenance"]["synthesis"]["gamma"] < 1.0
-    params = run_file(folder / "square.yaml", PLANTS[name], NOISE, {"controllers_dir": "controllers", "reference": {
-                          "shape": "square", "frequency": 0.5, "amplitude": 0.5, "offset": 0.5}})
-    summaries = {}
-    for design in ("identified", "true"):
-        ran = wire_sim(ros_env, folder, "run", "--params", params, "--law", design, "--duration", "4", "--json")
-        assert ran.returncode == 0, ran.stderr
-        summaries[design] = json.loads(ran.stdout)
-    for summary in summaries.values():
-        assert summary["ticks"] == 20000 and summary["safe_state_samples"] == 0
-        assert summary["max_abs_error"] < 1.1 and summary["steady_state_error"] < 0.01
+    params = run_file(folder / "square.yaml", PLANTS[name], NOISE, {"controllers_dir": "controllers",
+                                                                    "reference": SQUARE})
+    summaries = designed_and_run(ros_env, folder, true_plant, params)
     assert summaries["identified"]["steady_state_error"] <= 1.5 * summaries["true"]["steady_state_error"]
 
 

@@ -16,7 +16,6 @@ sequence as YAML text (what rosbag2_storage_mcap writes and parses).
 
 from dataclasses import dataclass
 import heapq
-import os
 from pathlib import Path
 import pickle
 import re
@@ -30,6 +29,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 import yaml
 
+from wire_core.outputs import write_file
 from wire_core.validation import ConfigError, filesystem_path, read_yaml
 
 from .bag_reader import BagReader, scan
@@ -226,9 +226,8 @@ class BagWriter:
                       for name, first, last, count in self.files],
             "custom_data": {key: str(value) for key, value in custom_data.items()},
             "ros_distro": "jazzy"}}
-        scratch = self.directory / f".metadata.yaml.partial-{os.getpid()}"
-        scratch.write_text(_plain_yaml(info))
-        os.replace(scratch, self.directory / "metadata.yaml")
+        write_file(self.directory / "metadata.yaml", _plain_yaml(info), overwrite=True,
+                   option="metadata.yaml")   # the output policy's: a temporary sibling, then one rename
 
 
 class BackgroundBagWriter:
