@@ -99,9 +99,11 @@ def record(folder: Path, env: dict, minutes: float, short_minutes: float, figure
 
 def pace(folder: Path, env: dict, figures: dict) -> None:
     for rate in (1, 2, 5):
-        recorded, wall, held = replayed(checked(run_measured(["wire-sim", "replay", str(folder / "default"), "--rate",
-                                                              str(rate)], env), f"replay --rate {rate}"))
+        result = checked(run_measured(["wire-sim", "replay", str(folder / "default"), "--rate", str(rate)], env),
+                         f"replay --rate {rate}")
+        recorded, wall, held = replayed(result)
         target = recorded / rate
+        figures[f"default_rate_{rate}_peak_mb"] = result["peak_mb"]
         figures[f"default_rate_{rate}_wall_s"] = wall
         figures[f"default_rate_{rate}_error_percent"] = 100 * (wall - target) / target
         figures[f"default_rate_{rate}_statement"] = held
