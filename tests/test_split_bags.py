@@ -169,9 +169,11 @@ def test_a_stop_mid_split_leaves_every_file_readable(ros_env, tmp_path, stop, st
 
 @pytest.fixture(scope="module")
 def short_bag(tmp_path_factory):
+    """1 s of the default run, split: the replay reads its files as one bag."""
     bag = tmp_path_factory.mktemp("short") / "short"
-    result = wire_sim_command(ros_environment(), "run", "--duration", "1", "--bag", str(bag))
+    result = wire_sim_command(ros_environment(), "run", "--duration", "1", "--bag", str(bag), "--max-bag-size", "262144")
     assert result.returncode == 0, result.stderr
+    assert len(listed_files(bag)) >= 2
     return bag
 
 
