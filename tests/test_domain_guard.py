@@ -95,3 +95,45 @@ def test_a_graph_that_sees_another_graphs_traffic_says_so_and_stops(tmp_path, ro
         custom = yaml.safe_load(metadata.read_text())["rosbag2_bagfile_information"]["custom_data"]
         if "foreign" in custom:
             assert json.loads(custom["foreign"])["refused"] > 0
+
+
+def test_a_parameter_declaration_on_the_wall_clock_is_no_other_graph(tmp_path, ros_env):
+    """rclpy's Node declares use_sim_time before its clock follows /clock, so a node starting during
+    a run (a parameter client) announces it stamped on the wall clock: the recorder keeps that
+    declaration and counts no other graph. A parameter *change* stamped off the run's time is
+    still refused (not in the bag, noted in metadata.yaml); the run itself ends normally."""
+    import time
+    import rclpy
+    from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
+    from rclpy.qos import qos_profile_parameter_events
+    from rclpy.signals import SignalHandlerOptions
+    from wire_recorder_node.bagfile import read_messages_list
+    bag = tmp_path / "A"
+    with LiveRun(ros_env, "--duration", "8", "--bag", str(bag)).wait_running() as run:
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]),
+                   signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = rclpy.create_node("late_client", context=context)
+            publisher = node.create_publisher(ParameterEvent, "/parameter_events", qos_profile_parameter_events)
+            deadline = time.monotonic() + 30
+            while publisher.get_subscription_count() < 2 and time.monotonic() < deadline:   # monitor, recorder
+                time.sleep(0.05)
+            assert publisher.get_subscription_count() >= 2
+            value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=False)
+            wall = node.get_clock().now().to_msg()   # this node runs on the wall clock
+            publisher.publish(ParameterEvent(stamp=wall, node="/late_client",
+                                             new_parameters=[Parameter(name="use_sim_time", value=value)]))
+            publisher.publish(ParameterEvent(stamp=wall, node="/elsewhere",
+                                             changed_parameters=[Parameter(name="use_sim_time", value=value)]))
+            time.sleep(0.5)
+        finally:
+            rclpy.try_shutdown(context=context)
+        stdout, stderr = run.communicate(timeout=120)
+    assert run.returncode == 0, stderr
+    events = [deserialize_message(data, ParameterEvent)
+              for _, _, _, data in read_messages_list(bag, topics=["/parameter_events"])[0]]
+    assert [event.node for event in events].count("/late_client") == 1
+    assert "/elsewhere" not in [event.node for event in events]
+    custom = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
+    assert json.loads(custom["foreign"])["refused"] == 1

@@ -16,6 +16,8 @@ import signal
 import subprocess
 import time
 
+import pytest
+
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -221,3 +223,42 @@ def test_ctrl_c_while_wire_sim_loads_its_modules_is_one_line(ros_env):
                 process.wait()
         assert process.returncode == 130 and "Traceback" not in stderr, stderr
         assert stderr.splitlines()[-1] in ("wire-sim: interrupted", "wire-sim: interrupted; nodes stopped"), stderr
+
+
+@pytest.mark.parametrize("package, executable, node, args", [
+    ("wire_recorder_node", "wire_recorder", "wire_recorder", ["-p", "bag:={bag}"]),
+    ("wire_plant_node", "wire_plant_node", "wire_plant", [])])
+def test_a_node_process_stopped_while_it_ends_exits_normally(ros_env, tmp_path, package, executable, node, args):
+    """A node's process, as wire-sim starts it (or ros2 run), stopped by SIGINT and then sent SIGINT
+    every 2 ms until it is gone: one stop, status 0 (the later signals come while it closes and
+    exits, as a stop from wire-sim can meet a recorder that is ending by itself). Before, a signal
+    after its stop block killed it with SIGINT's status, and wire-sim called the run failed."""
+    import rclpy
+    from ament_index_python.packages import get_package_prefix
+    from rclpy.signals import SignalHandlerOptions
+    path = Path(get_package_prefix(package)) / "lib" / package / executable
+    command = [str(path), "--ros-args", *[arg.format(bag=tmp_path / "bag") for arg in args]]
+    process = subprocess.Popen(command, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        looking = rclpy.create_node("interrupt_check", context=context)
+        deadline = time.monotonic() + 60
+        while node not in looking.get_node_names():
+            assert process.poll() is None and time.monotonic() < deadline, f"{executable} never came up"
+            time.sleep(0.05)
+        time.sleep(0.2)   # its stop block is in effect once its node exists
+        deadline = time.monotonic() + 60
+        while process.poll() is None and time.monotonic() < deadline:
+            process.send_signal(signal.SIGINT)
+            time.sleep(0.002)
+        output = process.communicate(timeout=60)[0]
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+        rclpy.try_shutdown(context=context)
+    assert process.returncode == 0, output
+    assert "Traceback" not in output, output
+    if package == "wire_recorder_node":   # the bag it closed: complete, empty
+        assert bag_info(tmp_path / "bag")["message_count"] == 0

@@ -30,7 +30,7 @@ def main(argv=None) -> None:
         if container is not None:
             container.stop()
 
-    with stop_on_signals(stop):   # no KeyboardInterrupt inside rclpy's C++
+    with stop_on_signals(stop, ignore_after=True):   # no KeyboardInterrupt inside rclpy's C++ or the exit
         rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
         try:
             container = Container(node_classes())

@@ -35,13 +35,16 @@ STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
 @contextmanager
-def stop_on_signals(stop, ignore_once_stopped: bool = False):
+def stop_on_signals(stop, ignore_once_stopped: bool = False, ignore_after: bool = False):
     """While in effect, SIGINT and SIGTERM call ``stop()`` and raise nothing (``stop`` only sets
     flags: it may run inside any bytecode, a second signal inside the first one's ``stop``). A
     signal that came while they were blocked (a process wire-sim starts, until it gets here) is
     taken now. ``ignore_once_stopped``: after a signal, later ones are ignored for good (the
     process is ending, and a second signal must not cut short what is left of it, its exit
-    included: Python's own handlers are gone by then)."""
+    included: Python's own handlers are gone by then). ``ignore_after``: signals are ignored for
+    good once the block is left, signalled or not (a node's process, whose work is done and which
+    only exits then: a stop sent as it ends, by wire-sim or ros2 launch, must not kill it with
+    SIGINT's status)."""
     signalled = False
 
     def on_signal(_signum, _frame):
@@ -54,7 +57,7 @@ def stop_on_signals(stop, ignore_once_stopped: bool = False):
         yield
     finally:
         for signum, handler in previous.items():
-            signal.signal(signum, signal.SIG_IGN if ignore_once_stopped and signalled else handler)
+            signal.signal(signum, signal.SIG_IGN if ignore_after or (ignore_once_stopped and signalled) else handler)
 
 
 class LockstepNode(Node):
@@ -162,7 +165,7 @@ def run(node_class, argv=None) -> None:
         if node is not None:
             node.stopping = True
 
-    with stop_on_signals(stop):
+    with stop_on_signals(stop, ignore_after=True):
         rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
         try:
             try:

@@ -100,7 +100,7 @@ class Recorder(OneLineRefusals, Node):
         single_publisher = topic not in (diagnostics.TOPIC, "/parameter_events")
 
         def record(data: bytes, info: dict):
-            if not (self.guard.accept(topic, stamp_ns(data)) if lockstep else self.on_timeline(topic, stamp_ns(data))):
+            if not (self.guard.accept(topic, stamp_ns(data)) if lockstep else self.on_timeline(topic, data)):
                 if self.guard.refused == 1:
                     self.get_logger().error(f"{self.guard.foreign}: not recorded")
                 return
@@ -128,11 +128,15 @@ class Recorder(OneLineRefusals, Node):
                 self.tally.pwm(stamp_ns(data), wire_format.decode_pwm(data)[5])
         return record
 
-    def on_timeline(self, topic: str, stamp: int) -> bool:
+    def on_timeline(self, topic: str, data: bytes) -> bool:
         """A message of a topic every node publishes on (status, diagnostics, parameter events) on
-        this run's simulated time: within SHARED_WINDOW of the last /clock (counted in the guard)."""
+        this run's simulated time: within SHARED_WINDOW of the last /clock (counted in the guard).
+        A parameter event that only declares parameters is no change, whatever its stamp: a node
+        declares use_sim_time before its clock follows /clock, so that event is on the wall clock
+        (rclpy's Node), and a node started during the run (a parameter client) sends one then."""
+        stamp = stamp_ns(data)
         now = self.clocks[-1][1] if self.clocks else 0
-        if abs(stamp - now) <= SHARED_WINDOW:
+        if abs(stamp - now) <= SHARED_WINDOW or (topic == "/parameter_events" and declarations_only(data)):
             return True
         if self.guard.foreign is None:
             self.guard.foreign = (f"{topic} carried a message stamped {stamp * 1e-9:.4f} s where this run is at "
@@ -175,6 +179,13 @@ class Recorder(OneLineRefusals, Node):
                                f"lost {sum(lost.values())} {lost or ''}")
 
 
+def declarations_only(data: bytes) -> bool:
+    """Whether a ParameterEvent (CDR) only declares parameters: none changed, none deleted."""
+    from rclpy.serialization import deserialize_message
+    event = deserialize_message(data, ParameterEvent)
+    return not event.changed_parameters and not event.deleted_parameters
+
+
 def main(argv=None):
     recorder = None
     stopped = False
@@ -183,7 +194,8 @@ def main(argv=None):
         nonlocal stopped
         stopped = True
 
-    with stop_on_signals(stop):   # a signal ends the loop: no KeyboardInterrupt inside a take or the close
+    with stop_on_signals(stop, ignore_after=True):   # a signal ends the loop: no KeyboardInterrupt inside a take,
+        # the close or the exit
         rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
         try:
             try:
