@@ -99,9 +99,11 @@ def test_a_graph_that_sees_another_graphs_traffic_says_so_and_stops(tmp_path, ro
 
 def test_a_parameter_declaration_on_the_wall_clock_is_no_other_graph(tmp_path, ros_env):
     """rclpy's Node declares use_sim_time before its clock follows /clock, so a node starting during
-    a run (a parameter client) announces it stamped on the wall clock: the recorder keeps that
-    declaration and counts no other graph. A parameter *change* stamped off the run's time is
-    still refused (not in the bag, noted in metadata.yaml); the run itself ends normally."""
+    a run (a parameter client) announces it stamped on the wall clock: the recorder leaves that
+    declaration out (its stamp would break the bag's order on the messages' own time, which `rerun
+    mcap check` checks) and counts no other graph for it. A parameter *change* stamped off the
+    run's time is still another graph's (not in the bag, noted in metadata.yaml); the run itself
+    ends normally, and its bag is in order."""
     import time
     import rclpy
     from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
@@ -133,7 +135,8 @@ def test_a_parameter_declaration_on_the_wall_clock_is_no_other_graph(tmp_path, r
     assert run.returncode == 0, stderr
     events = [deserialize_message(data, ParameterEvent)
               for _, _, _, data in read_messages_list(bag, topics=["/parameter_events"])[0]]
-    assert [event.node for event in events].count("/late_client") == 1
-    assert "/elsewhere" not in [event.node for event in events]
+    assert not {"/late_client", "/elsewhere"} & {event.node for event in events}
+    assert {event.node for event in events} >= {"/wire_plant", "/wire_controller", "/dsp_bridge"}
     custom = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
-    assert json.loads(custom["foreign"])["refused"] == 1
+    assert json.loads(custom["foreign"])["refused"] == 1   # the change alone
+    ordered_and_whole(bag)

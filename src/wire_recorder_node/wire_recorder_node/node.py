@@ -100,8 +100,9 @@ class Recorder(OneLineRefusals, Node):
         single_publisher = topic not in (diagnostics.TOPIC, "/parameter_events")
 
         def record(data: bytes, info: dict):
+            refused = self.guard.refused
             if not (self.guard.accept(topic, stamp_ns(data)) if lockstep else self.on_timeline(topic, data)):
-                if self.guard.refused == 1:
+                if refused == 0 and self.guard.refused == 1:   # the first of another graph's messages
                     self.get_logger().error(f"{self.guard.foreign}: not recorded")
                 return
             if topic == "/parameter_events":
@@ -130,14 +131,18 @@ class Recorder(OneLineRefusals, Node):
 
     def on_timeline(self, topic: str, data: bytes) -> bool:
         """A message of a topic every node publishes on (status, diagnostics, parameter events) on
-        this run's simulated time: within SHARED_WINDOW of the last /clock (counted in the guard).
-        A parameter event that only declares parameters is no change, whatever its stamp: a node
-        declares use_sim_time before its clock follows /clock, so that event is on the wall clock
-        (rclpy's Node), and a node started during the run (a parameter client) sends one then."""
+        this run's simulated time: within SHARED_WINDOW of the last /clock; else another graph's
+        (counted in the guard), but for a parameter event that only declares parameters: a node
+        declares use_sim_time before its clock follows /clock, so that event is stamped on the wall
+        clock (rclpy's Node), and a node started during the run (a parameter client) sends one.
+        It is no change and no other graph, and it is left out: its stamp would break the bag's
+        order on the messages' own time."""
         stamp = stamp_ns(data)
         now = self.clocks[-1][1] if self.clocks else 0
-        if abs(stamp - now) <= SHARED_WINDOW or (topic == "/parameter_events" and declarations_only(data)):
+        if abs(stamp - now) <= SHARED_WINDOW:
             return True
+        if topic == "/parameter_events" and declarations_only(data):
+            return False
         if self.guard.foreign is None:
             self.guard.foreign = (f"{topic} carried a message stamped {stamp * 1e-9:.4f} s where this run is at "
                                   f"{now * 1e-9:.4f} s: another graph publishes on this ROS_DOMAIN_ID")
