@@ -91,8 +91,11 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     run.until(lambda: len(seen.command_stamps) >= 1500, 120, "the loop to run")
     run.kill("controller")
     run.until(lambda: run.errors("dsp_bridge"), 20, "the bridge's ERROR")
+    # this monitor may lag behind the loop on a loaded machine: the dead controller's last command
+    # is the last one it has once it has 2000 ticks of PWM after it (the safe state's)
+    run.until(lambda: len([s for s in seen.pwm_stamps if s > seen.command_stamps[-1]]) >= 2000, 60,
+              "ticks in the safe state")
     last_command = seen.command_stamps[-1]
-    run.until(lambda: len([s for s in seen.pwm_stamps if s > last_command]) >= 2000, 60, "ticks in the safe state")
     faulted = [(stamp, duty) for stamp, duty in zip(seen.pwm_stamps, seen.duties) if stamp > last_command]
     # the very next sample (200 us later: within 1 ms of simulated time) already has PWM zero
     assert faulted[0][0] - last_command == SAMPLE_NS
