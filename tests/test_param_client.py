@@ -56,3 +56,46 @@ def test_switch_on_a_domain_with_no_graph_says_so_in_one_line(ros_env, tmp_path,
     result = wire_sim(env, "switch", "hinf", "--domain-id", domain)
     assert (result.returncode, result.stdout, result.stderr) == (
         2, "", f"wire-sim: no wire_controller on ROS_DOMAIN_ID {domain} (is wire-sim run going?)\n")
+
+
+def test_an_answer_lost_before_the_node_knows_the_client_loses_no_call(ros_env):
+    """A node that drops its first answers, as rmw_fastrtps does while it has not matched a new
+    client's response reader: the set still returns the node's answer, and the node is asked to
+    set the parameter exactly once (the requests before it were empty ones, which set nothing)."""
+    import threading
+    import time
+    import rclpy
+    from rcl_interfaces.msg import SetParametersResult
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.signals import SignalHandlerOptions
+
+    domain = int(ros_env["ROS_DOMAIN_ID"])
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("lossy", context=context, start_parameter_services=False)
+    service = node.create_service(SetParameters, "/lossy/set_parameters", lambda request, response: response)
+    received, stop = [], threading.Event()
+
+    def serve():   # takes each request itself and answers from the third one on
+        while not stop.is_set():
+            taken = service.handle.service_take_request(SetParameters.Request)
+            if taken is None or taken[0] is None:
+                time.sleep(0.005)
+                continue
+            request, header = taken
+            received.append([parameter.name for parameter in request.parameters])
+            if len(received) >= 3:
+                service.send_response(SetParameters.Response(results=[
+                    SetParametersResult(successful=False, reason=f"refused {name}") for name in received[-1]]), header)
+
+    server = threading.Thread(target=serve, daemon=True)
+    server.start()
+    try:
+        with ParameterClient(domain) as client:
+            assert client.set("lossy", "gain", 2.0) == "refused gain"
+    finally:
+        stop.set()
+        server.join(timeout=5)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert received == [[], [], [], ["gain"]], received

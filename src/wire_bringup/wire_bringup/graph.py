@@ -60,6 +60,7 @@ DASHBOARD_BATCH = 500   # ticks (0.1 s simulated) per live dashboard update
 RECORDER_DRAIN = 120.0  # s of wall time the recorder may take to write its last messages
 STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
 PLANT_DRAIN = 1.0  # s of quiet after the plant has finished before the monitor stops receiving
+COMMAND_DRAIN = 10.0  # the same while samples still await a command and the watchdog never tripped
 LOG_NAME = "graph"  # composed: every node's log in <log dir>/graph_<pid>_<time>.log
 LOCKSTEP_TOPICS = ["/" + topic.lstrip("/") for topic in (contract.CLOCK, contract.JOINT_STATES, contract.ADC,
                                                          contract.MEASURED_JOINT_STATES, contract.COMMAND, contract.PWM)]
@@ -275,7 +276,7 @@ class GraphRun:
             if self.processes["plant"].poll() == 0:   # the run is over (with samples the watchdog
                 if received or plant_done_at is None:  # answered, or cut short): drain until quiet
                     plant_done_at = time.monotonic()
-                if time.monotonic() - plant_done_at > PLANT_DRAIN:
+                if time.monotonic() - plant_done_at > (COMMAND_DRAIN if monitor.commands_owed() else PLANT_DRAIN):
                     break
             for role, process in self.processes.items():
                 code = process.poll()
@@ -370,6 +371,7 @@ class Monitor(Node):
         self.held = (0.0, 0.0, "")    # (reference, command, law) in effect at the last shown tick
         self.status = None  # the last controller/status
         self.diagnostics = {}         # node name -> {key: value} of its last report
+        self.watchdog_tripped = False  # the bridge reported a fault (a sample answered with the safe state)
         self.outside = {}             # subscribers outside the run: name -> {topics}
         self.reference_changes = []   # (about when, s; {name: value}) of the controller's reference
         self.first_wall = self.last_wall = None
@@ -459,9 +461,16 @@ class Monitor(Node):
         self.status = message
         self.compute_times.append((contract.nanoseconds(message.header.stamp) * 1e-9, message.compute_time_mean))
 
+    def commands_owed(self) -> bool:
+        """Samples still await their command and the bridge's watchdog never answered one: the
+        commands are on their way from a live controller (a starved one can be seconds late)."""
+        return bool(self.tally.awaiting_command) and not self.watchdog_tripped
+
     def on_diagnostics(self, message: DiagnosticArray):
         for status in message.status:
             self.diagnostics[status.name] = {value.key: value.value for value in status.values}
+            if status.name == contract.NODE_NAMES["bridge"]:
+                self.watchdog_tripped |= self.diagnostics[status.name].get("fault") == "True"
 
     def show(self, dashboard) -> None:
         """Send the ticks not shown yet (and the compute times) to the dashboard."""

@@ -9,6 +9,13 @@ finds its node costs the interpreter's start, one participant and the exchange o
 FIND_TIMEOUT for the node on a domain that a process of this machine holds (a run, a test: the
 graph may still be starting), and UNCLAIMED_FIND_TIMEOUT (four announcements of a run) on a domain
 nobody here holds, where only a graph elsewhere can be.
+
+Finding the service is not enough for an answer: the node may not have matched the client's
+response reader yet, and rmw_fastrtps drops a response sent before it has (it waits the response
+writer's max_blocking_time, 100 ms, then logs "client will not receive response"), so on a loaded
+machine a request can be carried out and its answer lost. Before its first request a client sends
+an empty one (no parameter: it reads or changes nothing) every RESEND until one is answered; the
+request itself then goes once, its answer sure to come back.
 """
 
 import time
@@ -27,6 +34,7 @@ FIND_TIMEOUT = 5.0            # s to find a node on a domain held by a process o
 UNCLAIMED_FIND_TIMEOUT = 0.8  # s to find it on a domain nobody here holds
 ANSWER_TIMEOUT = 5.0          # s for a found node to answer
 POLL = 0.01                   # s between two looks for the node's service
+RESEND = 0.25                 # s between two empty requests of a client's handshake
 
 
 class ParameterClient:
@@ -60,8 +68,22 @@ class ParameterClient:
             client = self.node.create_client(service_type, f"/{node_name}/{service}")
             if not self.found(client):
                 raise ConfigError(f"no {node_name} on ROS_DOMAIN_ID {self.domain_id} (is wire-sim run going?)")
+            self.handshake(node_name, client, service_type)
             self.clients[key] = client
         return self.clients[key]
+
+    def handshake(self, node_name: str, client, service_type) -> None:
+        """An empty request every RESEND until one is answered (ConfigError after ANSWER_TIMEOUT):
+        the node can answer this client from then on."""
+        deadline = time.monotonic() + ANSWER_TIMEOUT
+        while True:
+            future = client.call_async(service_type.Request())
+            self.executor.spin_until_future_complete(future, timeout_sec=min(RESEND, deadline - time.monotonic()))
+            if future.done():
+                return
+            client.remove_pending_request(future)
+            if time.monotonic() >= deadline:
+                raise ConfigError(f"{node_name} did not answer within {ANSWER_TIMEOUT:g} s")
 
     def call(self, node_name: str, service_type, service: str, request):
         """One call of /node_name/service; the response."""
