@@ -80,12 +80,14 @@ class Experiment:
     The bag is read in one pass up to the end of the experiment, so that identify's memory does not
     grow with the bag: an excitation run (``role`` "excitation") up to its excitation's last sample,
     a triangle run up to TRIANGLE_RECORD s (of the bag's ``recorded`` s; ``cut``: the bag goes on
-    past them). A run whose law
-    does not fit its role is refused at its first tick; ``excitation_file`` names the excitation
-    run when this is its triangle run."""
+    past them). A run whose law does not fit its role is refused at its first tick;
+    ``excitation_file`` names the excitation run when this is its triangle run."""
 
     def __init__(self, bag: Path, config: Path, progress: bool, controllers_dir: Path | None = None,
                  readings: bool = False, role: str = "excitation", excitation_file: Path | None = None):
+        # here, not at the top: the CLI starts without numba
+        from wire_core.identification import Recording
+        from wire_core.plant import PlantParameters
         from wire_core.reference import Reference
         self.file = file = bag_file(bag)
         description = read_metadata(file)
@@ -95,7 +97,6 @@ class Experiment:
         self.parameters, self.config, self.role = parameters, config, role
         self.excitation_file = excitation_file
         recorded = parameters.get("plant", {})
-        from wire_core.plant import PlantParameters
         self.plant = PlantParameters.with_fields(recorded)
         self.dsp = dsp = recorded_dsp(parameters.get("bridge", {}))
         self.reference = Reference(**json.loads(description["reference"])) if "reference" in description else None
@@ -104,21 +105,19 @@ class Experiment:
         tick = float(recorded.get("tick", 200e-6))
         topics = ((READINGS,) if readings else (POSITIONS,)) + TOPICS[1:]
         channels = (dsp.motor_sensor, dsp.load_sensor)
-        summary = bag_info(bag)
-        self.recorded = summary["duration_ns"] * 1e-9
-        counts = {topic.topic: topic.count for topic in summary["topics"]}
-        states, pwm, commands = (Columns(counts.get(topic, 0)) for topic in topics)
+        self.recorded = bag_info(bag)["duration_ns"] * 1e-9
+        states, pwm, commands = Columns(), Columns(), Columns()
         reader = RunReader(bag, topics, progress="identify" if progress else None)
         self.law, limit, self.cut = None, None, False
         with closing(reader.batches()) as batches:
-            for batch in batches:   # one pass, into arrays allocated once from the summary's counts
+            for batch in batches:   # one pass, up to the experiment's end
                 if readings:
-                    states.add(file, batch.reading_stamps, *(channel.value(batch.readings[:, k])
-                                                             for k, channel in enumerate(channels)))
+                    states.add(batch.reading_stamps, *(channel.value(batch.readings[:, k])
+                                                       for k, channel in enumerate(channels)))
                 else:
-                    states.add(file, batch.state_stamps, batch.joints[:, 0], batch.joints[:, 1])
-                pwm.add(file, batch.pwm_stamps, np.where(batch.signs, batch.duties, -batch.duties), batch.delays)
-                commands.add(file, batch.command_stamps, batch.references, batch.laws)
+                    states.add(batch.state_stamps, batch.joints[:, 0], batch.joints[:, 1])
+                pwm.add(batch.pwm_stamps, np.where(batch.signs, batch.duties, -batch.duties), batch.delays)
+                commands.add(batch.command_stamps, batch.references, batch.laws)
                 if self.law is None and states.count and commands.count:
                     first_tick, first_command = states.stamps()[0], commands.stamps()[0]
                     self._load_law(reader.laws[int(commands.values()[0, 1])] if first_command == first_tick
@@ -161,7 +160,6 @@ class Experiment:
         if excitation is not None:
             excitation = np.concatenate([excitation, np.zeros(max(0, len(stamps) - len(excitation)))])[:len(stamps)]
         steps = tuple(channel.resolution for channel in channels) if readings else None
-        from wire_core.identification import Recording
         try:
             self.recording = Recording(stamps * 1e-9, applied[:, 0], position[:, 0], position[:, 1], excitation,
                                        command_delay=float(np.max(applied[:, 1])), k_t=self.plant.k_t,
@@ -205,34 +203,41 @@ class Experiment:
         return round(TRIANGLE_RECORD * 1e9)
 
     def _check_triangle(self) -> None:
-        if self.triangle is None:
+        if not is_triangle(self.reference):
             shape = self.reference.shape if self.reference else "not one (read off /controller/command)"
             raise BagError(f"{self.file}: the triangle run's reference is {shape}, not a triangle "
                            "(--reference triangle)")
 
     @property
     def triangle(self):
-        """The recorded triangle reference as an excitation.Triangle, or None."""
+        """The recorded triangle reference over the record's periods, as an excitation.Triangle, or None."""
         from wire_core.excitation import Triangle
         reference = self.reference
-        if reference is None or reference.shape != "triangle" or reference.amplitude <= 0.0:
+        if not is_triangle(reference):
             return None
-        period = 1.0 / reference.frequency
-        duration = self.recording.duration if hasattr(self, "recording") else TRIANGLE_RECORD
+        periods = max(1, math.ceil(self.recording.duration / (1.0 / reference.frequency)))
         return Triangle(reference.amplitude, 4.0 * reference.amplitude * reference.frequency, reference.offset,
-                        max(1, math.ceil(duration / period)))
+                        periods)
+
+
+def is_triangle(reference) -> bool:
+    """Whether ``reference`` (wire_core Reference or None) is a triangle wave of some amplitude."""
+    return reference is not None and reference.shape == "triangle" and reference.amplitude > 0.0
 
 
 class Columns:
-    """A topic's stamps and two values per message, in arrays of the bag summary's count for it."""
+    """A topic's stamps and two values per message, in arrays that double as they fill (at most
+    twice what was read: the record, not the bag)."""
 
-    def __init__(self, capacity: int):
-        self.times, self.columns, self.count = np.empty(capacity, np.int64), np.empty((capacity, 2)), 0
+    def __init__(self):
+        self.times, self.columns, self.count = np.empty(1024, np.int64), np.empty((1024, 2)), 0
 
-    def add(self, file, stamps, first, second) -> None:
+    def add(self, stamps, first, second) -> None:
         end = self.count + len(stamps)
         if end > len(self.times):
-            raise BagError(f"{file}: more messages than its summary counts")
+            size = max(end, 2 * len(self.times))
+            self.times = np.concatenate([self.times[:self.count], np.empty(size - self.count, np.int64)])
+            self.columns = np.concatenate([self.columns[:self.count], np.empty((size - self.count, 2))])
         self.times[self.count:end] = stamps
         self.columns[self.count:end, 0], self.columns[self.count:end, 1] = first, second
         self.count = end
