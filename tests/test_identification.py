@@ -411,7 +411,7 @@ def test_malformed_records_are_one_line_errors(change, text):
 def test_a_triangle_is_read_off_its_samples_at_any_frequency(frequency):
     """identify's reading of a bag without a run description: the reference that generated the
     samples, whether or not its turns fall on the 200 us grid."""
-    from wire_bringup.identify import recorded_triangle
+    from wire_bringup.experiment import recorded_triangle
     for amplitude, offset in ((1.0, 0.0), (10.0, 0.0), (0.5, 0.5)):
         truth = Reference("triangle", frequency, amplitude, offset)
         stamps = np.arange(round(2.2 / frequency / TICK)) * round(TICK * 1e9)
@@ -423,7 +423,7 @@ def test_a_triangle_is_read_off_its_samples_at_any_frequency(frequency):
 @pytest.mark.parametrize("shape, seconds", [("square", 4.0), ("sine", 4.0), ("step", 4.0), ("triangle", 1.0)])
 def test_what_is_no_triangle_is_not_read_as_one(shape, seconds):
     """A square or a step jumps, a sine has no one speed, 1 s of a 0.25 Hz triangle turns once."""
-    from wire_bringup.identify import recorded_triangle
+    from wire_bringup.experiment import recorded_triangle
     truth = Reference(shape, 0.25, 1.0, 0.0)
     stamps = np.arange(round(seconds / TICK)) * round(TICK * 1e9)
     assert recorded_triangle(stamps, np.array([truth(t * 1e-9) for t in stamps])) is None

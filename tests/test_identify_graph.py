@@ -103,7 +103,7 @@ def test_identify_finds_the_true_plant_within_the_issues_tolerances(experiment):
 def test_the_measured_motor_response_is_the_true_linear_plant(experiment):
     """The report's motor channel against python-control's response of the true eq. (1) (u -> y_m
     = (L s^2 + d_j s + k_j) k_f / (s (M L s^3 + ...))): within 5 % in magnitude where coherent."""
-    from wire_bringup.identify import Experiment
+    from wire_bringup.experiment import Experiment
     from wire_core.identification import excitation_response, steady_mask
     truth, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
@@ -129,7 +129,8 @@ def test_figure_3_draws_the_lag_near_the_resonance_as_lag(experiment):
     """The redrawn Figure 3's measured phase near the resonance: the backlash makes the output lag
     the identified model by a little more than half a turn there; drawn as a lag (within -270..+90
     deg of the model), not folded up by a whole turn into a lead."""
-    from wire_bringup.identify import Experiment, measured_phase, response_coefficients
+    from wire_bringup.experiment import Experiment
+    from wire_bringup.identify import measured_phase, response_coefficients
     from wire_core.identification import _models, identify
     truth, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
@@ -191,7 +192,7 @@ def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, t
     experiment recorded 3 s longer, split into 4 s files, gives the same record and the same
     identified plant, to the bit, and says in one line what it did not read. Reference: the
     recording of the experiment alone (runs are deterministic)."""
-    from wire_bringup import identify
+    from wire_bringup import experiment as reading
     truth, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
     params = ["--params", folder / "true.yaml"] if (folder / "true.yaml").exists() else []
@@ -200,8 +201,8 @@ def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, t
                         "--max-bag-duration", "4")
     assert recorded.returncode == 0, recorded.stderr
     assert len(list(longer.glob("longer_*.mcap"))) == 4
-    alone = identify.Experiment(folder / "ident", REPO / "config", progress=False)
-    past = identify.Experiment(longer, REPO / "config", progress=False)
+    alone = reading.Experiment(folder / "ident", REPO / "config", progress=False)
+    past = reading.Experiment(longer, REPO / "config", progress=False)
     assert past.cut and not alone.cut
     for name in ("time", "command", "motor_position", "output_angle", "excitation"):
         assert np.array_equal(getattr(past.recording, name), getattr(alone.recording, name)), name
@@ -212,9 +213,9 @@ def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, t
     assert result.stderr == (f"wire-sim identify: {longer}: read the excitation run's first {alone.recording.duration:g} s of "
                              f"{past.recorded:g} s (the excitation ends there)\n")
     # the triangle run's bound, set below its 8 s: the first 4 s of the whole record
-    whole = identify.Experiment(folder / "triangle", REPO / "config", progress=False, role="triangle")
-    monkeypatch.setattr(identify, "TRIANGLE_RECORD", 4.0)
-    bounded = identify.Experiment(folder / "triangle", REPO / "config", progress=False, role="triangle")
+    whole = reading.Experiment(folder / "triangle", REPO / "config", progress=False, role="triangle")
+    monkeypatch.setattr(reading, "TRIANGLE_RECORD", 4.0)
+    bounded = reading.Experiment(folder / "triangle", REPO / "config", progress=False, role="triangle")
     kept = whole.recording.time - whole.recording.time[0] < 4.0 - 1e-9
     assert bounded.cut and not whole.cut and bounded.recording.duration == pytest.approx(4.0)
     for name in ("time", "command", "motor_position", "output_angle"):

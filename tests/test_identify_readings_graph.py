@@ -150,7 +150,7 @@ def test_the_graphs_readings_are_the_offline_loops_to_the_bit(experiment):
     """The sensors' noise is the same in the graph and offline: the readings of the bag (its
     /dsp/adc codes through the run's converters) are those of simulation.simulate with the same
     DSP (the bridge's recorded parameters, noise and seed included), sample by sample."""
-    from wire_bringup.identify import Experiment
+    from wire_bringup.experiment import Experiment
     from wire_core.controller import Controller
     from wire_core.dsp import Dsp
     from wire_core.identification import Recording
