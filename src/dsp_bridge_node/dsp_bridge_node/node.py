@@ -20,12 +20,15 @@ refuses a clear when no controller is matched at all.)
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
 from wire_core.dsp import Dsp, DspConfig
+from wire_core.node_ticks import (DONE, HELD, NEXT_STATE, PENDING, SAMPLED, SAMPLES, bridge_command_tick,
+                                  bridge_state_tick)
 from wire_core.simulation import JOINT_NAMES
 from wire_core.validation import ConfigError, positive
 from wire_graph import contract, diagnostics, wire_format
@@ -50,17 +53,30 @@ class DspBridgeNode(OneLineRefusals, LockstepNode):
         self.command_subscription = self.create_subscription(ActuatorCommand, contract.COMMAND,
                                                              self.on_command, qos, raw=True)
         self.state_subscription = None
-        self.next_state_ns = 0  # the stamp of the plant's next state
-        self.pending_ns = None  # sample instant awaiting the controller's answer
         self.pending_since = 0.0  # wall time (monotonic) the measurement of that sample went out
         self.watchdog_timeout = self.declare_number("watchdog_timeout", 3.0, positive)
         self.fault = None       # the latched fault's reason, or None
-        self.sample_period = config.sample_period
-        self.samples = 0
+        self.periods = np.array([config.sample_period])   # the sample period of the last command
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, diagnostics.TOPIC, 10)
         self.ticks_per_report = max(1, round(diagnostics.PERIOD / tick))
+        self.compiled_io(tick)
         self.create_service(Trigger, "~/clear_fault", self.on_clear_fault)
         self.add_on_set_parameters_callback(self.on_parameters)
+
+    def compiled_io(self, tick: float) -> None:
+        """The arguments of the compiled ticks (``node_ticks``): the input's shape, the DSP's channels,
+        the output buffers (each message's constants in place)."""
+        state = wire_format.joint_state_codec(JOINT_NAMES, contract.STATE_SHAPE).fixed()
+        self.state_shape = (state.template, state.constant, state.at, state.unpadded)
+        adc, pwm = wire_format.ADC.fixed(), wire_format.PWM.fixed()
+        measured = wire_format.joint_state_codec(JOINT_NAMES, contract.MEASUREMENT_SHAPE).fixed()
+        self.adc_buffer, self.measured_buffer, self.pwm_buffer = adc.buffer(), measured.buffer(), pwm.buffer()
+        scratch, dac_zero, config = np.zeros(8, np.uint8), self.dsp._dac_zero, self.dsp.config
+        self.sample_arguments = (*self.dsp.kernel_arguments(), self.tick_ns, self.ticks_per_report, dac_zero,
+                                 self.adc_buffer, adc.at, self.measured_buffer, measured.at, self.pwm_buffer, pwm.at,
+                                 scratch)
+        self.write_arguments = (tick, dac_zero, (1 << config.dac_bits) - 1, config.output_delay, self.pwm_buffer,
+                                pwm.at, self.periods, scratch)
 
     def on_parameters(self, parameters) -> SetParametersResult:
         """faults.* change at run time (from the next sample); the DSP's timing and converters
@@ -82,16 +98,49 @@ class DspBridgeNode(OneLineRefusals, LockstepNode):
         return [(self.measurement_publisher, 1 + self.observers), (self.adc_publisher, self.observers),
                 (self.pwm_publisher, 1 + self.observers), (self.command_subscription, 1)]
 
+    @property
+    def pending_ns(self) -> int | None:
+        """The sample instant awaiting the controller's answer (ns), or None."""
+        pending = int(self.dsp.counts[PENDING])
+        return None if pending < 0 else pending
+
+    @pending_ns.setter
+    def pending_ns(self, stamp: int | None) -> None:
+        self.dsp.counts[PENDING] = -1 if stamp is None else stamp
+
+    @property
+    def samples(self) -> int:
+        """Commands written."""
+        return int(self.dsp.counts[SAMPLES])
+
+    @property
+    def sample_period(self) -> float:
+        return float(self.periods[0])
+
     def start(self):
         self.state_subscription = self.create_subscription(JointState, contract.JOINT_STATES, self.on_state,
                                                            contract.LOCKSTEP_QOS, raw=True)
 
     def on_state(self, data: bytes):
+        """Sample or hold on the plant's state: in one compiled call (``node_ticks``), or, for a tick it
+        does not take (faults, sensor noise, the safe state, a report, another message shape), here."""
+        dsp = self.dsp
+        if self.fault is None and dsp.compiled:
+            status = bridge_state_tick(data, *self.state_shape, dsp.counts, *self.sample_arguments)
+            if status == HELD:
+                self.send(self.pwm_publisher, self.pwm_buffer.tobytes())
+                return
+            if status == SAMPLED:
+                self.pending_since = time.monotonic()
+                self.send(self.adc_publisher, self.adc_buffer.tobytes())
+                self.send(self.measurement_publisher, self.measured_buffer.tobytes())
+                return
         now_ns, positions, _, _ = wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE)
-        if now_ns != self.next_state_ns:
-            self.refuse_foreign("wire/joint_states", now_ns, f"where this run is at {self.next_state_ns * 1e-9:.4f} s")
+        next_state_ns = int(dsp.counts[NEXT_STATE])
+        if now_ns != next_state_ns:
+            self.refuse_foreign("wire/joint_states", now_ns, f"where this run is at {next_state_ns * 1e-9:.4f} s")
             return
-        self.next_state_ns += self.tick_ns
+        dsp.counts[NEXT_STATE] += self.tick_ns
         tick_index = now_ns // self.tick_ns
         if tick_index % self.ticks_per_report == 0:
             self.report(contract.stamp(now_ns))
@@ -132,13 +181,18 @@ class DspBridgeNode(OneLineRefusals, LockstepNode):
         return response
 
     def on_command(self, data: bytes):
+        """Write the controller's command through the DAC: in one compiled call, or here (faults, another
+        message shape, a value refused in words)."""
+        if self.dsp.compiled and bridge_command_tick(data, self.dsp.counts, *self.write_arguments) == DONE:
+            self.send(self.pwm_publisher, self.pwm_buffer.tobytes())
+            return
         now_ns, command, _, _, sample_period, _ = wire_format.decode_command(data)
         if now_ns != self.pending_ns:
             self.get_logger().warning("controller/command for another sample ignored")
             return
         self.pending_ns = None
-        self.samples += 1
-        self.sample_period = sample_period
+        self.dsp.counts[SAMPLES] += 1
+        self.periods[0] = sample_period
         self.publish_pwm(self.dsp.write(command, sample_period), now_ns, sampled=True)
 
     def report(self, stamp):

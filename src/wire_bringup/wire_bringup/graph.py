@@ -28,6 +28,7 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 import rclpy
 from rclpy.node import Node
 from rcl_interfaces.msg import Log, ParameterEvent
@@ -381,30 +382,37 @@ class Monitor(Node):
         self.create_subscription(ParameterEvent, "/parameter_events", self.on_parameter_event,
                                  qos_profile_parameter_events)
         self.create_subscription(Log, "/rosout", self.on_log, QoSProfile(depth=100))
-        self.create_subscription(JointState, contract.JOINT_STATES, self.guarded("/wire/joint_states", self.on_state),
-                                 qos, raw=True)
-        self.create_subscription(ActuatorCommand, contract.COMMAND, self.guarded("/controller/command", self.on_command),
-                                 qos, raw=True)
-        self.create_subscription(PwmCommand, contract.PWM, self.guarded("/dsp/pwm", self.on_pwm), qos, raw=True)
-        # A lockstep observer subscribes to every lockstep topic: the nodes wait for it on each.
-        for topic, message_type, count in ((contract.CLOCK, Clock, self.tally.clock),
-                                           (contract.ADC, AdcSample, self.tally.adc),
-                                           (contract.MEASURED_JOINT_STATES, JointState, self.tally.measurement)):
-            self.create_subscription(message_type, topic, self.guarded("/" + topic.lstrip("/"),
-                                                                       lambda _data, count=count: count()),
-                                     qos, raw=True)
-        self.pump = SubscriptionPump(self.context, self.subscriptions)
+        # A lockstep observer subscribes to every lockstep topic: the nodes wait for it on each. Each
+        # topic's messages are taken a batch at a time (``on_batch``).
+        self.state_codec = wire_format.joint_state_codec(JOINT_NAMES, contract.STATE_SHAPE)
+        batches = {}
+        for topic, message_type, kept in ((contract.JOINT_STATES, JointState, self.on_states),
+                                          (contract.COMMAND, ActuatorCommand, self.on_commands),
+                                          (contract.PWM, PwmCommand, self.on_pwms),
+                                          (contract.CLOCK, Clock, self.tally.clock_batch),
+                                          (contract.ADC, AdcSample, self.tally.adc_batch),
+                                          (contract.MEASURED_JOINT_STATES, JointState, self.tally.measurement_batch)):
+            name = "/" + topic.lstrip("/")
+            subscription = self.create_subscription(message_type, topic, lambda _data: None, qos, raw=True)
+            batches[subscription] = lambda batch, name=name, kept=kept: self.on_batch(name, batch, kept)
+        self.pump = SubscriptionPump(self.context, self.subscriptions, batches=batches)
 
     @property
     def foreign(self) -> str | None:
         """Another graph's message on a lockstep topic, in words (None: none seen)."""
         return self.guard.foreign
 
-    def guarded(self, topic: str, callback):
-        def take(data: bytes):
-            if self.guard.accept(topic, stamp_ns(data)):
-                callback(data)
-        return take
+    def on_batch(self, topic: str, batch: list, kept) -> None:
+        """The messages of one lockstep topic taken at once: the stamps guarded together (each one
+        alone if one is off the run's timeline: ``StampGuard``), then ``kept(messages, rows)`` with
+        the messages accepted (``rows``: them stacked, when all have one size)."""
+        rows = wire_format.stacked(batch, len(batch[0]))
+        if rows is not None and self.guard.accept_all(topic, wire_format.row_stamps(rows)):
+            kept(batch, rows)
+            return
+        accepted = [data for data in batch if self.guard.accept(topic, stamp_ns(data))]
+        if accepted:
+            kept(accepted, wire_format.stacked(accepted, len(accepted[0])))
 
     def on_parameter_event(self, event: ParameterEvent) -> None:
         if event.node.rsplit("/", 1)[-1] != contract.NODE_NAMES["controller"]:
@@ -421,22 +429,33 @@ class Monitor(Node):
     def drain(self) -> None:
         self.pump.dispatch()
 
-    def on_state(self, data: bytes):
+    def on_states(self, batch: list, rows) -> None:
         now = time.monotonic()
         self.first_wall = self.first_wall or now
         self.last_wall = now
-        self.log.add_state(*wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE))
-        self.tally.state()
+        columns, shaped = self.state_codec.unpack_rows(rows) if rows is not None else (None, None)
+        if shaped is not None and shaped.all():
+            self.log.add_states(columns[0] * 1_000_000_000 + columns[1], columns[2:])
+        else:
+            for data in batch:
+                self.log.add_state(*wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE))
+        self.tally.states += len(batch)
 
-    def on_command(self, data: bytes):
-        stamp, command, reference, law, _, _ = wire_format.decode_command(data)
-        self.log.add_command(stamp, reference, command, law)
-        self.tally.command(stamp)
+    def on_commands(self, batch: list, rows) -> None:
+        decoded = [wire_format.decode_command(data) for data in batch]
+        for stamp, command, reference, law, _, _ in decoded:
+            self.log.add_command(stamp, reference, command, law)
+        self.tally.commands_batch([fields[0] for fields in decoded])
 
-    def on_pwm(self, data: bytes):
-        stamp, _, duty, sign, _, sampled = wire_format.decode_pwm(data)
-        self.log.add_pwm(stamp, duty, sign)
-        self.tally.pwm(stamp, sampled)
+    def on_pwms(self, batch: list, rows) -> None:
+        columns, shaped = wire_format.PWM.unpack_rows(rows) if rows is not None else (None, None)
+        if shaped is not None and shaped.all():
+            stamps, duties, signs, sampled = columns[0] * 1_000_000_000 + columns[1], columns[3], columns[4], columns[6]
+        else:
+            fields = [wire_format.decode_pwm(data) for data in batch]
+            stamps, duties, signs, sampled = (np.array([row[i] for row in fields]) for i in (0, 2, 3, 5))
+        self.log.add_pwms(stamps, duties, signs)
+        self.tally.pwm_batch(stamps, sampled.astype(bool))
 
     def outside_subscribers(self) -> dict:
         """{node (reliability): [lockstep topics]} of the subscribers seen so far (``look_around``)

@@ -11,14 +11,17 @@ instant. Parameter ``law`` switches laws at run time (on the next sample, bumple
 ``sil_precision`` and ``sil_realization``, compiled at start-up.
 """
 
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, ControllerStatus
 
 from wire_core.controller import Controller, parse_schedule
 from wire_core.laws import Measurement, load_law_file
+from wire_core.node_ticks import DONE, FOREIGN, LAST_SAMPLE, controller_tick
 from wire_core.sil import GeneratedLaw
 from wire_core.reference import Reference
 from wire_core.simulation import JOINT_NAMES
@@ -73,7 +76,10 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
         self.saturated_samples = 0
         self.per_law = {}  # law -> [samples, compute time sum, compute time max], since start
         self.next_report = 0.0
-        self.last_sample_ns = -1   # the stamp of the last measurement answered
+        measurement = wire_format.joint_state_codec(JOINT_NAMES, contract.MEASUREMENT_SHAPE).fixed()
+        self.measurement_shape = (measurement.template, measurement.constant, measurement.at, measurement.unpadded)
+        self.commands = {}   # law -> (its command's buffer, value offsets): the law's name is a constant
+        self.scratch = np.zeros(8, np.uint8)
         self.add_on_set_parameters_callback(self.on_parameters)
 
     def load_directory(self) -> tuple[dict, dict]:
@@ -137,13 +143,42 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
         self.measurement_subscription = self.create_subscription(
             JointState, contract.MEASURED_JOINT_STATES, self.on_measurement, contract.LOCKSTEP_QOS, raw=True)
 
+    def command_buffer(self, law: str) -> tuple:
+        """(buffer, offsets) of controller/command messages of ``law``, made once per law."""
+        entry = self.commands.get(law)
+        if entry is None:
+            message = wire_format.command_codec(law).fixed()
+            entry = self.commands[law] = (message.buffer(), message.at)
+        return entry
+
     def on_measurement(self, data: bytes):
+        """A sample: a steady one of a LawForm law in one compiled call (``node_ticks``), any other (a
+        switch, the first sample, SIL, a plug-in law in Python, another message shape) through
+        ``Controller.sample``."""
+        controller = self.controller
+        steady = controller.steady()
+        if steady is not None:
+            buffer, offsets = self.command_buffer(controller.active)
+            started = time.perf_counter()
+            status = controller_tick(data, *self.measurement_shape, controller.io, controller.counts, *steady,
+                                     buffer, offsets, self.scratch)
+            if status == DONE:
+                compute_time = time.perf_counter() - started
+                self.send(self.command_publisher, buffer.tobytes())
+                self.account(int(controller.counts[LAST_SAMPLE]), controller.active, bool(buffer[offsets[5]]),
+                             compute_time)
+                return
+            if status == FOREIGN:
+                now_ns = wire_format.decode_joint_state(data, JOINT_NAMES, contract.MEASUREMENT_SHAPE)[0]
+                self.refuse_foreign("dsp/measured_joint_states", now_ns,
+                                    f"after this run's sample at {controller.counts[LAST_SAMPLE] * 1e-9:.4f} s")
+                return
         now_ns, positions, _, _ = wire_format.decode_joint_state(data, JOINT_NAMES, contract.MEASUREMENT_SHAPE)
-        if now_ns <= self.last_sample_ns:
+        if now_ns <= controller.counts[LAST_SAMPLE]:
             self.refuse_foreign("dsp/measured_joint_states", now_ns,
-                                f"after this run's sample at {self.last_sample_ns * 1e-9:.4f} s")
+                                f"after this run's sample at {controller.counts[LAST_SAMPLE] * 1e-9:.4f} s")
             return
-        self.last_sample_ns = now_ns
+        controller.counts[LAST_SAMPLE] = now_ns
         now = now_ns * 1e-9
         if self.controller.samples == 0 and now > 0.0:
             # joining a running loop: only after a fault, whose safe state holds the command at zero
@@ -154,16 +189,21 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
             self.get_logger().error(output.failure)
         self.send(self.command_publisher, wire_format.encode_command(
             now_ns, output.command, output.reference, output.law, output.sample_period, output.saturated))
+        self.account(now_ns, output.law, output.saturated, output.compute_time)
+
+    def account(self, now_ns: int, law_name: str, saturated: bool, compute_time: float) -> None:
+        """A sample answered by ``law_name``: the period's and the law's figures; a report when due."""
+        now = now_ns * 1e-9
         stats = self.period_stats
         stats["count"] += 1
-        stats["saturated"] += output.saturated
-        stats["compute_sum"] += output.compute_time
-        stats["compute_max"] = max(stats["compute_max"], output.compute_time)
-        switched_in = output.law not in self.per_law and self.per_law
-        law = self.per_law.setdefault(output.law, [0, 0.0, 0.0])
+        stats["saturated"] += saturated
+        stats["compute_sum"] += compute_time
+        stats["compute_max"] = max(stats["compute_max"], compute_time)
+        switched_in = law_name not in self.per_law and self.per_law
+        law = self.per_law.setdefault(law_name, [0, 0.0, 0.0])
         law[0] += 1
-        law[1] += output.compute_time
-        law[2] = max(law[2], output.compute_time)
+        law[1] += compute_time
+        law[2] = max(law[2], compute_time)
         if switched_in:   # a law switched in is reported soon, not up to a period later (or never)
             self.next_report = min(self.next_report, now + FIRST_REPORT)
         if now >= self.next_report:

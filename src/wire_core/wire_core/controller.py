@@ -21,8 +21,10 @@ from dataclasses import dataclass
 import math
 import time as wall
 
+import numpy as np
+
 from .laws import ControlLaw, Measurement
-from .reference import Reference
+from .reference import SHAPES, Reference
 from .validation import MAX_DURATION, TICK, ConfigError, within
 
 
@@ -61,6 +63,11 @@ def parse_schedule(text: str) -> list[tuple[float, str]]:
 
 
 class Controller:
+    """Its scalar state is in two arrays that compiled code shares (``wire_core.node_ticks``):
+    ``io`` = (bumpless offset, its decay per sample, last command, time of the next scheduled
+    switch, limit, reference frequency, amplitude, offset) and ``counts`` = (samples, stamp of the
+    last sample in ns, reference shape)."""
+
     def __init__(self, laws: ControlLaw | dict, reference: Reference, active: str | None = None,
                  schedule: list[tuple[float, str]] = (), limit: float = 1.0,
                  bumpless_time_constant: float = 0.02):
@@ -68,18 +75,66 @@ class Controller:
         self.active = active or next(iter(self.laws))
         for name in [self.active] + [name for _, name in schedule]:
             self._known(name)
+        self.io = np.zeros(8)
+        self.counts = np.array([0, -1, 0], dtype=np.int64)
         self.reference = reference
         self.schedule = list(schedule)
+        self.io[3] = self.schedule[0][0] if self.schedule else math.inf
         self.limit = limit
         self.bumpless_time_constant = bumpless_time_constant
-        self.last_command = 0.0
-        self.samples = 0
         self._pending = self.active   # activated at the first sample
-        self._offset = 0.0
-        self._offset_decay = 0.0
         self._resumed = False
         self.failed: dict[str, str] = {}    # law name -> why it failed
         self._good: list[str] = []          # laws that completed a sample, the most recent last
+        self._steady = None                 # the compiled sample's law arguments (``steady``), once known
+
+    def _scalar(index, doc):
+        def get(self):
+            return float(self.io[index])
+
+        def set_(self, value):
+            self.io[index] = value
+        return property(get, set_, doc=doc)
+
+    _offset = _scalar(0, "The bumpless offset added to the law's output.")
+    _offset_decay = _scalar(1, "Its factor per sample, exp(-sample_period / bumpless_time_constant).")
+    last_command = _scalar(2, "The last command sent.")
+    limit = _scalar(4, "The command's saturation, +-limit.")
+    del _scalar
+
+    @property
+    def samples(self) -> int:
+        return int(self.counts[0])
+
+    @samples.setter
+    def samples(self, value: int) -> None:
+        self.counts[0] = value
+
+    @property
+    def reference(self) -> Reference:
+        return self._reference
+
+    @reference.setter
+    def reference(self, reference: Reference) -> None:
+        self._reference = reference
+        shape, self.io[5], self.io[6], self.io[7] = reference.arguments
+        self.counts[2] = shape
+
+    def steady(self):
+        """The law arguments of ``node_ticks.controller_tick`` when the next sample may be taken by
+        it (a LawForm law active since an earlier sample, no switch pending), else None. The
+        scheduled switches' time is checked by the kernel (``io``)."""
+        if self._steady is None:
+            law = self.laws[self.active]
+            ready = (self._pending is None and self.counts[0] > 0 and self.active not in self.failed
+                     and self._good[-1:] == [self.active] and law.compiled and law.x is not law._previous)
+            if ready:
+                f = law.form
+                self._steady = (law._stored_A, f.B, f.C, f.D, f.F, f.G, f.S, f.T, f.eta, f.phi, f.hold_when_saturated,
+                                f.delta_operator, law.x, law._previous, law._w, law.sample_period)
+            else:
+                self._steady = False
+        return self._steady or None
 
     @property
     def law(self) -> ControlLaw:
@@ -95,6 +150,7 @@ class Controller:
         self._known(name)
         self.refuse_failed(name)
         self._pending = name
+        self._steady = None
 
     def refuse_failed(self, name: str) -> None:
         """ConfigError naming why, if ``name`` failed in this run (until ``replace`` installs it again)."""
@@ -108,6 +164,7 @@ class Controller:
         self.last_command = float(command)
         self._pending = self.active
         self._resumed = True
+        self._steady = None
 
     def replace(self, law: ControlLaw, name: str | None = None) -> None:
         """Install a reloaded law under ``name``; if it is the active one it is re-activated at the next sample."""
@@ -116,12 +173,15 @@ class Controller:
         self.failed.pop(name, None)
         if name == self.active:
             self._pending = name
+        self._steady = None
 
     def sample(self, time: float, measurement: Measurement) -> ControllerOutput:
         """One sample at ``time`` (s): u = sat(law(r(t), measurement) + bumpless offset)."""
         news = []                                        # failures found at this sample
+        self._steady = None
         while self.schedule and self.schedule[0][0] <= time:
             name = self.schedule.pop(0)[1]
+            self.io[3] = self.schedule[0][0] if self.schedule else math.inf
             if name in self.failed:
                 news.append(f"the switch to law {name} at t = {time:.4f} s is skipped: {self.failed[name]}")
             else:

@@ -176,16 +176,18 @@ class Dsp:
     """The DSP's I/O on the plant tick: samples, then holds the DAC until the next sample.
 
     The next sample comes one sample period after the last (the active law's period, so a
-    law switch changes the sampling on the sample boundary).
+    law switch changes the sampling on the sample boundary). Its state is one int64 array that
+    compiled code shares (``wire_core.node_ticks``): ``counts`` = (next sample tick, held DAC code,
+    whether the held code took effect after the output delay, the stamp of the next plant state
+    expected, the stamp of the sample awaiting its command or -1, commands written).
     """
 
     def __init__(self, config: DspConfig, tick: float):
         self.config = config
         self.tick = tick
         whole_multiple("sample_period", config.sample_period, tick)
-        self.next_sample = 0  # tick index of the next sample
         self._dac_zero = 1 << (config.dac_bits - 1)
-        self.held = self._pwm(self._dac_zero, delay=0.0)
+        self.counts = np.array([0, self._dac_zero, 0, 0, -1, 0], dtype=np.int64)
         faults = config.faults
         self._noise = np.random.default_rng([faults.seed, 0])   # independent streams per fault
         self._loss = np.random.default_rng([faults.seed, 1])
@@ -193,8 +195,29 @@ class Dsp:
         self._stuck_value = None
         self.lost_commands = 0
 
+    @property
+    def next_sample(self) -> int:
+        """Tick index of the next sample."""
+        return int(self.counts[0])
+
+    @property
+    def held(self) -> PwmOutput:
+        """The output in effect: the last DAC code written (its delay: the output delay once one was written)."""
+        return self._pwm(int(self.counts[1]), self.config.output_delay if self.counts[2] else 0.0)
+
+    @property
+    def config(self) -> DspConfig:
+        return self._config
+
+    @config.setter
+    def config(self, config: DspConfig) -> None:
+        """A new configuration (faults change at run time); ``compiled``: whether compiled code may
+        sample and write for it (no fault and no sensor noise to draw)."""
+        self._config = config
+        self.compiled = not config.not_compiled
+
     def is_sample_tick(self, tick_index: int) -> bool:
-        return tick_index >= self.next_sample
+        return tick_index >= self.counts[0]
 
     def sample(self, motor_position: float, load_angle: float) -> AdcReading:
         """Convert the true sensor values (m, rad), through the sensor fault if any (faults.py) and
@@ -223,7 +246,7 @@ class Dsp:
         code = dac_code(command, self._dac_zero, (1 << self.config.dac_bits) - 1)
         loss = self.config.faults.command_loss
         if loss > 0.0 and self._loss.random() < loss:
-            code = self.held.dac_counts
+            code = int(self.counts[1])
             self.lost_commands += 1
         return self._output(code, sample_period)
 
@@ -233,14 +256,21 @@ class Dsp:
 
     def _output(self, code: int, sample_period: float | None) -> PwmOutput:
         period = self.config.sample_period if sample_period is None else sample_period
-        self.next_sample += whole_multiple("sample_period", period, self.tick)
-        self.held = self._pwm(code, delay=self.config.output_delay)
+        self.counts[0] += whole_multiple("sample_period", period, self.tick)
+        self.counts[1], self.counts[2] = code, 1
         return self.held
 
     def hold(self) -> PwmOutput:
         """The output between samples: the last DAC code, already in effect from the tick's start."""
-        return replace(self.held, delay=0.0)
+        return self._pwm(int(self.counts[1]), 0.0)
 
     def _pwm(self, code: int, delay: float) -> PwmOutput:
         command = pwm_command(code, self._dac_zero)
         return PwmOutput(code, abs(command), code >= self._dac_zero, delay)
+
+    def kernel_arguments(self) -> tuple:
+        """(channels, codes): resolution and lsb, and zero and top code, of the motor's and the load's
+        channel, as ``node_ticks.bridge_state_tick`` takes them."""
+        motor, load = self.config.motor_sensor, self.config.load_sensor
+        return (np.array([motor.resolution, motor.lsb, load.resolution, load.lsb]),
+                np.array([motor.zero_code, motor.top_code, load.zero_code, load.top_code], dtype=np.int64))

@@ -9,6 +9,7 @@ cache), long enough for the bridge's watchdog to take the controller for dead. E
 
 import numpy as np
 
+from . import node_ticks
 from .dsp import Dsp, DspConfig
 from .laws import Measurement, build_law
 from .plant import PlantParameters, WirePlant, simulate_plants
@@ -34,6 +35,7 @@ def load_kernels() -> None:
     law.reset(Measurement(0.0, 0.0), 0.0, 0.0)
     Reference()(0.0)
     simulate_plants([params], np.zeros(2))
+    node_ticks.warm_up()
 
 
 def load_offline_kernels() -> None:

@@ -536,24 +536,50 @@ def simulate_plants(params: list[PlantParameters], commands, tick: float = 200e-
     return out
 
 
+@njit(cache=True)
+def plant_step(io, force, previous_force, delay, tick, substeps, p, tables, max_events):
+    """One tick of ``WirePlant.step`` on its state ``io`` = (x, command) in place: x advanced by
+    ``plant_tick`` (previous_force for ``delay`` s, then force). False on Zeno-like switching (io
+    then unchanged)."""
+    x, ok = plant_tick((io[0], io[1], io[2], io[3]), force, previous_force, delay, tick, substeps, p, tables,
+                       max_events)
+    if ok:
+        io[0], io[1], io[2], io[3] = x
+    return ok
+
+
 class WirePlant:
-    """Nonlinear plant on a fixed tick (continuous update kept apart from the discrete tick)."""
+    """Nonlinear plant on a fixed tick (continuous update kept apart from the discrete tick).
+
+    Its discrete state lives in two arrays that compiled code shares (``wire_core.node_ticks``):
+    ``io`` = (motor position, motor velocity, load position, load velocity, command applied) and
+    ``counts`` = (ticks,)."""
 
     def __init__(self, params: PlantParameters, tick: float = 200e-6, substeps: int = 1,
                  state: PlantState | None = None, faults: PlantFaults | None = None):
         positive("tick", tick)
         whole_number("substeps", substeps, 1)
-        self.params = params
+        self.io = np.zeros(5)
+        self.counts = np.zeros(1, dtype=np.int64)
         self.tick = float(tick)
         self.substeps = substeps
-        self.faults = faults or PlantFaults()
-        self.ticks = 0
-        self.command = 0.0
+        self._faults = faults or PlantFaults()
+        self.params = params
         state = PlantState() if state is None else state
         x = tuple(state.as_array())
         if not all(math.isfinite(v) for v in x):
             raise ConfigError(f"state: must be finite (got {state})")
-        self._set_state(x, self.motor_force())
+        self.io[:4] = x
+        self._state = None
+
+    @property
+    def ticks(self) -> int:
+        return int(self.counts[0])
+
+    @property
+    def command(self) -> float:
+        """The command applied over the last tick (normalized, [-1, 1])."""
+        return float(self.io[4])
 
     @property
     def params(self) -> PlantParameters:
@@ -579,14 +605,21 @@ class WirePlant:
     def _use(self, params: PlantParameters) -> None:
         """The parameters the kernels integrate with (the plant's, or those of an acting fault)."""
         self._vector = params.vector
+        self.vector = np.array(params.vector)
         self._tables_by_delay = {}
+        self._state = None
+        held = self.tables(0.0)
+        self.table_pair = np.stack([held, held])         # the tables of a tick holding its command, and of
+        self.pair_delays = np.array([0.0, math.nan])     # the last tick that switched it (at that delay)
 
-    def _tables(self, delay: float) -> np.ndarray:
+    def tables(self, delay: float) -> np.ndarray:
         """The transition tables of a tick with its command switch at `delay`, made once."""
         tables = self._tables_by_delay.get(delay)
         if tables is None:
             tables = tick_tables(self._vector, *tick_intervals(self.tick, self.substeps, delay))
             self._tables_by_delay[delay] = tables
+            if delay != 0.0:
+                self.table_pair[1], self.pair_delays[1] = tables, delay
         return tables
 
     @property
@@ -594,11 +627,24 @@ class WirePlant:
         """Simulated time [s], ticks * tick."""
         return self.ticks * self.tick
 
-    def _set_state(self, x: tuple, force: float) -> None:
-        self._x = x
-        f_w = wire_force(x, self._vector)
-        self.state = PlantState(*x, friction_mode(x, force, f_w, self._vector) == 0,
-                                load_friction_mode(x, f_w, self._vector) == 0)
+    @property
+    def _x(self) -> tuple:
+        return tuple(self.io[:4].tolist())
+
+    @property
+    def state(self) -> PlantState:
+        """The state now, with the friction modes (stuck or sliding) the last force leaves it in."""
+        if self._state is None:
+            x, force = self._x, self.motor_force()
+            f_w = wire_force(x, self._vector)
+            self._state = PlantState(*x, friction_mode(x, force, f_w, self._vector) == 0,
+                                     load_friction_mode(x, f_w, self._vector) == 0)
+        return self._state
+
+    @property
+    def integrates_faults(self) -> bool:
+        """Whether a fault may change the parameters at some tick (then only ``step`` runs it)."""
+        return self._faults.active
 
     def step(self, command: float, previous_command: float | None = None,
              delay: float = 0.0) -> PlantState:
@@ -615,20 +661,21 @@ class WirePlant:
             self._use(self.faults.applied(self._params) if faulted else self._params)
             self._faulted = faulted
         p = self._vector
-        force = actuator_force(command, p)
-        x, ok = plant_tick(self._x, force, actuator_force(previous, p), delay, self.tick,
-                           self.substeps, p, self._tables(delay), MAX_EVENTS_PER_SUBSTEP)
-        if not ok:
-            raise RuntimeError(f"plant: more than {MAX_EVENTS_PER_SUBSTEP} mode changes in one "
-                               f"{self.tick / self.substeps:g} s sub-step near x = {x} (Zeno-like switching)")
-        self.command = float(command)
-        self.ticks += 1
-        self._set_state(x, force)
+        if not plant_step(self.io, actuator_force(command, p), actuator_force(previous, p), delay, self.tick,
+                          self.substeps, p, self.tables(delay), MAX_EVENTS_PER_SUBSTEP):
+            self.zeno()
+        self.io[4] = command
+        self.counts[0] += 1
+        self._state = None
         return self.state
+
+    def zeno(self):
+        raise RuntimeError(f"plant: more than {MAX_EVENTS_PER_SUBSTEP} mode changes in one "
+                           f"{self.tick / self.substeps:g} s sub-step near x = {self._x} (Zeno-like switching)")
 
     def motor_force(self) -> float:
         """Actuator force now applied [N]: F_motor of the last command."""
-        return actuator_force(self.command, self._vector)
+        return actuator_force(self.io[4], self._vector)
 
     def wire_force(self) -> float:
         """F_w at the current state [N]."""

@@ -100,6 +100,27 @@ class RunLog:
         for column, value in zip(self.joints, (*positions, *velocities, *efforts)):
             column.append(value)
 
+    def add_states(self, stamps, columns) -> None:
+        """``add_state`` of many: stamps (int64) and the six joint columns (float64 arrays)."""
+        self.state_stamps.frombytes(np.ascontiguousarray(stamps, dtype=np.int64).tobytes())
+        for column, values in zip(self.joints, columns):
+            column.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+    def add_commands(self, stamps, references, commands, law: str) -> None:
+        """``add_command`` of many of one law."""
+        if law not in self.law_names:
+            self.law_names.append(law)
+        self.command_stamps.frombytes(np.ascontiguousarray(stamps, dtype=np.int64).tobytes())
+        self.references.frombytes(np.ascontiguousarray(references, dtype=np.float64).tobytes())
+        self.commands.frombytes(np.ascontiguousarray(commands, dtype=np.float64).tobytes())
+        self.command_laws.extend([self.law_names.index(law)] * len(stamps))
+
+    def add_pwms(self, stamps, duties, signs) -> None:
+        """``add_pwm`` of many."""
+        self.pwm_stamps.frombytes(np.ascontiguousarray(stamps, dtype=np.int64).tobytes())
+        self.duties.frombytes(np.ascontiguousarray(duties, dtype=np.float64).tobytes())
+        self.signs.frombytes(np.ascontiguousarray(signs, dtype=np.int8).tobytes())
+
     def add_command(self, stamp: int, reference: float, command: float, law: str) -> None:
         if law not in self.law_names:
             self.law_names.append(law)

@@ -3,17 +3,22 @@
 The executor builds a new wait set and a task per callback on every spin; for a
 subscriber that handles several messages per 200 us tick that machinery is the cost.
 ``SubscriptionPump`` takes every pending message of every subscription, in subscription
-order, and waits on its one wait set only when there is none.
+order, and waits on its one wait set only when there is none. A subscription given a batch
+callback has its pending messages handed over as one list (an observer of the lockstep topics does
+its bookkeeping a batch at a time, not per message).
 """
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 
 class SubscriptionPump:
-    def __init__(self, context, subscriptions, with_info: bool = False):
-        """``with_info``: callbacks get (message, message info) — sequence numbers, timestamps."""
+    def __init__(self, context, subscriptions, with_info: bool = False, batches: dict | None = None):
+        """``with_info``: callbacks get (message, message info) — sequence numbers, timestamps.
+        ``batches``: {subscription: callback} called once per dispatch with the list of what it took
+        (messages, or (message, info) pairs ``with_info``), instead of the subscription's callback."""
         self.context = context
         self.with_info = with_info
+        self.batches = dict(batches or {})
         self.subscriptions = list(subscriptions)
         self.handles = [subscription.handle for subscription in self.subscriptions]
         self.wait_set = _rclpy.WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, context.handle)
@@ -35,6 +40,13 @@ class SubscriptionPump:
         """Take and dispatch every pending message, without waiting; returns the count."""
         handled = 0
         for subscription, handle in zip(self.subscriptions, self.handles):
+            batch = self.batches.get(subscription)
+            if batch is not None:
+                taken = take_all(handle, subscription.msg_type, subscription.raw, self.with_info)
+                if taken:
+                    batch(taken)
+                    handled += len(taken)
+                continue
             while True:
                 taken = handle.take_message(subscription.msg_type, subscription.raw)
                 if taken is None:
@@ -45,3 +57,17 @@ class SubscriptionPump:
                     subscription.callback(taken[0])
                 handled += 1
         return handled
+
+
+def take_all(handle, msg_type, raw: bool, with_info: bool) -> list:
+    """Every message pending on a subscription's handle: messages, or (message, info) pairs."""
+    taken = []
+    append = taken.append
+    take = handle.take_message
+    if with_info:
+        while (message := take(msg_type, raw)) is not None:
+            append(message)
+    else:
+        while (message := take(msg_type, raw)) is not None:
+            append(message[0])
+    return taken

@@ -1,5 +1,7 @@
 """When has an observer of the lockstep loop seen all of a run? (no rclpy: plain bookkeeping)"""
 
+import numpy as np
+
 
 class LockstepTally:
     """Counts the messages of a run on the six lockstep topics, and the commands its samples are owed.
@@ -34,12 +36,38 @@ class LockstepTally:
     def measurement(self) -> None:
         self.measurements += 1
 
+    def clock_batch(self, batch: list, _rows=None) -> None:
+        self.clocks += len(batch)
+
+    def adc_batch(self, batch: list, _rows=None) -> None:
+        self.adc_samples += len(batch)
+
+    def measurement_batch(self, batch: list, _rows=None) -> None:
+        self.measurements += len(batch)
+
     def command(self, stamp: int) -> None:
         self.commands += 1
         if stamp in self.awaiting_command:
             self.awaiting_command.discard(stamp)
         else:
             self.unmatched_commands.add(stamp)
+
+    def commands_batch(self, stamps) -> None:
+        """``command`` of each of distinct stamps, in one go."""
+        self.commands += len(stamps)
+        new = set(stamps)
+        answered = new & self.awaiting_command
+        self.awaiting_command -= answered
+        self.unmatched_commands |= new - answered
+
+    def pwm_batch(self, stamps, sampled) -> None:
+        """``pwm`` of each of distinct stamps (numpy arrays), in one go."""
+        self.pwm_ticks += len(stamps)
+        sampled_stamps = set(stamps[sampled].tolist())
+        self.sampled_ticks += len(sampled_stamps)
+        matched = sampled_stamps & self.unmatched_commands
+        self.unmatched_commands -= matched
+        self.awaiting_command |= sampled_stamps - matched
 
     def pwm(self, stamp: int, sampled: bool) -> None:
         self.pwm_ticks += 1
@@ -73,6 +101,23 @@ class StampGuard:
         self.last = {}            # topic -> last accepted stamp (ns)
         self.foreign = None       # the first refused message, in words
         self.refused = 0          # messages refused
+
+    def accept_all(self, topic: str, stamps: np.ndarray) -> bool:
+        """``accept`` of every stamp (int64, in arrival order) when each one follows its topic's rule:
+        True, and they are accepted; False (nothing recorded) when one does not, and each has to be
+        put to ``accept`` in turn."""
+        if self.foreign is not None or not len(stamps):
+            return False
+        last = self.last.get(topic)
+        steps = np.diff(stamps)
+        if topic in self.every_tick:
+            good = stamps[0] == (0 if last is None else last + self.tick_ns) and bool(np.all(steps == self.tick_ns))
+        else:
+            good = ((last is None or stamps[0] > last) and bool(np.all(steps > 0))
+                    and bool(np.all(stamps % self.tick_ns == 0)))
+        if good:
+            self.last[topic] = int(stamps[-1])
+        return good
 
     def accept(self, topic: str, stamp: int) -> bool:
         last = self.last.get(topic)

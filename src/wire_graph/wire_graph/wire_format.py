@@ -26,6 +26,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
+from wire_core.cdr import FixedMessage
+
 ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR, little-endian, no options
 SIZES = {"b": 1, "?": 1, "B": 1, "H": 2, "h": 2, "I": 4, "i": 4, "Q": 8, "q": 8, "d": 8}
 DTYPES = {"b": "i1", "?": "?", "B": "u1", "H": "<u2", "h": "<i2", "I": "<u4", "i": "<i4", "Q": "<u8", "q": "<i8",
@@ -117,6 +119,15 @@ class Codec:
         exec(f"def pack(*v):\n    return s.pack({arguments})", scope)   # noqa: S102 (fixed template)
         self.pack = scope["pack"]
 
+    def fixed(self) -> FixedMessage:
+        """The shape for compiled code (``wire_core.cdr``): the constants, and each value's offset."""
+        template = np.frombuffer(self.pack(*[0] * len(self._columns)), np.uint8).copy()
+        constant = np.zeros(len(template), dtype=np.bool_)
+        for offset, value in self._constant_bytes:
+            constant[offset:offset + len(value)] = True
+        return FixedMessage(template, constant, np.array([offset for offset, _ in self._columns], dtype=np.int64),
+                            self.sizes[1])
+
     def unpack_rows(self, rows: np.ndarray) -> tuple[list, np.ndarray]:
         """(value columns, shaped): ``rows`` holds one message a row (uint8, the padded size, a
         shorter message zero-filled); ``shaped`` marks the rows of this shape (the others'
@@ -148,6 +159,19 @@ def _tuple_getter(indexes: list):
         index = indexes[0]
         return lambda fields: (fields[index],)
     return itemgetter(*indexes)
+
+
+def stacked(batch: list, size: int) -> np.ndarray | None:
+    """Messages of ``size`` bytes as the rows of a uint8 array (None if one has another size)."""
+    if any(len(data) != size for data in batch):
+        return None
+    return np.frombuffer(b"".join(batch), np.uint8).reshape(len(batch), size)
+
+
+def row_stamps(rows: np.ndarray) -> np.ndarray:
+    """The stamps (ns, int64) of messages whose first field is a Time (header or /clock), as rows."""
+    seconds = rows[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64)
+    return seconds * 1_000_000_000 + rows[:, 8:12].copy().view("<u4")[:, 0]
 
 
 def stamp_parts(nanoseconds: int) -> tuple[int, int]:

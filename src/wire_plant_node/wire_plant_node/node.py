@@ -11,6 +11,7 @@ the loop to the wall clock for a person watching. When no dsp/pwm comes within
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
@@ -18,8 +19,9 @@ from sensor_msgs.msg import JointState
 from wire_interfaces.msg import PwmCommand
 
 from wire_core.faults import PlantFaults
-from wire_core.plant import RANGES, PlantParameters, WirePlant
-from wire_core.simulation import JOINT_NAMES, joint_state
+from wire_core.node_ticks import DONE, FOREIGN, ZENO, plant_encode, plant_node_tick
+from wire_core.plant import MAX_EVENTS_PER_SUBSTEP, RANGES, PlantParameters, WirePlant
+from wire_core.simulation import JOINT_NAMES
 from wire_core.validation import MAX_RATE, ConfigError, positive, within
 from wire_core.validation import duration as run_duration
 from wire_graph import contract, diagnostics, wire_format
@@ -45,7 +47,13 @@ class WirePlantNode(OneLineRefusals, LockstepNode):
         self.waiting_since = None  # wall time (monotonic) the state of the current tick went out
         faults = declare_config(self, PlantFaults(), "faults.")
         self.plant = WirePlant(params, tick=tick, faults=faults)
+        self.k_t = params.k_t
         self.tick_ns = round(tick * 1e9)
+        pwm = wire_format.PWM.fixed()
+        self.pwm_shape = (pwm.template, pwm.constant, pwm.at, pwm.unpadded)
+        state, clock = wire_format.joint_state_codec(JOINT_NAMES, contract.STATE_SHAPE).fixed(), wire_format.CLOCK.fixed()
+        self.state_buffer, self.clock_buffer = state.buffer(), clock.buffer()
+        self.outputs = (self.state_buffer, state.at, self.clock_buffer, clock.at, np.zeros(8, np.uint8))
         self.total_ticks = round(duration / tick)  # 0: run until stopped
         self.clock_publisher = self.create_publisher(Clock, contract.CLOCK, contract.LOCKSTEP_QOS)
         self.state_publisher = self.create_publisher(JointState, contract.JOINT_STATES, contract.LOCKSTEP_QOS)
@@ -72,6 +80,7 @@ class WirePlantNode(OneLineRefusals, LockstepNode):
             return SetParametersResult(successful=False, reason=str(error))
         if changes:
             self.plant.params = params
+            self.k_t = params.k_t
             self.get_logger().info(f"plant parameters changed: {changes}")
         if fault_changes:
             self.plant.faults = faults
@@ -84,17 +93,24 @@ class WirePlantNode(OneLineRefusals, LockstepNode):
 
     def start(self):
         self.wall_start = time.monotonic()
+        self.encode_state()
         self.publish_state()
 
+    def encode_state(self):
+        """/clock and the joint state at t_k into their buffers, as the tick's kernel does."""
+        plant = self.plant
+        plant_encode(plant.io, plant.counts[0], plant.vector, self.tick_ns, self.k_t, *self.outputs)
+
     def publish_state(self):
-        """/clock and the joint state at t_k."""
-        now_ns = self.plant.ticks * self.tick_ns
+        """/clock and the joint state at t_k, from their buffers."""
+        ticks = int(self.plant.counts[0])
         if self.real_time_factor > 0.0:
-            self.keep_pace(now_ns)
-        self.send(self.clock_publisher, wire_format.encode_clock(now_ns))
-        self.send(self.state_publisher, wire_format.encode_joint_state(now_ns, JOINT_NAMES, *joint_state(self.plant)))
+            self.keep_pace(ticks * self.tick_ns)
+        self.send(self.clock_publisher, self.clock_buffer.tobytes())
+        self.send(self.state_publisher, self.state_buffer.tobytes())
         self.waiting_since = time.monotonic()
-        if self.plant.ticks % self.ticks_per_report == 0:
+        if ticks % self.ticks_per_report == 0:
+            now_ns = ticks * self.tick_ns
             p = self.plant.params
             self.diagnostics_publisher.publish(diagnostics.report(
                 contract.stamp(now_ns), self.NODE_NAME, diagnostics.OK, "integrating",
@@ -129,11 +145,25 @@ class WirePlantNode(OneLineRefusals, LockstepNode):
         self.finished = True
 
     def on_pwm(self, data: bytes):
-        stamp, _, duty, sign, delay, _ = wire_format.decode_pwm(data)
-        if stamp != self.plant.ticks * self.tick_ns:
-            self.refuse_foreign("dsp/pwm", stamp, f"where this run is at {self.plant.time:.4f} s")
+        """Step the plant with the DSP's output of this tick: in one compiled call (``node_ticks``),
+        or, for a tick it does not take (faults, another message shape), through ``WirePlant.step``."""
+        plant = self.plant
+        status = (plant_node_tick(data, *self.pwm_shape, plant.io, plant.counts, plant.vector, plant.table_pair,
+                                  plant.pair_delays, plant.tick, self.tick_ns, plant.substeps, MAX_EVENTS_PER_SUBSTEP,
+                                  self.k_t, *self.outputs)
+                  if not plant.integrates_faults else None)
+        if status == ZENO:
+            plant.zeno()
+        if status == FOREIGN:
+            self.refuse_foreign("dsp/pwm", wire_format.decode_pwm(data)[0], f"where this run is at {plant.time:.4f} s")
             return
-        self.plant.step(duty if sign else -duty, delay=delay)
+        if status != DONE:
+            stamp, _, duty, sign, delay, _ = wire_format.decode_pwm(data)
+            if stamp != plant.ticks * self.tick_ns:
+                self.refuse_foreign("dsp/pwm", stamp, f"where this run is at {plant.time:.4f} s")
+                return
+            plant.step(duty if sign else -duty, delay=delay)
+            self.encode_state()
         if self.total_ticks and self.plant.ticks >= self.total_ticks:
             self.diagnostics_publisher.publish(diagnostics.report(
                 contract.stamp(self.plant.ticks * self.tick_ns), self.NODE_NAME, diagnostics.OK, "run complete",
