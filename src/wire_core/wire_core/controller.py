@@ -24,7 +24,7 @@ import time as wall
 import numpy as np
 
 from .laws import ControlLaw, Measurement
-from .reference import SHAPES, Reference
+from .reference import Reference
 from .validation import MAX_DURATION, TICK, ConfigError, within
 
 
