@@ -9,6 +9,15 @@ to an MCAP bag. With ``clock``, the plant also publishes /clock every tick and t
 controller run on simulated time (rclpy's TimeSource: a /clock reader each), whose readers are
 taken and dispatched every tick (``"every_tick"``) or every 50 ticks (``"every_batch"``, as the
 composed graph does). Counts the takes that found nothing (0 expected).
+
+``graph_chain_rate`` is the chain that sends what the composed graph sends, nothing computed: per tick
+the graph's six lockstep messages as its nodes publish them (/clock, state, ADC sample,
+measurement, command, PWM; pd's bytes), each taken by the node the graph has reading it, the three
+nodes' /clock readers taken every 50 ticks, and the run monitor's readers of all six topics taken
+every 50 ticks, a batch per topic; with ``record``, a second observer taking them with their message
+info, as the recorder does, and handing them to the recorder's MCAP writer process
+(``BackgroundBagWriter``). The graph's ceiling on this transport: the composed graph over it is the
+share of its time the graph's own work leaves.
 """
 
 from pathlib import Path
@@ -19,13 +28,15 @@ import rclpy
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, PwmCommand
 
-from wire_recorder_node.bagfile import BagWriter, stamp_ns
+from wire_recorder_node.bagfile import BackgroundBagWriter, BagWriter, stamp_ns
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from wire_core.simulation import JOINT_NAMES
-from wire_graph import wire_format
+from wire_graph import contract, wire_format
 from wire_graph.contract import LOCKSTEP_QOS
+from wire_graph.pump import take_all
+from wire_interfaces.msg import AdcSample
 
 TOPICS = ("bench/state", "bench/measured", "bench/command", "bench/pwm")
 TYPES = (JointState, JointState, ActuatorCommand, PwmCommand)
@@ -98,6 +109,81 @@ def chain_rate(ticks: int, domain_id: int, kind: str = "bytes", record: bool = F
                 for topic, subscription in observed:
                     while (taken := subscription.handle.take_message(subscription.msg_type, True)) is not None:
                         writer.write(topic, taken[0], stamp_ns(taken[0]))
+        rate = ticks / (time.perf_counter() - start)
+        if writer:
+            writer.close()
+    for node in nodes.values():
+        node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return {"ticks_per_s": rate, "misses": misses}
+
+
+# The graph's lockstep hops in its schedule's order: (topic, type, publishing node, reading node or None)
+GRAPH_HOPS = ((contract.CLOCK, Clock, "plant", None), (contract.JOINT_STATES, JointState, "plant", "bridge"),
+              (contract.ADC, AdcSample, "bridge", None),
+              (contract.MEASURED_JOINT_STATES, JointState, "bridge", "controller"),
+              (contract.COMMAND, ActuatorCommand, "controller", "bridge"), (contract.PWM, PwmCommand, "bridge", "plant"))
+BATCH = 50   # ticks between two drains of the observers (composition.OBSERVER_BATCH)
+
+
+def graph_payloads(tick: int) -> list:
+    """The six messages of one tick, as the graph's nodes publish them (wire_format)."""
+    stamp = tick * 200_000
+    return [wire_format.encode_clock(stamp),
+            wire_format.encode_joint_state(stamp, JOINT_NAMES, (0.1, 0.2), (0.3, 0.4), (0.5, 0.6)),
+            wire_format.encode_adc(stamp, 8200, 8300),
+            wire_format.encode_joint_state(stamp, JOINT_NAMES, (0.1, 0.2)),
+            wire_format.encode_command(stamp, 0.1, 0.5, "pd", 2e-4, False),
+            wire_format.encode_pwm(stamp, 2100, 0.1, True, 1e-5, True)]
+
+
+def graph_chain_rate(ticks: int, domain_id: int, record: bool = False) -> dict:
+    """{"ticks_per_s", "misses"} of the chain that sends what the composed graph sends."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    sim_time = [Parameter("use_sim_time", value=True)]
+    roles = ("plant", "bridge", "controller", "monitor") + (("recorder",) if record else ())
+    nodes = {role: rclpy.create_node(f"bench_graph_{role}", context=context, parameter_overrides=sim_time)
+             for role in roles}
+    clock_readers = [subscription for node in nodes.values() for subscription in node.subscriptions
+                     if subscription.topic_name == "/clock"]
+    hops, observed = [], []
+    for topic, message_type, source, target in GRAPH_HOPS:
+        publisher = nodes[source].create_publisher(message_type, topic, LOCKSTEP_QOS)
+        reader = (nodes[target].create_subscription(message_type, topic, lambda _m: None, LOCKSTEP_QOS, raw=True)
+                  if target else None)
+        hops.append((publisher, reader))
+        for observer in roles[3:]:
+            observed.append((observer, "/" + topic.lstrip("/"),
+                             nodes[observer].create_subscription(message_type, topic, lambda _m: None, LOCKSTEP_QOS,
+                                                                 raw=True)))
+    with tempfile.TemporaryDirectory() as directory:
+        writer = None
+        if record:
+            writer = BackgroundBagWriter(Path(directory) / "chain")
+            for topic, message_type, _, _ in GRAPH_HOPS:
+                writer.add_topic("/" + topic.lstrip("/"),
+                                 f"{message_type.__module__.split('.')[0]}/msg/{message_type.__name__}", LOCKSTEP_QOS)
+        while any(publisher.get_subscription_count() < (reader is not None) + len(roles) - 3
+                  for publisher, reader in hops):
+            time.sleep(0.01)
+        prepared = [graph_payloads(tick) for tick in range(ticks)]
+        misses = 0
+        start = time.perf_counter()
+        for tick in range(ticks):
+            for (publisher, reader), payload in zip(hops, prepared[tick]):
+                publisher.handle.publish_raw(payload)
+                if reader is not None:
+                    misses += reader.handle.take_message(reader.msg_type, True) is None
+            if tick % BATCH == BATCH - 1:
+                for reader in clock_readers:
+                    for message in take_all(reader.handle, reader.msg_type, reader.raw, False):
+                        reader.callback(message)
+                for observer, topic, subscription in observed:
+                    taken = take_all(subscription.handle, subscription.msg_type, True, observer == "recorder")
+                    if observer == "recorder" and taken:
+                        messages = [data for data, _ in taken]
+                        writer.write_many(topic, messages, [stamp_ns(data) for data in messages])
         rate = ticks / (time.perf_counter() - start)
         if writer:
             writer.close()

@@ -16,6 +16,7 @@ sequence as YAML text (what rosbag2_storage_mcap writes and parses).
 
 from dataclasses import dataclass
 import heapq
+import itertools
 from pathlib import Path
 import pickle
 import re
@@ -26,7 +27,7 @@ import sys
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType
 import yaml
 
 from wire_core.outputs import write_file
@@ -34,6 +35,7 @@ from wire_core.validation import ConfigError, filesystem_path, read_yaml
 
 from .bag_reader import BagReader, scan
 from .errors import BagError
+from .mcap_messages import add_message, fast_writer
 
 
 CHUNK_SIZE = 256 * 1024  # bytes: after a SIGKILL at most one chunk (~0.1 s of a run) is lost
@@ -149,7 +151,7 @@ class BagWriter:
 
     def _open(self, file: Path) -> None:
         self.stream = open(file, "xb")
-        self.writer = Writer(self.stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        self.writer = fast_writer(self.stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         self.writer.start(profile="ros2", library="wire_recorder_node")
         if self.description:
             self.writer.add_metadata("wire_sim", self.description)
@@ -188,7 +190,7 @@ class BagWriter:
             current = self.files[-1]
         entry = self.topics[topic]
         entry[2] += 1
-        self.writer.add_message(self.channels[topic], log_time=time, data=data, publish_time=time, sequence=entry[2])
+        add_message(self.writer, self.channels[topic], time, data, time, entry[2])
         current[1] = time if current[1] is None else min(current[1], time)
         current[2] = time if current[2] is None else max(current[2], time)
         current[3] += 1
@@ -259,6 +261,12 @@ class BackgroundBagWriter:
 
     def write(self, topic: str, data: bytes, log_time: int) -> None:
         self.pending.append((topic, data, log_time))
+        if len(self.pending) >= self.BATCH:
+            self.flush()
+
+    def write_many(self, topic: str, messages: list, log_times: list) -> None:
+        """``write`` of each of ``messages`` of one topic, with its log time."""
+        self.pending.extend(zip(itertools.repeat(topic), messages, log_times))
         if len(self.pending) >= self.BATCH:
             self.flush()
 

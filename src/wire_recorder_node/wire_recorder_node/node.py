@@ -20,6 +20,7 @@ import json
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, ParameterEvent
 import rclpy
 from rclpy.node import Node
@@ -84,13 +85,17 @@ class Recorder(OneLineRefusals, Node):
         self.clocks = deque(maxlen=CLOCK_HISTORY)   # (source timestamp, stamp) of the last /clock messages
         self.pending_events = []                    # (source timestamp, data) published after the last /clock
         self.received, self.lost, self.next_sequence = {}, {}, {}
+        batches = {}
         for topic, message_type, qos in TOPICS:
             resolved = self.resolve_topic_name(topic)
             self.bag.add_topic(resolved, type_name(message_type), qos)
             self.received[resolved], self.lost[resolved], self.next_sequence[resolved] = 0, 0, 1
-            self.create_subscription(message_type, topic, self.recorder_for(resolved, resolved in lockstep), qos,
-                                     raw=True)
-        self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True)
+            record = self.recorder_for(resolved, resolved in lockstep)
+            subscription = self.create_subscription(message_type, topic, record, qos, raw=True)
+            if resolved in lockstep:
+                batches[subscription] = lambda batch, topic=resolved, record=record: self.record_batch(
+                    topic, batch, record)
+        self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True, batches=batches)
 
     def drain(self) -> None:
         """Write every message pending (in a composed graph, between two batches of ticks)."""
@@ -128,6 +133,48 @@ class Recorder(OneLineRefusals, Node):
             elif topic.endswith(contract.PWM):
                 self.tally.pwm(stamp_ns(data), wire_format.decode_pwm(data)[5])
         return record
+
+    def record_batch(self, topic: str, batch: list, record) -> None:
+        """The messages of one lockstep topic taken at once ((message, info) pairs): when every stamp
+        follows the topic's rule (``StampGuard.accept_all``), written and counted together; else
+        each through ``record``, as it came."""
+        messages = [data for data, _ in batch]
+        rows = wire_format.stacked(messages, len(messages[0]))
+        stamps = wire_format.row_stamps(rows) if rows is not None else None
+        if stamps is None or not self.guard.accept_all(topic, stamps):
+            for data, info in batch:
+                record(data, info)
+            return
+        stamp_list = stamps.tolist()
+        self.bag.write_many(topic, messages, stamp_list)
+        self.received[topic] += len(batch)
+        lost, following = self.lost[topic], self.next_sequence[topic]
+        for _, info in batch:
+            sequence = info.get("publication_sequence_number")
+            if sequence:
+                lost += max(0, sequence - following)
+                following = sequence + 1
+        self.lost[topic], self.next_sequence[topic] = lost, following
+        if topic == "/clock":
+            if self.pending_events:
+                for (_, info), stamp in zip(batch, stamp_list):
+                    self.clock(info["source_timestamp"], stamp)
+            else:
+                self.clocks.extend((info["source_timestamp"], stamp) for (_, info), stamp in zip(batch, stamp_list))
+            self.tally.clocks += len(batch)
+        elif topic.endswith(contract.MEASURED_JOINT_STATES):
+            self.tally.measurements += len(batch)
+        elif topic.endswith(contract.ADC):
+            self.tally.adc_samples += len(batch)
+        elif topic.endswith(contract.JOINT_STATES):
+            self.tally.states += len(batch)
+        elif topic.endswith(contract.COMMAND):
+            self.tally.commands_batch(stamp_list)
+        elif topic.endswith(contract.PWM):
+            columns, shaped = wire_format.PWM.unpack_rows(rows)
+            sampled = (columns[6] if shaped.all() else
+                       np.array([wire_format.decode_pwm(data)[5] for data in messages])).astype(bool)
+            self.tally.pwm_batch(stamps, sampled)
 
     def on_timeline(self, topic: str, data: bytes) -> bool:
         """A message of a topic every node publishes on (status, diagnostics, parameter events) on
