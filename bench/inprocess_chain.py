@@ -13,7 +13,7 @@ composed graph does). Counts the takes that found nothing (0 expected).
 ``graph_chain_rate`` is the chain that sends what the composed graph sends, nothing computed: per tick
 the graph's six lockstep messages as its nodes publish them (/clock, state, ADC sample,
 measurement, command, PWM; pd's bytes), each taken by the node the graph has reading it, the three
-nodes' /clock readers taken every 50 ticks, and the run monitor's readers of all six topics taken
+nodes' /clock readers emptied every 50 ticks (``pump.latest_message``, as the graph does), and the run monitor's readers of all six topics taken
 every 50 ticks, a batch per topic; with ``record``, a second observer taking them with their message
 info, as the recorder does, and handing them to the recorder's MCAP writer process
 (``BackgroundBagWriter``). The graph's ceiling on this transport: the composed graph over it is the
@@ -35,7 +35,7 @@ from rosgraph_msgs.msg import Clock
 from wire_core.simulation import JOINT_NAMES
 from wire_graph import contract, wire_format
 from wire_graph.contract import LOCKSTEP_QOS
-from wire_graph.pump import take_all
+from wire_graph.pump import SubscriptionPump, clock_batches, take_all
 from wire_interfaces.msg import AdcSample
 
 TOPICS = ("bench/state", "bench/measured", "bench/command", "bench/pwm")
@@ -145,8 +145,8 @@ def graph_chain_rate(ticks: int, domain_id: int, record: bool = False) -> dict:
     roles = ("plant", "bridge", "controller", "monitor") + (("recorder",) if record else ())
     nodes = {role: rclpy.create_node(f"bench_graph_{role}", context=context, parameter_overrides=sim_time)
              for role in roles}
-    clock_readers = [subscription for node in nodes.values() for subscription in node.subscriptions
-                     if subscription.topic_name == "/clock"]
+    readers = clock_batches([subscription for node in nodes.values() for subscription in node.subscriptions])
+    clocks = SubscriptionPump(context, readers, batches=readers)
     hops, observed = [], []
     for topic, message_type, source, target in GRAPH_HOPS:
         publisher = nodes[source].create_publisher(message_type, topic, LOCKSTEP_QOS)
@@ -176,9 +176,7 @@ def graph_chain_rate(ticks: int, domain_id: int, record: bool = False) -> dict:
                 if reader is not None:
                     misses += reader.handle.take_message(reader.msg_type, True) is None
             if tick % BATCH == BATCH - 1:
-                for reader in clock_readers:
-                    for message in take_all(reader.handle, reader.msg_type, reader.raw, False):
-                        reader.callback(message)
+                clocks.dispatch()
                 for observer, topic, subscription in observed:
                     taken = take_all(subscription.handle, subscription.msg_type, True, observer == "recorder")
                     if observer == "recorder" and taken:

@@ -11,10 +11,10 @@ so one thread runs each tick as a fixed schedule, taking one message per hop:
 (the two middle hops only on a DSP sample). A pass of the schedule that ends without the plant
 having taken its dsp/pwm is a *miss*: the schedule then waits on the hops' wait set, and counts
 it (a healthy composed run has none). Every ``OBSERVER_BATCH`` ticks the container drains the
-in-process observers (recorder, run monitor), updates the nodes' simulated clocks from their
-/clock readers and, every ``SERVICE_PERIOD`` of wall time, serves parameters and services. The
-lockstep callbacks take time from the message stamps; a node's clock is read only by those
-services, so it is exact wherever it is read.
+in-process observers (recorder, run monitor), sets each node's simulated clock to the last /clock
+its reader holds (``pump.latest_message``) and, every ``SERVICE_PERIOD`` of wall time, serves parameters
+and services. The lockstep callbacks take time from the message stamps; a node's clock is read
+only by those services, so it is exact wherever it is read.
 """
 
 import time
@@ -26,7 +26,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from wire_core.kernels import load_kernels
 from wire_core.validation import ConfigError
 
-from .pump import SubscriptionPump
+from .pump import SubscriptionPump, clock_batches
 from .runtime import SERVICE_PERIOD
 
 OBSERVER_BATCH = 50   # ticks between two drains of the observers (10 ms simulated)
@@ -120,9 +120,8 @@ class Container:
             return
         self.plant.get_logger().info(f"peers matched, {', '.join(self.nodes)} started")
         bridge, controller, plant = self.nodes["bridge"], self.nodes["controller"], self.nodes["plant"]
-        clocks = SubscriptionPump(plant.context, [subscription for node in self.nodes.values()
-                                                  for subscription in node.subscriptions
-                                                  if subscription.topic_name == "/clock"])
+        readers = clock_batches([subscription for node in self.nodes.values() for subscription in node.subscriptions])
+        clocks = SubscriptionPump(plant.context, readers, batches=readers)
         self.schedule = schedule = LockstepSchedule(
             plant.context, [bridge.state_subscription, controller.measurement_subscription,
                             bridge.command_subscription, plant.pwm_subscription], plant.pwm_subscription)

@@ -9,13 +9,15 @@ its bookkeeping a batch at a time, not per message).
 """
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.serialization import deserialize_message
 
 
 class SubscriptionPump:
     def __init__(self, context, subscriptions, with_info: bool = False, batches: dict | None = None):
         """``with_info``: callbacks get (message, message info) — sequence numbers, timestamps.
-        ``batches``: {subscription: callback} called once per dispatch with the list of what it took
-        (messages, or (message, info) pairs ``with_info``), instead of the subscription's callback."""
+        ``batches``: {subscription: callback} called once per dispatch with the list of what it took,
+        serialized (CDR bytes, or (bytes, info) pairs ``with_info``), instead of the subscription's
+        callback."""
         self.context = context
         self.with_info = with_info
         self.batches = dict(batches or {})
@@ -42,7 +44,7 @@ class SubscriptionPump:
         for subscription, handle in zip(self.subscriptions, self.handles):
             batch = self.batches.get(subscription)
             if batch is not None:
-                taken = take_all(handle, subscription.msg_type, subscription.raw, self.with_info)
+                taken = take_all(handle, subscription.msg_type, True, self.with_info)
                 if taken:
                     batch(taken)
                     handled += len(taken)
@@ -71,3 +73,16 @@ def take_all(handle, msg_type, raw: bool, with_info: bool) -> list:
         while (message := take(msg_type, raw)) is not None:
             append(message[0])
     return taken
+
+
+def latest_message(subscription):
+    """A batch callback that gives the subscription's callback the last message of the batch only,
+    decoded: for a node's /clock reader (rclpy's TimeSource), as a clock only ever reads the latest
+    time and the lockstep callbacks take time from the messages' stamps."""
+    return lambda batch: subscription.callback(deserialize_message(batch[-1], subscription.msg_type))
+
+
+def clock_batches(subscriptions) -> dict:
+    """``batches`` for the /clock readers among ``subscriptions`` (``latest_message``)."""
+    return {subscription: latest_message(subscription) for subscription in subscriptions
+            if subscription.topic_name == "/clock"}

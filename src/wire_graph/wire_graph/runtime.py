@@ -27,7 +27,7 @@ from wire_core.kernels import load_kernels
 from wire_core.validation import ConfigError
 
 from .parameters import refuse
-from .pump import SubscriptionPump
+from .pump import SubscriptionPump, clock_batches
 
 SERVICE_PERIOD = 0.05  # s of wall time between executor passes for services and timers
 FINAL_ACK_WAIT = 2.0   # s a stopping node waits for its readers to acknowledge what it published
@@ -182,9 +182,9 @@ def run(node_class, argv=None) -> None:
                 return
             node.get_logger().info("peers matched, starting")
             node.start()
-            # Lockstep messages go through the lean pump; services and timers (parameters) through
-            # the executor every SERVICE_PERIOD of wall time.
-            pump = SubscriptionPump(node.context, node.subscriptions)
+            # Lockstep messages go through the lean pump (of /clock only the last of what came is
+            # decoded); services and timers (parameters) through the executor every SERVICE_PERIOD.
+            pump = SubscriptionPump(node.context, node.subscriptions, batches=clock_batches(node.subscriptions))
             next_service = 0.0
             while not stopped and not node.finished:
                 pump.pump(timeout_sec=SERVICE_PERIOD)
