@@ -83,6 +83,24 @@ def raw_chain_rate(ticks: int, domain_id: int, observers: int = 0) -> float:
             process.wait(timeout=10)
 
 
+def raw_graph_chain_rate(ticks: int, domain_id: int) -> float:
+    """Ticks/s of raw_graph_chain.py: what the graph's nodes send, in four bare processes."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    processes = [subprocess.Popen([sys.executable, str(HERE / "raw_graph_chain.py"), role, "--ticks", str(ticks)],
+                                  env=env, start_new_session=True, stdout=subprocess.PIPE, text=True)
+                 for role in ("observer", "controller", "bridge", "plant")]
+    try:
+        output, _ = processes[-1].communicate(timeout=120)
+        return json.loads(output)["ticks_per_s"]
+    finally:
+        for process in processes:
+            try:
+                process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait(timeout=10)
+
+
 def lockstep_rate(duration: float, domain_id: int, composed: bool = True, law: str = "pd", bag: Path | None = None,
                   rrd: Path | None = None) -> dict:
     """Plant ticks per wall second of a run (square reference), composed or one process per node,

@@ -147,8 +147,19 @@ def test_run_log_trace_equals_the_trace_of_the_messages():
         held = commands.get(stamp, (0, 0, held))[2]
         laws.append(held)
     assert log.law_per_tick() == laws
-    part = log.messages(100)
-    assert part[0] == states[100:]
-    assert part[1] == {stamp: value for stamp, value in commands.items() if stamp >= 100 * 200_000}
-    assert part[2] == {stamp: value for stamp, value in pwm.items() if stamp >= 100 * 200_000}
+    from wire_bringup.dashboard import ticks_from_log
+    held = (0.0, 0.0, "")
+    for stamp, *_ in states[:100]:
+        held = commands.get(stamp, held)
+    ticks, rows = ticks_from_log(log, 100, 5e-3, held), []
+    for stamp, positions, _, efforts in states[100:]:
+        held = commands.get(stamp, held)
+        duty, sign = pwm.get(stamp, (0.0, True))
+        rows.append((stamp * 1e-9, held[0], positions[1], positions[0], positions[1] * 5e-3, efforts[1] / 5e-3,
+                     held[1], duty, float(sign), held[2]))
+    columns = list(zip(*rows))
+    for name, column in zip(("time", "reference", "output", "motor_position", "load_position", "wire_force",
+                             "command", "duty", "sign"), columns):
+        assert np.array_equal(getattr(ticks, name), np.array(column)), name
+    assert ticks.laws == list(columns[-1])
     assert log.nbytes < 120 * len(log)

@@ -90,23 +90,30 @@ class Ticks:
     laws: list          # law per tick
 
 
-def ticks_from_messages(states, commands: dict, pwm: dict, load_pulley_radius: float = 5e-3,
-                        last_law: str = "", last: tuple = (0.0, 0.0)) -> Ticks:
-    """Columns from recorded messages: ``states`` [(stamp, positions, velocities, efforts)],
-    ``commands`` {stamp: (reference, command, law)}, ``pwm`` {stamp: (duty, sign)};
-    reference, command and law are held between samples."""
-    rows, laws = [], []
-    reference, command = last
-    law = last_law
-    for stamp, positions, _, efforts in states:
-        if stamp in commands:
-            reference, command, law = commands[stamp]
-        duty, sign = pwm.get(stamp, (0.0, True))
-        rows.append((stamp * 1e-9, reference, positions[1], positions[0], positions[1] * load_pulley_radius,
-                     efforts[1] / load_pulley_radius, command, duty, 1.0 if sign else 0.0))
-        laws.append(law)
-    columns = np.asarray(rows, dtype=float).reshape(-1, 9).T
-    return Ticks(*columns, laws)
+def ticks_from_log(log, start: int, load_pulley_radius: float = 5e-3, last: tuple = (0.0, 0.0, "")) -> Ticks:
+    """Columns of the ticks from ``start`` on of a run's ``RunLog``: reference, command and law
+    held from the last command stamped at or before each tick (``last``, (reference, command, law),
+    before the first), the PWM of each tick's stamp ((0, SIGN) where none came)."""
+    stamps = np.frombuffer(log.state_stamps, dtype=np.int64)[start:]
+    joints = [np.frombuffer(column, dtype=np.float64)[start:] for column in log.joints]
+    index = log.held(start)
+    known = index >= 0
+    at = np.maximum(index, 0)
+
+    def held(column, before):
+        values = np.frombuffer(column, dtype=np.float64)
+        return np.where(known, values[at] if len(values) else before, before)
+    names = [*log.law_names, last[2]]
+    laws = np.frombuffer(log.command_laws, dtype=np.uint16)
+    law_index = np.where(known, laws[at] if len(laws) else len(log.law_names), len(log.law_names))
+    pwm_stamps = np.frombuffer(log.pwm_stamps, dtype=np.int64)
+    found = np.minimum(np.searchsorted(pwm_stamps, stamps), max(len(pwm_stamps) - 1, 0))
+    matched = (pwm_stamps[found] == stamps) if len(pwm_stamps) else np.zeros(len(stamps), dtype=bool)
+    duty = np.where(matched, np.frombuffer(log.duties, dtype=np.float64)[found] if len(pwm_stamps) else 0.0, 0.0)
+    sign = np.where(matched, np.frombuffer(log.signs, dtype=np.int8)[found] if len(pwm_stamps) else 1, 1)
+    return Ticks(stamps * 1e-9, held(log.references, last[0]), joints[1].copy(), joints[0].copy(),
+                 joints[1] * load_pulley_radius, joints[5] / load_pulley_radius, held(log.commands, last[1]),
+                 duty, sign.astype(float), [names[k] for k in law_index.tolist()])
 
 
 @dataclass

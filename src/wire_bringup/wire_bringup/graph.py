@@ -435,22 +435,29 @@ class Monitor(Node):
         self.last_wall = now
         columns, shaped = self.state_codec.unpack_rows(rows) if rows is not None else (None, None)
         if shaped is not None and shaped.all():
-            self.log.add_states(columns[0] * 1_000_000_000 + columns[1], columns[2:])
+            self.log.add_states(wire_format.row_stamps(rows), columns[2:])
         else:
             for data in batch:
                 self.log.add_state(*wire_format.decode_joint_state(data, JOINT_NAMES, contract.STATE_SHAPE))
         self.tally.states += len(batch)
 
     def on_commands(self, batch: list, rows) -> None:
+        law = wire_format.decode_command(batch[0])[3]
+        columns, shaped = wire_format.command_codec(law).unpack_rows(rows) if rows is not None else (None, None)
+        if shaped is not None and shaped.all():   # one law's commands: as columns
+            stamps = wire_format.row_stamps(rows)
+            self.log.add_commands(stamps, columns[3], columns[2], law)
+            self.tally.commands_batch(stamps.tolist())
+            return
         decoded = [wire_format.decode_command(data) for data in batch]
-        for stamp, command, reference, law, _, _ in decoded:
-            self.log.add_command(stamp, reference, command, law)
+        for stamp, command, reference, name, _, _ in decoded:
+            self.log.add_command(stamp, reference, command, name)
         self.tally.commands_batch([fields[0] for fields in decoded])
 
     def on_pwms(self, batch: list, rows) -> None:
         columns, shaped = wire_format.PWM.unpack_rows(rows) if rows is not None else (None, None)
         if shaped is not None and shaped.all():
-            stamps, duties, signs, sampled = columns[0] * 1_000_000_000 + columns[1], columns[3], columns[4], columns[6]
+            stamps, duties, signs, sampled = wire_format.row_stamps(rows), columns[3], columns[4], columns[6]
         else:
             fields = [wire_format.decode_pwm(data) for data in batch]
             stamps, duties, signs, sampled = (np.array([row[i] for row in fields]) for i in (0, 2, 3, 5))
@@ -493,14 +500,12 @@ class Monitor(Node):
 
     def show(self, dashboard) -> None:
         """Send the ticks not shown yet (and the compute times) to the dashboard."""
-        from .dashboard import ticks_from_messages
-        states, commands, pwm = self.log.messages(self.shown)
-        if states:
-            reference, command, law = self.held
-            ticks = ticks_from_messages(states, commands, pwm, last_law=law, last=(reference, command))
+        from .dashboard import ticks_from_log
+        if len(self.log) > self.shown:
+            ticks = ticks_from_log(self.log, self.shown, last=self.held)
             dashboard.send(ticks)
             self.held = (ticks.reference[-1], ticks.command[-1], ticks.laws[-1])
-            self.shown += len(states)
+            self.shown = len(self.log)
         dashboard.compute_time(*zip(*self.compute_times) if self.compute_times else ((), ()))
         self.compute_times = []
 

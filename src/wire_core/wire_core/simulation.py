@@ -8,7 +8,6 @@ Per plant tick k (t_k = k * tick), exactly as the three nodes do it:
 """
 
 from array import array
-from bisect import bisect_left
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -169,23 +168,6 @@ class RunLog:
         laws = np.frombuffer(self.command_laws, dtype=np.uint16)
         index = self.held(0, self.complete())
         return [names[laws[i]] if i >= 0 else "" for i in index]
-
-    def messages(self, start: int) -> tuple[list, dict, dict]:
-        """The ticks from ``start`` on as (states, commands, pwm) in the form of Trace.from_messages
-        and of the dashboard: [(stamp, positions, velocities, efforts)], {stamp: (reference,
-        command, law)}, {stamp: (duty, sign)}."""
-        columns = [column[start:] for column in self.joints]
-        stamps = self.state_stamps[start:]
-        states = [(stamp, (p0, p1), (v0, v1), (e0, e1)) for stamp, p0, p1, v0, v1, e0, e1 in zip(stamps, *columns)]
-        if not states:
-            return [], {}, {}
-        first = bisect_left(self.command_stamps, stamps[0])
-        commands = {stamp: (reference, command, self.law_names[law]) for stamp, reference, command, law in zip(
-            self.command_stamps[first:], self.references[first:], self.commands[first:], self.command_laws[first:])}
-        first = bisect_left(self.pwm_stamps, stamps[0])
-        pwm = {stamp: (duty, bool(sign)) for stamp, duty, sign in zip(
-            self.pwm_stamps[first:], self.duties[first:], self.signs[first:])}
-        return states, commands, pwm
 
 
 def tick_row(time, joints, reference, command) -> tuple:
