@@ -2,11 +2,14 @@
 
     python bench/loop_rate.py [--duration 2.0] [--round-trips 3000] [--json]
 
-The in-process figures are medians of ROUNDS repeats measured in turn. Prints plain rclpy round trips/s between two processes; the bare in-process chain
-(inprocess_chain.py: the graph's four hops in one process, with message objects, with CDR
-bytes as the graph sends them, and with an MCAP recorder), the composed graph per law, recording,
-and recording with the dashboard; the bare 3-process chain (raw_chain.py) and the graph in
-separate processes, plain and recording; and their ratios.
+The in-process figures are medians of ROUNDS repeats measured in turn. Prints plain rclpy round
+trips/s between two processes; the bare in-process chain (inprocess_chain.py: the graph's four hops
+in one process, with message objects, with CDR bytes as the graph sends them, and with an MCAP
+recorder), the graph chain (what the composed graph sends, with its observers' takes, and with the
+recorder's writer), the composed graph per law, recording, and recording with the dashboard; the
+bare 3-process chain (raw_chain.py), the graph-faithful one (raw_graph_chain.py) and the graph in
+separate processes, plain and recording; and their ratios: the graph's figures over the chains that
+send what it sends are the share of the transport's ceiling its own work leaves.
 """
 
 import argparse
@@ -30,7 +33,7 @@ from wire_bringup.domains import claim
 from wire_bringup.graph import GraphRun
 from wire_graph.contract import LOCKSTEP_QOS
 
-from inprocess_chain import chain_rate
+from inprocess_chain import chain_rate, graph_chain_rate
 
 HERE = Path(__file__).resolve().parent
 ROUNDS = 3   # repeats of the in-process figures (medians)
@@ -141,6 +144,10 @@ def main(argv=None) -> dict:
                 chain = chain_rate(ticks, next(domains), kind, record, clock)
                 rates.setdefault(key, []).append(chain["ticks_per_s"])
                 misses[key] = misses.get(key, 0) + chain["misses"]
+            for key, record in (("graph_chain", False), ("graph_chain_recording", True)):
+                chain = graph_chain_rate(ticks, next(domains), record)
+                rates.setdefault(key, []).append(chain["ticks_per_s"])
+                misses[key] = misses.get(key, 0) + chain["misses"]
             for law in laws:
                 run = lockstep_rate(args.duration, next(domains), law=law)
                 rates.setdefault(f"composed_{law}", []).append(run["ticks_per_s"])
@@ -157,12 +164,21 @@ def main(argv=None) -> dict:
         print("measuring the raw 3-process chain, without and with an observer...", file=sys.stderr)
         results["raw_chain_ticks_per_s"] = raw_chain_rate(ticks // 2, next(domains))
         results["raw_chain_observed_ticks_per_s"] = raw_chain_rate(ticks // 2, next(domains), observers=1)
+        results["raw_graph_chain_ticks_per_s"] = raw_graph_chain_rate(ticks // 2, next(domains))
         print("measuring the graph in separate processes, plain and recording...", file=sys.stderr)
         short = args.duration / 2
         results["processes_ticks_per_s"] = lockstep_rate(short, next(domains), composed=False)["ticks_per_s"]
         results["processes_recording_ticks_per_s"] = lockstep_rate(
             short, next(domains), composed=False, bag=Path(directory) / "processes")["ticks_per_s"]
     composed = results["composed_pd_ticks_per_s"]
+    graph_chain, recording = results["graph_chain_ticks_per_s"], results["composed_recording_ticks_per_s"]
+    results.update({f"composed_{law}_over_graph_chain": results[f"composed_{law}_ticks_per_s"] / graph_chain
+                    for law in laws})
+    results.update({
+        "composed_recording_over_graph_chain_recording": recording / results["graph_chain_recording_ticks_per_s"],
+        "composed_recording_over_inprocess_chain_recording": recording / results["inprocess_chain_recording_ticks_per_s"],
+        "composed_dashboard_over_recording": results["composed_recording_dashboard_ticks_per_s"] / recording,
+        "processes_over_raw_graph_chain": results["processes_ticks_per_s"] / results["raw_graph_chain_ticks_per_s"]})
     results.update({
         "composed_real_time_factor": composed * 200e-6,
         "composed_over_inprocess_chain": composed / results["inprocess_chain_ticks_per_s"],
@@ -185,19 +201,27 @@ def main(argv=None) -> dict:
     line("  + /clock, sim-time readers every tick", r["inprocess_chain_clock_every_tick_ticks_per_s"])
     line("  + /clock, sim-time readers per 50 ticks", r["inprocess_chain_clock_every_batch_ticks_per_s"])
     line("bare in-process chain, bytes + MCAP", r["inprocess_chain_recording_ticks_per_s"])
+    line("graph chain (what the graph sends)", r["graph_chain_ticks_per_s"], f"  misses {r['graph_chain_misses']}")
+    line("graph chain + the recorder's writer", r["graph_chain_recording_ticks_per_s"])
     for law in ("pd", "observer", "smc", "hinf"):
         line(f"composed graph, {law}", r[f"composed_{law}_ticks_per_s"], f"  misses {r[f'composed_{law}_misses']}")
     line("composed graph, recording a bag", r["composed_recording_ticks_per_s"])
     line("composed graph, bag + Rerun dashboard", r["composed_recording_dashboard_ticks_per_s"])
     line("raw 3-process chain", r["raw_chain_ticks_per_s"])
     line("raw 3-process chain + observer", r["raw_chain_observed_ticks_per_s"])
+    line("raw graph chain, 4 processes", r["raw_graph_chain_ticks_per_s"])
     line("graph in separate processes", r["processes_ticks_per_s"])
     line("graph in separate processes, recording", r["processes_recording_ticks_per_s"])
-    print(f"ratio composed / bare chain (messages)  {r['composed_over_inprocess_chain_messages']:8.3f}  (target >= 0.6)")
-    print(f"ratio composed / bare chain (bytes)     {r['composed_over_inprocess_chain']:8.3f}")
+    for law in laws:
+        print(f"ratio composed {law:<8} / graph chain   {r[f'composed_{law}_over_graph_chain']:8.3f}  (target >= 0.5)")
+    print(f"ratio recording / graph chain + writer  {r['composed_recording_over_graph_chain_recording']:8.3f}  "
+          "(target >= 0.5)")
+    print(f"ratio recording / bytes + MCAP chain    {r['composed_recording_over_inprocess_chain_recording']:8.3f}")
+    print(f"ratio dashboard / recording             {r['composed_dashboard_over_recording']:8.3f}  (target >= 0.9)")
+    print(f"ratio processes / raw graph chain       {r['processes_over_raw_graph_chain']:8.3f}  (target >= 0.85)")
     print(f"ratio processes / raw 3-process chain   {r['processes_over_raw_chain']:8.3f}")
+    print(f"ratio composed / bare chain (messages)  {r['composed_over_inprocess_chain_messages']:8.3f}")
     print(f"ratio composed / processes              {r['composed_over_processes']:8.1f}")
-    print("targets: composed >= 1.5x real time; recording + dashboard >= 1.0x")
     return results
 
 
