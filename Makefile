@@ -116,7 +116,7 @@ $(BROWSER_STAMP):
 
 # pytest's exit code 5 (no test collected) is a failure here.
 test: setup $(BROWSER_STAMP)
-	@cd $(ROOT) && . ./setup.bash && { python -m pytest tests -q $(PYTEST_ARGS); rc=$$?; \
+	@cd $(ROOT) && . ./setup.bash && { python -m pytest tests -q --durations=25 $(PYTEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	  exit $$rc; }
 

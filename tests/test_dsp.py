@@ -1,5 +1,7 @@
 """DSP emulation against the paper's converter specifications (section 5.1)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -63,3 +65,16 @@ def test_samples_follow_the_period_of_each_write():
 def test_bad_dsp_values_are_refused_naming_the_field(build, field):
     with pytest.raises(ConfigError, match=f"^{field}:"):
         build()
+
+
+def test_a_command_out_of_range_is_clipped_and_nan_is_no_drive():
+    """A command beyond +-1 saturates the DAC on its side (also +-inf and +-1e300, whose float-to-integer
+    conversion would otherwise wrap), and NaN writes the zero code: PWM 0, no drive."""
+    dsp = Dsp(DspConfig(), 200e-6)
+    top = (1 << DspConfig().dac_bits) - 1
+    zero = 1 << (DspConfig().dac_bits - 1)
+    for command, code in ((1e300, top), (math.inf, top), (3.0, top), (-1e300, 0), (-math.inf, 0), (-3.0, 0),
+                          (math.nan, zero)):
+        output = dsp.write(command)
+        assert output.dac_counts == code, command
+    assert dsp.write(math.nan).duty == 0.0

@@ -28,7 +28,12 @@ def adc_counts(value, resolution, lsb, zero_code, top):
 
 @njit(cache=True)
 def dac_code(command, zero_code, top):
-    """Offset-binary DAC code of a command in [-1, 1]: round(u 2**(bits-1)) + 2**(bits-1), clipped."""
+    """Offset-binary DAC code of a command in [-1, 1]: round(u 2**(bits-1)) + 2**(bits-1), clipped
+    (a command beyond +-2 is taken as +-2, so its code is the top or 0; NaN gives the zero code: no
+    drive)."""
+    if command != command:
+        return zero_code
+    command = min(max(command, -2.0), 2.0)
     return min(max(math.floor(command * zero_code + 0.5) + zero_code, 0), top)
 
 

@@ -23,12 +23,15 @@ Faults, sensor noise, SIL and plug-in laws in Python take the interpreted path o
 import math
 
 from numba import njit
+import numpy as np
 
 from .cdr import BILLION, get_f64, get_i32, get_stamp, get_u, matches, put_f64, put_stamp, put_u
-from .dsp import adc_counts, dac_code, pwm_command
+from .controller import Controller
+from .dsp import Dsp, DspConfig, adc_counts, dac_code, pwm_command
+from .laws import Measurement, build_law
 from .laws.base import law_advance, law_output
-from .plant import actuator_force, plant_step, wire_force
-from .reference import reference_value
+from .plant import MAX_EVENTS_PER_SUBSTEP, PlantParameters, WirePlant, actuator_force, plant_step, wire_force
+from .reference import Reference, reference_value
 
 DONE, FOREIGN, INTERPRETED, SAMPLED, HELD, ZENO = range(6)
 
@@ -159,10 +162,10 @@ def bridge_command_tick(data, counts, tick, dac_zero, dac_top, output_delay, pwm
     """The bridge on controller/command for the pending sample: the DAC code of the command, held
     from ``output_delay`` on until the next sample, its sample_period after this one (``Dsp.write``
     without faults), into dsp/pwm; the command's sample_period kept in ``periods[0]``. A command
-    for another sample, or one the interpreter refuses in words (not finite, a period that is no
-    whole number of ticks), is left to the interpreter."""
+    for another sample, or one whose sample_period the interpreter refuses in words (no whole
+    number of ticks), is left to the interpreter."""
     ok, stamp, command, period = command_fields(data, scratch)
-    if not ok or stamp != counts[PENDING] or not math.isfinite(command):
+    if not ok or stamp != counts[PENDING]:
         return INTERPRETED
     ratio = period / tick
     if not (period > 0.0 and math.isfinite(ratio)):
@@ -225,12 +228,6 @@ def controller_tick(data, template, constant, at, unpadded, io, counts, A, B, C,
 def warm_up() -> None:
     """Each kernel once, with the argument types of the nodes' calls (``kernels.load_kernels``): a
     message of no known shape, so that nothing is computed."""
-    from .controller import Controller
-    from .dsp import Dsp, DspConfig
-    from .laws import Measurement, build_law
-    from .plant import MAX_EVENTS_PER_SUBSTEP, PlantParameters, WirePlant
-    from .reference import Reference
-    import numpy as np
     data, scratch, buffer, at = bytes(64), np.zeros(8, np.uint8), np.zeros(64, np.uint8), np.zeros(8, np.int64)
     shape = (buffer, np.zeros(64, np.bool_), at, 64)
     plant = WirePlant(PlantParameters.identified())

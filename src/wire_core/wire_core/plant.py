@@ -618,8 +618,8 @@ class WirePlant:
         if tables is None:
             tables = tick_tables(self._vector, *tick_intervals(self.tick, self.substeps, delay))
             self._tables_by_delay[delay] = tables
-            if delay != 0.0:
-                self.table_pair[1], self.pair_delays[1] = tables, delay
+        if delay != 0.0 and delay != self.pair_delays[1]:
+            self.table_pair[1], self.pair_delays[1] = tables, delay
         return tables
 
     @property
@@ -633,13 +633,15 @@ class WirePlant:
 
     @property
     def state(self) -> PlantState:
-        """The state now, with the friction modes (stuck or sliding) the last force leaves it in."""
-        if self._state is None:
+        """The state now, with the friction modes (stuck or sliding) the last force leaves it in
+        (made once per tick, whoever stepped it: ``step`` or a node's compiled tick)."""
+        ticks = self.ticks
+        if self._state is None or self._state[0] != ticks:
             x, force = self._x, self.motor_force()
             f_w = wire_force(x, self._vector)
-            self._state = PlantState(*x, friction_mode(x, force, f_w, self._vector) == 0,
-                                     load_friction_mode(x, f_w, self._vector) == 0)
-        return self._state
+            self._state = (ticks, PlantState(*x, friction_mode(x, force, f_w, self._vector) == 0,
+                                             load_friction_mode(x, f_w, self._vector) == 0))
+        return self._state[1]
 
     @property
     def integrates_faults(self) -> bool:
@@ -666,7 +668,6 @@ class WirePlant:
             self.zeno()
         self.io[4] = command
         self.counts[0] += 1
-        self._state = None
         return self.state
 
     def zeno(self):
