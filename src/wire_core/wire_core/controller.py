@@ -115,9 +115,12 @@ class Controller:
         return self._reference
 
     @reference.setter
-    def reference(self, reference: Reference) -> None:
+    def reference(self, reference) -> None:
+        """A ``Reference`` (compiled as ``reference_value``), or any callable of t (a recorded one:
+        then every sample is interpreted, shape -1)."""
         self._reference = reference
-        shape, self.io[5], self.io[6], self.io[7] = reference.arguments
+        arguments = reference.arguments if isinstance(reference, Reference) else (-1, 0.0, 0.0, 0.0)
+        shape, self.io[5], self.io[6], self.io[7] = arguments
         self.counts[2] = shape
 
     def steady(self):
@@ -126,8 +129,9 @@ class Controller:
         scheduled switches' time is checked by the kernel (``io``)."""
         if self._steady is None:
             law = self.laws[self.active]
-            ready = (self._pending is None and self.counts[0] > 0 and self.active not in self.failed
-                     and self._good[-1:] == [self.active] and law.compiled and law.x is not law._previous)
+            ready = (self._pending is None and self.counts[0] > 0 and self.counts[2] >= 0
+                     and self.active not in self.failed and self._good[-1:] == [self.active] and law.compiled
+                     and law.x is not law._previous)
             if ready:
                 f = law.form
                 self._steady = (law._stored_A, f.B, f.C, f.D, f.F, f.G, f.S, f.T, f.eta, f.phi, f.hold_when_saturated,
