@@ -110,7 +110,7 @@ class GraphRun:
     def parameter_file(self, directory: Path) -> Path:
         """One ROS parameters file for the graph, in the ``node: ros__parameters:`` form."""
         document = {}
-        observers = 2 if self.bag else 1
+        observers = 2 if self.bag and not self.composed else 1   # composed, the monitor reads the recorder's
         for role, values in self.parameters.items():
             node_parameters = {"lockstep_observers": observers, **values}
             if role in ("plant", "bridge"):
@@ -155,14 +155,13 @@ class GraphRun:
                    domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
         monitor = recorder = None
         try:
-            monitor = self.monitor = Monitor(tick=self.tick)
-            observers = [monitor]
             if self.bag:
                 try:
                     recorder = Recorder()
                 except ConfigError as error:
                     raise GraphError(f"{Recorder.NODE_NAME}: {error}") from None
-                observers.append(recorder)
+            monitor = self.monitor = Monitor(tick=self.tick, recorder=recorder)
+            observers = [monitor] + ([recorder] if recorder else [])
             try:
                 self.container = container = Container(node_classes(), observers)
             except ConfigError as error:
@@ -359,9 +358,13 @@ class Monitor(Node):
     /diagnostics values of each node. It takes the lockstep topics as CDR bytes and decodes them
     with the nodes' own codecs; a message of another graph on the domain is refused
     (``StampGuard``: ``foreign`` says so, and the run stops). It also keeps the controller's
-    run-time changes of the reference and puts the run's nodes' ERROR log lines on the terminal."""
+    run-time changes of the reference and puts the run's nodes' ERROR log lines on the terminal.
 
-    def __init__(self, context=None, tick: float = 200e-6):
+    Composed with a recorder (``recorder``), it reads the lockstep topics' batches the recorder took
+    instead of taking them a second time (``Recorder.observer``): the nodes then wait for one
+    lockstep observer, the recorder."""
+
+    def __init__(self, context=None, tick: float = 200e-6, recorder=None):
         super().__init__("wire_sim_monitor", context=context)
         self.tick = tick
         self.log = RunLog()           # every state, command and DSP output, compactly
@@ -385,6 +388,7 @@ class Monitor(Node):
         # A lockstep observer subscribes to every lockstep topic: the nodes wait for it on each. Each
         # topic's messages are taken a batch at a time (``on_batch``).
         self.state_codec = wire_format.joint_state_codec(JOINT_NAMES, contract.STATE_SHAPE)
+        self.kept = {}
         batches = {}
         for topic, message_type, kept in ((contract.JOINT_STATES, JointState, self.on_states),
                                           (contract.COMMAND, ActuatorCommand, self.on_commands),
@@ -393,8 +397,12 @@ class Monitor(Node):
                                           (contract.ADC, AdcSample, self.tally.adc_batch),
                                           (contract.MEASURED_JOINT_STATES, JointState, self.tally.measurement_batch)):
             name = "/" + topic.lstrip("/")
-            subscription = self.create_subscription(message_type, topic, lambda _data: None, qos, raw=True)
-            batches[subscription] = lambda batch, name=name, kept=kept: self.on_batch(name, batch, kept)
+            self.kept[name] = kept
+            if recorder is None:
+                subscription = self.create_subscription(message_type, topic, lambda _data: None, qos, raw=True)
+                batches[subscription] = lambda batch, name=name: self.on_batch(name, batch)
+        if recorder is not None:
+            recorder.observer = self.on_batch
         self.pump = SubscriptionPump(self.context, self.subscriptions, batches=batches)
 
     @property
@@ -402,10 +410,12 @@ class Monitor(Node):
         """Another graph's message on a lockstep topic, in words (None: none seen)."""
         return self.guard.foreign
 
-    def on_batch(self, topic: str, batch: list, kept) -> None:
+    def on_batch(self, topic: str, batch: list) -> None:
         """The messages of one lockstep topic taken at once: the stamps guarded together (each one
-        alone if one is off the run's timeline: ``StampGuard``), then ``kept(messages, rows)`` with
-        the messages accepted (``rows``: them stacked, when all have one size)."""
+        alone if one is off the run's timeline: ``StampGuard``), then the topic's handler
+        (``kept[topic](messages, rows)``) with the messages accepted (``rows``: them stacked, when
+        all have one size)."""
+        kept = self.kept[topic]
         rows = wire_format.stacked(batch, len(batch[0]))
         if rows is not None and self.guard.accept_all(topic, wire_format.row_stamps(rows)):
             kept(batch, rows)

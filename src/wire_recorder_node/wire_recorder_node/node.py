@@ -96,6 +96,7 @@ class Recorder(OneLineRefusals, Node):
                 batches[subscription] = lambda batch, topic=resolved, record=record: self.record_batch(
                     topic, batch, record)
         self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True, batches=batches)
+        self.observer = None   # observer(topic, messages) of each lockstep batch taken (a monitor in this process)
 
     def drain(self) -> None:
         """Write every message pending (in a composed graph, between two batches of ticks)."""
@@ -139,6 +140,8 @@ class Recorder(OneLineRefusals, Node):
         follows the topic's rule (``StampGuard.accept_all``), written and counted together; else
         each through ``record``, as it came."""
         messages = [data for data, _ in batch]
+        if self.observer is not None:
+            self.observer(topic, messages)
         rows = wire_format.stacked(messages, len(messages[0]))
         stamps = wire_format.row_stamps(rows) if rows is not None else None
         if stamps is None or not self.guard.accept_all(topic, stamps):
