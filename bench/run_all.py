@@ -21,9 +21,10 @@ import param_latency
 import plugin_law_speed
 import python_control
 import startup
+import tick_profile
 
 RESULTS = Path(__file__).resolve().parent / "results.json"
-BENCHMARKS = {"startup": startup, "param_latency": param_latency, "loop_rate": loop_rate,
+BENCHMARKS = {"startup": startup, "param_latency": param_latency, "loop_rate": loop_rate, "tick_profile": tick_profile,
               "offline_speed": offline_speed, "python_control": python_control, "design_time": design_time,
               "identify_speed": identify_speed, "plugin_law_speed": plugin_law_speed, "codegen_speed": codegen_speed}
 ARGUMENTS = {"startup": ["--make-run"]}

@@ -1,10 +1,11 @@
 """Where one tick of the composed graph goes, per node: wall-clock time of each part, per tick.
 
-    python bench/tick_profile.py [--duration 2.0] [--law pd] [--bag] [--json]
+    python bench/tick_profile.py [--duration 2.0] [--law pd] [--json]
 
 Runs the composed graph (``GraphRun``) with each lockstep callback, each publish, each take of the
 schedule and each observer's drain timed with ``time.perf_counter`` (about 0.1 us a timing, so the
-figures are a little above an untimed run's), and prints the microseconds per tick of: each node's
+figures are a little above an untimed run's), plain and recording a bag, and prints the
+microseconds per tick of: each node's
 callback (its own work: the compiled tick and the Python around it), the publishes inside it (the
 transport), the schedule's takes, the observers' drains (monitor, recorder), and the rest of the
 container's loop (clocks, services, the dashboard hook).
@@ -15,6 +16,7 @@ from collections import defaultdict
 import json
 from pathlib import Path
 import sys
+import tempfile
 import time
 
 from wire_bringup.domains import claim
@@ -88,14 +90,16 @@ def profile(duration: float, law: str, bag: Path | None) -> dict:
         composition.LockstepSchedule.run_pass = run_pass
         composition.Container.drain = drain
     ticks = len(monitor.log)
-    per_tick = {name: seconds / ticks * 1e6 for name, seconds in spent.items()}
+    per_tick = {f"{name} us": seconds / ticks * 1e6 for name, seconds in spent.items()}
     loop = monitor.wall_seconds()
     callbacks = sum(value for name, value in per_tick.items() if "." in name)
-    per_tick["callbacks' own work"] = callbacks - sum(value for name, value in per_tick.items()
-                                                      if name.endswith("publishes"))
-    per_tick["loop, per tick"] = loop / ticks * 1e6
+    per_tick["callbacks' own work us"] = callbacks - sum(value for name, value in per_tick.items()
+                                                         if name.endswith("publishes us"))
+    per_tick["loop us"] = loop / ticks * 1e6
+    per_tick["rest of the loop us"] = per_tick["loop us"] - sum(
+        value for name, value in per_tick.items() if name.endswith(("passes us", "drain us", "hook us")))
     per_tick["ticks_per_s"] = ticks / loop
-    per_tick["whole run, s"] = total
+    per_tick["whole run s"] = total
     return per_tick
 
 
@@ -110,17 +114,18 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=2.0)
     parser.add_argument("--law", default="pd")
-    parser.add_argument("--bag", action="store_true", help="record a bag too (in a temporary folder)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    import tempfile
+    figures = {}
     with tempfile.TemporaryDirectory() as directory:
-        figures = profile(args.duration, args.law, Path(directory) / "profile" if args.bag else None)
+        for kind, bag in (("composed", None), ("recording", Path(directory) / "profile")):
+            print(f"profiling the composed graph{', recording' if bag else ''}...", file=sys.stderr)
+            figures.update({f"{kind}.{name}": value for name, value in profile(args.duration, args.law, bag).items()})
     if args.json:
         print(json.dumps(figures))
     else:
         for name, value in figures.items():
-            print(f"{name:<45} {value:10.2f}", file=sys.stdout)
+            print(f"{name:<55} {value:10.2f}")
     return figures
 
 
