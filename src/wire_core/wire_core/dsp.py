@@ -210,6 +210,10 @@ class Dsp:
         """The output in effect: the last DAC code written (its delay: the output delay once one was written)."""
         return self._pwm(int(self.counts[1]), self.config.output_delay if self.counts[2] else 0.0)
 
+    @held.setter
+    def held(self, output: PwmOutput) -> None:
+        self.counts[1], self.counts[2] = output.dac_counts, output.delay != 0.0
+
     @property
     def config(self) -> DspConfig:
         return self._config
