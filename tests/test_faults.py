@@ -37,7 +37,7 @@ class Observed:
         self.monitor = Monitor(self.context)
         self.diagnostics = []   # (stamp ns, node, level, message)
         self.monitor.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 100)
-        self.pump = SubscriptionPump(self.context, self.monitor.subscriptions)
+        self.pump = SubscriptionPump(self.context, self.monitor.subscriptions, batches=self.monitor.pump.batches)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
         self.clear = self.monitor.create_client(Trigger, "/dsp_bridge/clear_fault")
