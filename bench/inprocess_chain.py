@@ -138,11 +138,13 @@ def graph_payloads(tick: int) -> list:
 
 
 def graph_chain_rate(ticks: int, domain_id: int, record: bool = False) -> dict:
-    """{"ticks_per_s", "misses"} of the chain that sends what the composed graph sends."""
+    """{"ticks_per_s", "misses"} of the chain that sends what the composed graph sends, its one
+    lockstep observer taking every message as the graph's does: the run monitor's, or with ``record``
+    the recorder's, whose writer stores them (the graph's monitor then reads the recorder's batches)."""
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     sim_time = [Parameter("use_sim_time", value=True)]
-    roles = ("plant", "bridge", "controller", "monitor") + (("recorder",) if record else ())
+    roles = ("plant", "bridge", "controller") + (("recorder",) if record else ("monitor",))
     nodes = {role: rclpy.create_node(f"bench_graph_{role}", context=context, parameter_overrides=sim_time)
              for role in roles}
     readers = clock_batches([subscription for node in nodes.values() for subscription in node.subscriptions])

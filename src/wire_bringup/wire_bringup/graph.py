@@ -42,7 +42,7 @@ import yaml
 from wire_core.simulation import JOINT_NAMES, RunLog, Trace
 from wire_core.validation import ConfigError
 from wire_graph import contract, diagnostics, wire_format
-from wire_graph.pump import SubscriptionPump
+from wire_graph.pump import OBSERVER_GATHER, SubscriptionPump
 from wire_graph.runtime import STOP_SIGNALS, stop_on_signals
 from wire_graph.tally import LockstepTally, StampGuard
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
@@ -403,7 +403,7 @@ class Monitor(Node):
                 batches[subscription] = lambda batch, name=name: self.on_batch(name, batch)
         if recorder is not None:
             recorder.observer = self.on_batch
-        self.pump = SubscriptionPump(self.context, self.subscriptions, batches=batches)
+        self.pump = SubscriptionPump(self.context, self.subscriptions, batches=batches, gather=OBSERVER_GATHER)
 
     @property
     def foreign(self) -> str | None:

@@ -5,20 +5,28 @@ subscriber that handles several messages per 200 us tick that machinery is the c
 ``SubscriptionPump`` takes every pending message of every subscription, in subscription
 order, and waits on its one wait set only when there is none. A subscription given a batch
 callback has its pending messages handed over as one list (an observer of the lockstep topics does
-its bookkeeping a batch at a time, not per message).
+its bookkeeping a batch at a time, not per message). An observer in a process of its own also lets
+messages gather between two takes (``gather``) instead of waking on each one.
 """
+
+import time
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.serialization import deserialize_message
 
 
 class SubscriptionPump:
-    def __init__(self, context, subscriptions, with_info: bool = False, batches: dict | None = None):
+    def __init__(self, context, subscriptions, with_info: bool = False, batches: dict | None = None,
+                 gather: float = 0.0):
         """``with_info``: callbacks get (message, message info) — sequence numbers, timestamps.
         ``batches``: {subscription: callback} called once per dispatch with the list of what it took,
         serialized (CDR bytes, or (bytes, info) pairs ``with_info``), instead of the subscription's
-        callback."""
+        callback. ``gather``: s of wall time ``pump`` sleeps after it dispatched messages, so that the
+        next pump takes what came meanwhile as one batch (an observer in its own process: it wakes
+        a few hundred times a second instead of on every message, and holds nothing back, its
+        readers' keep-all histories holding what comes)."""
         self.context = context
+        self.gather = gather
         self.with_info = with_info
         self.batches = dict(batches or {})
         self.subscriptions = list(subscriptions)
@@ -30,13 +38,15 @@ class SubscriptionPump:
         for one and dispatch what came. Returns the count. (The handles' context managers, which
         guard against a concurrent destroy, are left out: this loop owns the node.)"""
         handled = self.dispatch()
-        if handled:
-            return handled
-        self.wait_set.clear_entities()
-        for handle in self.handles:
-            self.wait_set.add_subscription(handle)
-        self.wait_set.wait(round(timeout_sec * 1e9))
-        return self.dispatch()
+        if not handled:
+            self.wait_set.clear_entities()
+            for handle in self.handles:
+                self.wait_set.add_subscription(handle)
+            self.wait_set.wait(round(timeout_sec * 1e9))
+            handled = self.dispatch()
+        if handled and self.gather:
+            time.sleep(self.gather)
+        return handled
 
     def dispatch(self) -> int:
         """Take and dispatch every pending message, without waiting; returns the count."""
@@ -59,6 +69,9 @@ class SubscriptionPump:
                     subscription.callback(taken[0])
                 handled += 1
         return handled
+
+
+OBSERVER_GATHER = 0.02   # s an observer in its own process lets messages gather (``gather``)
 
 
 def take_all(handle, msg_type, raw: bool, with_info: bool) -> list:

@@ -33,7 +33,7 @@ from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, Pw
 from wire_core.validation import ConfigError, bag_duration, bag_size
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.parameters import OneLineRefusals, refuse
-from wire_graph.pump import SubscriptionPump
+from wire_graph.pump import OBSERVER_GATHER, SubscriptionPump
 from wire_graph.runtime import stop_on_signals
 from wire_graph.tally import LockstepTally, StampGuard
 
@@ -95,7 +95,8 @@ class Recorder(OneLineRefusals, Node):
             if resolved in lockstep:
                 batches[subscription] = lambda batch, topic=resolved, record=record: self.record_batch(
                     topic, batch, record)
-        self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True, batches=batches)
+        self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True, batches=batches,
+                                     gather=OBSERVER_GATHER)
         self.observer = None   # observer(topic, messages) of each lockstep batch taken (a monitor in this process)
 
     def drain(self) -> None:
