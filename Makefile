@@ -114,9 +114,12 @@ $(BROWSER_STAMP):
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
 	@mkdir -p $(STAMPS) && touch $@
 
-# pytest's exit code 5 (no test collected) is a failure here.
+# pytest's exit code 5 (no test collected) is a failure here. The suite runs on TEST_WORKERS
+# pytest-xdist workers (the machine's cores, at most 4), a test file per worker, so that a file's
+# shared graph runs are made once; each test claims its own ROS domain, so workers never meet.
+TEST_WORKERS ?= $(shell n=$$(nproc 2>/dev/null || echo 1); [ $$n -gt 4 ] && n=4; echo $$n)
 test: setup $(BROWSER_STAMP)
-	@cd $(ROOT) && . ./setup.bash && { python -m pytest tests -q --durations=25 $(PYTEST_ARGS); rc=$$?; \
+	@cd $(ROOT) && . ./setup.bash && { python -m pytest tests -q --durations=25 -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	  exit $$rc; }
 

@@ -4,7 +4,6 @@ wire-sim faults: every law under each injected fault, offline; writes docs/fault
 from pathlib import Path
 import sys
 
-from wire_core.reference import SHAPES
 from wire_core.validation import PRECISIONS, argument, one_of
 
 from .options import add_duration, add_overwrite, outputs
@@ -72,6 +71,7 @@ def run_faults(args, config: Path) -> int:
 
 
 def run(args, config: Path) -> int:
+    from wire_core.reference import SHAPES   # with the compiled core: not on --help's path
     from wire_core.report import compare, figure, markdown
     laws = law_files(args.laws, config)
     shapes = [one_of("--reference", shape, SHAPES) for shape in args.reference.split(",") if shape] or [
