@@ -172,6 +172,7 @@ def without_description(source, target):
     return target
 
 
+@pytest.mark.parametrize("experiment", ["default"], indirect=True)   # the reading, not the plant
 def test_a_bag_recorded_elsewhere_identifies_the_same_plant(experiment, tmp_path):
     """Without the run description, the law comes from /controller/command and --controllers-dir,
     the triangles from the recorded reference: the same plant as from wire-sim's own bags."""
@@ -186,6 +187,7 @@ def test_a_bag_recorded_elsewhere_identifies_the_same_plant(experiment, tmp_path
     assert theirs == pytest.approx(ours, rel=1e-4)
 
 
+@pytest.mark.parametrize("experiment", ["default"], indirect=True)   # the reading, not the plant
 def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, tmp_path, monkeypatch):
     """identify reads the excitation run up to the excitation's last sample and the triangle run
     for at most TRIANGLE_RECORD s, whatever the bag's length (bounded memory, issue 23): the same
@@ -247,6 +249,7 @@ def test_the_papers_workflow_end_to_end(experiment, ros_env):
 
 
 @pytest.mark.parametrize("case", ["no excitation", "missing bag", "excitation as the triangle", "existing report"])
+@pytest.mark.parametrize("experiment", ["default"], indirect=True)
 def test_bad_input_is_one_line_and_leaves_nothing(experiment, case, tmp_path):
     """One line, status 2, nothing written and nothing changed: the triangle run given as the
     excitation run, a missing bag, the excitation run given as the triangle run (its excitation
@@ -273,6 +276,7 @@ def test_bad_input_is_one_line_and_leaves_nothing(experiment, case, tmp_path):
     assert {path.name: path.read_bytes() for path in tmp_path.iterdir()} == before
 
 
+@pytest.mark.parametrize("experiment", ["default"], indirect=True)   # the reading, not the plant
 def test_the_documented_workflow_runs_as_written(experiment, tmp_path):
     """The first block of docs/identification.md, typed as it is (in a folder with a copy of
     config/): its two recordings are the ones this module made (the same arguments, checked), the
