@@ -7,16 +7,16 @@ publishes and takes message objects; ``bytes`` the CDR bytes of wire_graph.wire_
 graph does. An observer node may take all four topics serialized after every tick and write them
 to an MCAP bag. With ``clock``, the plant also publishes /clock every tick and the bridge and the
 controller run on simulated time (rclpy's TimeSource: a /clock reader each), whose readers are
-taken and dispatched every tick (``"every_tick"``) or every 50 ticks (``"every_batch"``, as the
+taken and dispatched every tick (``"every_tick"``) or every ``BATCH`` ticks (``"every_batch"``, as the
 composed graph does). Counts the takes that found nothing (0 expected).
 
 ``graph_chain_rate`` is the chain that sends what the composed graph sends, nothing computed: per tick
 the graph's six lockstep messages as its nodes publish them (/clock, state, ADC sample,
 measurement, command, PWM; pd's bytes), each taken by the node the graph has reading it, the three
-nodes' /clock readers emptied every 50 ticks (``pump.latest_message``, as the graph does), and the run monitor's readers of all six topics taken
-every 50 ticks, a batch per topic; with ``record``, a second observer taking them with their message
-info, as the recorder does, and handing them to the recorder's MCAP writer process
-(``BackgroundBagWriter``). The graph's ceiling on this transport: the composed graph over it is the
+nodes' /clock readers emptied every ``BATCH`` ticks (``pump.latest_message``, as the graph does), and one
+lockstep observer's readers of all six topics taken every ``BATCH`` ticks, a batch per topic: the run
+monitor's, or with ``record`` the recorder's, which takes them with their message info and hands them
+to its MCAP writer process (``BackgroundBagWriter``), as a recorded run does. The graph's ceiling on this transport: the composed graph over it is the
 share of its time the graph's own work leaves.
 """
 
@@ -123,7 +123,7 @@ GRAPH_HOPS = ((contract.CLOCK, Clock, "plant", None), (contract.JOINT_STATES, Jo
               (contract.ADC, AdcSample, "bridge", None),
               (contract.MEASURED_JOINT_STATES, JointState, "bridge", "controller"),
               (contract.COMMAND, ActuatorCommand, "controller", "bridge"), (contract.PWM, PwmCommand, "bridge", "plant"))
-BATCH = 50   # ticks between two drains of the observers (composition.OBSERVER_BATCH)
+BATCH = 100   # ticks between two drains of the observers (composition.OBSERVER_BATCH)
 
 
 def graph_payloads(tick: int) -> list:

@@ -199,7 +199,7 @@ def main(argv=None) -> dict:
          f"  misses {r['inprocess_chain_messages_misses']}")
     line("bare in-process chain, CDR bytes", r["inprocess_chain_ticks_per_s"], f"  misses {r['inprocess_chain_misses']}")
     line("  + /clock, sim-time readers every tick", r["inprocess_chain_clock_every_tick_ticks_per_s"])
-    line("  + /clock, sim-time readers per 50 ticks", r["inprocess_chain_clock_every_batch_ticks_per_s"])
+    line("  + /clock, sim-time readers per batch", r["inprocess_chain_clock_every_batch_ticks_per_s"])
     line("bare in-process chain, bytes + MCAP", r["inprocess_chain_recording_ticks_per_s"])
     line("graph chain (what the graph sends)", r["graph_chain_ticks_per_s"], f"  misses {r['graph_chain_misses']}")
     line("graph chain + the recorder's writer", r["graph_chain_recording_ticks_per_s"])

@@ -4,7 +4,7 @@
 
 - ``wire-sim --help`` and an argument error: from the command to the answer;
 - a composed run: from the command to its first tick (the "graph running" line wire-sim prints
-  once the monitor has the first batch of ticks, 10 ms simulated after tick 0) and to the end of a
+  once the monitor has the first batch of ticks, 20 ms simulated after tick 0) and to the end of a
   one-tick run; the same with ``--processes``;
 - with ``--make-run``, ``make run`` (set-up check, the default 4 s experiment recorded to a bag),
   whose bag is removed afterwards.

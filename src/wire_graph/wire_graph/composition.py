@@ -29,7 +29,7 @@ from wire_core.validation import ConfigError
 from .pump import SubscriptionPump, clock_batches
 from .runtime import SERVICE_PERIOD
 
-OBSERVER_BATCH = 50   # ticks between two drains of the observers (10 ms simulated)
+OBSERVER_BATCH = 100   # ticks between two drains of the observers (20 ms simulated)
 START_POLL = 0.005    # s of wall time between two looks at the peers before the start
 
 

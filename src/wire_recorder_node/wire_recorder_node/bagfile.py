@@ -40,8 +40,8 @@ from .mcap_messages import add_message, fast_writer
 
 CHUNK_SIZE = 256 * 1024  # bytes: after a SIGKILL at most one chunk (~0.1 s of a run) is lost
 # ns of log time the writer holds messages back to write them in log-time order, the bag's one
-# reordering: a recorder receives them a little out of order (a composed run's by topic, 50 ticks at a
-# time: 10 ms; the shared topics, several publishers, up to the recorder's SHARED_WINDOW = half this)
+# reordering: a recorder receives them a little out of order (a composed run's by topic, 100 ticks at a
+# time: 20 ms; the shared topics, several publishers, up to the recorder's SHARED_WINDOW = half this)
 REORDER_WINDOW = 2_000_000_000
 # The run description's note that /parameter_events are logged at the tick from which each change
 # applies (the recorder's rule; a replay needs it to apply them there)
