@@ -106,9 +106,15 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     trips = len(run.errors("dsp_bridge"))
     run.until(lambda: len(run.errors("dsp_bridge")) > trips, 20, "the watchdog to trip again")
     assert seen.command_stamps[-1] == last_command
+    # this monitor's reader of the commands must match the restarted controller's writer before that
+    # writer's first command: a volatile reader that matches later skips what the writer sent before
+    # (the dead controller's writer stays matched until its lease ends, 20 s after the kill)
+    commands = next(sub for sub in run.monitor.subscriptions if sub.topic_name == "/controller/command")
+    before = commands.get_publisher_count()
     run.graph.start("controller", run.parameter_file, run.directory)      # the operator restarts it
     log = run.directory / "controller.log"
     run.until(lambda: "peers matched" in log.read_text(), 60, "the restarted controller")
+    run.until(lambda: commands.get_publisher_count() > before, 30, "this monitor to match the restarted controller")
     # it subscribes to the measurements just after that line; let discovery match that subscription
     # before the operator clears the fault (a measurement sent before is not delivered to it)
     time.sleep(1.0)
@@ -116,7 +122,7 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     run.until(lambda: seen.command_stamps[-1] > last_command, 60, "the restarted controller's commands")
     rejoined = [(stamp, command) for stamp, command in zip(seen.command_stamps, seen.commands) if stamp > last_command]
     first = rejoined[0][1]
-    assert abs(first) <= 1e-9                       # bumpless: it starts from the safe state's zero
+    assert abs(first) <= 1e-9, (log.read_text(), rejoined[:3])   # bumpless: it starts from the safe state's zero
     run.until(lambda: len([s for s in seen.command_stamps if s > last_command]) >= 2000, 120, "the law to act")
     later = [command for stamp, command in zip(seen.command_stamps, seen.commands) if stamp > last_command][1000:]
     assert max(abs(c) for c in later) > 0.01        # and the law took over from there
