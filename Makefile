@@ -2,7 +2,7 @@
 #
 #   make setup      pinned venv (.venv), wheel CMake fix-up, colcon build of src/, example law package
 #   make run        wire-sim run
-#   make test       pytest tests   (PYTEST_ARGS="-k foo -x" to pass options)
+#   make test       pytest tests on TEST_WORKERS workers   (PYTEST_ARGS="-k foo -x" to pass options)
 #   make bench      python bench/run_all.py
 #   make clean      remove build/ install/ log/ and the stamps (keeps .venv)
 #   make distclean  clean + remove .venv
