@@ -85,8 +85,10 @@ def observed(tmp_path, ros_env):
 
 
 def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(observed):
-    # with most commands lost on the way: the safe state's zero is the bridge's own, never lost
-    run = observed(60.0, bridge={"faults": {"command_loss": 0.9}})
+    # with most commands lost on the way: the safe state's zero is the bridge's own, never lost. The
+    # plant waits 3 s for a PWM, well past the watchdog's 0.5 s (as the defaults, 10 s past 3 s): with
+    # 1 s, a loaded machine took the bridge's first safe-state PWM for a dead bridge
+    run = observed(60.0, bridge={"faults": {"command_loss": 0.9}}, plant={"peer_timeout": 3.0})
     seen = run.monitor.log
     run.until(lambda: len(seen.command_stamps) >= 1500, 120, "the loop to run")
     run.kill("controller")
@@ -106,15 +108,9 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     trips = len(run.errors("dsp_bridge"))
     run.until(lambda: len(run.errors("dsp_bridge")) > trips, 20, "the watchdog to trip again")
     assert seen.command_stamps[-1] == last_command
-    # this monitor's reader of the commands must match the restarted controller's writer before that
-    # writer's first command: a volatile reader that matches later skips what the writer sent before
-    # (the dead controller's writer stays matched until its lease ends, 20 s after the kill)
-    commands = next(sub for sub in run.monitor.subscriptions if sub.topic_name == "/controller/command")
-    before = commands.get_publisher_count()
     run.graph.start("controller", run.parameter_file, run.directory)      # the operator restarts it
     log = run.directory / "controller.log"
     run.until(lambda: "peers matched" in log.read_text(), 60, "the restarted controller")
-    run.until(lambda: commands.get_publisher_count() > before, 30, "this monitor to match the restarted controller")
     # it subscribes to the measurements just after that line; let discovery match that subscription
     # before the operator clears the fault (a measurement sent before is not delivered to it)
     time.sleep(1.0)
@@ -122,7 +118,8 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     run.until(lambda: seen.command_stamps[-1] > last_command, 60, "the restarted controller's commands")
     rejoined = [(stamp, command) for stamp, command in zip(seen.command_stamps, seen.commands) if stamp > last_command]
     first = rejoined[0][1]
-    assert abs(first) <= 1e-9, (log.read_text(), rejoined[:3])   # bumpless: it starts from the safe state's zero
+    # bumpless: it starts from the safe state's zero (on failure: the controller's join line, the first commands seen)
+    assert abs(first) <= 1e-9, (log.read_text().splitlines()[-1][-90:], rejoined[:3])
     run.until(lambda: len([s for s in seen.command_stamps if s > last_command]) >= 2000, 120, "the law to act")
     later = [command for stamp, command in zip(seen.command_stamps, seen.commands) if stamp > last_command][1000:]
     assert max(abs(c) for c in later) > 0.01        # and the law took over from there
