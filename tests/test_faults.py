@@ -38,9 +38,13 @@ class Observed:
         self.diagnostics = []   # (stamp ns, node, level, message)
         self.monitor.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 100)
         self.pump = SubscriptionPump(self.context, self.monitor.subscriptions, batches=self.monitor.pump.batches)
+        # the operator's client on a node of its own: an executor spinning the monitor for the
+        # service's answer would take the monitor's messages (the restarted controller's first
+        # command) away from this pump
+        self.operator = rclpy.create_node("operator", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.monitor)
-        self.clear = self.monitor.create_client(Trigger, "/dsp_bridge/clear_fault")
+        self.executor.add_node(self.operator)
+        self.clear = self.operator.create_client(Trigger, "/dsp_bridge/clear_fault")
         self.parameter_file = self.graph.parameter_file(tmp_path)
         for role in ("controller", "bridge", "plant"):
             self.graph.start(role, self.parameter_file, tmp_path)
@@ -72,6 +76,7 @@ class Observed:
 
     def close(self):
         self.graph.stop()
+        self.operator.destroy_node()
         self.monitor.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
