@@ -34,6 +34,7 @@ from rosgraph_msgs.msg import Clock
 
 from wire_core.simulation import JOINT_NAMES
 from wire_graph import contract, wire_format
+from wire_graph.composition import OBSERVER_BATCH as BATCH   # the container's ticks between two drains
 from wire_graph.contract import LOCKSTEP_QOS
 from wire_graph.pump import SubscriptionPump, clock_batches, take_all
 from wire_interfaces.msg import AdcSample
@@ -123,7 +124,6 @@ GRAPH_HOPS = ((contract.CLOCK, Clock, "plant", None), (contract.JOINT_STATES, Jo
               (contract.ADC, AdcSample, "bridge", None),
               (contract.MEASURED_JOINT_STATES, JointState, "bridge", "controller"),
               (contract.COMMAND, ActuatorCommand, "controller", "bridge"), (contract.PWM, PwmCommand, "bridge", "plant"))
-BATCH = 100   # ticks between two drains of the observers (composition.OBSERVER_BATCH)
 
 
 def graph_payloads(tick: int) -> list:

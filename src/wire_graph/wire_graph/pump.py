@@ -14,6 +14,8 @@ import time
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.serialization import deserialize_message
 
+OBSERVER_GATHER = 0.02   # s an observer in its own process lets messages gather (``gather``)
+
 
 class SubscriptionPump:
     def __init__(self, context, subscriptions, with_info: bool = False, batches: dict | None = None,
@@ -69,9 +71,6 @@ class SubscriptionPump:
                     subscription.callback(taken[0])
                 handled += 1
         return handled
-
-
-OBSERVER_GATHER = 0.02   # s an observer in its own process lets messages gather (``gather``)
 
 
 def take_all(handle, msg_type, raw: bool, with_info: bool) -> list:
