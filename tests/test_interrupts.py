@@ -262,3 +262,32 @@ def test_a_node_process_stopped_while_it_ends_exits_normally(ros_env, tmp_path, 
     assert "Traceback" not in output, output
     if package == "wire_recorder_node":   # the bag it closed: complete, empty
         assert bag_info(tmp_path / "bag")["message_count"] == 0
+
+
+def test_a_signal_inside_nested_stop_blocks_leaves_later_ones_ignored_for_good():
+    """The run's block inside the command's (graph.run inside report_run): a SIGINT taken by the
+    inner one stops both's work, and a second one after both blocks are left is ignored, not
+    Python's KeyboardInterrupt at the exit (the CI failure: status -2 instead of 130)."""
+    import os
+    from wire_graph.runtime import STOP_SIGNALS, stop_on_signals
+    saved = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
+    stops = []
+    try:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        with stop_on_signals(lambda: stops.append("outer"), ignore_once_stopped=True):
+            with stop_on_signals(lambda: stops.append("inner"), ignore_once_stopped=True):
+                os.kill(os.getpid(), signal.SIGINT)
+        assert stops == ["inner"]
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        os.kill(os.getpid(), signal.SIGINT)   # raises KeyboardInterrupt if the handler came back
+        with stop_on_signals(lambda: stops.append("unsignalled")):   # no signal: the handler before it
+            pass
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        with stop_on_signals(lambda: stops.append("outer"), ignore_once_stopped=True):
+            with stop_on_signals(lambda: stops.append("inner"), ignore_once_stopped=True):
+                pass
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler and stops == ["inner"]
+    finally:
+        for signum, handler in saved.items():
+            signal.signal(signum, handler)

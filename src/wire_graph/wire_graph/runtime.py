@@ -44,7 +44,7 @@ def stop_on_signals(stop, ignore_once_stopped: bool = False, ignore_after: bool 
     included: Python's own handlers are gone by then). ``ignore_after``: signals are ignored for
     good once the block is left, signalled or not (a node's process, whose work is done and which
     only exits then: a stop sent as it ends, by wire-sim or ros2 launch, must not kill it with
-    SIGINT's status)."""
+    SIGINT's status). A block inside this one that ignored them for good keeps them ignored."""
     signalled = False
 
     def on_signal(_signum, _frame):
@@ -57,7 +57,9 @@ def stop_on_signals(stop, ignore_once_stopped: bool = False, ignore_after: bool 
         yield
     finally:
         for signum, handler in previous.items():
-            signal.signal(signum, signal.SIG_IGN if ignore_after or (ignore_once_stopped and signalled) else handler)
+            for_good = signal.getsignal(signum) is not on_signal   # an inner block's SIG_IGN
+            signal.signal(signum, signal.SIG_IGN if for_good or ignore_after or (ignore_once_stopped and signalled)
+                          else handler)
 
 
 class LockstepNode(Node):
