@@ -44,7 +44,7 @@ def test_an_existing_bag_is_refused_and_left_as_it_was(tmp_path, ros_env):
     bag.mkdir()
     (bag / "taken_0.mcap").write_bytes(b"an earlier recording")
     result = wire_sim(ros_env, "run", "--duration", "0.1", "--bag", str(bag))
-    assert result.returncode == 2 and result.stderr == f"wire-sim: --bag: {bag} exists already; name a new bag or remove that one\n"
+    assert result.returncode == 2 and result.stderr == f"wire-sim: --bag: {bag} exists already; name a new bag (the recorder makes its folder) or remove that one\n"
     assert sorted(path.name for path in bag.iterdir()) == ["taken_0.mcap"]
     assert (bag / "taken_0.mcap").read_bytes() == b"an earlier recording"
 

@@ -288,6 +288,8 @@ INPUTS = st.sampled_from(FILES + FOLDERS + ["missing.yaml", "missing/", "", "@/p
 FILE_INPUTS = st.one_of(INPUTS, st.sampled_from([*LONG, "no\nsuch.yaml"]))
 # A bag command's input, a name too long and one with a newline among them.
 BAG_INPUTS = st.one_of(INPUTS, st.sampled_from([*LONG, "no\nsuch.mcap"]))
+INPUT_FLAGS = {"--plant", "--weights", "--params", "--triangle"}   # options of type options.InputPath
+BAG_COMMANDS = {"rrd", "replay", "identify", "bag"}                # their bag: the first argument
 TEMPORARY = re.compile(r"^\..+\.partial-\d+$")     # outputs.Outputs.temporary: .NAME.partial-PID
 OUTPUT_NAMES = ("sweep.json", "sweep.md", "sweep-map.png", "sweep-metrics.png", "hinf-sensitivity.png",
                 "hinf-controller.png")
@@ -307,6 +309,8 @@ class Sandbox:
         (root / "link.md").symlink_to("report.md")
         (root / "dangling.md").symlink_to("nowhere.md")
         (root / "loop.md").symlink_to("loop.md")
+        (root / "baglink.mcap").symlink_to("bag/bag_0.mcap")     # a link into a bag
+        (root / "paramslink.yaml").symlink_to("params.yaml")     # a link to an input
         shutil.copytree(REPO / "config", root / "config")
         shutil.copytree(bag, root / "bag")
         mcap = (bag / "bag_0.mcap").read_bytes()
@@ -340,7 +344,25 @@ class Sandbox:
     def replaceable(self, tokens) -> set:
         """What an ``--overwrite`` (overwrite=True) given these arguments may replace: the files they name,
         the report's .png/.md next to one, a design's figures, a sweep's files in a folder, the
-        commands' default outputs (docs/, config/controllers/)."""
+        commands' default outputs (docs/, config/controllers/); never the command's inputs, a file
+        inside a bag or an MCAP file (issue 29)."""
+        return self._named(tokens) - self._never_replaced(tokens)
+
+    def _never_replaced(self, tokens) -> set:
+        tokens = [str(token) for token in tokens if isinstance(token, (str, Path))]
+        inputs = {tokens[index + 1] for index, token in enumerate(tokens[:-1]) if token in INPUT_FLAGS}
+        if tokens[:1] and tokens[0] in BAG_COMMANDS and len(tokens) > 1:
+            inputs.add(tokens[1] if tokens[0] != "bag" else tokens[-1])
+        real = {os.path.realpath(Path(self.root, self.path(token))) for token in inputs if token}
+        protected = set()
+        for key, entry in self.before.items():
+            path = self.root / key
+            if (os.path.realpath(path) in real or key.split("/")[0] in ("bag", "fakebag") or key.endswith(".mcap")
+                    or any(os.path.realpath(path).startswith(folder + os.sep) for folder in real)):
+                protected.add(key)
+        return protected
+
+    def _named(self, tokens) -> set:
         allowed = {key for key in self.before if key.startswith("docs/") or key.startswith("config/controllers/")}
         for token in tokens:
             if not isinstance(token, (str, Path)) or token in ("", "-", "."):
@@ -912,6 +934,43 @@ def test_offline_commands_answer_with_status_0_or_one_line(sandboxes, argv):
     with sandboxes(b"law: pd\nsample_period: 0.0002\ncoefficients: {kp: 1.0, kd: 0.01, "
                    b"derivative_time_constant: 0.003}\n") as sandbox:
         assert_answered(sandbox, argv, wire_sim(sandbox, argv))
+
+
+# An output aliased to an input, a link to one, a file inside a bag, an MCAP file (issue 29)
+BAG_ALIASES = st.sampled_from(["bag/bag_0.mcap", "bag/metadata.yaml", "bag/new.rrd", "bag/deeper/new.md",
+                               "fakebag/new.png", "fakebag/fakebag_0.mcap", "cut.mcap", "baglink.mcap", "@/bag/x.md"])
+INPUT_ALIASES = st.sampled_from(["params.yaml", "paramslink.yaml", "@/params.yaml"])
+
+
+@st.composite
+def aliased_command_lines(draw) -> list:
+    """A command whose output (--out, -o, --trace, --rrd, --figures) is one of its inputs or a file
+    inside a bag, always with --overwrite."""
+    command = draw(st.sampled_from(["rrd", "identify", "replay", "design", "compare", "run"]))
+    if command == "design":
+        plant = draw(INPUT_ALIASES)
+        option = draw(st.sampled_from(["--out", "--rrd"]))
+        return ["design", "hinf_paper", "--plant", plant, option,
+                draw(st.one_of(INPUT_ALIASES, BAG_ALIASES)), "--overwrite"]
+    target = draw(BAG_ALIASES)
+    return {"rrd": ["rrd", draw(st.sampled_from(["bag", "@/bag", "bag/bag_0.mcap"])), "-o", target, "--overwrite"],
+            "identify": ["identify", "bag", "--out", target, "--overwrite"],
+            "replay": ["replay", "bag", "--law", "pd", "--out", target, "--overwrite"],
+            "compare": ["compare", "--laws", "pd", "--duration", "0.002", "--out", target, "--overwrite"],
+            "run": ["run", "--params", draw(INPUT_ALIASES), draw(st.sampled_from(["--trace", "--rrd"])),
+                    draw(st.one_of(INPUT_ALIASES, BAG_ALIASES)), "--overwrite"]}[command]
+
+
+@fuzz(60)
+@given(argv=aliased_command_lines())
+def test_an_output_aliased_to_an_input_or_inside_a_bag_is_refused_even_with_overwrite(sandboxes, argv):
+    """Status 2, one line, before any work, and nothing in the sandbox changed: --overwrite never
+    replaces an input or a bag's file."""
+    with sandboxes() as sandbox:
+        result = wire_sim(sandbox, argv)
+        assert result[0] == 2 and result[3] is None, result
+        assert_answered(sandbox, argv, result)
+        sandbox.check(replaced=(), wrote=False)
 
 
 @fuzz(40)

@@ -13,6 +13,7 @@ import time
 import pytest
 
 from wire_bringup.cli import main
+from wire_core.dsp_target import BEGIN, END
 from wire_core.outputs import Outputs
 from wire_core.validation import ConfigError
 
@@ -126,7 +127,7 @@ def test_every_offline_command_refuses_an_existing_target_and_replaces_it_with_o
     monkeypatch.chdir(tmp_path)
     for name in written:
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / name).write_text(f"earlier {name}")
+        (tmp_path / name).write_text(f"earlier {name}\n{BEGIN}\nearlier tables\n{END}\n")   # dsp edits only those
     before = snapshot(tmp_path)
     assert main(words) == 2
     error = capsys.readouterr().err

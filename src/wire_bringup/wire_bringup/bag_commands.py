@@ -7,9 +7,9 @@ import sys
 
 from wire_core.validation import ConfigError, argument, rate
 
-from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, read_metadata
+from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, beside_bag, read_metadata
 from .domains import own_domain_id
-from .options import add_overwrite, outputs
+from .options import InputPath, add_overwrite, outputs
 
 # The heavier modules (rclpy messages, the offline core, Rerun, matplotlib) are imported by the
 # commands that use them, so that `wire-sim --help` and argument errors answer at once.
@@ -21,16 +21,16 @@ def add_parser(commands, config_dir) -> None:
     bag = commands.add_parser("bag", help="inspect recorded bags")
     bag_commands = bag.add_subparsers(dest="bag_command", required=True)
     info = bag_commands.add_parser("info", help="topics, types, counts, duration, size")
-    info.add_argument("bag", type=Path)
+    info.add_argument("bag", type=InputPath)
     info.add_argument("--json", action="store_true")
     info.set_defaults(func=info_command)
     rrd = commands.add_parser("rrd", help="convert a bag into a Rerun recording with the dashboard layout")
-    rrd.add_argument("bag", type=Path)
-    rrd.add_argument("-o", "--out", type=Path, help="output .rrd (default: BAG/<name>.rrd)")
+    rrd.add_argument("bag", type=InputPath)
+    rrd.add_argument("-o", "--out", type=Path, help="output .rrd (default: BAG.rrd beside the bag)")
     add_overwrite(rrd)
     rrd.set_defaults(func=rrd_command)
     replay = commands.add_parser("replay", help="republish a bag with its timing, or re-run it through another law")
-    replay.add_argument("bag", type=Path)
+    replay.add_argument("bag", type=InputPath)
     replay.add_argument("--rate", type=argument(rate), default=1.0, help="speed factor (default 1: original timing)")
     replay.add_argument("--loop", action="store_true", help="start again at the end (until Ctrl-C)")
     replay.add_argument("--topics", nargs="+", help="only these topics")
@@ -38,7 +38,7 @@ def add_parser(commands, config_dir) -> None:
     replay.add_argument("--law", help="instead: re-run the recorded run offline through LAW (<the run's "
                                       "controllers_dir>/LAW.yaml) on its recorded reference, plant and plant "
                                       "changes, and compare")
-    replay.add_argument("--out", type=Path, help="comparison plot (default BAG/replay-LAW.png)")
+    replay.add_argument("--out", type=Path, help="comparison plot (default BAG-replay-LAW.png beside the bag)")
     replay.add_argument("--json", action="store_true")
     add_overwrite(replay)
     replay.set_defaults(func=lambda args: replay_command(args, config_dir()))
@@ -90,9 +90,8 @@ def rrd_command(args) -> int:
     from .dashboard import Dashboard, Ticks, open_stream
     from .recorded import COMMANDS, PWM, STATES, STATUS, HeldCommands, RunReader
     radius = 5e-3   # m: the load pulley's, as the live dashboard shows the load
-    directory = bag_file(args.bag).parent
     files = outputs(args)
-    out = files.file("--out", args.out or directory / f"{directory.name}.rrd")
+    out = files.file("--out", args.out or beside_bag(args.bag, ".rrd"))
     reader = RunReader(args.bag, [STATES, COMMANDS, PWM, STATUS], progress="rrd")
     held, ticks = HeldCommands(), 0
     with files:
@@ -208,7 +207,7 @@ def rerun_with_law(args, config: Path) -> int:
     parameters = json.loads(description["parameters"])
     path = law_file(parameters, args.law, config)
     files = outputs(args)
-    out = files.file("--out", args.out or file.parent / f"replay-{args.law}.png")
+    out = files.file("--out", args.out or beside_bag(args.bag, f"-replay-{args.law}.png"))
     law = load_law_file(path)
     tick = float(parameters.get("plant", {}).get("tick", TICK))
     conditions = RecordedConditions(file, description, parameters, tick)

@@ -28,7 +28,7 @@ from wire_recorder_node.errors import BagError
 from . import bag_commands, compare, design, export, identify, sweep, tune
 from .domains import own_domain_id, running_graph_domain
 from .errors import GraphError
-from .options import add_overwrite, outputs
+from .options import InputPath, add_overwrite, discard_claims, outputs
 from .parameter_files import ROLES, read_parameter_file
 
 # The graph, the compiled core and Rerun are imported by the commands that use them, so that
@@ -64,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=argument(duration, until_stopped=True),
                      help="simulated seconds (default 4; 0: until Ctrl-C)")
     run.add_argument("--switch", help="scheduled law switches at simulated times, e.g. 1.0:hinf,2.0:smc")
-    run.add_argument("--params", type=Path, help="ROS parameters file for the graph (node: ros__parameters:)")
+    run.add_argument("--params", type=InputPath, help="ROS parameters file for the graph (node: ros__parameters:)")
     run.add_argument("--real-time-factor", type=argument(within, low=0.0, high=MAX_RATE),
                      help="pace the loop to the wall clock (1 = real time; default 0: as fast as possible)")
     run.add_argument("--processes", action="store_true",
@@ -170,7 +170,6 @@ def checked_schedule(controller: dict, run_duration: float) -> list:
 def run_command(args) -> int:
     from wire_core.reference import Reference
 
-    from wire_recorder_node.bagfile import bag_paths
     from .graph import GraphRun
     parameters = graph_parameters(args)
     controller = parameters["controller"]
@@ -184,8 +183,9 @@ def run_command(args) -> int:
     schedule = checked_schedule(controller, run_duration)
     first_law = schedule[0][1] if schedule and schedule[0][0] == 0.0 else controller.get("law", "pd")
     files = outputs(args)
-    if args.bag:
-        files.recording("--bag", bag_paths(args.bag)[0])
+    if args.bag:   # NAME or NAME.mcap: the folder NAME, which the recorder makes
+        files.recording("--bag", args.bag.with_suffix("") if args.bag.suffix == ".mcap" and not args.bag.exists()
+                        else args.bag)
     for option in ("max_bag_size", "max_bag_duration"):
         if getattr(args, option) and not args.bag:
             raise ConfigError(f"--{option.replace('_', '-')}: splits the bag of --bag, and no --bag was given")
@@ -464,6 +464,8 @@ def main(argv=None) -> int:
         print("wire-sim: interrupted; nodes stopped" if args.command == "run"
               else f"wire-sim {args.command}: interrupted{writes}", file=sys.stderr)
         code = 130
+    finally:
+        discard_claims()
     if argv is None and args.command in ("switch", "param"):
         # The client has closed its participant; skip the interpreter's exit, where Fast DDS's
         # atexit shutdown sleeps 2 x 100 ms (bench/param_latency.py).

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from wire_graph.parameters import config_dir
 
-from .options import add_overwrite, outputs
+from .options import InputPath, add_overwrite, outputs
 
 DEFAULT_OUT = {"hinf": "config/controllers/hinf.yaml", "hinf_paper": "config/controllers/hinf_paper.yaml"}
 
@@ -32,9 +32,9 @@ def add_parser(commands) -> None:
     design = commands.add_parser("design", help="run a controller design and write its coefficient file")
     design.add_argument("target", choices=sorted(DEFAULT_OUT),
                         help="hinf: the H-infinity pipeline; hinf_paper: the paper's eq. (21)")
-    design.add_argument("--weights", type=Path, default=None,
+    design.add_argument("--weights", type=InputPath, default=None,
                         help="design inputs (default: the project's config/design/hinf.yaml)")
-    design.add_argument("--plant", type=Path, default=None,
+    design.add_argument("--plant", type=InputPath, default=None,
                         help="hinf on the plant of this parameter file (wire_plant: ros__parameters:, as "
                              "wire-sim identify writes) instead of the design file's eq. (2)")
     design.add_argument("--out", type=Path, default=None,

@@ -56,9 +56,11 @@ def run_export(args, config: Path) -> int:
     from wire_sim.codegen import code_of, write_code
     from wire_core.codegen import cost
     from wire_core.dsp_target import CYCLE, cycles
+    source = law_source(args.law, args.controllers_dir or config / "controllers")
     files = outputs(args)
+    files.read(source)
     files.folder("--out", args.out)   # refused before any work
-    law = wire_sim.law(law_source(args.law, args.controllers_dir or config / "controllers"))
+    law = wire_sim.law(source)
     written = write_code(code_of(law, args.precision, args.realization), args.out, files, "--out")
     count = cost(*law.realized(args.realization).generated_parts())
     paired, unpaired = cycles(count)
@@ -80,6 +82,9 @@ def run_dsp(args, config: Path) -> int:
     out = files.file("--out", args.out or config.parent / "docs" / "codegen.md")
     png = files.file("--out", out.with_suffix(".png"))
     document = read_text(out) if out.exists() else None
+    if document is not None and not dsp_target.has_tables(document):
+        raise ConfigError(f"--out: {out} holds no generated tables ({dsp_target.BEGIN} ... {dsp_target.END}): "
+                          "its text would be lost; name a new file or one that wire-sim dsp wrote")
 
     def progress(done, total, case):
         print(f"dsp: [{done}/{total}] {case.law} on {case.reference}", file=sys.stderr, flush=True)

@@ -25,8 +25,8 @@ import numpy as np
 from wire_core.validation import ConfigError, argument, whole_number
 
 from .experiment import Experiment, has_positions
-from .options import add_overwrite, outputs
-from wire_recorder_node.bagfile import BagError, bag_file
+from .options import InputPath, add_overwrite, outputs
+from wire_recorder_node.bagfile import BagError, beside_bag
 
 WRITTEN = ("motor_mass", "load_mass", "motor_damping", "wire_stiffness", "wire_damping", "coulomb_friction",
            "load_coulomb_friction", "backlash", "force_constant", "load_pulley_radius")
@@ -38,8 +38,8 @@ UNITS = {"motor_mass": "kg", "load_mass": "kg", "motor_damping": "N s/m", "wire_
 def add_parser(commands, config_dir) -> None:
     parser = commands.add_parser("identify", help="identify the plant from a recorded experiment "
                                  "(a plant parameter file + a report)")
-    parser.add_argument("bag", type=Path, help="the excitation run (wire-sim run --law identify ... --bag BAG)")
-    parser.add_argument("--triangle", type=Path, help="the slow triangle run, for Coulomb friction and backlash "
+    parser.add_argument("bag", type=InputPath, help="the excitation run (wire-sim run --law identify ... --bag BAG)")
+    parser.add_argument("--triangle", type=InputPath, help="the slow triangle run, for Coulomb friction and backlash "
                         "(default: the two-mass fit's own; from the readings it is fitted with the excitation run)")
     parser.add_argument("--out", type=Path, help="plant parameter file (default: BAG-plant.yaml next to the bag); "
                         "the report FILE.md and its PNGs next to it")
@@ -346,20 +346,12 @@ def report(result, experiment, triangle, out: Path, figures: dict) -> str:
     return "\n".join(lines)
 
 
-def default_plant_file(bag) -> Path:
-    """BAG-plant.yaml beside a bag folder, NAME-plant.yaml beside a lone file NAME.mcap."""
-    file = bag_file(bag).absolute()
-    if Path(bag).is_file():
-        return file.with_name(f"{file.stem}-plant.yaml")
-    return file.parent.with_name(f"{file.parent.name}-plant.yaml")
-
-
 def run(args, config: Path) -> int:
     from wire_core import identification
     progress = sys.stderr.isatty()
     readings = args.readings or not has_positions(args.bag)
     files = outputs(args)   # claimed before the bags are read: a target that exists is refused at once
-    out = files.file("--out", args.out or default_plant_file(args.bag))
+    out = files.file("--out", args.out or beside_bag(args.bag, "-plant.yaml"))
     if out.suffix == ".md":
         raise ConfigError(f"--out: {out}: name the plant parameter file (.yaml); its report goes next to it as .md")
     roles = ("response", "figure3") + (("readings",) if readings else ("friction",) if args.triangle else ())

@@ -232,11 +232,18 @@ def cost_row(name: str, order: int, count: Cost, period: float) -> str:
             f"{100 * paired * CYCLE / period:.2g}-{100 * unpaired * CYCLE / period:.2g} % of {period * 1e6:g} us |")
 
 
+def has_tables(document: str) -> bool:
+    """The document holds a generated region (BEGIN, then END)."""
+    return BEGIN in document and END in document.split(BEGIN, 1)[1]
+
+
 def with_tables(document: str | None, tables: str) -> str:
-    """``document`` with its generated region (between BEGIN and END) replaced by ``tables``; the
-    tables alone when there is no document or no region."""
-    if document is None or BEGIN not in document or END not in document:
+    """``document`` with its generated region (between BEGIN and END) replaced by ``tables``, the
+    rest of it kept; the tables alone for a new file (``None``)."""
+    if document is None:
         return tables + "\n"
+    if not has_tables(document):
+        raise ValueError("the document holds no generated region (BEGIN ... END)")
     head, rest = document.split(BEGIN, 1)
     return head + tables + rest.split(END, 1)[1]
 

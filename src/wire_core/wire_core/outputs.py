@@ -6,9 +6,16 @@
 - **Nothing is replaced unless asked.** An existing file is refused, unless the command was given
   ``--overwrite`` (``overwrite=True`` in Python): then it is replaced once the new one is complete.
   A recording (a bag) is never replaced: recorded data is not lost by a typo.
+- **An input is never an output.** A target that is one of the command's inputs (by real path,
+  after links) or lies inside an input folder is refused, ``--overwrite`` or not; so is any target
+  inside a bag (a folder holding rosbag2's metadata.yaml or its ``NAME_N.mcap`` files, or the new
+  recording this command claimed) and any MCAP file (a lone file is a bag of its own).
 - **The kind must fit.** A folder where a file is meant, or a file where a folder is meant, is
-  refused, ``--overwrite`` or not; so is a place that cannot be written (a parent that is a file, a
-  folder without write permission). Missing parent folders are created.
+  refused, ``--overwrite`` or not.
+- **The place itself is tried at claim time.** Missing parent folders are made and the target's
+  temporary sibling is created then (a folder target is made), so that a place that cannot be
+  written (a parent that is a file, a folder without write permission, /proc, as root too) is
+  refused before the work. A command that fails or is interrupted removes what its claims made.
 - **Atomic.** Each file is written to a temporary sibling (``.NAME.partial-PID``) and renamed onto
   its target once complete, every file of a command after the last one is written: an interrupted
   command leaves the old file or the new one, never half of one. Without ``--overwrite`` the rename
@@ -23,6 +30,7 @@ import sys
 from .validation import ConfigError, filesystem_path, instance
 
 OVERWRITE_FLAG = "--overwrite"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 # bytes a name may have: the file system's 255, less the temporary sibling's ".NAME.partial-PID" additions
 NAME_MAX = 255 - len("..partial-") - 7
 
@@ -37,12 +45,39 @@ def _os_errors(option: str, path):
         raise ConfigError(f"{option}: {path}: {error.strerror or error}") from None
 
 
+@contextmanager
+def _place_tried(option: str, path):
+    """Making a claim's folders and temporary file: a place where that fails (/proc, a read-only
+    file system, a folder without permission, as root too) is refused in one line."""
+    try:
+        yield
+    except OSError as error:
+        raise ConfigError(f"{option}: {path}: cannot write there ({error.strerror or error})") from None
+
+
 def _first_existing(path: Path) -> Path:
     """The path itself or its nearest existing ancestor."""
     for candidate in (path, *path.parents):
         if candidate.exists() or candidate.is_symlink():
             return candidate
     return Path(".")
+
+
+def is_bag_folder(folder: Path) -> bool:
+    """A rosbag2 bag's folder: it holds metadata.yaml, or storage files named as rosbag2 names
+    them (``FOLDER_N.mcap``: a recording not yet closed)."""
+    return folder.is_dir() and ((folder / "metadata.yaml").is_file()
+                                or any(name.removeprefix(f"{folder.name}_").removesuffix(".mcap").isdigit()
+                                       for name in os.listdir(folder) if name.endswith(".mcap")))
+
+
+def is_mcap_file(path: Path) -> bool:
+    """A file that starts with MCAP's magic bytes."""
+    try:
+        with open(path, "rb") as stream:
+            return stream.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+    except OSError:
+        return False
 
 
 class Outputs:
@@ -54,15 +89,26 @@ class Outputs:
     ``flag`` is how the caller asks to replace, named in refusals: ``--overwrite`` on the command
     line, ``overwrite=True`` in Python."""
 
-    def __init__(self, overwrite: bool = False, flag: str = OVERWRITE_FLAG):
+    def __init__(self, overwrite: bool = False, flag: str = OVERWRITE_FLAG, inputs=()):
         self.overwrite = instance(flag.lstrip("-").split("=")[0], overwrite, bool, "True or False")
         self.flag = flag
+        self.inputs = {}      # real path of an input -> the path as the user gave it
         self.claims = {}      # absolute target -> option that named it
+        self.recordings = {}  # real path of a claimed new bag folder -> option that named it
+        self.scratch = {}     # absolute target -> its temporary sibling, created at claim time
+        self.made = []        # folders the claims created, in the order they were made
+        self.recording_files = set()   # absolute targets of recording_file: replaced, always
         self.pending = []     # (temporary file, target) written, not yet renamed
+        for path in inputs:
+            self.read(path)
+
+    def read(self, path) -> None:
+        """Note an input of the command: no output may be it or lie inside it."""
+        self.inputs[Path(os.path.realpath(path))] = path
 
     # -- claiming -------------------------------------------------------------------------------
 
-    def _claim(self, option: str, path) -> Path:
+    def _claim(self, option: str, path, kind: str) -> Path:
         path = filesystem_path(option, path)
         too_long = [part for part in path.parts if len(os.fsencode(part)) > NAME_MAX]
         if too_long:
@@ -70,21 +116,71 @@ class Outputs:
         key = path.absolute()
         if key in self.claims and self.claims[key] != option:
             raise ConfigError(f"{option}: {path} is also the output of {self.claims[key]}")
-        self.claims[key] = option
-        ancestor = _first_existing(path.absolute().parent)
+        ancestor = _first_existing(key.parent)
         if not ancestor.is_dir():
             raise ConfigError(f"{option}: {path}: {ancestor} is a file, not a folder")
+        self._refuse_inputs_and_bags(option, path, kind)
         if not os.access(ancestor, os.W_OK | os.X_OK):
             raise ConfigError(f"{option}: {path}: cannot write in {ancestor} (permission denied)")
+        self.claims[key] = option
+        return path
+
+    def _refuse_inputs_and_bags(self, option: str, path: Path, kind: str) -> None:
+        """An input, a place inside an input or inside a bag, an MCAP file: never an output."""
+        real = Path(os.path.realpath(path))
+        for source, given in self.inputs.items():
+            if real == source:
+                raise ConfigError(f"{option}: {path} is an input of this command; name another {kind}")
+            if source in real.parents:
+                raise ConfigError(f"{option}: {path} is inside {given}, an input of this command; name a path "
+                                  "outside it")
+        for folder, claimed_by in self.recordings.items():
+            if folder in real.parents or (kind == "bag" and real in folder.parents):
+                raise ConfigError(f"{option}: {path} would be inside the bag of {claimed_by}; name a path "
+                                  "outside it")
+        for folder in (real, *real.parents) if kind == "folder" else real.parents:
+            if folder.exists():
+                if is_bag_folder(folder):
+                    raise ConfigError(f"{option}: {path} is inside the bag {folder}; a bag's files are never "
+                                      "replaced or added to: name a path outside it")
+                break
+        if kind == "bag":
+            for claimed, claimed_by in self.claims.items():
+                if real in Path(os.path.realpath(claimed)).parents:
+                    raise ConfigError(f"{option}: {path} would hold {claimed}, the output of {claimed_by}")
+        if kind == "file" and is_mcap_file(real):
+            raise ConfigError(f"{option}: {path} is an MCAP file (a recording): it is never replaced; name "
+                              "another file")
+
+    def _make_parents(self, folder: Path) -> None:
+        """Make ``folder`` and its missing parents, noting each one made (``discard`` removes them)."""
+        missing = [parent for parent in (folder, *folder.parents) if not parent.exists()]
+        for parent in reversed(missing):
+            parent.mkdir()
+            self.made.append(parent)
+
+    def _try_place(self, option: str, path: Path, folder: Path, keep: bool) -> Path:
+        """Make ``folder`` (the target's or its parent) and a temporary file in it: the target's
+        sibling that ``temporary`` hands out (``keep``), or a probe removed at once."""
+        name = f".{path.name}.partial-{os.getpid()}" if folder != path.absolute() else f".partial-{os.getpid()}"
+        with _place_tried(option, path):
+            self._make_parents(folder)
+            scratch = folder / name
+            scratch.touch()
+            if keep:
+                self.scratch[path.absolute()] = scratch
+            else:
+                scratch.unlink()
         return path
 
     def file(self, option: str, path) -> Path:
-        """Claim a file target."""
+        """Claim a file target: its parents made and its temporary sibling created now."""
         with _os_errors(option, path):
-            return self._file(option, path)
+            path = self._file(option, path)
+        return self._try_place(option, path, path.absolute().parent, keep=True)
 
     def _file(self, option: str, path) -> Path:
-        path = self._claim(option, path)
+        path = self._claim(option, path, "file")
         if path.is_dir():
             raise ConfigError(f"{option}: {path} is a folder; name a file")
         if path.exists() or path.is_symlink():
@@ -96,14 +192,15 @@ class Outputs:
         return path
 
     def folder(self, option: str, path) -> Path:
-        """Claim a folder the command fills (created if missing). One that holds files already is
+        """Claim a folder the command fills, made now if missing. One that holds files already is
         refused, unless ``overwrite``: its files of the same names are then replaced, the others
         kept."""
         with _os_errors(option, path):
-            return self._folder(option, path)
+            path = self._folder(option, path)
+        return self._try_place(option, path, path.absolute(), keep=False)
 
     def _folder(self, option: str, path) -> Path:
-        path = self._claim(option, path)
+        path = self._claim(option, path, "folder")
         if path.exists() and not path.is_dir():
             raise ConfigError(f"{option}: {path} is a file; name a folder")
         if path.is_dir():
@@ -115,15 +212,28 @@ class Outputs:
         return path
 
     def recording(self, option: str, path) -> Path:
-        """Claim a new recording (a bag folder): one that exists is refused, always."""
+        """Claim a new recording (a bag folder, which its writer makes): one that exists is refused,
+        always; its parents are made now, and tried with a temporary file."""
         with _os_errors(option, path):
-            return self._recording(option, path)
+            path = self._recording(option, path)
+        self._try_place(option, path, path.absolute().parent, keep=False)
+        self.recordings[Path(os.path.realpath(path))] = option
+        return path
 
     def _recording(self, option: str, path) -> Path:
-        path = self._claim(option, path)
+        path = self._claim(option, path, "bag")
         if path.exists() or path.is_symlink():
-            raise ConfigError(f"{option}: {path} exists already; name a new bag or remove that one")
+            raise ConfigError(f"{option}: {path} exists already; name a new bag (the recorder makes its folder) "
+                              "or remove that one")
         return path
+
+    def recording_file(self, option: str, path) -> Path:
+        """Claim a file of the recording this process writes (its metadata.yaml), replaced
+        atomically: the one file allowed inside a bag's folder."""
+        path = filesystem_path(option, path)
+        self.claims[path.absolute()] = option
+        self.recording_files.add(path.absolute())
+        return self._try_place(option, path, path.absolute().parent, keep=True)
 
     # -- writing --------------------------------------------------------------------------------
 
@@ -131,13 +241,9 @@ class Outputs:
         """A temporary sibling of a claimed target, to be renamed onto it by ``commit``; the
         caller (or a library: a figure's savefig, a recording stream) writes it."""
         target = Path(target)
-        option = self.claims.get(target.absolute()) or self.claims.get(target.absolute().parent)
-        if option is None:
-            raise ConfigError(f"{target}: written without being claimed first (outputs.Outputs)")
-        with _os_errors(option, target):   # a place the claim could not tell from a good one (/proc)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            scratch = target.with_name(f".{target.name}.partial-{os.getpid()}")
-            scratch.touch()
+        scratch = self.scratch.pop(target.absolute(), None)
+        if scratch is None:
+            raise ConfigError(f"{target}: written without being claimed first, or twice (outputs.Outputs)")
         self.pending.append((scratch, target))
         return scratch
 
@@ -160,11 +266,12 @@ class Outputs:
 
     def commit(self) -> list[Path]:
         """Rename every written file onto its target (a hard link when nothing may be replaced: it
-        fails if the target appeared meanwhile); returns the targets."""
+        fails if the target appeared meanwhile); returns the targets. The folders made are kept, and
+        the temporary files of targets not written are removed."""
         done = []
         try:
             for scratch, target in self.pending:
-                if self.overwrite:
+                if self.overwrite or target.absolute() in self.recording_files:
                     os.replace(scratch, target)
                 else:
                     try:
@@ -174,18 +281,26 @@ class Outputs:
                                           "while the command ran; nothing was replaced") from None
                     os.unlink(scratch)
                 done.append(target)
+            self.made = []
         finally:
             self.discard()
         return done
 
     def discard(self) -> None:
-        """Remove the temporary files not renamed (an interrupted or failed command)."""
-        for scratch, _ in self.pending:
+        """Remove the temporary files not renamed and, unless committed, the folders the claims made
+        that are still empty (an interrupted or failed command leaves what was there before)."""
+        for scratch in [*(scratch for scratch, _ in self.pending), *self.scratch.values()]:
             try:
                 scratch.unlink()
             except FileNotFoundError:
                 pass
-        self.pending = []
+        self.pending, self.scratch = [], {}
+        for folder in reversed(self.made):
+            try:
+                folder.rmdir()
+            except OSError:   # not empty (a log the command wrote), or gone
+                pass
+        self.made = []
 
     def __enter__(self) -> "Outputs":
         return self
@@ -197,8 +312,10 @@ class Outputs:
             self.discard()
 
 
-def write_file(path, content, overwrite: bool = False, option: str = "path", flag: str = "overwrite=True") -> Path:
-    """One file by the policy (the API's writers): refused if it exists unless ``overwrite``."""
-    with Outputs(overwrite, flag) as outputs:
+def write_file(path, content, overwrite: bool = False, option: str = "path", flag: str = "overwrite=True",
+               inputs=()) -> Path:
+    """One file by the policy (the API's writers): refused if it exists unless ``overwrite``, or if
+    it is one of ``inputs``."""
+    with Outputs(overwrite, flag, inputs) as outputs:
         outputs.write(outputs.file(option, path), content)
     return Path(path)

@@ -30,7 +30,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType
 import yaml
 
-from wire_core.outputs import write_file
+from wire_core.outputs import Outputs
 from wire_core.validation import ConfigError, filesystem_path, read_yaml
 
 from .bag_reader import BagReader, scan
@@ -228,8 +228,8 @@ class BagWriter:
                       for name, first, last, count in self.files],
             "custom_data": {key: str(value) for key, value in custom_data.items()},
             "ros_distro": "jazzy"}}
-        write_file(self.directory / "metadata.yaml", _plain_yaml(info), overwrite=True,
-                   option="metadata.yaml")   # the output policy's: a temporary sibling, then one rename
+        with Outputs() as files:   # the output policy's: a temporary sibling, then one rename
+            files.write(files.recording_file("metadata.yaml", self.directory / "metadata.yaml"), _plain_yaml(info))
 
 
 class BackgroundBagWriter:
@@ -329,6 +329,15 @@ def bag_files(path) -> list[Path]:
         return _bag_files(path)
     except OSError as error:   # a name too long, a loop of links, a folder it may not enter
         raise BagError(f"{path}: cannot read ({error.strerror or error})") from None
+
+
+def beside_bag(path, tail: str) -> Path:
+    """A command's default output for the bag ``path``, beside it, never inside: BAG{tail} beside
+    a bag folder, NAME{tail} beside a lone file NAME.mcap."""
+    file = bag_file(path).absolute()
+    if Path(path).is_file():
+        return file.with_name(f"{file.stem}{tail}")
+    return file.parent.with_name(f"{file.parent.name}{tail}")
 
 
 def bag_file(path) -> Path:
