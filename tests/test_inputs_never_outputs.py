@@ -1,6 +1,7 @@
 """An input is never an output (issue 29), and a target's place is tried before the work.
 
-Each command is run as a user runs it, with --overwrite where the issue's tour gave it: a target
+Each command is run with --overwrite where the issue's tour gave it (wire-sim's main in this
+process; the interrupted ones as a user runs them): a target
 that is one of the command's inputs (also through a link), a file inside a bag (its own input,
 another bag, the bag the run is about to record), an MCAP file, and a user's markdown file without
 generated tables are refused in one line with status 2, every file as it was and nothing left
@@ -17,6 +18,7 @@ import time
 
 import pytest
 
+from wire_bringup.cli import main
 from wire_core.outputs import Outputs
 from wire_core.validation import ConfigError
 
@@ -95,16 +97,19 @@ REFUSED = [  # (command, what the one line says)
 
 @pytest.mark.parametrize("words, message", REFUSED, ids=[words for words, _ in REFUSED])
 def test_an_output_that_is_an_input_or_inside_a_bag_or_unwritable_is_refused_before_the_work(
-        sandbox, words, message):
-    folder, _ = sandbox
+        sandbox, words, message, monkeypatch, capsys):
+    """wire-sim's main in this process, from the sandbox (a refusal comes before any node or pool)."""
+    folder, env = sandbox
     (folder / "empty").mkdir(exist_ok=True)
+    monkeypatch.chdir(folder)
+    monkeypatch.setenv("ROS_DOMAIN_ID", env["ROS_DOMAIN_ID"])
     before = snapshot(folder)
     started = time.monotonic()
-    result = wire_sim(sandbox, *words.split())
-    assert result.returncode == 2, result.stdout + result.stderr
-    assert result.stderr.count("\n") == 1 and result.stderr.startswith(f"wire-sim: {message}"), result.stderr
-    assert "Traceback" not in result.stderr
-    assert time.monotonic() - started < 10.0   # refused at claim time, not after an 8 s run
+    code = main(words.split())
+    out, err = capsys.readouterr()
+    assert code == 2, out + err
+    assert err.count("\n") == 1 and err.startswith(f"wire-sim: {message}"), err
+    assert time.monotonic() - started < 5.0   # refused at claim time, not after an 8 s run
     assert snapshot(folder) == before
 
 
