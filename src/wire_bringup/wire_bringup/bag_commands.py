@@ -5,6 +5,7 @@ import json
 from pathlib import Path
 import sys
 
+from wire_core.outputs import FIGURE_SUFFIXES
 from wire_core.validation import ConfigError, argument, rate
 
 from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, beside_bag, read_metadata
@@ -207,7 +208,7 @@ def rerun_with_law(args, config: Path) -> int:
     parameters = json.loads(description["parameters"])
     path = law_file(parameters, args.law, config)
     files = outputs(args)
-    out = files.file("--out", args.out or beside_bag(args.bag, f"-replay-{args.law}.png"))
+    out = files.file("--out", args.out or beside_bag(args.bag, f"-replay-{args.law}.png"), FIGURE_SUFFIXES)
     law = load_law_file(path)
     tick = float(parameters.get("plant", {}).get("tick", TICK))
     conditions = RecordedConditions(file, description, parameters, tick)

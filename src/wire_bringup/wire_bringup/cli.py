@@ -20,7 +20,7 @@ import time
 import yaml
 
 from wire_core.validation import (MAX_RATE, PRECISIONS, REALIZATIONS, TICK, ConfigError, argument, bag_duration,
-                                  bag_size, duration, load_yaml, one_line, one_of, positive, within)
+                                  bag_size, duration, finite, load_yaml, one_line, one_of, positive, within)
 from wire_graph import contract
 from wire_graph.parameters import config_dir
 from wire_recorder_node.errors import BagError
@@ -43,13 +43,21 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: {message}\n")
 
 
+PARAMETER_SCALARS = (bool, int, float, str)   # what a ROS parameter holds, or a non-empty list of one of them
+
+
 def yaml_value(text: str):
-    """A parameter value written as YAML (0.5, true, hinf, [1, 2])."""
+    """A parameter value written as YAML (0.5, true, hinf, [1, 2]): one a ROS parameter can hold."""
     try:
-        return load_yaml(text)
+        value = load_yaml(text)
     except yaml.YAMLError as error:
         reason = " ".join(str(getattr(error, "problem", None) or error).split())
         raise ConfigError(f"value: not a YAML value: {text!r} ({reason})") from None
+    items = value if isinstance(value, list) else [value]
+    if not items or not all(type(item) in PARAMETER_SCALARS for item in items) or len({type(item) for item in items}) > 1:
+        raise ConfigError(f"value: {text!r} is no ROS parameter value: give a number, true or false, a string, "
+                          "or a list of numbers, booleans or strings of one kind")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,9 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run the three nodes in lockstep and print tracking metrics")
     run.add_argument("--law", help="control law: a file config/controllers/LAW.yaml (default pd)")
     run.add_argument("--reference", help="square, sine, step or triangle (default square)")
-    run.add_argument("--frequency", type=float, help="reference frequency, Hz (default 0.5)")
-    run.add_argument("--amplitude", type=float, help="half the peak-to-peak width, rad (default 0.5)")
-    run.add_argument("--offset", type=float, help="centre of the wave, rad (default 0.5)")
+    run.add_argument("--frequency", type=argument(finite), help="reference frequency, Hz (default 0.5)")
+    run.add_argument("--amplitude", type=argument(finite), help="half the peak-to-peak width, rad (default 0.5)")
+    run.add_argument("--offset", type=argument(finite), help="centre of the wave, rad (default 0.5)")
     run.add_argument("--duration", type=argument(duration, until_stopped=True),
                      help="simulated seconds (default 4; 0: until Ctrl-C)")
     run.add_argument("--switch", help="scheduled law switches at simulated times, e.g. 1.0:hinf,2.0:smc")

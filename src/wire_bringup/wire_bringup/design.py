@@ -17,6 +17,8 @@ from pathlib import Path
 
 from wire_graph.parameters import config_dir
 
+from wire_core.outputs import YAML_SUFFIXES
+
 from .options import InputPath, add_overwrite, outputs
 
 DEFAULT_OUT = {"hinf": "config/controllers/hinf.yaml", "hinf_paper": "config/controllers/hinf_paper.yaml"}
@@ -67,7 +69,7 @@ def run(args) -> int:
         raise ConfigError(f"--plant: only for hinf ({args.target} is the paper's fixed controller)")
     files = outputs(args)
     out = files.file("--out", args.out or (args.plant.with_name(args.plant.stem + "-hinf.yaml") if args.plant
-                                           else repo_root() / DEFAULT_OUT[args.target]))
+                                           else repo_root() / DEFAULT_OUT[args.target]), YAML_SUFFIXES)
     if args.target == "hinf_paper":
         document = hinf_files.paper_document()
         with files:

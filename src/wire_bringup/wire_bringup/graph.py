@@ -40,7 +40,7 @@ from sensor_msgs.msg import JointState
 import yaml
 
 from wire_core.simulation import JOINT_NAMES, RunLog, Trace
-from wire_core.validation import ConfigError
+from wire_core.validation import ConfigError, NumberDumper
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.pump import OBSERVER_GATHER, SubscriptionPump
 from wire_graph.runtime import STOP_SIGNALS, stop_on_signals
@@ -122,7 +122,7 @@ class GraphRun:
                 "bag": str(self.bag), "expected_ticks": round(self.duration / self.tick), "tick": self.tick,
                 "run_description": json.dumps(self.description, sort_keys=True), **self.bag_split}}
         path = directory / "graph_parameters.yaml"
-        path.write_text(yaml.safe_dump(document, sort_keys=True))
+        path.write_text(yaml.dump(document, Dumper=NumberDumper, sort_keys=True))   # "1e-3" stays a string
         return path
 
     def run(self) -> "Monitor":

@@ -23,7 +23,7 @@ import numpy as np
 
 from .codegen import Cost, cost
 from .dsp import DspConfig
-from .experiment import offline_run
+from .experiment import TICK, offline_run
 from .laws import load_law_file
 from .laws.base import NUMBER_TYPES, LawForm
 from .reference import Reference
@@ -59,7 +59,7 @@ def sampled(trace, period: float, dsp: DspConfig | None = None) -> tuple[np.ndar
     """(w, u) at each sample of a run: the w = (r, y_m, y) the law saw, the ADC's readings of the
     trace's positions at the sample ticks, and the command it answered."""
     dsp = dsp or DspConfig()
-    ticks = np.arange(0, len(trace), round(period / float(trace.time[1] - trace.time[0])))
+    ticks = np.arange(0, len(trace), round(period / TICK))   # offline_run's plant tick
 
     def reading(channel, values):
         return np.array([channel.value(channel.counts(v)) for v in values])

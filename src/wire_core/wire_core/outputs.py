@@ -30,6 +30,10 @@ import sys
 from .validation import ConfigError, filesystem_path, instance
 
 OVERWRITE_FLAG = "--overwrite"
+# the formats matplotlib's savefig writes (tests/test_outputs.py checks them against matplotlib's own list)
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp",
+                   ".pgf", ".raw", ".rgba", ".avif")
+YAML_SUFFIXES = (".yaml", ".yml")
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 # bytes a name may have: the file system's 255, less the temporary sibling's ".NAME.partial-PID" additions
 NAME_MAX = 255 - len("..partial-") - 7
@@ -173,10 +177,14 @@ class Outputs:
                 scratch.unlink()
         return path
 
-    def file(self, option: str, path) -> Path:
-        """Claim a file target: its parents made and its temporary sibling created now."""
+    def file(self, option: str, path, suffixes: tuple = ()) -> Path:
+        """Claim a file target: its parents made and its temporary sibling created now. ``suffixes``:
+        the names it may end with (FIGURE_SUFFIXES, YAML_SUFFIXES), checked case-blind."""
         with _os_errors(option, path):
             path = self._file(option, path)
+        if suffixes and path.suffix.lower() not in suffixes:
+            raise ConfigError(f"{option}: {path}: must end in one of {' '.join(suffixes)} "
+                              f"(got {repr(path.suffix) if path.suffix else 'no suffix'})")
         return self._try_place(option, path, path.absolute().parent, keep=True)
 
     def _file(self, option: str, path) -> Path:

@@ -193,10 +193,10 @@ def bag_duration(name: str, value) -> int:
 
 
 def rate(name: str, value) -> float:
-    """A speed factor: finite, > 0 and at most MAX_RATE."""
+    """A speed factor: finite, from 1 / MAX_RATE to MAX_RATE."""
     number = positive(name, value)
-    if number > MAX_RATE:
-        raise refusal(name, f"must be at most {MAX_RATE:g} (got {value!r})")
+    if not 1.0 / MAX_RATE <= number <= MAX_RATE:
+        raise refusal(name, f"must be from {1.0 / MAX_RATE:g} to {MAX_RATE:g} (got {value!r})")
     return number
 
 
@@ -235,6 +235,16 @@ class NumberLoader(yaml.SafeLoader):
 
 
 NumberLoader.add_implicit_resolver("tag:yaml.org,2002:float",
+                                   re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+                                   list("-+0123456789"))
+
+
+class NumberDumper(yaml.SafeDumper):
+    """yaml.safe_dump's dumper that quotes a string NumberLoader (and ROS 2's YAML 1.2 parser)
+    would read as a number: the text "1e-3" stays a string in a file the nodes read."""
+
+
+NumberDumper.add_implicit_resolver("tag:yaml.org,2002:float",
                                    re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
                                    list("-+0123456789"))
 

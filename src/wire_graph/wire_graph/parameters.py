@@ -74,10 +74,13 @@ def config_with(config, changes: dict, prefix: str = ""):
 
 def _coerce(name, value, default):
     """Accept an int for a float parameter; refuse any other change of type."""
-    if isinstance(default, bool) or isinstance(value, bool):
-        if type(value) is not type(default):
-            raise ConfigError(f"{name}: must be a boolean (got {value!r})")
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name}: must be true or false (got {value!r})")
         return value
+    if isinstance(value, bool):
+        raise ConfigError(f"{name}: must be a {'number' if isinstance(default, (int, float)) else 'string'} "
+                          f"(got {value!r})")
     if isinstance(default, float) and isinstance(value, int):
         return float(value)
     if isinstance(default, (int, float)) and not isinstance(value, (int, float)):

@@ -1,0 +1,105 @@
+"""The last tracebacks and wrong answers of a new user's tour (issue 29), each a test that failed
+before its fix: a plot's format checked before the work, the full range of a replay's rate, the
+shortest dsp study, parameter values a ROS parameter cannot hold (rclpy's own type rule as the
+reference), a quoted number in a parameter file, options in one voice."""
+
+import shutil
+import subprocess
+
+import pytest
+import yaml
+from rclpy.parameter import Parameter
+
+from wire_bringup.cli import main, yaml_value
+from wire_core.validation import ConfigError, NumberDumper, load_yaml
+
+from conftest import REPO
+
+BAG = REPO / "tests/data/string_qos_bag"   # a wire-sim run's bag (tests/data/README.md)
+
+
+def one_line(capsys) -> str:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_a_replay_plot_of_a_format_matplotlib_cannot_write_is_refused_before_the_work(tmp_path, monkeypatch,
+                                                                                      capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["replay", str(BAG), "--law", "smc", "--out", "plot.txt"]) == 2
+    assert "--out: plot.txt: must end in one of .png" in one_line(capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_figure_formats_are_the_ones_matplotlib_writes():
+    from matplotlib.figure import Figure
+    from wire_core.outputs import FIGURE_SUFFIXES
+    supported = {f".{kind}" for kind in Figure().canvas.get_supported_filetypes()}
+    assert set(FIGURE_SUFFIXES) <= supported
+
+
+def test_a_design_written_to_a_file_that_is_no_yaml_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["design", "hinf_paper", "--out", "x.png"]) == 2
+    assert "--out: x.png: must end in one of .yaml .yml" in one_line(capsys)
+
+
+@pytest.mark.parametrize("rate", ["1e-300", "5e-324", "1e-7", "1e7"])
+def test_a_replay_rate_out_of_its_range_is_one_line(rate, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["replay", str(BAG), "--rate", rate])
+    assert exit_.value.code == 2
+    assert "argument --rate: must be from 1e-06 to 1e+06" in one_line(capsys)
+
+
+def test_the_shortest_dsp_study_runs(tmp_path, capsys):
+    """One tick (0.2 ms): the study of one sample, not an IndexError."""
+    assert main(["dsp", "--laws", "pd", "--duration", "0.0002", "--out", str(tmp_path / "c.md")]) == 0, \
+        capsys.readouterr().err
+    assert "| pd |" in (tmp_path / "c.md").read_text()
+
+
+VALUES = ["0.5", "3", "true", "hinf", "[1, 2]", "[1.0, 2.5]", "[a, b]", "[true, false]", "'1e-3'",
+          "{a: 1}", "~", "[]", "[1, 2.5]", "[1, a]", "[[1]]", "[{a: 1}]", "2020-01-01", "!!binary aGk="]
+
+
+@pytest.mark.parametrize("text", VALUES)
+def test_a_parameter_value_is_taken_exactly_when_a_ros_parameter_can_hold_it(text):
+    """yaml_value (wire-sim param's VALUE) against rclpy's own type inference."""
+    value = load_yaml(text)
+    try:
+        kind = Parameter.Type.from_parameter_value(value)
+        holdable = kind != Parameter.Type.NOT_SET and not (isinstance(value, list) and not value)
+    except TypeError:
+        holdable = False
+    if holdable:
+        assert yaml_value(text) == value
+    else:
+        with pytest.raises(ConfigError, match=r"^value: .* is no ROS parameter value"):
+            yaml_value(text)
+
+
+@pytest.mark.parametrize("text", ["1e-3", "2E5", "-1e+2", "6.0", "3", ".inf", "0x10", "1_000"])
+def test_a_string_that_reads_as_a_number_stays_a_string_in_the_files_the_nodes_read(text):
+    dumped = yaml.dump({"value": text}, Dumper=NumberDumper)
+    assert load_yaml(dumped) == {"value": text}
+
+
+@pytest.mark.parametrize("value", ['"1e-3"', '"6.0"', "'3'", "true"])
+def test_a_number_parameter_given_another_type_says_it_must_be_a_number(tmp_path, ros_env, value):
+    params = tmp_path / "p.yaml"
+    params.write_text(f"wire_plant:\n  ros__parameters:\n    coulomb_friction: {value}\n")
+    result = subprocess.run(["wire-sim", "run", "--params", str(params), "--duration", "0.01",
+                             "--log-dir", str(tmp_path / "log")], env=ros_env, capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr.endswith(f"wire_plant: coulomb_friction: must be a number (got {yaml.safe_load(value)!r})\n")
+
+
+@pytest.mark.parametrize("option", ["--frequency", "--amplitude", "--offset", "--duration"])
+def test_a_run_option_that_is_no_number_is_answered_in_one_voice(option, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", option, "abc"])
+    assert exit_.value.code == 2
+    assert f"argument {option}: must be a number (got 'abc')" in one_line(capsys)
