@@ -3,7 +3,6 @@ before its fix: a plot's format checked before the work, the full range of a rep
 shortest dsp study, parameter values a ROS parameter cannot hold (rclpy's own type rule as the
 reference), a quoted number in a parameter file, options in one voice."""
 
-import shutil
 import subprocess
 
 import pytest
