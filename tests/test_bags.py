@@ -24,6 +24,7 @@ from sensor_msgs.msg import JointState
 from wire_recorder_node.bagfile import BagError, BagWriter, read_messages, read_messages_list
 from wire_bringup.replay import LOCKSTEP_TOPICS, message_class
 from wire_graph.contract import LOCKSTEP_QOS, nanoseconds
+from wire_graph.pump import SubscriptionPump
 
 from conftest import LiveRun, ros_environment
 
@@ -97,17 +98,17 @@ def test_replay_republishes_exactly_the_recorded_messages_in_order(recorded, ros
         types = {"/clock": "rosgraph_msgs/msg/Clock", "/wire/joint_states": "sensor_msgs/msg/JointState",
                  "/dsp/adc": "wire_interfaces/msg/AdcSample", "/dsp/measured_joint_states": "sensor_msgs/msg/JointState",
                  "/controller/command": "wire_interfaces/msg/ActuatorCommand", "/dsp/pwm": "wire_interfaces/msg/PwmCommand"}
-        for topic in expected:
-            node.create_subscription(message_class(types[topic]), topic, received[topic].append, LOCKSTEP_QOS, raw=True)
-        from rclpy.executors import SingleThreadedExecutor
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+        subscriptions = {node.create_subscription(message_class(types[topic]), topic, received[topic].append,
+                                                  LOCKSTEP_QOS, raw=True): received[topic].extend
+                         for topic in expected}
+        pump = SubscriptionPump(context, list(subscriptions), batches=subscriptions)   # an executor's spin_once
+        # took a message a call: beside a busy process it could not take 15,000 of them in 2 minutes
         replay = subprocess.Popen(["wire-sim", "replay", str(bag), "--rate", "20", "--topics", *expected,
-                                   "--domain-id", ros_env["ROS_DOMAIN_ID"]], env=ros_env, stdout=subprocess.PIPE,
-                                  stderr=subprocess.PIPE, text=True)
+                                   "--domain-id", ros_env["ROS_DOMAIN_ID"], "--wait-for-subscribers", "60"],
+                                  env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and any(len(received[t]) < len(expected[t]) for t in expected):
-            executor.spin_once(timeout_sec=0.05)
+            pump.pump(timeout_sec=0.05)
         replay.communicate(timeout=60)
         assert replay.returncode == 0
         for topic in expected:

@@ -15,6 +15,7 @@ Reproducible: hypothesis is derandomized (the same examples on every run, no exa
 the simulated runs are seeded.
 """
 
+import dataclasses
 import contextlib
 import math
 import random
@@ -27,10 +28,11 @@ from rclpy.serialization import deserialize_message, serialize_message
 from wire_interfaces.msg import ActuatorCommand, PwmCommand
 
 from wire_core import cdr, node_ticks, simulation
+from wire_core import dsp as dsp_module
 from wire_core.controller import Controller
 from wire_core.dsp import Dsp, DspConfig, pwm_command
 from wire_core.laws import Measurement, load_law_file
-from wire_core.node_ticks import (DONE, FOREIGN, HELD, INTERPRETED, LAST_SAMPLE, NEXT_STATE, OFFSET, PENDING,
+from wire_core.node_ticks import (DONE, FOREIGN, HELD, INTERPRETED, LAST_SAMPLE, MOTOR_DRAW, NEXT_STATE, OFFSET, PENDING,
                                   SAMPLED, SAMPLES, bridge_command_tick, bridge_state_tick, command_fields,
                                   controller_tick, plant_encode, plant_node_tick)
 from wire_core.plant import MAX_EVENTS_PER_SUBSTEP, PlantParameters, PlantState, WirePlant
@@ -397,14 +399,22 @@ def controller_command(rng: random.Random) -> float:
                        1.0, -1.0, 0.0, -0.0, 1e-300, -1e-4])
 
 
-@pytest.mark.parametrize("seed", [3, 4])
-def test_bridge_ticks_sample_hold_and_write_as_the_dsp(seed):
+@pytest.mark.parametrize("seed, noisy", [(3, False), (4, False), (5, True)])
+def test_bridge_ticks_sample_hold_and_write_as_the_dsp(seed, noisy, monkeypatch):
     """Reference: a twin ``Dsp`` through ``Dsp.sample`` / ``Dsp.hold`` / ``Dsp.write`` and the reference
     encoders (the bridge node's interpreted path), over more than one diagnostics report period, with
     commands of sample periods 0.2 ms, 1 ms (5 ticks: HELD ticks) and 0.4 ms. A report tick is
-    INTERPRETED and changes nothing; a state or a command of another tick changes nothing either."""
+    INTERPRETED and changes nothing; a state or a command of another tick changes nothing either.
+    ``noisy``: both sensors with noise, drawn in blocks of 64 (a sample past a block's end is
+    INTERPRETED and refills it), the codes those of one scalar draw per reading from each sensor's
+    generator (``AdcChannel.read``)."""
     rng = random.Random(seed)
     config = DspConfig()
+    if noisy:
+        monkeypatch.setattr(dsp_module, "NOISE_BLOCK", 64)
+        config = config.replace(motor_sensor=dataclasses.replace(config.motor_sensor, noise=0.00025),
+                                load_sensor=dataclasses.replace(config.load_sensor, noise=0.00075), noise_seed=9)
+    generators = config.noise_generators()
     node, twin = BridgeNode(config), Dsp(config, TICK)
     twin_periods = np.array([config.sample_period])
     report = node.ticks_per_report
@@ -417,10 +427,17 @@ def test_bridge_ticks_sample_hold_and_write_as_the_dsp(seed):
                                                    *plant_state(rng, config))
             before = node.snapshot()
             assert node.on_state(stale) == (FOREIGN, {}) and node.snapshot() == before
-        data = wire_format.encode_joint_state(now, JOINT_NAMES, *plant_state(rng, config))
+        positions, *rest = plant_state(rng, config)
+        data = wire_format.encode_joint_state(now, JOINT_NAMES, positions, *rest)
         status, published = node.on_state(data)
         assert published == interpreted_state(twin, data), f"tick {tick_index}"
-        assert status == (INTERPRETED if tick_index % report == 0 else HELD if "pwm" in published else SAMPLED)
+        if "adc" in published:
+            codes = [channel.read(value, generator) for channel, value, generator
+                     in zip((config.motor_sensor, config.load_sensor), positions, generators)]
+            assert published["adc"] == wire_format.encode_adc(now, *codes), f"tick {tick_index}"
+        refill = noisy and "adc" in published and tick_index % report and twin.counts[MOTOR_DRAW] == 1
+        assert status == (INTERPRETED if tick_index % report == 0 or refill else HELD if "pwm" in published
+                          else SAMPLED), f"tick {tick_index}"
         statuses[status] = statuses.get(status, 0) + 1
         assert node.snapshot()[:2] == arrays(twin.counts, twin_periods)
         if "measured" not in published:
@@ -441,7 +458,8 @@ def test_bridge_ticks_sample_hold_and_write_as_the_dsp(seed):
         status, published = node.on_command(command)
         assert status == DONE and published == interpreted_command(twin, twin_periods, command), f"tick {tick_index}"
         assert node.snapshot()[:2] == arrays(twin.counts, twin_periods)
-    assert statuses[INTERPRETED] == 2 and statuses[HELD] > 500 and statuses[SAMPLED] > 500, statuses
+    assert statuses[INTERPRETED] > 2 if noisy else statuses[INTERPRETED] == 2, statuses
+    assert statuses[HELD] > 500 and statuses[SAMPLED] > 500, statuses
 
 
 @pytest.mark.parametrize("command, period", [

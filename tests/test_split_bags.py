@@ -204,12 +204,12 @@ def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_sp
                                          lambda data, info: arrivals.append((info["source_timestamp"], stamp_ns(data))),
                                          LOCKSTEP_QOS, raw=True)
         pump = SubscriptionPump(context, [clock], with_info=True)   # takes as fast as the recorder does
-        deadline = time.monotonic() + 60   # the recorder up before the replay starts (it waits 5 s for subscribers)
+        deadline = time.monotonic() + 60   # the recorder up before the replay starts (which waits for its subscriptions)
         while time.monotonic() < deadline and "wire_recorder" not in node.get_node_names():
             pump.pump(timeout_sec=0.05)
         replay = subprocess.Popen(["wire-sim", "replay", str(short_bag), "--rate", str(RATE), "--topics", *expected,
-                                   "--domain-id", ros_env["ROS_DOMAIN_ID"]], env=ros_env, stdout=subprocess.PIPE,
-                                  stderr=subprocess.PIPE, text=True)
+                                   "--domain-id", ros_env["ROS_DOMAIN_ID"], "--wait-for-subscribers", "60"],
+                                  env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and (replay.poll() is None or pump.pump(timeout_sec=0.5)):
             pump.pump(timeout_sec=0.05)

@@ -6,7 +6,7 @@ from pathlib import Path
 import sys
 
 from wire_core.outputs import FIGURE_SUFFIXES
-from wire_core.validation import ConfigError, argument, rate
+from wire_core.validation import ConfigError, argument, rate, within
 
 from wire_recorder_node.bagfile import EVENT_TIMES, EVENT_TIMES_KEY, BagError, bag_file, bag_info, beside_bag, read_metadata
 from .domains import own_domain_id
@@ -36,6 +36,9 @@ def add_parser(commands, config_dir) -> None:
     replay.add_argument("--loop", action="store_true", help="start again at the end (until Ctrl-C)")
     replay.add_argument("--topics", nargs="+", help="only these topics")
     replay.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to publish on")
+    replay.add_argument("--wait-for-subscribers", type=argument(within, low=0.0, high=3600.0), default=0.0,
+                        metavar="SECONDS", help="wait up to SECONDS for a subscriber on every topic before the "
+                                                "first message (default 0: start at once, as ros2 bag play does)")
     replay.add_argument("--law", help="instead: re-run the recorded run offline through LAW (<the run's "
                                       "controllers_dir>/LAW.yaml) on its recorded reference, plant and plant "
                                       "changes, and compare")
@@ -77,7 +80,7 @@ def replay_command(args, config: Path) -> int:
     domain_id = own_domain_id(args.domain_id, "replay")
     print(f"replaying {args.bag} on ROS_DOMAIN_ID {domain_id}", file=sys.stderr, flush=True)
     pace = replay_bag(args.bag, {topic: available[topic] for topic in topics}, domain_id, args.rate, args.loop,
-                      progress="replay")
+                      progress="replay", wait_for_subscribers=args.wait_for_subscribers)
     print(f"replayed {pace.messages} messages from {args.bag}: {pace.recorded:.3f} s of recording in {pace.wall:.3f} s")
     if not pace.kept(args.rate):
         print(f"wire-sim replay: --rate {args.rate:g} not held: this machine published at rate {pace.held():.3g} "

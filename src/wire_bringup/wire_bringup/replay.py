@@ -21,7 +21,6 @@ from wire_recorder_node.bagfile import check, open_bag
 
 LOCKSTEP_TOPICS = {"/" + name.lstrip("/") for name in (contract.CLOCK, contract.JOINT_STATES, contract.ADC,
                                                         contract.MEASURED_JOINT_STATES, contract.COMMAND, contract.PWM)}
-DISCOVERY_WAIT = 5.0  # s to wait for subscribers before the first message
 HELD = 0.98           # a replay that takes longer than 1 / HELD of the recorded time / rate did not hold the rate
 
 
@@ -49,9 +48,12 @@ class Pace:
         return held is None or held >= HELD * rate
 
 
-def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool, progress: str | None = None) -> Pace:
+def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool, progress: str | None = None,
+               wait_for_subscribers: float = 0.0) -> Pace:
     """Publish every message of ``topics`` ({topic: type}) at its log time / rate, in one pass over
-    the bag each time round (``loop``: until stopped); what was kept (the last time round)."""
+    the bag each time round (``loop``: until stopped); what was kept (the last time round). The
+    first message goes out at once, as ``ros2 bag play``'s does, or once every topic has a
+    subscriber, waiting at most ``wait_for_subscribers`` s."""
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -60,7 +62,7 @@ def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool, progr
                                                    contract.LOCKSTEP_QOS if topic in LOCKSTEP_TOPICS
                                                    else QoSProfile(depth=100))
                       for topic, type_name in topics.items()}
-        deadline = time.monotonic() + DISCOVERY_WAIT
+        deadline = time.monotonic() + wait_for_subscribers
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in publishers.values()):
             time.sleep(0.05)
         while True:

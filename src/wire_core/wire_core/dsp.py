@@ -16,6 +16,8 @@ from .faults import DspFaults
 from .validation import ConfigError, non_negative, positive, seed, whole_multiple
 
 SENSOR_NOISE_STREAMS = (2, 3)   # the noise generators of the motor and the load channel: [noise_seed, stream]
+NOISE_BLOCK = 4096              # N(0, 1) draws a sensor's generator gives at once (Dsp.noise_draws)
+DRAWS = 6                       # Dsp.counts[DRAWS + sensor]: the index of the sensor's next draw
 
 
 @njit(cache=True)
@@ -184,7 +186,12 @@ class Dsp:
     law switch changes the sampling on the sample boundary). Its state is one int64 array that
     compiled code shares (``wire_core.node_ticks``): ``counts`` = (next sample tick, held DAC code,
     whether the held code took effect after the output delay, the stamp of the next plant state
-    expected, the stamp of the sample awaiting its command or -1, commands written).
+    expected, the stamp of the sample awaiting its command or -1, commands written, and per sensor
+    the index of its next noise draw in ``noise_draws``, NOISE_BLOCK when they are used up).
+
+    Each sensor's noise is drawn from its generator a block at a time: numpy's Generator fills an
+    array draw by draw, so the readings are the same as with one draw per reading, and the
+    compiled tick takes its draws from the same block as the interpreted one.
     """
 
     def __init__(self, config: DspConfig, tick: float):
@@ -192,7 +199,8 @@ class Dsp:
         self.tick = tick
         whole_multiple("sample_period", config.sample_period, tick)
         self._dac_zero = 1 << (config.dac_bits - 1)
-        self.counts = np.array([0, self._dac_zero, 0, 0, -1, 0], dtype=np.int64)
+        self.counts = np.array([0, self._dac_zero, 0, 0, -1, 0, NOISE_BLOCK, NOISE_BLOCK], dtype=np.int64)
+        self.noise_draws = np.zeros((2, NOISE_BLOCK))   # each sensor's next N(0, 1) draws (``noise_draw``)
         faults = config.faults
         self._noise = np.random.default_rng([faults.seed, 0])   # independent streams per fault
         self._loss = np.random.default_rng([faults.seed, 1])
@@ -221,9 +229,19 @@ class Dsp:
     @config.setter
     def config(self, config: DspConfig) -> None:
         """A new configuration (faults change at run time); ``compiled``: whether compiled code may
-        sample and write for it (no fault and no sensor noise to draw)."""
+        sample and write for it (no fault: ``node_ticks.bridge_state_tick`` draws the sensors' noise)."""
         self._config = config
-        self.compiled = not config.not_compiled
+        self.compiled = not config.faults.active
+
+    def noise_draw(self, sensor: int) -> float:
+        """The next N(0, 1) draw of a sensor's noise (0: motor, 1: load), the block refilled from its
+        generator when used up."""
+        index = self.counts[DRAWS + sensor]
+        if index >= NOISE_BLOCK:
+            self.noise_draws[sensor] = self._sensor_noise[sensor].standard_normal(NOISE_BLOCK)
+            index = 0
+        self.counts[DRAWS + sensor] = index + 1
+        return float(self.noise_draws[sensor, index])
 
     def is_sample_tick(self, tick_index: int) -> bool:
         return tick_index >= self.counts[0]
@@ -244,8 +262,11 @@ class Dsp:
                 value = 0.0
             motor_position, load_angle = (value, load_angle) if faults.channel == "motor" else (motor_position, value)
         motor, load = self.config.motor_sensor, self.config.load_sensor
-        motor_counts = motor.read(motor_position, self._sensor_noise[0])
-        load_counts = load.read(load_angle, self._sensor_noise[1])
+        if motor.noise > 0.0:
+            motor_position += motor.noise * self.noise_draw(0)
+        if load.noise > 0.0:
+            load_angle += load.noise * self.noise_draw(1)
+        motor_counts, load_counts = motor.counts(motor_position), load.counts(load_angle)
         return AdcReading(motor_counts, load_counts, motor.value(motor_counts), load.value(load_counts))
 
     def write(self, command: float, sample_period: float | None = None) -> PwmOutput:
@@ -278,8 +299,10 @@ class Dsp:
         return PwmOutput(code, abs(command), code >= self._dac_zero, delay)
 
     def kernel_arguments(self) -> tuple:
-        """(channels, codes): resolution and lsb, and zero and top code, of the motor's and the load's
-        channel, as ``node_ticks.bridge_state_tick`` takes them."""
+        """(channels, codes, noise, draws): resolution and lsb, and zero and top code, of the motor's
+        and the load's channel, their noise's rms and the noise draws, as
+        ``node_ticks.bridge_state_tick`` takes them."""
         motor, load = self.config.motor_sensor, self.config.load_sensor
         return (np.array([motor.resolution, motor.lsb, load.resolution, load.lsb]),
-                np.array([motor.zero_code, motor.top_code, load.zero_code, load.top_code], dtype=np.int64))
+                np.array([motor.zero_code, motor.top_code, load.zero_code, load.top_code], dtype=np.int64),
+                np.array([motor.noise, load.noise]), self.noise_draws)

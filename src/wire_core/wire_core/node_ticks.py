@@ -17,7 +17,8 @@ bit and either can take any tick. Each kernel returns what happened:
   or held its output (PWM out);
 - ``ZENO`` (the plant): Zeno-like switching, the run fails as ``WirePlant.step`` says.
 
-Faults, sensor noise, SIL and plug-in laws in Python take the interpreted path on every tick.
+Faults, SIL and plug-in laws in Python take the interpreted path on every tick; sensor noise is drawn
+in the bridge's kernel, from the same blocks of draws as the interpreted path (``Dsp.noise_draw``).
 """
 
 import math
@@ -38,7 +39,7 @@ DONE, FOREIGN, INTERPRETED, SAMPLED, HELD, ZENO = range(6)
 # WirePlant.io
 MOTOR_POSITION, MOTOR_VELOCITY, LOAD_POSITION, LOAD_VELOCITY, APPLIED = range(5)
 # Dsp.counts
-NEXT_SAMPLE, HELD_CODE, HELD_DELAYED, NEXT_STATE, PENDING, SAMPLES = range(6)
+NEXT_SAMPLE, HELD_CODE, HELD_DELAYED, NEXT_STATE, PENDING, SAMPLES, MOTOR_DRAW, LOAD_DRAW = range(8)
 # Controller.io (float64) and Controller.counts (int64)
 OFFSET, OFFSET_DECAY, LAST_COMMAND, NEXT_SWITCH, LIMIT, FREQUENCY, AMPLITUDE, REFERENCE_OFFSET = range(8)
 CONTROLLER_SAMPLES, LAST_SAMPLE, SHAPE = range(3)
@@ -106,13 +107,15 @@ def encode_pwm(pwm, pwm_at, stamp, code, dac_zero, delay, sampled, scratch):
 
 
 @njit(cache=True)
-def bridge_state_tick(data, template, constant, at, unpadded, counts, channels, codes, tick_ns, ticks_per_report,
-                      dac_zero, adc, adc_at, measured, measured_at, pwm, pwm_at, scratch):
+def bridge_state_tick(data, template, constant, at, unpadded, counts, channels, codes, noise, draws, tick_ns,
+                      ticks_per_report, dac_zero, adc, adc_at, measured, measured_at, pwm, pwm_at, scratch):
     """The bridge on wire/joint_states: check its stamp (the next tick's); between samples the
-    DAC held (dsp/pwm, delay 0: ``Dsp.hold``), on a sample tick both positions through their ADC
-    channels (``channels``: resolution and lsb, ``codes``: zero and top code, of the motor's then the load's)
-    into dsp/adc and dsp/measured_joint_states (``Dsp.sample``), the sample then ``PENDING``. A
-    tick with a diagnostics report is left to the interpreter."""
+    DAC held (dsp/pwm, delay 0: ``Dsp.hold``), on a sample tick both positions plus their sensor's
+    noise (``noise``: rms, ``draws``: ``Dsp.noise_draws``) through their ADC channels (``channels``:
+    resolution and lsb, ``codes``: zero and top code, of the motor's then the load's) into dsp/adc
+    and dsp/measured_joint_states (``Dsp.sample``), the sample then ``PENDING``. A tick with a
+    diagnostics report, or a sample whose noise draws are used up (``Dsp.noise_draw`` refills
+    them), is left to the interpreter."""
     if not matches(data, template, constant, unpadded):
         return INTERPRETED
     now = get_stamp(data, at)
@@ -121,12 +124,23 @@ def bridge_state_tick(data, template, constant, at, unpadded, counts, channels, 
     tick_index = now // tick_ns
     if tick_index % ticks_per_report == 0:
         return INTERPRETED
+    sampling = tick_index >= counts[NEXT_SAMPLE]
+    if sampling and ((noise[0] > 0.0 and counts[MOTOR_DRAW] >= draws.shape[1])
+                     or (noise[1] > 0.0 and counts[LOAD_DRAW] >= draws.shape[1])):
+        return INTERPRETED
     counts[NEXT_STATE] += tick_ns
-    if tick_index < counts[NEXT_SAMPLE]:
+    if not sampling:
         encode_pwm(pwm, pwm_at, now, counts[HELD_CODE], dac_zero, 0.0, False, scratch)
         return HELD
-    motor = adc_counts(get_f64(data, at[2], scratch), channels[0], channels[1], codes[0], codes[1])
-    load = adc_counts(get_f64(data, at[3], scratch), channels[2], channels[3], codes[2], codes[3])
+    motor_position, load_angle = get_f64(data, at[2], scratch), get_f64(data, at[3], scratch)
+    if noise[0] > 0.0:
+        motor_position += noise[0] * draws[0, counts[MOTOR_DRAW]]
+        counts[MOTOR_DRAW] += 1
+    if noise[1] > 0.0:
+        load_angle += noise[1] * draws[1, counts[LOAD_DRAW]]
+        counts[LOAD_DRAW] += 1
+    motor = adc_counts(motor_position, channels[0], channels[1], codes[0], codes[1])
+    load = adc_counts(load_angle, channels[2], channels[3], codes[2], codes[3])
     put_stamp(adc, adc_at, now)
     put_u(adc, adc_at[2], 2, motor)
     put_u(adc, adc_at[3], 2, load)
