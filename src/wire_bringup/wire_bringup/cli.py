@@ -474,9 +474,9 @@ def main(argv=None) -> int:
         code = 130
     finally:
         discard_claims()
-    if argv is None and args.command in ("switch", "param"):
-        # The client has closed its participant; skip the interpreter's exit, where Fast DDS's
-        # atexit shutdown sleeps 2 x 100 ms (bench/param_latency.py).
+    if argv is None and args.command in ("switch", "param", "replay"):
+        # The client (the replay) has closed its participant and written its files; skip the
+        # interpreter's exit, where Fast DDS's atexit shutdown sleeps 2 x 100 ms (bench/param_latency.py).
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
