@@ -52,10 +52,31 @@ def test_the_code_compiles_without_a_warning_in_every_realization(tmp_path, name
     law = load_law_file(LAW_FILES[name])
     for realization in REALIZATIONS:
         written = ws.export(law, tmp_path / realization, precision, realization)
-        result = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c",
+        result = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Wfloat-equal", "-Werror", "-pedantic", "-c",
                                  str(written[1]), "-o", str(tmp_path / f"{realization}.o")],
                                 capture_output=True, text=True)
         assert result.returncode == 0 and not result.stderr, result.stderr
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_cpp_firmware_links_the_c_law_and_float_code_has_no_double_literal(tmp_path, precision):
+    """The header in a C++ translation unit (g++ -Wall -Wextra -Werror -pedantic), linked against
+    the C object: its functions have C linkage. In float, every literal of the header and the
+    source is a float one (a double literal makes the C30's compiler do double arithmetic)."""
+    header, source = ws.export(load_law_file(LAW_FILES["smc"]), tmp_path, precision)
+    (tmp_path / "main.cpp").write_text(f'#include "{header.name}"\n'
+                                       "int main() { smc_state s; smc_init(&s); "
+                                       "return smc_step(&s, 1.0f, 0.0f, 0.0f, 0.0f) > 2 * SMC_LIMIT; }\n")
+    subprocess.run(["gcc", *C_FLAGS, "-c", source.name, "-o", "law.o"], cwd=tmp_path, check=True)
+    built = subprocess.run(["g++", "-Wall", "-Wextra", "-Werror", "-pedantic", "main.cpp", "law.o", "-o", "main"],
+                           cwd=tmp_path, capture_output=True, text=True)
+    assert built.returncode == 0, built.stderr
+    assert subprocess.run([str(tmp_path / "main")]).returncode == 0
+    if precision == "float":
+        code = re.sub(r"/\*.*?\*/", "", header.read_text() + source.read_text(), flags=re.S)   # the code, not its comments
+        numbers = re.findall(r"(?<![\w.])\d+\.\d*(?:e[-+]?\d+)?f?|(?<![\w.])\d+e[-+]?\d+f?", code)
+        assert numbers and all(number.endswith("f") for number in numbers), \
+            [number for number in numbers if not number.endswith("f")]
 
 
 @pytest.mark.parametrize("name", LAW_FILES)

@@ -77,7 +77,7 @@ def write_code(code, out, files: Outputs, option: str) -> list:
 
 def generated_law(control_law, precision: str = "double", realization: str = "designed"):
     """The law run as its generated C, compiled with the system's C compiler (``$CC``, else ``cc``
-    or ``gcc``: ``-std=c99 -Wall -Wextra -Werror -pedantic -O2``) and loaded: software in the
+    or ``gcc``: ``-std=c99 -Wall -Wextra -Wfloat-equal -Werror -pedantic -O2``) and loaded: software in the
     loop. ``simulate`` runs it as any law (step by step); in double it gives the Python law's
     commands to the bit, in float those of ``simulate(..., precision="float")``.
 

@@ -187,10 +187,14 @@ def header_text(prefix, law, form, excitation, fields, precision, realization, l
         f"#define {macro}_H",
         "",
         f"#define {macro}_ORDER {form.order}",
-        f"#define {macro}_SAMPLE_PERIOD {law.sample_period!r}   /* s */",
+        f"#define {macro}_SAMPLE_PERIOD {literal(law.sample_period, precision)}   /* s */",
         f"#define {macro}_LIMIT {literal(limit, precision)}   /* |command| <= limit */",
         "",
         f"typedef {precision} {real};",
+        "",
+        "#ifdef __cplusplus",
+        'extern "C" {   /* C++ firmware links the C functions */',
+        "#endif",
         "",
         "typedef struct {",
         *members,
@@ -201,6 +205,10 @@ def header_text(prefix, law, form, excitation, fields, precision, realization, l
         f"{indent}{real} output_angle, {real} command);",
         f"{real} {prefix}_step({prefix}_state *state, {real} reference, {real} motor_position,",
         f"{' ' * (len(prefix) + len(real) + 7)}{real} output_angle, {real} applied);",
+        "",
+        "#ifdef __cplusplus",
+        "}",
+        "#endif",
         "",
         f"#endif /* {macro}_H */",
         ""])
@@ -255,7 +263,7 @@ def source_text(prefix: str, form: LawForm, excitation, precision: str) -> str:
             "        u -= ETA * s;",
             "    }"]
     hold = [
-        "    if (applied != u)",
+        "    if (!(applied <= u && applied >= u))   /* applied != u, NaN too, without -Wfloat-equal's == */",
         "        return;   /* conditional integration: the state holds while the command saturates */"] \
         if form.hold_when_saturated else []
     update = "x[i] + value" if form.delta_operator else "value"
@@ -338,14 +346,14 @@ def source_text(prefix: str, form: LawForm, excitation, precision: str) -> str:
         "        slope_layer += S[i] * RESET_DIRECTION[i];",
         "    }",
         "    gain = slope - ETA * slope_layer / PHI;   /* inside the boundary layer */",
-        f"    if (gain != {zero}) {{",
+        f"    if (!(gain <= {zero} && gain >= {zero})) {{   /* gain != 0 */",
         "        delta = (command - linear + ETA * layer / PHI) / gain;",
         f"        if (magnitude((layer + delta * slope_layer) / PHI) <= {one}) {{",
         "            best = delta;",
         "            found = 1;",
         "        }",
         "    }",
-        f"    if (slope != {zero} && ETA != {zero})",
+        f"    if (!(slope <= {zero} && slope >= {zero}) && !(ETA <= {zero} && ETA >= {zero}))   /* both != 0 */",
         "        for (i = 0; i < 2; i++) {",
         "            delta = (command - linear + ETA * sides[i]) / slope;",
         f"            if (sides[i] * ((layer + delta * slope_layer) / PHI) >= {one}"

@@ -2,7 +2,7 @@
 into a shared library and run as the law (``GeneratedLaw``), offline and in the graph.
 
 The compiler is ``$CC`` (its words: "gcc -m64" works), else ``cc`` or ``gcc`` on PATH; the code is
-compiled as the export promises, ``-std=c99 -Wall -Wextra -Werror -pedantic``, with ``-O2`` (no
+compiled as the export promises, ``-std=c99 -Wall -Wextra -Wfloat-equal -Werror -pedantic``, with ``-O2`` (no
 -ffast-math: the operations stay in the order written, IEEE arithmetic, no contraction into fused
 multiply-adds in ISO C mode), in a temporary folder that is removed once the library is loaded.
 """
@@ -19,7 +19,7 @@ from .codegen import GeneratedCode, generate
 from .laws import ControlLaw, Measurement
 from .validation import ConfigError
 
-C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
+C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wfloat-equal", "-Werror", "-pedantic", "-O2")
 INSTALL = "install gcc (Debian: apt-get install gcc)"
 C_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
 
