@@ -3,6 +3,7 @@ before its fix: a plot's format checked before the work, the full range of a rep
 shortest dsp study, parameter values a ROS parameter cannot hold (rclpy's own type rule as the
 reference), a quoted number in a parameter file, options in one voice."""
 
+import re
 import subprocess
 
 import pytest
@@ -102,3 +103,28 @@ def test_a_run_option_that_is_no_number_is_answered_in_one_voice(option, capsys)
         main(["run", option, "abc"])
     assert exit_.value.code == 2
     assert f"argument {option}: must be a number (got 'abc')" in one_line(capsys)
+
+
+def test_coefficients_beyond_float32_have_no_float_code(tmp_path, capsys):
+    law = tmp_path / "big.yaml"
+    law.write_text((REPO / "config/controllers/pd.yaml").read_text().replace("kp:", "kp: 1.0e+39 #", 1))
+    assert main(["export", str(law), "--out", str(tmp_path / "c"), "--precision", "float"]) == 2
+    assert "beyond float32's range" in one_line(capsys) and not (tmp_path / "c").exists()
+    assert main(["export", str(law), "--out", str(tmp_path / "d")]) == 0   # in double it has
+
+
+@pytest.mark.parametrize("stem", ["é", "_x", "a--b", "9lives", "__", "x__y", "int", "my law"])
+def test_a_law_file_of_any_name_exports_code_that_compiles(tmp_path, stem):
+    """A file stem with no ASCII letter, a leading or double underscore, a digit first: the C prefix
+    is an identifier C (and C++, which reserves __) leaves to programs, and the code compiles."""
+    import wire_sim as ws
+    from wire_core.laws import load_law_file
+    from wire_core.sil import C_FLAGS
+    source = tmp_path / f"{stem}.yaml"
+    source.write_text((REPO / "config/controllers/pd.yaml").read_text())
+    header, code = ws.export(load_law_file(source), tmp_path / "c")
+    prefix = header.stem
+    assert re.fullmatch(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*", prefix), prefix
+    built = subprocess.run(["gcc", *C_FLAGS, "-c", str(code), "-o", str(tmp_path / "law.o")],
+                           capture_output=True, text=True)
+    assert built.returncode == 0 and not built.stderr, built.stderr

@@ -23,7 +23,7 @@ import numpy as np
 
 from .laws import ControlLaw
 from .laws.base import LawForm
-from .validation import PRECISIONS, REALIZATIONS, one_of
+from .validation import PRECISIONS, REALIZATIONS, ConfigError, one_of
 
 GENERATOR = "wire-sim export (wire_core.codegen)"
 WRAP = 96   # characters per line of a table
@@ -69,9 +69,11 @@ class Cost:
 
 
 def c_name(name: str) -> str:
-    """A C identifier for a law's name (its file stem): other characters become _, a leading digit gets law_."""
-    identifier = re.sub(r"\W", "_", name, flags=re.ASCII)
-    return f"law_{identifier}" if not identifier or identifier[0].isdigit() else identifier
+    """A C identifier for a law's name (its file stem) that is no reserved one: each run of other
+    characters becomes one _, none at either end (a leading _ is the C library's, a double one C++'s);
+    a leading digit gets law_, and a name of no ASCII letter or digit is ``law``."""
+    identifier = re.sub(r"[\W_]+", "_", name, flags=re.ASCII).strip("_")
+    return "law" if not identifier else f"law_{identifier}" if identifier[0].isdigit() else identifier
 
 
 def source_line(law: ControlLaw, shown: str | None) -> str:
@@ -125,11 +127,30 @@ def generate(law: ControlLaw, precision: str = "double", realization: str = "des
     one_of("precision", precision, PRECISIONS)
     realized = law.realized(one_of("realization", realization, REALIZATIONS)) if realization != "designed" else law
     form, excitation = realized.generated_parts()
+    if precision == "float":
+        overflowing(law, form, excitation)
     prefix = c_name(name or (Path(law.source[0]).stem if law.source else law.name))
     fields = state_fields(form, excitation)
     header = header_text(prefix, law, form, excitation, fields, precision, realization, limit,
                          source_line(law, shown_source))
     return GeneratedCode(prefix, precision, header, source_text(prefix, form, excitation, precision), fields)
+
+
+def overflowing(law: ControlLaw, form: LawForm, excitation) -> None:
+    """ConfigError if a number of the law's code rounds beyond float32's range (it would be inf in
+    the DSP's arithmetic: ``inff``, which is no C literal)."""
+    numbers = {"A": form.stored_A, "B": form.B, "C": form.C, "D": form.D, "F": form.F, "G": form.G, "S": form.S,
+               "T": form.T, "eta": form.eta, "phi": form.phi, "RESET_MAP": form.reset_map,
+               "RESET_DIRECTION": form.reset_direction,
+               "excitation": excitation.period if excitation is not None else 0.0}
+    for name, values in numbers.items():
+        values = np.asarray(values, dtype=float).ravel()
+        with np.errstate(over="ignore"):
+            beyond = np.isinf(values.astype(np.float32)) & np.isfinite(values)
+        if beyond.any():
+            raise ConfigError(f"{law.source[0] if law.source else law.name}: its {name} holds "
+                              f"{values[beyond][0]:.3g}, beyond float32's range "
+                              f"({float(np.finfo(np.float32).max):.3g}): the law has no float code")
 
 
 def state_fields(form: LawForm, excitation) -> tuple:
