@@ -26,7 +26,7 @@ from wire_bringup.replay import LOCKSTEP_TOPICS, message_class
 from wire_graph.contract import LOCKSTEP_QOS, nanoseconds
 from wire_graph.pump import SubscriptionPump
 
-from conftest import LiveRun, ros_environment
+from conftest import LiveRun, ros_environment, running_nodes
 
 TICKS = 2500  # 0.5 s
 
@@ -237,6 +237,12 @@ def test_sigkill_of_the_recorder_leaves_a_complete_bag_of_what_it_received(tmp_p
     assert_every_tick_up_to_the_last_chunk(messages)
     custom = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
     assert custom == {"closed": "the recording process ended without closing the bag"}
+    deadline = time.monotonic() + 30   # the writer's last word ("closed", to a recorder that is gone)
+    while any("wire_recorder_node.bagfile" in line for line in running_nodes(int(ros_env["ROS_DOMAIN_ID"]))):
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    log = (tmp_path / "logs" / "recorder.log").read_text()
+    assert "Traceback" not in log and "BrokenPipeError" not in log, log
 
 
 def assert_every_tick_up_to_the_last_chunk(messages):

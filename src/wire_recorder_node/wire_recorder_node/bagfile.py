@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import heapq
 import itertools
 from pathlib import Path
+import os
 import pickle
 import re
 import struct
@@ -310,7 +311,11 @@ def _serve_writer() -> None:
                 break
     finally:
         writer.close(custom_data)
-    sys.stdout.write("closed\n")
+    try:
+        sys.stdout.write("closed\n")
+        sys.stdout.flush()
+    except BrokenPipeError:   # the recording process is gone (kill -9): the bag is closed all the same
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())   # nor a second one at exit
 
 
 @dataclass
