@@ -801,15 +801,16 @@ def test_simulate_and_linear_loop_run_or_refuse_in_one_line(sandboxes, law_choic
                               VALUES.filter(lambda value: not number_in(value, 0, 3600))),
        shape=st.one_of(st.just("square"), SHAPES, VALUES), tolerance=st.one_of(st.none(), VALUES),
        workers=st.sampled_from([None, 1, 1, 0, -1, 1.5, "1", True, 2000]),
-       dask=st.sampled_from([None, None, 5, b"tcp://x", []]))
+       dask=st.sampled_from([None, None, 5, b"tcp://x", []]),
+       progress=st.sampled_from([None, None, lambda done, total: None, 5, "bar", True]))
 def test_sweep_runs_or_refuses_before_any_run_in_one_line(sandboxes, laws, vary, n, sample_seed, run_duration, shape,
-                                                          tolerance, workers, dask):
+                                                          tolerance, workers, dask, progress):
     """wire_sim.sweep (in this process): a Sweep of n plants per law, or one ConfigError."""
     if workers is None:
         workers = 1          # a pool of spawned processes takes seconds: in this process
     with sandboxes() as sandbox:
         result = api(sandbox, lambda: ws.sweep(laws, vary, n, sample_seed, run_duration, shape, tolerance, workers,
-                                               dask))
+                                               dask, progress=progress))
         if not isinstance(result, ConfigError):
             assert all(len(runs) == n for runs in result.runs.values())
 

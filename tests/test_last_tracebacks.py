@@ -5,6 +5,7 @@ reference), a quoted number in a parameter file, options in one voice."""
 
 import re
 import subprocess
+import sys
 
 import pytest
 import yaml
@@ -128,3 +129,19 @@ def test_a_law_file_of_any_name_exports_code_that_compiles(tmp_path, stem):
     built = subprocess.run(["gcc", *C_FLAGS, "-c", str(code), "-o", str(tmp_path / "law.o")],
                            capture_output=True, text=True)
     assert built.returncode == 0 and not built.stderr, built.stderr
+
+
+@pytest.mark.parametrize("progress", [5, "bar", True])
+def test_a_sweep_progress_that_is_no_callable_is_refused(progress):
+    import wire_sim as ws
+    with pytest.raises(ConfigError, match=r"^progress: must be a callable progress\(runs_done, runs_in_all\) or None"):
+        ws.sweep("pd", "kj=5000:7000", n=1, duration=0.002, workers=1, progress=progress)
+
+
+@pytest.mark.parametrize("laws", ["pd,smc", "identify_triangle"])
+def test_the_compare_laws_example_prints_every_metric_or_n_a(tmp_path, laws):
+    """Its documented option, and a law whose run has no settling time."""
+    result = subprocess.run([sys.executable, str(REPO / "examples/compare_laws.py"), "--laws", laws, "--out",
+                             str(tmp_path / "c.png")], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
+    assert len([line for line in result.stdout.splitlines() if "steady-state error" in line]) == len(laws.split(","))

@@ -94,6 +94,9 @@ def sweep(laws, vary=DEFAULT_VARY, n: int = 100, seed: int = 0, duration: float 
     if dask is not None:
         instance("--dask", dask, str, "a scheduler's address")
     base = PlantParameters.identified()
+    if progress is not None and not callable(progress):
+        raise ConfigError(f"progress: must be a callable progress(runs_done, runs_in_all) or None "
+                          f"(got {type(progress).__name__} {progress!r:.60})")
     instance("--laws", laws, (str, list, tuple), "law names: a list, or one comma-separated string")
     laws = [name for name in laws.split(",") if name] if isinstance(laws, str) else list(laws)
     if not laws:
