@@ -145,3 +145,25 @@ def test_the_compare_laws_example_prints_every_metric_or_n_a(tmp_path, laws):
                              str(tmp_path / "c.png")], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
     assert len([line for line in result.stdout.splitlines() if "steady-state error" in line]) == len(laws.split(","))
+
+
+@pytest.mark.parametrize("duration", ["100", "0"])
+def test_a_run_out_of_wall_time_writes_its_summary_trace_and_bag_of_what_ran(tmp_path, ros_env, duration):
+    """--timeout stops the run as Ctrl-C does: the summary, the trace and the bag of the ticks that
+    ran, then one line and status 2 (a run until stopped says so instead of "of 0 ticks")."""
+    import numpy as np
+    from wire_recorder_node.bagfile import bag_info
+    import json
+    result = subprocess.run(["wire-sim", "run", "--duration", duration, "--timeout", "2", "--json", "--trace",
+                             str(tmp_path / "t.csv"), "--bag", str(tmp_path / "bag"), "--log-dir", str(tmp_path / "log")],
+                            env=ros_env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, result.stderr
+    summary = json.loads(result.stdout)
+    ticks = summary["ticks"]
+    expected = f"of {round(float(duration) / 2e-4)} ticks)" if duration != "0" else "ticks, the run going until stopped)"
+    assert result.stderr.splitlines()[-1] == (f"wire-sim: run timed out after 2 s of wall time ({ticks} {expected}; "
+                                              "nodes stopped"), result.stderr
+    assert summary["timed_out"] and not summary["interrupted"] and ticks > 0
+    assert len(np.genfromtxt(tmp_path / "t.csv", delimiter=",", names=True)) == ticks
+    states = [topic.count for topic in bag_info(tmp_path / "bag")["topics"] if topic.topic == "/wire/joint_states"]
+    assert states and ticks <= states[0] <= ticks + 1

@@ -237,7 +237,7 @@ def run_command(args) -> int:
 
 def report_run(args, graph, parameters: dict, reference, first_law: str, dashboard, served, files) -> int:
     """Run the graph, write its files, print its summary (the summary so far when interrupted);
-    130 if interrupted. A served web viewer keeps serving after a complete run until Ctrl-C,
+    130 if interrupted, 2 after the line saying it timed out. A served web viewer keeps serving after a complete run until Ctrl-C,
     which then ends it normally (status 0)."""
     from wire_graph.runtime import stop_on_signals
 
@@ -253,6 +253,11 @@ def report_run(args, graph, parameters: dict, reference, first_law: str, dashboa
     if graph.interrupted:
         print("wire-sim: interrupted; nodes stopped", file=sys.stderr)
         return 130
+    if graph.timed_out:
+        of = f"of {round(graph.duration / graph.tick)} ticks" if graph.duration else "ticks, the run going until stopped"
+        print(f"wire-sim: run timed out after {graph.timeout:g} s of wall time ({summary['ticks']} {of}); nodes stopped",
+              file=sys.stderr)
+        return 2
     if served and served.poll() is None:  # not dropped mid-run (gone, and warned about)
         print("wire-sim: run complete; the web viewer keeps serving until Ctrl-C", file=sys.stderr)
         try:
@@ -291,6 +296,7 @@ def run_summary(args, graph, monitor, parameters: dict, reference, first_law: st
                "mode": "processes" if args.processes else "composed", "schedule_misses": graph.misses,
                **run_figures(graph.node_figures), "outside_subscribers": graph.outside_subscribers,
                "interrupted": graph.interrupted,
+               "timed_out": graph.timed_out,
                "logs": str(args.log_dir)}
     if monitor.reference_changes:   # the first one's time exactly, from the recorded reference
         summary["reference_changes"] = [{"time": stretch * TICK if index == 0 else moment, "parameters": values}
@@ -372,7 +378,7 @@ def format_summary(summary: dict) -> str:
     simulated = f"{summary['ticks'] * TICK:g} s simulated"
     if not summary["duration"]:
         simulated += " (until stopped)"
-    elif summary["interrupted"]:
+    elif summary["interrupted"] or summary["timed_out"]:
         simulated += f" of {summary['duration']:g}"
     header = f"wire-sim run: law {summary['law']}, {summary['reference']} at {summary['frequency']:g} Hz"
     for change in summary.get("reference_changes", []):

@@ -96,6 +96,7 @@ class GraphRun:
     node_figures: dict = field(default_factory=dict)  # node name -> {figure: value} at the end
     misses: int | None = None     # composed: passes of the schedule that had to wait
     interrupted: bool = False     # a SIGINT/SIGTERM came during the run: it ended there
+    timed_out: bool = False       # the run reached its wall-clock limit (timeout): it ended there
     container: object = None      # composed: the Container, once it exists
     outside_subscribers: dict = field(default_factory=dict)  # Monitor.outside_subscribers at the end
     monitor: object = None        # the run's Monitor, once it exists
@@ -199,9 +200,13 @@ class GraphRun:
         if self.container is not None:
             self.container.stop()
 
+    @property
+    def stopped(self) -> bool:
+        """The run was ended early: interrupted, or out of wall time."""
+        return self.interrupted or self.timed_out
+
     def watcher(self, monitor: "Monitor"):
         """watch(final): progress, live dashboard and the wall-clock limit, called between batches."""
-        expected = round(self.duration / self.tick)
         deadline = time.monotonic() + self.timeout
         next_report = 0.0
 
@@ -215,9 +220,10 @@ class GraphRun:
                       f"({'composed' if self.composed else 'processes'})", file=sys.stderr, flush=True)
             if monitor.foreign:
                 raise GraphError(foreign_line(monitor, self.domain_id))
-            if time.monotonic() > deadline and not final:
-                raise GraphError(f"run timed out after {self.timeout:g} s of wall time "
-                                 f"({len(monitor.log)} of {expected} ticks)")
+            if time.monotonic() > deadline and not final and not self.timed_out:
+                self.timed_out = True   # stopped as an interrupt stops it: the summary and files of what ran
+                if self.container is not None:
+                    self.container.stop()
             if self.dashboard is not None and (final or len(monitor.log) - monitor.shown >= DASHBOARD_BATCH):
                 monitor.show(self.dashboard)
             if time.monotonic() >= next_report:
@@ -241,7 +247,7 @@ class GraphRun:
                 self.start(role, parameter_file, directory)
             self.watch(monitor, directory)
             self.outside_subscribers = monitor.outside_subscribers()
-            if self.interrupted:
+            if self.stopped:
                 self.stop(monitor)
             if self.bag:
                 self.wait_for_recorder(directory)
@@ -271,7 +277,7 @@ class GraphRun:
         expected = round(self.duration / self.tick)
         watch = self.watcher(monitor)
         plant_done_at = None
-        while not self.interrupted and not (expected and monitor.tally.complete(expected)):  # 0: until stopped
+        while not self.stopped and not (expected and monitor.tally.complete(expected)):  # 0: until stopped
             received = monitor.pump.pump(timeout_sec=0.05)
             if self.processes["plant"].poll() == 0:   # the run is over (with samples the watchdog
                 if received or plant_done_at is None:  # answered, or cut short): drain until quiet
@@ -287,7 +293,7 @@ class GraphRun:
             watch()
         status_deadline = time.monotonic() + 1.0
         while (monitor.status is None or contract.NODE_NAMES["plant"] not in monitor.diagnostics) \
-                and time.monotonic() < status_deadline and not self.interrupted:
+                and time.monotonic() < status_deadline and not self.stopped:
             monitor.pump.pump(timeout_sec=0.05)
         watch(True)
         return monitor
