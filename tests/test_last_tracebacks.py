@@ -167,3 +167,16 @@ def test_a_run_out_of_wall_time_writes_its_summary_trace_and_bag_of_what_ran(tmp
     assert len(np.genfromtxt(tmp_path / "t.csv", delimiter=",", names=True)) == ticks
     states = [topic.count for topic in bag_info(tmp_path / "bag")["topics"] if topic.topic == "/wire/joint_states"]
     assert states and ticks <= states[0] <= ticks + 1
+
+
+@pytest.mark.parametrize("words, message", [
+    (["run", "--sil-precision", "float", "--duration", "0.01"], "--sil-precision: sets the arithmetic of the laws run"),
+    (["run", "--sil-realization", "schur", "--duration", "0.01"], "--sil-realization: sets the arithmetic"),
+    (["replay", str(BAG), "--json"], "--json: the comparison of replay --law LAW"),
+    (["replay", str(BAG), "--out", "x.png"], "--out: the comparison of replay --law LAW"),
+])
+def test_an_option_that_would_be_ignored_is_refused(tmp_path, monkeypatch, capsys, words, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(words) == 2
+    assert one_line(capsys).startswith(f"wire-sim: {message}")
+    assert list(tmp_path.iterdir()) == []

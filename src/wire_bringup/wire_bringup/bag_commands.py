@@ -71,6 +71,9 @@ def replay_command(args, config: Path) -> int:
     from .replay import replay_bag
     if args.law:
         return rerun_with_law(args, config)
+    for option in ("json", "out"):
+        if getattr(args, option):
+            raise ConfigError(f"--{option}: the comparison of replay --law LAW; a replay on DDS has none")
     info = bag_info(args.bag)
     available = {topic.topic: topic.type for topic in info["topics"]}
     topics = args.topics or list(available)

@@ -150,6 +150,9 @@ def graph_parameters(args) -> dict:
         controller["sil"] = args.sil or ",".join(dict.fromkeys(named))
     for key in ("sil_precision", "sil_realization"):
         if getattr(args, key) is not None:
+            if not controller.get("sil"):
+                raise ConfigError(f"--{key.replace('_', '-')}: sets the arithmetic of the laws run as their "
+                                  "generated C, and none is: give --sil too")
             controller[key] = getattr(args, key)
     if args.duration is not None:
         plant["duration"] = args.duration
