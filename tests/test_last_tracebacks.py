@@ -180,3 +180,24 @@ def test_an_option_that_would_be_ignored_is_refused(tmp_path, monkeypatch, capsy
     assert main(words) == 2
     assert one_line(capsys).startswith(f"wire-sim: {message}")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("words, message", [
+    (["run", "--switch", "nan:hinf"], "switch: nan:hinf: the time: must be finite (got nan)"),
+    (["run", "--switch=-1:pd"], "switch: -1:pd: the time: must be in [0, 3600] (got -1.0)"),
+    (["sweep", "--map", "kj,kj", "--vary", "kj=-10%:+10%,friction=4:8"], "--map: expected two different ones"),
+])
+def test_a_value_out_of_its_range_is_named_in_the_validation_layers_words(tmp_path, monkeypatch, capsys, words,
+                                                                         message):
+    monkeypatch.chdir(tmp_path)
+    assert main(words) == 2
+    assert one_line(capsys).startswith(f"wire-sim: {message}")
+
+
+def test_a_list_for_a_number_parameter_is_echoed_as_the_file_gave_it(tmp_path, ros_env):
+    params = tmp_path / "p.yaml"
+    params.write_text("wire_plant:\n  ros__parameters:\n    coulomb_friction: [1.0]\n")
+    result = subprocess.run(["wire-sim", "run", "--params", str(params), "--duration", "0.01", "--log-dir",
+                             str(tmp_path / "log")], env=ros_env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and result.stderr.endswith("coulomb_friction: must be a number (got [1.0])\n"), \
+        result.stderr

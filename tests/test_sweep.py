@@ -249,7 +249,7 @@ def test_sweep_command_writes_results_plots_and_progress(tmp_path):
     (["--duration", "nan"], "wire-sim sweep: argument --duration: must be finite (got nan)"),
     (["--reference", "sawtooth"], "wire-sim: --reference: must be one of sine, square, step, triangle (got 'sawtooth')"),
     (["--laws", "nolaw"], "wire-sim: --laws: no coefficient file"),
-    (["--map", "kj,mass"], "wire-sim: --map: expected two of the varied parameters"),
+    (["--map", "kj,mass"], "wire-sim: --map: expected two different ones of the varied parameters"),
     (["--dask", "tcp://127.0.0.1:9"], "wire-sim: --dask: cannot reach the scheduler at tcp://127.0.0.1:9"),
 ])
 def test_bad_sweep_arguments_give_one_line(tmp_path, arguments, reason):

@@ -104,8 +104,9 @@ def _map_axes(text, variations) -> tuple[int, int | None]:
     names = [v.name for v in variations]
     if text:
         wanted = [ALIASES.get(n.strip(), n.strip()) for n in text.split(",")]
-        if len(wanted) != 2 or not all(w in names for w in wanted):
-            raise ConfigError(f"--map: expected two of the varied parameters {', '.join(names)} (got {text!r})")
+        if len(wanted) != 2 or not all(w in names for w in wanted) or wanted[0] == wanted[1]:
+            raise ConfigError(f"--map: expected two different ones of the varied parameters {', '.join(names)} "
+                              f"(got {text!r})")
         return names.index(wanted[0]), names.index(wanted[1])
     if "coulomb_friction" in names and "backlash" in names:
         return names.index("coulomb_friction"), names.index("backlash")

@@ -48,9 +48,10 @@ def parse_schedule(text: str) -> list[tuple[float, str]]:
     for item in filter(None, (part.strip() for part in text.split(","))):
         when, _, name = item.partition(":")
         try:
-            moment = within("switch", float(when), 0.0, MAX_DURATION)
+            number = float(when)
         except ValueError:
             raise ConfigError(f"switch: expected TIME:LAW items separated by commas (got {item!r})") from None
+        moment = within(f"switch: {item}: the time", number, 0.0, MAX_DURATION)   # nan, inf, -1 in its words
         if not name:
             raise ConfigError(f"switch: expected TIME:LAW items separated by commas (got {item!r})")
         schedule.append((moment, name))

@@ -1,6 +1,7 @@
 """ROS parameters from the core's configuration dataclasses, validated by the core itself, and
 refused in the project's words (``NAME: reason (got VALUE)``) at start-up and at run time alike."""
 
+import array
 from dataclasses import fields, is_dataclass, replace
 import os
 from pathlib import Path
@@ -72,21 +73,26 @@ def config_with(config, changes: dict, prefix: str = ""):
         raise ConfigError(message if message.startswith(prefix) else prefix + message) from None
 
 
+def shown(value) -> str:
+    """A parameter's value as its file gave it: rclpy holds a list of numbers as an array.array."""
+    return repr(value.tolist() if isinstance(value, array.array) else value)
+
+
 def _coerce(name, value, default):
     """Accept an int for a float parameter; refuse any other change of type."""
     if isinstance(default, bool):
         if not isinstance(value, bool):
-            raise ConfigError(f"{name}: must be true or false (got {value!r})")
+            raise ConfigError(f"{name}: must be true or false (got {shown(value)})")
         return value
     if isinstance(value, bool):
         raise ConfigError(f"{name}: must be a {'number' if isinstance(default, (int, float)) else 'string'} "
-                          f"(got {value!r})")
+                          f"(got {shown(value)})")
     if isinstance(default, float) and isinstance(value, int):
         return float(value)
     if isinstance(default, (int, float)) and not isinstance(value, (int, float)):
-        raise ConfigError(f"{name}: must be a number (got {value!r})")
+        raise ConfigError(f"{name}: must be a number (got {shown(value)})")
     if isinstance(default, str) and not isinstance(value, str):
-        raise ConfigError(f"{name}: must be a string (got {value!r})")
+        raise ConfigError(f"{name}: must be a string (got {shown(value)})")
     return value
 
 
@@ -99,7 +105,7 @@ def check_type(parameter: Parameter, expected: Parameter.Type) -> None:
     rule: 5 is no floating-point number, 5.0 is)."""
     if parameter.type_ != expected:
         words = TYPE_WORDS.get(expected, f"of type {expected.name.lower()}")
-        raise ConfigError(f"{parameter.name}: must be {words} (got {parameter.value!r})")
+        raise ConfigError(f"{parameter.name}: must be {words} (got {shown(parameter.value)})")
 
 
 def check_range(parameter: Parameter, descriptor: ParameterDescriptor) -> None:
