@@ -1079,7 +1079,9 @@ def test_run_checks_everything_before_the_graph_in_one_line(sandboxes, argv, par
        node=st.sampled_from(["wire_plant", "dsp_bridge", "wire_controller", "plant", ""]),
        name=st.sampled_from(["backlash", "law", "faults.noise", "gain", ""]),
        value=st.one_of(st.sampled_from(["0.5", "[1,", "hinf", ".inf", "1e400", "{a: [", "!!python/name:os.system", "",
-                                        "&a [*a]", "'", "- -", "\t", "\x1f", "!!float x"]), text_without_nul(8)),
+                                        "&a [*a]", "'", "- -", "\t", "\x1f", "!!float x", "{a: 1}", "[]", "[1, 2.5]",
+                                        "[[1]]", "~", "[1, a]", "[{a: 1}]", "5e-324", "-0.0"]),
+                       text_without_nul(8)),
        domain=st.sampled_from([[], ["--domain-id", "300"], ["--domain-id", "x"], ["--domain-id", "7"]]))
 def test_switch_and_param_refuse_a_bad_value_before_the_graph_in_one_line(sandboxes, command, node, name, value,
                                                                           domain):
@@ -1087,6 +1089,29 @@ def test_switch_and_param_refuse_a_bad_value_before_the_graph_in_one_line(sandbo
     argv = (["switch", value] if command == "switch" else ["param", node, name, value]) + domain
     with sandboxes() as sandbox:
         assert_answered(sandbox, argv, wire_sim(sandbox, argv, {"ROS_DOMAIN_ID": None}))
+
+
+@fuzz(25)
+@given(kp=st.one_of(st.floats(3.0e38, 1e300), st.sampled_from([3.4028234e38, 3.4028236e38, 1e39, 1e-46, 5e-324])),
+       precision=st.sampled_from(["float", "double"]))
+def test_an_exported_law_compiles_or_its_coefficients_are_refused_in_one_line(tmp_path_factory, kp, precision):
+    """Coefficients about float32's range (and below its smallest subnormal): export writes C that
+    compiles without a warning, or refuses in one ConfigError; never C holding ``inff``."""
+    from wire_core.sil import C_FLAGS
+    folder = tmp_path_factory.mktemp("export")
+    document = yaml.safe_load((REPO / "config/controllers/pd.yaml").read_text())
+    document["coefficients"]["kp"] = kp
+    law_file = folder / "big.yaml"
+    law_file.write_text(yaml.safe_dump(document))
+    try:
+        header, source = ws.export(ws.law(law_file), folder / "c", precision)
+    except ConfigError as error:
+        assert "\n" not in str(error), error
+        return
+    assert "inf" not in source.read_text().replace("info", "")
+    built = subprocess.run(["gcc", *C_FLAGS, "-c", str(source), "-o", str(folder / "law.o")], capture_output=True,
+                           text=True)
+    assert built.returncode == 0 and not built.stderr, built.stderr
 
 
 # -- wire-sim run itself ----------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from wire_core.identification import resonance
 from wire_core.plant import PlantParameters
 
 from conftest import REPO, ros_environment
+from docs_blocks import shell_blocks
 
 DEFAULT = PlantParameters.identified()
 OTHER = {"wire_stiffness": 0.7 * DEFAULT.wire_stiffness, "coulomb_friction": 3.0, "backlash": 0.0005}
@@ -283,9 +284,7 @@ def test_the_documented_workflow_runs_as_written(experiment, tmp_path):
     rest runs, the identified design included, on the plant and on the identified model."""
     _, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
-    page = (REPO / "docs/identification.md").read_text()
-    block = page.split("```\n", 2)[1].replace("\\\n", " ")
-    commands = [line.split() for line in block.splitlines() if line.strip()]
+    commands = shell_blocks(REPO / "docs/identification.md")[0].commands()
     recordings = [words for words in commands if "--bag" in words]
     assert [words[2:words.index("--bag")] for words in recordings] == [EXCITATION, TRIANGLE]
     (tmp_path / "bags").mkdir()

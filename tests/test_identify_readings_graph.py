@@ -21,6 +21,7 @@ from wire_core.identification import resonance
 from wire_core.plant import PlantParameters
 
 from conftest import REPO, ros_environment
+from docs_blocks import shell_blocks
 from test_identify_graph import EXCITATION, SQUARE, TRIANGLE, designed_and_run, plant_file, wire_sim
 
 DEFAULT = PlantParameters.identified()
@@ -125,8 +126,7 @@ def test_the_documented_readings_commands_run_as_written(experiment, tmp_path):
     without them, to the last digit."""
     _, _, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
-    block = (REPO / "docs/identification.md").read_text().split("```\n")[3].replace("\\\n", " ")
-    commands = [line.split() for line in block.splitlines() if line.strip()]
+    commands = shell_blocks(REPO / "docs/identification.md")[1].commands()
     recordings = [words for words in commands if "--bag" in words]
     noise = ["--params", "config/sensor_noise.yaml"]
     assert [words[2:words.index("--bag")] for words in recordings] == [EXCITATION + noise, TRIANGLE + noise]
