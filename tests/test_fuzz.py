@@ -1013,7 +1013,7 @@ def test_design_hinf_refuses_its_bad_options_in_one_line_before_the_design(sandb
 
 
 @fuzz(2)
-@given(out=st.sampled_from(["new.yaml", "out/new.yaml", "report.md"]),
+@given(out=st.sampled_from(["new.yaml", "out/new.yaml", "pd.yaml"]),
        figures=st.sampled_from(["figs", "folder", "empty"]), plant=st.sampled_from([None, "params.yaml"]))
 def test_design_hinf_with_valid_options_writes_its_files_and_nothing_else(sandboxes, out, figures, plant):
     """wire-sim design hinf --out, --figures in the sandbox, --overwrite: the coefficient file and the

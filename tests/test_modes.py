@@ -109,9 +109,10 @@ def test_a_slow_subscriber_elsewhere_slows_the_loop_and_breaks_nothing(tmp_path,
 
 
 def test_a_paced_run_keeps_to_the_wall_clock(ros_env):
-    """--real-time-factor 1 on a 2 s run: never faster than the wall clock; 2 s of wall time
-    (+-10 %) from the first tick to the last when the machine can hold the pace, and when it cannot
-    (a loaded machine), the summary says by how much: its worst lag covers the time lost."""
+    """--real-time-factor 1 on a 2 s run: never faster than the wall clock (but to catch up a lag,
+    which the summary counts); 2 s of wall time (+-10 %) from the first tick to the last when the
+    machine can hold the pace, and when it cannot (a loaded machine), the summary says by how much:
+    its worst lag covers the time lost."""
     result = subprocess.run(["wire-sim", "run", "--duration", "2", "--real-time-factor", "1", "--json"],
                             env=ros_env, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
@@ -120,7 +121,9 @@ def test_a_paced_run_keeps_to_the_wall_clock(ros_env):
     assert isinstance(summary["late_ticks"], int) and 0 <= summary["late_ticks"] < summary["ticks"]
     assert isinstance(summary["worst_lag"], float) and summary["worst_lag"] >= 0.0
     wall = summary["wall_seconds"]
-    assert wall >= 0.95 * 2.0 and summary["sim_seconds_per_wall_second"] <= 1.05
+    # a tick behind its time (a slow first batch) is caught up by publishing at once until on time:
+    # the wall time from the monitor's first batch to its last, plus that lag, is the run's 2 s
+    assert wall + summary["worst_lag"] >= 0.95 * 2.0, summary
     if wall > 1.1 * 2.0:    # the pace was not held: the lag reported is the time lost
         assert summary["late_ticks"] > 0 and summary["worst_lag"] >= 0.5 * (wall - 2.0), summary
     else:

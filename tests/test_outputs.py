@@ -208,7 +208,7 @@ def test_the_bag_tools_refuse_their_existing_targets(tmp_path, ros_env):
     with --overwrite; a folder in its place refused."""
     bag = tmp_path / "bag"
     assert wire_sim(ros_env, "run", "--duration", "0.1", "--bag", bag).returncode == 0
-    out = tmp_path / "out"
+    out = tmp_path / "out.png"   # a name both take: rrd any, replay --law a figure's
     for words in (["rrd", bag, "-o", out], ["replay", bag, "--law", "smc", "--out", out]):
         out.write_text("earlier")
         refused = wire_sim(ros_env, *words)

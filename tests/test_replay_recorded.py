@@ -152,12 +152,12 @@ def test_the_recorded_run_is_labelled_with_every_law_it_used(switched_run, ros_e
     replay = json.loads(result.stdout)
     assert replay["recorded_laws"] == [{"time": t, "law": name} for name, t in first.items()]
     assert set(replay["metrics"]) == {"pd->hinf->smc (recorded)", "pd (re-run)"}
-    text = wire_sim(ros_env, "replay", str(switched_run), "--law", "pd", "--out", str(switched_run / "text.png"))
+    text = wire_sim(ros_env, "replay", str(switched_run), "--law", "pd", "--out", str(switched_run.with_name("text.png")))
     assert text.returncode == 0, text.stderr
     lines = text.stdout.splitlines()
     assert lines[0].startswith("pd->hinf->smc (recorded)  RMS error ")
     assert "recorded laws  pd from 0 s, hinf from 0.2 s, smc from 0.4 s" in lines
-    assert (switched_run / "text.png").stat().st_size > 10000
+    assert switched_run.with_name("text.png").stat().st_size > 10000
 
 
 def copy_with_event(source, bag, node: str, name: str, value: float, log_time: int, description: dict):
