@@ -91,7 +91,8 @@ $(BUILD_STAMP): $(PATCH_STAMP) $(SRC_LIST) $(addprefix $(ROOT)/,$(SRC_FILES))
 	@echo "setup: building workspace…"
 	@cd $(ROOT) && $(VENV_ENV) $(COLCON_ENV) colcon build $(COLCON_ARGS)
 	@echo "setup: compiling the numba kernels into their cache…"
-	@cd $(ROOT) && . ./setup.bash && python -m wire_core.kernels
+	@cd $(ROOT) && . ./setup.bash && { python -m wire_core.kernels graph & graph=$$!; \
+	  python -m wire_core.kernels offline && wait $$graph; }
 	@touch $@
 
 # The example plug-in law package (docs/plugins.md), editable: only its entry points (pyproject.toml)

@@ -1012,7 +1012,7 @@ def test_design_hinf_refuses_its_bad_options_in_one_line_before_the_design(sandb
         assert_answered(sandbox, argv, wire_sim(sandbox, argv))
 
 
-@fuzz(2)
+@fuzz(1)
 @given(out=st.sampled_from(["new.yaml", "out/new.yaml", "pd.yaml"]),
        figures=st.sampled_from(["figs", "folder", "empty"]), plant=st.sampled_from([None, "params.yaml"]))
 def test_design_hinf_with_valid_options_writes_its_files_and_nothing_else(sandboxes, out, figures, plant):

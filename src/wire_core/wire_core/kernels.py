@@ -7,6 +7,8 @@ cache), long enough for the bridge's watchdog to take the controller for dead. E
 ``python -m wire_core.kernels`` to fill the cache once, for every process after it.
 """
 
+import sys
+
 import numpy as np
 
 from . import node_ticks
@@ -48,6 +50,10 @@ def load_offline_kernels() -> None:
                     PlantParameters.identified(), 2)
 
 
-if __name__ == "__main__":   # make setup: fill the cache once, so that no process compiles
-    load_kernels()
-    load_offline_kernels()
+if __name__ == "__main__":   # make setup: fill the cache once, so that no process compiles;
+    # "graph" and "offline" in two processes at once (numba writes a cache file whole, by a rename)
+    parts = sys.argv[1:] or ["graph", "offline"]
+    if "graph" in parts:
+        load_kernels()
+    if "offline" in parts:
+        load_offline_kernels()
