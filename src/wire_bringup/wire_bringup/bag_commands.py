@@ -83,7 +83,8 @@ def replay_command(args, config: Path) -> int:
     domain_id = own_domain_id(args.domain_id, "replay")
     print(f"replaying {args.bag} on ROS_DOMAIN_ID {domain_id}", file=sys.stderr, flush=True)
     pace = replay_bag(args.bag, {topic: available[topic] for topic in topics}, domain_id, args.rate, args.loop,
-                      progress="replay", wait_for_subscribers=args.wait_for_subscribers)
+                      progress=sum(topic.count for topic in info["topics"] if topic.topic in topics),
+                      wait_for_subscribers=args.wait_for_subscribers)
     print(f"replayed {pace.messages} messages from {args.bag}: {pace.recorded:.3f} s of recording in {pace.wall:.3f} s")
     if not pace.kept(args.rate):
         print(f"wire-sim replay: --rate {args.rate:g} not held: this machine published at rate {pace.held():.3g} "

@@ -8,6 +8,7 @@ rate beyond that is said once, at the end, with the rate it held.
 
 from dataclasses import dataclass
 import importlib
+import sys
 import time
 
 import rclpy
@@ -48,12 +49,13 @@ class Pace:
         return held is None or held >= HELD * rate
 
 
-def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool, progress: str | None = None,
+def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool, progress: int = 0,
                wait_for_subscribers: float = 0.0) -> Pace:
     """Publish every message of ``topics`` ({topic: type}) at its log time / rate, in one pass over
     the bag each time round (``loop``: until stopped); what was kept (the last time round). The
     first message goes out at once, as ``ros2 bag play``'s does, or once every topic has a
-    subscriber, waiting at most ``wait_for_subscribers`` s."""
+    subscriber, waiting at most ``wait_for_subscribers`` s. ``progress``: the messages of one pass,
+    for a bar of those published (on a terminal, once the replay has run 2 s)."""
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -66,7 +68,7 @@ def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool, progr
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in publishers.values()):
             time.sleep(0.05)
         while True:
-            pace = _publish(open_bag(bag, list(topics), progress), publishers, rate)
+            pace = _publish(open_bag(bag, list(topics)), publishers, rate, progress)
             if not loop:
                 break
         for publisher in publishers.values():
@@ -76,7 +78,11 @@ def replay_bag(bag, topics: dict, domain_id: int, rate: float, loop: bool, progr
         rclpy.try_shutdown(context=context)
 
 
-def _publish(reader, publishers: dict, rate: float) -> Pace:
+def _publish(reader, publishers: dict, rate: float, messages: int = 0) -> Pace:
+    from tqdm import tqdm
+    bar = tqdm(total=messages, unit="msg", unit_scale=True, desc="replay", file=sys.stderr, delay=2.0,
+               disable=not messages or not sys.stderr.isatty(), leave=False)
+    step = max(1, messages // 200)   # messages between two updates of the bar
     pace, scale = Pace(), 1e-9 / rate
     start = first = last = None
     clock, sleep = time.monotonic, time.sleep
@@ -97,6 +103,9 @@ def _publish(reader, publishers: dict, rate: float) -> Pace:
             targets[topic](buffers[owner][begin:begin + length])
             pace.messages += 1
             last = stamp
+            if pace.messages % step == 0:
+                bar.update(step)
+    bar.close()
     check(reader)
     if start is not None:
         pace.recorded, pace.wall = (last - first) * 1e-9, clock() - start
