@@ -204,9 +204,11 @@ def test_a_list_for_a_number_parameter_is_echoed_as_the_file_gave_it(tmp_path, r
 
 
 def test_a_replay_on_a_terminal_shows_the_messages_it_has_published(tmp_path, ros_env):
-    """On a pty (``script``), a replay of more than 2 s shows tqdm's bar of the messages published."""
+    """On a pty (``script``, 100 columns: its size is the parent's, none here), a replay of more than
+    2 s shows tqdm's bar of the messages published."""
     bag = REPO / "tests/data/string_qos_bag"     # 0.01 s recorded: at rate 0.004, 2.5 s
-    result = subprocess.run(["script", "-qec", f"wire-sim replay {bag} --rate 0.004", "/dev/null"], env=ros_env,
+    result = subprocess.run(["script", "-qec", f"stty cols 100 rows 30; wire-sim replay {bag} --rate 0.004",
+                             "/dev/null"], env=ros_env,
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout
     assert re.search(r"replay: +\d+%\|", result.stdout), result.stdout
