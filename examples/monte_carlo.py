@@ -37,9 +37,9 @@ def main():
              title=f"{args.n} plants per law (wire stiffness +-30 %)")
     axis.legend()
     figure.tight_layout()
-    figure.savefig(args.out, dpi=100)
+    ws.save_figure(figure, args.out, overwrite=True)   # a rerun replaces it
     print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":
-    main()
+    ws.run_script(main)

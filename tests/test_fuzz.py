@@ -49,6 +49,7 @@ import random
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 
 from hypothesis import HealthCheck, Phase, example, given, note, seed, settings, strategies as st
@@ -1112,6 +1113,44 @@ def test_an_exported_law_compiles_or_its_coefficients_are_refused_in_one_line(tm
     built = subprocess.run(["gcc", *C_FLAGS, "-c", str(source), "-o", str(folder / "law.o")], capture_output=True,
                            text=True)
     assert built.returncode == 0 and not built.stderr, built.stderr
+
+
+EXAMPLE_OUTS = st.sampled_from(["new.png", "figure.png", "new.txt", "new", "folder", "bag/x.png", "cut.mcap", "new.pdf"])
+EXAMPLE_LAWS = st.sampled_from(["pd", "identify_triangle", "nolaw", "", ",", "pd,,smc", "fakebag"])
+EXAMPLES = {"compare_laws.py": {"--laws": EXAMPLE_LAWS, "--out": EXAMPLE_OUTS},
+            "design_rho.py": {"--rho": numbers_text(["800"]).filter(lambda text: text != "800"), "--out": EXAMPLE_OUTS},
+            "monte_carlo.py": {"--laws": EXAMPLE_LAWS, "--n": st.sampled_from(["0", "-1", "abc", "1.5", "1"]),
+                               "--out": EXAMPLE_OUTS},
+            "bag_tracking_error.py": {"--out": EXAMPLE_OUTS}}
+
+
+@st.composite
+def example_command_lines(draw) -> list:
+    """An example script (examples/) with generated options; bag_tracking_error with a generated bag."""
+    name = draw(st.sampled_from(sorted(EXAMPLES)))
+    words = [name] + ([draw(BAG_INPUTS)] if name == "bag_tracking_error.py" else [])
+    return words + options(draw, EXAMPLES[name], at_most=2)
+
+
+@fuzz(6)
+@given(argv=example_command_lines())
+def test_an_example_runs_or_refuses_in_one_line(sandboxes, argv):
+    """The examples' options: status 0, or 2 with one line naming the script (argparse's usage and
+    error for what it parses itself); no traceback; nothing that existed changed but the figure
+    the script was told to write."""
+    with sandboxes() as sandbox:
+        argv = [sandbox.path(word) for word in argv]
+        result = subprocess.run([sys.executable, str(REPO / "examples" / argv[0]), *argv[1:]], cwd=sandbox.root,
+                                env=dict(os.environ, WIRE_SIM_CONFIG=str(sandbox.root / "config")),
+                                capture_output=True, text=True, timeout=300)
+        note(f"{argv} -> {result.returncode}: {result.stderr[-800:]}")
+        assert result.returncode in (0, 2) and "Traceback" not in result.stderr, result.stderr[-2000:]
+        if result.returncode == 2:
+            lines = result.stderr.splitlines()
+            assert (len(lines) == 1 and lines[0].startswith(f"{argv[0]}: ")) or \
+                (len(lines) == 2 and lines[0].startswith("usage: ") and ": error: " in lines[1]), result.stderr
+        out = argv[argv.index("--out") + 1] if "--out" in argv else None
+        sandbox.check(replaced={out} if out and result.returncode == 0 else (), wrote=result.returncode == 0)
 
 
 # -- wire-sim run itself ----------------------------------------------------------------------------

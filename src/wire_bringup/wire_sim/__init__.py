@@ -28,7 +28,8 @@ from .codegen import export, generated_law
 from .design import HinfDesign, design_hinf
 from .models import coefficient_file, law, plant, reference
 from .runs import Run, linear_loop, read_bag, simulate
+from .scripts import run_script, save_figure
 from .sweeps import Sweep, sweep
 
 __all__ = ["plant", "law", "coefficient_file", "reference", "simulate", "Run", "linear_loop", "sweep", "Sweep",
-           "design_hinf", "HinfDesign", "read_bag", "export", "generated_law", "ConfigError"]
+           "design_hinf", "HinfDesign", "read_bag", "export", "generated_law", "ConfigError", "run_script", "save_figure"]
