@@ -94,17 +94,17 @@ def test_a_slow_subscriber_elsewhere_slows_the_loop_and_breaks_nothing(tmp_path,
     try:
         assert slow.stdout.readline().strip() == "subscribed"
         bag = tmp_path / "bag"
-        result = subprocess.run(["wire-sim", "run", "--duration", "0.5", "--bag", str(bag), "--json", *flags],
+        result = subprocess.run(["wire-sim", "run", "--duration", "2", "--bag", str(bag), "--json", *flags],
                                 env=ros_env, capture_output=True, text=True, timeout=300)
         assert result.returncode == 0, result.stderr
     finally:
         slow.send_signal(signal.SIGINT)
         taken = slow.communicate(timeout=30)[0]
     summary = json.loads(result.stdout)
-    assert summary["ticks"] == 2500 and summary["lost_messages"] == 0 and summary["safe_state_samples"] == 0
+    assert summary["ticks"] == 10000 and summary["lost_messages"] == 0 and summary["safe_state_samples"] == 0
     assert summary["outside_subscribers"] == {"/slow_subscriber (reliable)": sorted(LOCKSTEP_TOPICS)}
     messages, error = read_messages_list(bag, topics=LOCKSTEP_TOPICS)
-    assert error is None and len(messages) == 6 * 2500           # PD samples every tick
+    assert error is None and len(messages) == 6 * 10000          # PD samples every tick
     assert int(taken.split()[-1]) > 0
 
 

@@ -181,8 +181,8 @@ class GraphRun:
                                                    "publish_wait_s": node.publish_wait_time}
                                  for node in container.nodes.values()}
             self.node_figures[container.plant.get_name()].update(container.plant.pace_figures())
-            self.outside_subscribers = monitor.outside_subscribers()
             watch(True)
+            self.outside_subscribers = monitor.outside_subscribers()
             return monitor
         finally:
             if recorder is not None:
@@ -226,7 +226,7 @@ class GraphRun:
                     self.container.stop()
             if self.dashboard is not None and (final or len(monitor.log) - monitor.shown >= DASHBOARD_BATCH):
                 monitor.show(self.dashboard)
-            if time.monotonic() >= next_report:
+            if time.monotonic() >= next_report or final:   # final: a short run's outside subscribers too
                 monitor.look_around()
                 if self.progress and len(monitor.log):
                     simulated = len(monitor.log) * self.tick
