@@ -160,6 +160,49 @@ class LiveRun:
             self.process.wait()
 
 
+class SimulatedClock:
+    """The graph's /clock as a test sees it from outside, on the domain of ``env``: ``wait_until(t)``
+    returns once the plant's simulated time reached t s. A best-effort reader of depth 1, looked at
+    every 20 ms: it never holds the loop back, and it places a test's action by simulated time,
+    which a loaded machine does not move (wall-clock sleeps it does)."""
+
+    def __init__(self, env):
+        import rclpy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        from rosgraph_msgs.msg import Clock
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]),
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("simulated_clock_check", context=self.context)
+        self.subscription = self.node.create_subscription(
+            Clock, "/clock", lambda _: None, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+    def now(self) -> float | None:
+        """The latest simulated time received (s), None before the first /clock."""
+        taken = self.subscription.handle.take_message(self.subscription.msg_type, False)
+        if taken is None:
+            return None
+        clock = taken[0].clock
+        return clock.sec + 1e-9 * clock.nanosec
+
+    def wait_until(self, seconds: float, run: "LiveRun", timeout: float = 120.0) -> float:
+        deadline, latest = time.monotonic() + timeout, 0.0
+        while latest < seconds:
+            assert run.poll() is None, "".join(run.stderr_lines)
+            assert time.monotonic() < deadline, f"simulated time stayed at {latest} s (waiting for {seconds} s)"
+            time.sleep(0.02)
+            latest = self.now() or latest
+        return latest
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *_):
+        import rclpy
+        rclpy.try_shutdown(context=self.context)
+
+
 def _read_with_timeout(process, timeout):
     result = {}
     reader = threading.Thread(target=lambda: result.setdefault("out", process.stdout.read()), daemon=True)

@@ -16,7 +16,7 @@ import pytest
 
 from wire_recorder_node.bagfile import bag_file, read_metadata
 
-from conftest import REPO, LiveRun
+from conftest import REPO, LiveRun, SimulatedClock
 
 
 def wire_sim(env, *args, timeout=300, **options):
@@ -78,21 +78,22 @@ def test_a_plain_run_is_not_said_to_be_held_back(ros_env):
 def test_a_change_of_the_reference_at_run_time_is_in_the_summary(ros_env):
     """`wire-sim param wire_controller reference.shape sine` during a paced run stopped by Ctrl-C:
     the header says from when the sine was followed, and the metrics are those of the square wave
-    before it. The run goes on until the test stops it, so however long the call takes to land
-    (a loaded machine), it lands inside the run."""
-    with LiveRun(ros_env, "--duration", "0", "--real-time-factor", "1", "--json") as run:
+    before it. The change is placed by the plant's simulated time (a full period of the square wave
+    first, then a second of sine), so a loaded machine does not move it."""
+    with LiveRun(ros_env, "--duration", "0", "--real-time-factor", "1", "--json") as run, \
+            SimulatedClock(ros_env) as clock:
         run.wait_running()
-        time.sleep(1.5)                     # past the square wave's first plateau
+        asked = clock.wait_until(2.0, run)           # both plateaus of the 0.5 Hz square wave
         changed = wire_sim(ros_env, "param", "wire_controller", "reference.shape", "sine")
         assert changed.returncode == 0, changed.stderr
-        time.sleep(1.0)                     # the sine followed for a while
+        clock.wait_until(asked + 1.0, run)            # the sine followed for a while
         run.send_signal(signal.SIGINT)
         stdout, stderr = run.communicate(timeout=60)
     assert run.returncode == 130, stderr
     summary = json.loads(stdout)
     change = summary["reference_changes"][0]
     ran = summary["ticks"] * 200e-6
-    assert change["parameters"] == {"shape": "sine"} and 0.5 < change["time"] < ran, (change, ran)
+    assert change["parameters"] == {"shape": "sine"} and asked <= change["time"] < ran, (change, asked, ran)
     assert summary["metrics_until"] == change["time"] and summary["reference"] == "square"
     assert summary["steady_state_error"] < 0.05, summary   # the square wave's plateaus only
 
