@@ -76,12 +76,13 @@ $(VENV_STAMP):
 	@touch $@
 
 # The wheels are installed by uv (pinned in constraints.txt, itself installed by the venv's pip):
-# the same files as pip installs, in about a tenth of its time (pip: 100 s on a clean clone).
+# the same files as pip installs, in about a tenth of its time (pip: 100 s on a clean clone), trusting
+# the platform's certificate store as pip does.
 $(PIP_STAMP): $(ROOT)/requirements.txt $(ROOT)/constraints.txt $(VENV_STAMP)
 	@echo "setup: installing pinned wheels…"
 	@mkdir -p $(STAMPS)
 	@cd $(ROOT) && $(VENV_ENV) $(VPY) -m pip install -q --disable-pip-version-check uv -c constraints.txt
-	@cd $(ROOT) && $(VENV_ENV) $(VENV)/bin/uv pip install -q --python $(VPY) -r requirements.txt -c constraints.txt
+	@cd $(ROOT) && $(VENV_ENV) $(VENV)/bin/uv pip install -q --system-certs --python $(VPY) -r requirements.txt -c constraints.txt
 	@touch $@
 
 $(PATCH_STAMP): $(PIP_STAMP) $(ROOT)/tools/patch_wheel_cmake.py
