@@ -210,3 +210,53 @@ def test_an_offset_or_a_gain_error_at_a_data_sheets_level(imperfection):
         for name, value in scaled.items():
             assert getattr(result.plant, name) == pytest.approx(value, rel=0.01), name
         assert result.plant.backlash == pytest.approx(1.01 * CHANGED.backlash, rel=0.01)
+
+
+def test_wild_codes_at_a_data_sheets_rate_are_left_out_and_counted():
+    """0.1 % of wild codes on both sensors at 1 step of white noise, the default plant: within the
+    tolerances, as without them, and the count left out is near the rate's (a wild code within
+    the noise of its reading's place stays: it does no harm)."""
+    result = identified(sensors(noise=1.0, outlier_rate=DATA_SHEET["outlier_rate"]), DEFAULT)
+    within(result, DEFAULT)
+    for record, samples in (("excitation", 10.5 / TICK), ("triangle", 8.0 / TICK)):
+        for count in result.outliers[record]:
+            assert 0.6 * 0.001 * samples < count <= 1.1 * 0.001 * samples + 5, (record, result.outliers)
+
+
+def test_every_imperfection_of_the_data_sheet_together():
+    """Gain error 1 %, offset 20 steps, 0.1 % wild codes, 1 step of white noise, the default plant:
+    F_c and the resonance within the tolerances, the masses and the stiffness at their 1/(1 + g)
+    (the gain is not identifiable against k_f: docs/identification.md), the offsets estimated."""
+    result = identified(sensors(noise=1.0, **DATA_SHEET), DEFAULT)
+    gain = 1.0 + DATA_SHEET["gain_error"]
+    for name in ("motor_mass", "load_mass", "wire_stiffness"):
+        assert getattr(result.plant, name) == pytest.approx(getattr(DEFAULT, name) / gain, rel=0.01), name
+    assert result.plant.backlash == pytest.approx(gain * DEFAULT.backlash, rel=0.02)
+    for name in ("coulomb_friction", "resonance"):
+        found = resonance(result.plant) if name == "resonance" else getattr(result.plant, name)
+        true = resonance(DEFAULT) if name == "resonance" else getattr(DEFAULT, name)
+        assert found == pytest.approx(true, rel=TOLERANCES[name]), name
+    for replayed in result.output_error.records:     # the offsets read through the gain
+        assert replayed.offsets == pytest.approx([20 * STEPS[0], 20 * STEPS[1]], rel=0.1)
+
+
+def test_a_clipped_sensor_is_one_line_and_no_model():
+    """The output sensor's ADC spans +-8 rad, the sweep +-10 rad: its readings sit on the last
+    code where the output goes past 8 rad. One line naming the sensor, its range and what to do;
+    the same record without the range (not read from an ADC) is not refused for it."""
+    config = DspConfig()
+    clipping = config.replace(load_sensor=replace(config.load_sensor, full_scale=8.0))
+    law, excitation = record(DEFAULT, clipping, "identify", SWEEP, 10.5)
+    _, slow = record(DEFAULT, clipping, "identify_triangle", SLOW, 8.0)
+    low, high = clipping.load_sensor.limits
+    assert (low, high) == (-8.0, 8.0 - 8.0 / 8192) and excitation.sensor_ranges[1] == (low, high)
+    at_limit = np.count_nonzero(np.abs(excitation.output_angle) >= high)
+    assert at_limit > 100
+    with pytest.raises(ConfigError) as error:
+        identify(excitation, law.signal, slow, triangle_of(SLOW, 8.0), sweep=triangle_of(SWEEP, 10.5), base=DEFAULT)
+    message = str(error.value)
+    assert message.startswith(f"identification: the output sensor reads the end of its range (-8 .. {high:g} rad) "
+                              f"in {at_limit} samples of the excitation record (first at ") and "\n" not in message
+    assert message.endswith("it clipped; lower the amplitude, or use a sensor with a larger range")
+    from wire_core.identification import refuse_clipped
+    refuse_clipped("excitation", replace(excitation, sensor_ranges=None))      # nothing to compare with

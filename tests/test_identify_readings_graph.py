@@ -166,6 +166,7 @@ def test_the_graphs_readings_are_the_offline_loops_to_the_bit(experiment):
     offline = Recording.from_trace(trace, run.law.excitation, run.dsp, readings=True)
     for name in ("command", "motor_position", "output_angle"):
         assert np.array_equal(getattr(run.recording, name), getattr(offline, name)), name
+    assert run.recording.sensor_ranges == offline.sensor_ranges     # the ADCs' ends, for the clipping refusal
 
 
 def test_the_papers_workflow_end_to_end_from_readings(experiment, ros_env):

@@ -116,10 +116,11 @@ class Experiment:
         if excitation is not None:
             excitation = np.concatenate([excitation, np.zeros(max(0, len(stamps) - len(excitation)))])[:len(stamps)]
         steps = tuple(channel.resolution for channel in channels) if readings else None
+        ranges = tuple(channel.limits for channel in channels) if readings else None
         try:
             self.recording = Recording(stamps * 1e-9, applied[:, 0], position[:, 0], position[:, 1], excitation,
                                        command_delay=float(np.max(applied[:, 1])), k_t=self.plant.k_t,
-                                       sensor_steps=steps)
+                                       sensor_steps=steps, sensor_ranges=ranges)
         except ConfigError as error:
             raise BagError(f"{file}: {error}") from None
 

@@ -142,6 +142,11 @@ class AdcChannel:
         return 1 << (self.bits - 1)
 
     @property
+    def limits(self) -> tuple[float, float]:
+        """The values of the first and the last code (a reading there may be clipped), SI units."""
+        return self.value(0), self.value(self.top_code)
+
+    @property
     def top_code(self) -> int:
         return (1 << self.bits) - 1
 

@@ -24,7 +24,7 @@ What they return is in ``results``. Every public name is re-exported here, as py
 re-exports its modules' functions (``_models`` too: the report's figures draw eq. (2)'s structure).
 """
 
-from .record import FORCE_CONSTANT, SATURATED, SATURATED_SHARE, Recording, refuse_saturated
+from .record import FORCE_CONSTANT, SATURATED, SATURATED_SHARE, Recording, refuse_clipped, refuse_saturated
 from .results import (TWO_MASS, resonance, FrequencyResponse, TransferFunctionFit, TwoMassFit, FrictionBacklash,
                       ReplayedRecord, OutputErrorFit, Identification)
 from .response import frequency_response, excitation_response
@@ -35,7 +35,7 @@ from .output_error import starting_guess, fit_output_error, noise_floor, OUTPUT_
 from .outliers import wild_readings, without_outliers
 from .procedure import identify
 
-__all__ = ["FORCE_CONSTANT", "SATURATED", "SATURATED_SHARE", "Recording", "refuse_saturated", "TWO_MASS", "resonance",
+__all__ = ["FORCE_CONSTANT", "SATURATED", "SATURATED_SHARE", "Recording", "refuse_clipped", "refuse_saturated", "TWO_MASS", "resonance",
            "FrequencyResponse", "TransferFunctionFit", "TwoMassFit", "FrictionBacklash", "ReplayedRecord",
            "OutputErrorFit", "Identification", "frequency_response", "excitation_response", "COEFFICIENTS", "PHYSICAL",
            "fit_transfer_function", "_models", "fit_two_mass", "sweep_windows", "friction_and_backlash", "steady_mask",

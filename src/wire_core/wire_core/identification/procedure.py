@@ -8,7 +8,7 @@ from ..validation import ConfigError
 from .friction import friction_and_backlash, steady_mask
 from .outliers import without_outliers
 from .output_error import OUTPUT_ERROR_ITERATIONS, fit_output_error
-from .record import FORCE_CONSTANT, Recording, _fail, refuse_saturated
+from .record import FORCE_CONSTANT, Recording, _fail, refuse_clipped, refuse_saturated
 from .response import excitation_response
 from .results import TWO_MASS, Identification, TransferFunctionFit
 from .transfer_function import fit_transfer_function
@@ -52,13 +52,15 @@ def _identify(excitation_record: Recording, signal, triangle_record: Recording |
 
     Refused: an excitation record without its excitation (the closed loop needs it as the
     instrument) and a record whose command is at the actuator's limit in more than
-    SATURATED_SHARE of the samples (the loop did not apply the excitation). ``base`` gives what is
+    SATURATED_SHARE of the samples (the loop did not apply the excitation), and readings of a sensor
+    that clipped (``refuse_clipped``). ``base`` gives what is
     not fitted (k_f, F_max, r: the recorded run's plant)."""
     if excitation_record.excitation is None:
         _fail("the excitation record has no excitation r: the closed-loop estimate needs it as its instrument")
     for name, record in (("excitation", excitation_record), ("triangle", triangle_record)):
         if record is not None:
             refuse_saturated(name, record)
+            refuse_clipped(name, record)
     outliers = {}
     if excitation_record.readings:     # the wild readings left out before any fit (``outliers``)
         excitation_record, outliers["excitation"] = without_outliers(excitation_record)

@@ -9,7 +9,7 @@ from ..dsp import Dsp, DspConfig, dac_code, pwm_command
 from ..simulation import Trace
 from ..validation import ConfigError, non_negative, positive
 
-__all__ = ["FORCE_CONSTANT", "SATURATED", "SATURATED_SHARE", "Recording", "refuse_saturated"]
+__all__ = ["FORCE_CONSTANT", "SATURATED", "SATURATED_SHARE", "Recording", "refuse_clipped", "refuse_saturated"]
 
 FORCE_CONSTANT = 17.0          # N per unit command: k_f, the free scale (docs/plant-model.md)
 SATURATED = 1.0 - 1.0 / 2048   # |u| at or above this is the actuator's limit (the 12-bit DAC's last code)
@@ -39,6 +39,7 @@ class Recording:
     command_delay: float = 10e-6           # s
     k_t: float = 200.0                     # rad/m, wire position to output angle (Table 1)
     sensor_steps: tuple | None = None      # (motor m, output rad) when the positions are readings
+    sensor_ranges: tuple | None = None     # ((low, high) m, (low, high) rad): the ADCs' first and last codes
 
     def __post_init__(self):
         names = ["time", "command", "motor_position", "output_angle"]
@@ -69,6 +70,11 @@ class Recording:
             if len(steps) != 2:
                 _fail(f"sensor_steps: must be (motor m, output rad) (got {self.sensor_steps!r})")
             object.__setattr__(self, "sensor_steps", steps)
+        if self.sensor_ranges is not None:
+            ranges = tuple(tuple(map(float, limits)) for limits in self.sensor_ranges)
+            if len(ranges) != 2 or any(len(limits) != 2 or not limits[0] < limits[1] for limits in ranges):
+                _fail(f"sensor_ranges: must be ((low, high) m, (low, high) rad) (got {self.sensor_ranges!r})")
+            object.__setattr__(self, "sensor_ranges", ranges)
 
     @classmethod
     def from_trace(cls, trace: Trace, excitation=None, dsp: DspConfig | None = None,
@@ -84,7 +90,7 @@ class Recording:
         if excitation is not None:       # ExcitedLaw adds nothing after its last sample
             excitation = np.asarray(excitation, dtype=float)[:len(trace)]
             excitation = np.concatenate([excitation, np.zeros(len(trace) - len(excitation))])
-        positions, steps = (trace.motor_position, trace.load_angle), None
+        positions, steps, ranges = (trace.motor_position, trace.load_angle), None, None
         if readings:
             if dsp.faults.active:
                 _fail("readings: the DSP's faults are not reproduced here (faults.* must be none)")
@@ -93,7 +99,8 @@ class Recording:
             positions = (np.array([reading.motor_position for reading in read]),
                          np.array([reading.load_angle for reading in read]))
             steps = (dsp.motor_sensor.resolution, dsp.load_sensor.resolution)
-        return cls(trace.time, applied, *positions, excitation, dsp.output_delay, k_t, steps)
+            ranges = tuple(channel.limits for channel in (dsp.motor_sensor, dsp.load_sensor))
+        return cls(trace.time, applied, *positions, excitation, dsp.output_delay, k_t, steps, ranges)
 
     @property
     def sample_period(self) -> float:
@@ -121,3 +128,22 @@ def refuse_saturated(name: str, record: Recording) -> None:
     if share > SATURATED_SHARE:
         _fail(f"the command is at the actuator's limit in {share:.0%} of the {name} record: the loop was "
               "saturated; lower the excitation amplitude or the speed")
+
+
+def refuse_clipped(name: str, record: Recording) -> None:
+    """Refuse a record of readings in which a sensor reads its ADC's first or last code at two
+    samples in a row or more (a wild code there is alone): the sensor clipped, and the fit would
+    take its flat tops for the plant's motion."""
+    if record.sensor_ranges is None:
+        return
+    for sensor, values, (low, high) in zip(("motor", "output"), (record.motor_position, record.output_angle),
+                                            record.sensor_ranges):
+        margin = 0.5 * (high - low) / (1 << 20)
+        limit = (values <= low + margin) | (values >= high - margin)
+        clipped = limit[1:] & limit[:-1]
+        if clipped.any():
+            first = record.time[int(np.argmax(clipped))] - record.time[0]
+            _fail(f"the {sensor} sensor reads the end of its range ({low:g} .. {high:g} "
+                  f"{'m' if sensor == 'motor' else 'rad'}) in {int(np.count_nonzero(limit))} samples of the {name} "
+                  f"record (first at {first:.3f} s): it clipped; lower the amplitude, or use a sensor with a larger "
+                  "range")
