@@ -1,6 +1,8 @@
 """Identification through the graph (issue 15): the experiment recorded by `wire-sim run --law
-identify` (composed graph, DSP quantization in the loop), identified by `wire-sim identify`, on
-the default plant and on one that is not (wire stiffness -30 %, friction 3 N, backlash 0.5 mm).
+identify` (composed graph, DSP quantization in the loop), identified by `wire-sim identify` from
+the plant's exact positions (/wire/joint_states), on the default plant. A plant that is not the
+default goes through the graph in test_identify_readings_graph.py (from the DSP's readings, what
+hardware gives); from exact positions it is test_identification.py's, offline.
 
 References: the true parameters the runs were given, the issue's tolerances; python-control's
 frequency response of the true linear plant for the measured motor channel (over the steady
@@ -24,7 +26,6 @@ from conftest import REPO, ros_environment
 from docs_blocks import shell_blocks
 
 DEFAULT = PlantParameters.identified()
-OTHER = {"wire_stiffness": 0.7 * DEFAULT.wire_stiffness, "coulomb_friction": 3.0, "backlash": 0.0005}
 EXCITATION = ["--law", "identify", "--reference", "triangle", "--amplitude", "10", "--offset", "0",
               "--frequency", "0.2", "--duration", "10.5"]
 TRIANGLE = ["--law", "identify_triangle", "--reference", "triangle", "--amplitude", "1", "--offset", "0",
@@ -69,19 +70,17 @@ def designed_and_run(env, folder, true_plant, run_file) -> dict:
     return summaries
 
 
-@pytest.fixture(scope="module", params=["default", "other"])
-def experiment(request, tmp_path_factory):
-    """(true plant, folder, identify's result) of the recorded experiment on one plant."""
-    folder = tmp_path_factory.mktemp(request.param)
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory):
+    """(true plant, folder, identify's result) of the recorded experiment on the default plant."""
+    folder = tmp_path_factory.mktemp("default")
     env = ros_environment()
-    changes = OTHER if request.param == "other" else {}
-    params = ["--params", plant_file(folder / "true.yaml", changes)] if changes else []
     for bag, args in (("ident", EXCITATION), ("triangle", TRIANGLE)):
-        result = wire_sim(env, folder, "run", *args, *params, "--bag", folder / bag)
+        result = wire_sim(env, folder, "run", *args, "--bag", folder / bag)
         assert result.returncode == 0, result.stderr
     identified = wire_sim(env, folder, "identify", folder / "ident", "--triangle", folder / "triangle",
                           "--out", folder / "plant.yaml")
-    return DEFAULT.replace(**changes), folder, identified
+    return DEFAULT, folder, identified
 
 
 def test_identify_finds_the_true_plant_within_the_issues_tolerances(experiment):
@@ -95,10 +94,6 @@ def test_identify_finds_the_true_plant_within_the_issues_tolerances(experiment):
         value = resonance(found) if name == "resonance" else getattr(found, name)
         true = resonance(truth) if name == "resonance" else getattr(truth, name)
         assert value == pytest.approx(true, rel=tolerance), name
-    # it identifies, and does not return the defaults: the stiffness, friction and backlash moved
-    if truth != DEFAULT:
-        for name in OTHER:
-            assert abs(getattr(found, name) / getattr(DEFAULT, name) - 1) > 0.25, name
 
 
 def test_the_measured_motor_response_is_the_true_linear_plant(experiment):
@@ -173,7 +168,6 @@ def without_description(source, target):
     return target
 
 
-@pytest.mark.parametrize("experiment", ["default"], indirect=True)   # the reading, not the plant
 def test_a_bag_recorded_elsewhere_identifies_the_same_plant(experiment, tmp_path):
     """Without the run description, the law comes from /controller/command and --controllers-dir,
     the triangles from the recorded reference: the same plant as from wire-sim's own bags."""
@@ -188,7 +182,6 @@ def test_a_bag_recorded_elsewhere_identifies_the_same_plant(experiment, tmp_path
     assert theirs == pytest.approx(ours, rel=1e-4)
 
 
-@pytest.mark.parametrize("experiment", ["default"], indirect=True)   # the reading, not the plant
 def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, tmp_path, monkeypatch):
     """identify reads the excitation run up to the excitation's last sample and the triangle run
     for at most TRIANGLE_RECORD s, whatever the bag's length (bounded memory, issue 23): the same
@@ -198,9 +191,8 @@ def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, t
     from wire_bringup import experiment as reading
     truth, folder, identified = experiment
     assert identified.returncode == 0, identified.stderr
-    params = ["--params", folder / "true.yaml"] if (folder / "true.yaml").exists() else []
     longer = tmp_path / "longer"
-    recorded = wire_sim(ros_environment(), tmp_path, "run", *EXCITATION[:-1], "13.5", *params, "--bag", longer,
+    recorded = wire_sim(ros_environment(), tmp_path, "run", *EXCITATION[:-1], "13.5", "--bag", longer,
                         "--max-bag-duration", "4")
     assert recorded.returncode == 0, recorded.stderr
     assert len(list(longer.glob("longer_*.mcap"))) == 4
@@ -226,7 +218,6 @@ def test_a_bag_that_goes_on_past_the_experiment_is_read_to_its_end(experiment, t
 
 
 @pytest.mark.parametrize("case", ["no excitation", "missing bag", "excitation as the triangle", "existing report"])
-@pytest.mark.parametrize("experiment", ["default"], indirect=True)
 def test_bad_input_is_one_line_and_leaves_nothing(experiment, case, tmp_path):
     """One line, status 2, nothing written and nothing changed: the triangle run given as the
     excitation run, a missing bag, the excitation run given as the triangle run (its excitation
@@ -253,7 +244,6 @@ def test_bad_input_is_one_line_and_leaves_nothing(experiment, case, tmp_path):
     assert {path.name: path.read_bytes() for path in tmp_path.iterdir()} == before
 
 
-@pytest.mark.parametrize("experiment", ["default"], indirect=True)   # the reading, not the plant
 def test_the_documented_workflow_runs_as_written(experiment, tmp_path):
     """The first block of docs/identification.md, typed as it is (in a folder with a copy of
     config/): its two recordings are the ones this module made (the same arguments, checked), the
