@@ -1532,11 +1532,13 @@ def test_an_api_refusal_naming_a_newline_is_one_line(sandboxes, call, name):
 @fuzz(5)
 @given(noise=st.floats(0.0, 8.0), offset=st.floats(-50.0, 50.0), gain=st.floats(-0.05, 0.05),
        outliers=st.sampled_from([0.0, 1e-4, 1e-3, 1e-2]), drift=st.sampled_from([0.0, 1.0, 4.0]),
-       seconds=st.sampled_from([1.5, 3.0, 5.5]), seed_=st.integers(0, 2 ** 32 - 1))
+       seconds=st.sampled_from([1.5, 3.0, 5.5]), seed_=st.integers(0, 2 ** 32 - 1),
+       span=st.sampled_from([1.0, 0.5, 0.25]))
 def test_identify_on_imperfect_short_recordings_gives_a_model_or_one_line(noise, offset, gain, outliers, drift, seconds,
-                                                                          seed_):
+                                                                          seed_, span):
     """Issue 31: random sensor noise, offsets, gains, wild codes and low-frequency noise (noise, offset and
-    drift in sensor steps) on short records of the identify law on its sweep: identify from the readings
+    drift in sensor steps) on short records of the identify law on its sweep, the output sensor's ADC
+    spanning ``span`` of its range (below 1 it clips the +-10 rad sweep): identify from the readings
     gives a finite model or one ConfigError line, never another exception."""
     import dataclasses
     from wire_core.controller import Controller
@@ -1551,6 +1553,7 @@ def test_identify_on_imperfect_short_recordings_gives_a_model_or_one_line(noise,
     channels = [dataclasses.replace(channel, noise=noise * channel.resolution, offset=offset * channel.resolution,
                                     gain_error=gain, outlier_rate=outliers, drift=drift * channel.resolution)
                 for channel in (config.motor_sensor, config.load_sensor)]
+    channels[1] = dataclasses.replace(channels[1], full_scale=span * channels[1].full_scale)
     dsp = config.replace(motor_sensor=channels[0], load_sensor=channels[1])
     law = load_law_file(REPO / "config/controllers/identify.yaml")
     sweep = Reference("triangle", 0.2, 10.0, 0.0)
