@@ -10,6 +10,7 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -78,12 +79,14 @@ def test_a_plain_run_is_not_said_to_be_held_back(ros_env):
 def test_a_change_of_the_reference_at_run_time_is_in_the_summary(ros_env):
     """`wire-sim param wire_controller reference.shape sine` during a paced run stopped by Ctrl-C:
     the header says from when the sine was followed, and the metrics are those of the square wave
-    before it. The change is placed by the plant's simulated time (a full period of the square wave
-    first, then a second of sine), so a loaded machine does not move it."""
-    with LiveRun(ros_env, "--duration", "0", "--real-time-factor", "1", "--json") as run, \
+    before it. The change is asked for by the plant's simulated time, 1 s into the second 5 s plateau
+    of a 0.1 Hz square wave: paced at real time, the run cannot pass that plateau's end before the
+    call lands unless the call takes 4 s, so the metrics end on a settled plateau however loaded
+    the machine (a change that lands just after a step would end them on a plateau 20 ms old)."""
+    with LiveRun(ros_env, "--duration", "0", "--real-time-factor", "1", "--frequency", "0.1", "--json") as run, \
             SimulatedClock(ros_env) as clock:
         run.wait_running()
-        asked = clock.wait_until(2.0, run)           # both plateaus of the 0.5 Hz square wave
+        asked = clock.wait_until(6.0, run)
         changed = wire_sim(ros_env, "param", "wire_controller", "reference.shape", "sine")
         assert changed.returncode == 0, changed.stderr
         clock.wait_until(asked + 1.0, run)            # the sine followed for a while
@@ -149,3 +152,24 @@ def children(pid: int) -> list[int]:
     """The process ids of ``pid``'s children."""
     found = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout.split()
     return [int(word) for word in found]
+
+
+def test_a_ctrl_c_inside_a_c_callback_still_ends_the_command_in_one_line(tmp_path):
+    """A Ctrl-C that lands in a C callback (numba's kernel cache has one: an interrupted `identify`
+    met it) cannot be raised there; wire-sim delivers it again once the callback returned: the
+    command's one line and status 130, not Python's "Exception ignored" report."""
+    script = tmp_path / "callback.py"
+    script.write_text(
+        "import ctypes, sys, time\n"
+        "from wire_bringup import cli\n"
+        "def body():\n"
+        "    raise KeyboardInterrupt\n"
+        "def command(args):\n"
+        "    ctypes.CFUNCTYPE(None)(body)()\n"
+        "    time.sleep(30)\n"
+        "    return 0\n"
+        "cli.run_command = command\n"
+        "sys.exit(cli.main(['run']))\n")
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60,
+                            env=dict(os.environ, WIRE_SIM_CONFIG=str(REPO / "config")))
+    assert result.returncode == 130 and result.stderr == "wire-sim: interrupted; nodes stopped\n", result.stderr

@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 import signal
 import sys
+import threading
 import time
 
 import yaml
@@ -473,6 +474,14 @@ def interrupt(signum, _frame):
     raise KeyboardInterrupt
 
 
+def interrupt_in_a_callback(unraisable):
+    """sys.unraisablehook: a Ctrl-C that lands inside a C callback (numba's kernel cache, a ctypes
+    call) cannot be raised there; it is delivered again, to be raised where Python can, so that the
+    command ends as interrupted in one line. Anything else is reported as Python does."""
+    if not issubclass(unraisable.exc_type, KeyboardInterrupt):
+        return sys.__unraisablehook__(unraisable)
+    # from another thread 10 ms on: handled in this one once the hook and the callback returned
+    threading.Timer(0.01, os.kill, (os.getpid(), signal.SIGINT)).start()
 
 
 class ClosedPipeGuard:
@@ -511,6 +520,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     signal.signal(signal.SIGTERM, interrupt)  # SIGTERM stops the nodes like Ctrl-C does
     signal.signal(signal.SIGINT, signal.default_int_handler)   # even when started with SIGINT ignored
+    sys.unraisablehook = interrupt_in_a_callback
     try:
         code = args.func(args)
     except (ConfigError, GraphError, BagError) as error:
