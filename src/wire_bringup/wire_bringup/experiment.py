@@ -115,8 +115,8 @@ class Experiment:
         excitation = getattr(self.law, "excitation", None)
         if excitation is not None:
             excitation = np.concatenate([excitation, np.zeros(max(0, len(stamps) - len(excitation)))])[:len(stamps)]
-        steps = tuple(channel.resolution for channel in channels) if readings else None
-        ranges = tuple(channel.limits for channel in channels) if readings else None
+        steps, ranges = ((tuple(channel.resolution for channel in channels),
+                          tuple(channel.limits for channel in channels)) if readings else (None, None))
         try:
             self.recording = Recording(stamps * 1e-9, applied[:, 0], position[:, 0], position[:, 1], excitation,
                                        command_delay=float(np.max(applied[:, 1])), k_t=self.plant.k_t,

@@ -35,7 +35,8 @@ from .output_error import starting_guess, fit_output_error, noise_floor, OUTPUT_
 from .outliers import wild_readings, without_outliers
 from .procedure import identify
 
-__all__ = ["FORCE_CONSTANT", "SATURATED", "SATURATED_SHARE", "Recording", "refuse_clipped", "refuse_saturated", "TWO_MASS", "resonance",
+__all__ = ["FORCE_CONSTANT", "SATURATED", "SATURATED_SHARE", "Recording", "refuse_clipped", "refuse_saturated",
+           "TWO_MASS", "resonance",
            "FrequencyResponse", "TransferFunctionFit", "TwoMassFit", "FrictionBacklash", "ReplayedRecord",
            "OutputErrorFit", "Identification", "frequency_response", "excitation_response", "COEFFICIENTS", "PHYSICAL",
            "fit_transfer_function", "_models", "fit_two_mass", "sweep_windows", "friction_and_backlash", "steady_mask",

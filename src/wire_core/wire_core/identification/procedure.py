@@ -53,8 +53,8 @@ def _identify(excitation_record: Recording, signal, triangle_record: Recording |
     Refused: an excitation record without its excitation (the closed loop needs it as the
     instrument) and a record whose command is at the actuator's limit in more than
     SATURATED_SHARE of the samples (the loop did not apply the excitation), and readings of a sensor
-    that clipped (``refuse_clipped``). ``base`` gives what is
-    not fitted (k_f, F_max, r: the recorded run's plant)."""
+    that clipped (``refuse_clipped``). ``base`` gives what is not fitted (k_f, F_max, r: the
+    recorded run's plant)."""
     if excitation_record.excitation is None:
         _fail("the excitation record has no excitation r: the closed-loop estimate needs it as its instrument")
     for name, record in (("excitation", excitation_record), ("triangle", triangle_record)):
