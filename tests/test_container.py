@@ -62,6 +62,34 @@ def test_container_runs_the_graph_as_ros2_run_starts_it(tmp_path, ros_env):
     assert np.array_equal([state.position[0] for state in states], offline.motor_position)
 
 
+def test_a_recorder_whose_graph_ended_short_of_its_ticks_closes_its_bag_in_one_line(tmp_path, ros_env):
+    """The recorder expects more ticks than the graph runs: once the container is gone it stops by
+    itself, status 1 and one line, and its bag holds every tick the graph ran."""
+    bag = tmp_path / "short"
+    override = {node: {"ros__parameters": {"lockstep_observers": 1}}
+                for node in ("wire_plant", "dsp_bridge", "wire_controller")}
+    override["wire_plant"]["ros__parameters"]["duration"] = 500 * 200e-6
+    override["wire_recorder"] = {"ros__parameters": {"bag": str(bag), "expected_ticks": 800}}
+    (tmp_path / "override.yaml").write_text(yaml.safe_dump(override))
+    files = ["--ros-args", "--params-file", str(REPO / "config/wire_actuator.yaml"),
+             "--params-file", str(tmp_path / "override.yaml")]
+    recorder = subprocess.Popen([executable("wire_recorder_node", "wire_recorder"), *files], env=ros_env, cwd=REPO,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        container = subprocess.run([executable("wire_bringup", "wire_container"), *files], env=ros_env, cwd=REPO,
+                                   capture_output=True, text=True, timeout=120)
+        _, recorder_errors = recorder.communicate(timeout=120)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    assert container.returncode == 0, container.stderr
+    assert (recorder.returncode, recorder_errors.strip().splitlines()[-1]) == (
+        1, f"wire_recorder: the graph ended with 500 of 800 ticks received (every lockstep publisher gone); "
+           f"the bag {bag} holds what came")
+    messages, error = read_messages_list(bag, topics=["/clock"])
+    assert error is None and len(messages) == 500
+
+
 def test_container_refuses_a_bad_parameter_in_one_line(tmp_path, ros_env):
     (tmp_path / "bad.yaml").write_text(yaml.safe_dump({"wire_plant": {"ros__parameters": {"motor_mass": -1.0}}}))
     result = subprocess.run([executable("wire_bringup", "wire_container"), "--ros-args", "--params-file", str(tmp_path / "bad.yaml")],

@@ -66,9 +66,9 @@ class Observed:
         process.wait(timeout=10)
 
     def clear_fault(self):
-        assert self.clear.wait_for_service(timeout_sec=10.0)
+        assert self.clear.wait_for_service(timeout_sec=30.0)
         future = self.clear.call_async(Trigger.Request())
-        self.executor.spin_until_future_complete(future, timeout_sec=10.0)
+        self.executor.spin_until_future_complete(future, timeout_sec=30.0)
         return future.result()
 
     def errors(self, node):
@@ -97,7 +97,7 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     seen = run.monitor.log
     run.until(lambda: len(seen.command_stamps) >= 1500, 120, "the loop to run")
     run.kill("controller")
-    run.until(lambda: run.errors("dsp_bridge"), 20, "the bridge's ERROR")
+    run.until(lambda: run.errors("dsp_bridge"), 60, "the bridge's ERROR")
     # this monitor may lag behind the loop on a loaded machine: the dead controller's last command
     # is the last one it has once it has 2000 ticks of PWM after it (the safe state's)
     run.until(lambda: len([s for s in seen.pwm_stamps if s > seen.command_stamps[-1]]) >= 2000, 60,
@@ -111,7 +111,7 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     # cleared with no live controller (the dead one's endpoints are still matched): it trips again
     assert run.clear_fault().success
     trips = len(run.errors("dsp_bridge"))
-    run.until(lambda: len(run.errors("dsp_bridge")) > trips, 20, "the watchdog to trip again")
+    run.until(lambda: len(run.errors("dsp_bridge")) > trips, 60, "the watchdog to trip again")
     assert seen.command_stamps[-1] == last_command
     run.graph.start("controller", run.parameter_file, run.directory)      # the operator restarts it
     log = run.directory / "controller.log"

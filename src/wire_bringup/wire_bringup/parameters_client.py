@@ -30,9 +30,12 @@ from wire_core.validation import ConfigError
 
 from . import domains
 
-FIND_TIMEOUT = 5.0            # s to find a node on a domain held by a process of this machine
+# A call returns as soon as it is answered; the timeouts bound only a graph that is not there or
+# does not answer, and leave room for a loaded machine (a run's process that keeps pace with the
+# wall clock on a busy core can take seconds to discover a new participant and answer it).
+FIND_TIMEOUT = 20.0           # s to find a node on a domain held by a process of this machine
 UNCLAIMED_FIND_TIMEOUT = 0.8  # s to find it on a domain nobody here holds
-ANSWER_TIMEOUT = 5.0          # s for a found node to answer
+ANSWER_TIMEOUT = 20.0         # s for a found node to answer
 POLL = 0.01                   # s between two looks for the node's service
 RESEND = 0.25                 # s between two empty requests of a client's handshake
 

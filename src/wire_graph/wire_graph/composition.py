@@ -13,7 +13,9 @@ having taken its dsp/pwm is a *miss*: the schedule then waits on the hops' wait 
 it (a healthy composed run has none). Every ``OBSERVER_BATCH`` ticks the container drains the
 in-process observers (recorder, run monitor), sets each node's simulated clock to the last /clock
 its reader holds (``pump.latest_message``) and, every ``SERVICE_PERIOD`` of wall time, serves parameters
-and services. The lockstep callbacks take time from the message stamps; a node's clock is read
+and services. At the end, finished or stopped, every node waits (together, at most FINAL_ACK_WAIT)
+until readers in other processes have acknowledged what it published, as a node in its own
+process does. The lockstep callbacks take time from the message stamps; a node's clock is read
 only by those services, so it is exact wherever it is read.
 """
 
@@ -27,7 +29,7 @@ from wire_core.kernels import load_kernels
 from wire_core.validation import ConfigError
 
 from .pump import SubscriptionPump, clock_batches
-from .runtime import SERVICE_PERIOD
+from .runtime import FINAL_ACK_WAIT, SERVICE_PERIOD
 
 OBSERVER_BATCH = 100   # ticks between two drains of the observers (20 ms simulated)
 START_POLL = 0.005    # s of wall time between two looks at the peers before the start
@@ -148,6 +150,9 @@ class Container:
                 next_service = now + SERVICE_PERIOD
             if self.stopping():
                 break
+        deadline = time.monotonic() + FINAL_ACK_WAIT   # readers in other processes get the last messages
+        for node in nodes:
+            node.flush(deadline)
         self.drain(on_batch)
 
     def stopping(self) -> bool:

@@ -30,7 +30,7 @@ from .parameters import refuse
 from .pump import SubscriptionPump, clock_batches
 
 SERVICE_PERIOD = 0.05  # s of wall time between executor passes for services and timers
-FINAL_ACK_WAIT = 2.0   # s a stopping node waits for its readers to acknowledge what it published
+FINAL_ACK_WAIT = 10.0  # s a stopping node waits for its readers to acknowledge what it published
 STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
@@ -119,10 +119,11 @@ class LockstepNode(Node):
                             "(give each graph its own domain)")
             self.get_logger().error(self.foreign)
 
-    def flush(self) -> None:
-        """Wait (up to FINAL_ACK_WAIT) until every reader has what this node published: a node that
-        stops must not take its last messages with it (a recorder in another process misses them)."""
-        deadline = time.monotonic() + FINAL_ACK_WAIT
+    def flush(self, deadline: float | None = None) -> None:
+        """Wait (until ``deadline``, monotonic s; default FINAL_ACK_WAIT from now) until every
+        reader has what this node published: a node that stops must not take its last messages
+        with it (a recorder in another process misses them)."""
+        deadline = time.monotonic() + FINAL_ACK_WAIT if deadline is None else deadline
         for publisher in self.publishers:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:

@@ -6,7 +6,9 @@ received (serialized; the bag writer writes them in log-time order, ``bagfile.RE
 The bag is split as ``ros2 bag record`` splits it (``max_bag_size`` bytes, ``max_bag_duration`` s;
 0: one file): NAME_0.mcap, NAME_1.mcap, ... in one metadata.yaml, rewritten at each split.
 It stops by itself once it has every message of ``expected_ticks`` ticks, or on SIGINT/SIGTERM;
-either way the bag is closed and complete. Messages of another graph on the same domain (or of a
+either way the bag is closed and complete. Should the graph end before every message of those
+ticks came (its nodes gone, what they sent and nobody received lost with them), it stops too,
+closes the bag with what came, and exits with status 1 and one line saying how many ticks came. Messages of another graph on the same domain (or of a
 replay) on the lockstep topics are never written (``StampGuard``): the first is named in the log and
 in metadata.yaml's ``custom_data.foreign``, and the bag keeps this run's messages, tick-complete.
 
@@ -86,6 +88,7 @@ class Recorder(OneLineRefusals, Node):
         self.pending_events = []                    # (source timestamp, data) published after the last /clock
         self.received, self.lost, self.next_sequence = {}, {}, {}
         batches = {}
+        self.lockstep_subscriptions = []
         for topic, message_type, qos in TOPICS:
             resolved = self.resolve_topic_name(topic)
             self.bag.add_topic(resolved, type_name(message_type), qos)
@@ -93,11 +96,18 @@ class Recorder(OneLineRefusals, Node):
             record = self.recorder_for(resolved, resolved in lockstep)
             subscription = self.create_subscription(message_type, topic, record, qos, raw=True)
             if resolved in lockstep:
+                self.lockstep_subscriptions.append(subscription)
                 batches[subscription] = lambda batch, topic=resolved, record=record: self.record_batch(
                     topic, batch, record)
         self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True, batches=batches,
                                      gather=OBSERVER_GATHER)
         self.observer = None   # observer(topic, messages) of each lockstep batch taken (a monitor in this process)
+
+    def graph_gone(self) -> bool:
+        """The graph this recorder heard has ended: ticks came, and no lockstep topic has a
+        publisher left."""
+        return self.tally.clocks > 0 and not any(subscription.get_publisher_count()
+                                                 for subscription in self.lockstep_subscriptions)
 
     def drain(self) -> None:
         """Write every message pending (in a composed graph, between two batches of ticks)."""
@@ -260,10 +270,16 @@ def main(argv=None):
                 refuse(Recorder.NODE_NAME, error)
             expected = recorder.expected_ticks
             while not stopped and not (expected and recorder.tally.complete(expected)):
-                recorder.pump.pump(timeout_sec=0.1)
+                if not recorder.pump.pump(timeout_sec=0.1) and expected and recorder.graph_gone():
+                    break
             recorder.drain()   # what came until the stop
         finally:
             if recorder is not None:
                 recorder.close()
                 recorder.destroy_node()
             rclpy.try_shutdown()
+        if not stopped and expected and not recorder.tally.complete(expected):
+            print(f"{Recorder.NODE_NAME}: the graph ended with {recorder.tally.clocks} of {expected} ticks received "
+                  f"(every lockstep publisher gone); the bag {recorder.bag.directory} holds what came", file=sys.stderr,
+                  flush=True)
+            sys.exit(1)
