@@ -9,6 +9,13 @@
   timed by a Cortex-M4 cycle model; ``pil``: the build run as the law (processor in the loop).
 """
 
-from .c_source import GENERATOR, Cost, GeneratedCode, StateField, c_name, cost, generate, overflowing
-
 __all__ = ["GENERATOR", "Cost", "GeneratedCode", "StateField", "c_name", "cost", "generate", "overflowing"]
+
+
+def __getattr__(name: str):
+    """c_source's names, imported on first use (PEP 562): a process that only reads the parts
+    table (wire-sim's parser) does without the laws and their compiled core."""
+    if name in __all__:
+        from . import c_source
+        return getattr(c_source, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -18,10 +18,12 @@ import importlib.util
 from pathlib import Path
 import subprocess
 import sys
+from typing import TYPE_CHECKING
 
-
-from .c_source import GeneratedCode
 from ..validation import ConfigError
+
+if TYPE_CHECKING:   # the parts table is read without the laws (wire-sim's parser)
+    from .c_source import GeneratedCode
 
 TARGET_FLAGS = ("-target", "thumb-freestanding-eabihf", "-mcpu=cortex_m4+vfp4d16sp", "-O2", "-ffreestanding",
                 "-nostdlib", "-ffp-contract=off", "-std=c99", "-Wall", "-Wextra", "-Wfloat-equal", "-Werror",
@@ -181,7 +183,7 @@ def read_elf(path: Path, chip: Part) -> TargetBuild:
     return TargetBuild(chip, path, segments, symbols, sizes, sections, functions)
 
 
-def build(code: GeneratedCode, chip: Part, folder: Path, name: str | None = None, sources: tuple = (),
+def build(code: "GeneratedCode", chip: Part, folder: Path, name: str | None = None, sources: tuple = (),
           include: tuple = ()) -> TargetBuild:
     """``code`` (float) compiled and linked for ``chip`` in ``folder``, with ``sources`` (more C
     files: a firmware's); the ELF ``NAME.elf``, its linker script and its map beside it. ConfigError

@@ -11,7 +11,6 @@ from typing import ClassVar, Mapping
 
 import numpy as np
 from numba import njit
-import scipy.linalg
 
 from ..validation import PRECISIONS, REALIZATIONS, ConfigError, finite, numeric_array, one_of, positive
 
@@ -223,6 +222,7 @@ def realize(form: LawForm, realization: str) -> LawForm:
     one_of("realization", realization, REALIZATIONS)
     if realization == "designed" or form.order == 0:
         return form
+    import scipy.linalg   # here: a process that runs a law as designed does without scipy's import
     triangular, vectors = scipy.linalg.schur(form.A, output="real")
     schur = form.transformed(vectors, delta_operator=realization == "delta")
     schur.A = np.ascontiguousarray(triangular)   # exactly triangular: the transform's A to rounding
