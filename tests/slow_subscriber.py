@@ -1,6 +1,7 @@
 """A deliberately slow, undeclared observer: subscribes to every lockstep topic (reliable, keep all)
-and sleeps in each callback. The messages are taken as their bytes (raw): the
-subscriber's own cost per message is then small beside its sleep. Runs until SIGINT/SIGTERM; prints how many messages it took.
+and sleeps in each callback. The messages are taken as their bytes (raw) by the project's lean
+receive loop (no executor): the subscriber's own cost per message is then small beside its sleep.
+Runs until SIGINT/SIGTERM; prints how many messages it took.
 
     python tests/slow_subscriber.py SECONDS_PER_MESSAGE
 """
@@ -9,13 +10,13 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
 from wire_graph import contract
+from wire_graph.pump import SubscriptionPump
 from wire_graph.runtime import stop_on_signals
 
 TOPICS = {contract.CLOCK: Clock, contract.JOINT_STATES: JointState, contract.ADC: AdcSample,
@@ -34,12 +35,11 @@ def main():
         time.sleep(pause)
     for topic, message_type in TOPICS.items():
         node.create_subscription(message_type, topic, slow, contract.LOCKSTEP_QOS, raw=True)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    pump = SubscriptionPump(node.context, node.subscriptions)
     with stop_on_signals(lambda: stopped.append(True)):
         print("subscribed", flush=True)
         while not stopped:
-            executor.spin_once(timeout_sec=0.05)
+            pump.pump(timeout_sec=0.05)
     print(f"taken {len(taken)}", flush=True)
 
 
