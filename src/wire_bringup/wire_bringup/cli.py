@@ -31,7 +31,6 @@ from . import bag_commands, compare, design, export, identify, sweep, tune
 from .domains import own_domain_id, running_graph_domain
 from .errors import GraphError
 from .options import InputPath, add_overwrite, discard_claims, outputs
-from .parameter_files import ROLES, read_parameter_file
 
 # The graph, the compiled core and Rerun are imported by the commands that use them, so that
 # `wire-sim --help` and argument errors answer at once.
@@ -118,13 +117,14 @@ def build_parser() -> argparse.ArgumentParser:
     switch = commands.add_parser("switch", help="switch the law of a running graph")
     switch.add_argument("law")
     switch.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph (default: $ROS_DOMAIN_ID, else the one wire-sim run going)")
-    switch.set_defaults(func=lambda args: parameter_command(args.domain_id, "controller", "law", args.law))
+    switch.set_defaults(func=lambda args: parameter_command(args.domain_id, contract.NODE_NAMES["controller"], "law",
+                                                            args.law))
     param = commands.add_parser("param", help="set a run-time parameter of a running node (law, reload, reference.*, plant parameters, faults.*)")
     param.add_argument("node", choices=sorted(contract.NODE_NAMES.values()))
     param.add_argument("name")
     param.add_argument("value", help="a YAML value: 0.5, true, hinf, ...")
     param.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the running graph (default: $ROS_DOMAIN_ID, else the one wire-sim run going)")
-    param.set_defaults(func=lambda args: parameter_command(args.domain_id, ROLES[args.node], args.name,
+    param.set_defaults(func=lambda args: parameter_command(args.domain_id, args.node, args.name,
                                                            yaml_value(args.value)))
     compare.add_parser(commands, config_dir)
     bag_commands.add_parser(commands, config_dir)
@@ -138,6 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def graph_parameters(args) -> dict:
     """The file's parameters (if any), then what the command line gives explicitly."""
+    from .parameter_files import read_parameter_file
     parameters = {"plant": {}, "bridge": {}, "controller": {}}
     if args.params:
         for role, values in read_parameter_file(args.params).items():
@@ -390,15 +391,15 @@ def law_summary(monitor) -> dict:
             for name, count in shares.items()}
 
 
-def parameter_command(domain_id, role: str, name: str, value) -> int:
+def parameter_command(domain_id, node: str, name: str, value) -> int:
     """Set one parameter of a running node. A refusal is ``NODE: the node's reason``, the very
     line the same value gives at start-up (``wire-sim: wire_controller: reference.amplitude: ...``)."""
     from .parameters_client import set_parameter
     domain = running_graph_domain(domain_id)
-    reason = set_parameter(domain, contract.NODE_NAMES[role], name, value)
+    reason = set_parameter(domain, node, name, value)
     if reason is not None:
-        raise ConfigError(f"{contract.NODE_NAMES[role]}: {reason}")
-    print(f"{contract.NODE_NAMES[role]}: {name} = {value!r}")
+        raise ConfigError(f"{node}: {reason}")
+    print(f"{node}: {name} = {value!r}")
     return 0
 
 

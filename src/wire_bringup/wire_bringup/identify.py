@@ -24,7 +24,6 @@ import numpy as np
 
 from wire_core.validation import ConfigError, argument, whole_number
 
-from .experiment import Experiment, has_positions
 from .options import InputPath, add_overwrite, outputs
 from wire_recorder_node.bagfile import BagError, beside_bag
 
@@ -279,6 +278,7 @@ def readings_figure(experiment, result):
 
 
 def report(result, experiment, triangle, out: Path, figures: dict) -> str:
+    from .experiment import has_positions
     from wire_core.identification import resonance
     from wire_core.plant import PlantParameters
     plant, recorded = result.plant, experiment.plant
@@ -363,6 +363,7 @@ def report(result, experiment, triangle, out: Path, figures: dict) -> str:
 
 def run(args, config: Path) -> int:
     from wire_core import identification
+    from .experiment import Experiment, has_positions
     progress = sys.stderr.isatty()
     readings = args.readings or not has_positions(args.bag)
     files = outputs(args)   # claimed before the bags are read: a target that exists is refused at once
