@@ -143,11 +143,15 @@ def test_every_offline_command_refuses_an_existing_target_and_replaces_it_with_o
 
 
 def test_tune_refuses_its_existing_target_before_tuning(tmp_path, monkeypatch, capsys):
+    from wire_core import tuning
+
+    def no_tuning(*_args, **_kwargs):
+        raise AssertionError("tuned before the target was claimed")
+    monkeypatch.setattr(tuning, "tune", no_tuning)
     monkeypatch.chdir(tmp_path)
     (tmp_path / "smc.yaml").write_text("mine")
-    started = time.monotonic()
     assert main(["tune", "smc", "--out", "smc.yaml"]) == 2
-    assert time.monotonic() - started < 1.0 and "smc.yaml exists already" in capsys.readouterr().err
+    assert "smc.yaml exists already" in capsys.readouterr().err
     assert (tmp_path / "smc.yaml").read_text() == "mine"
 
 

@@ -84,11 +84,11 @@ def describe(document: dict) -> list[str]:
 
 
 def run(args) -> int:
-    from wire_core import tuning
     from wire_graph.parameters import config_dir
 
     files = outputs(args)
     out = files.file("--out", args.out or config_dir() / "controllers" / f"{args.law}.yaml")
+    from wire_core import tuning   # the target is claimed first: a refusal does not wait for the import
     progress = Progress(args.law)
     try:
         document = tuning.tune(args.law, progress=progress)
