@@ -160,7 +160,8 @@ def graph_parameters(args) -> dict:
             named = [controller.get("law", "pd"),
                      *(name for _, name in parse_schedule(controller.get("switch_schedule", "")))]
             controller[option] = getattr(args, option) or ",".join(dict.fromkeys(named))
-    both = [name for name in controller.get("pil", "").split(",") if name and name in controller.get("sil", "").split(",")]
+    sil = set(controller.get("sil", "").split(","))
+    both = [name for name in controller.get("pil", "").split(",") if name and name in sil]
     if both:
         raise ConfigError(f"--pil: law {both[0]} is in sil too: a law runs as its C on this machine or on the target, "
                           "not both")

@@ -102,7 +102,8 @@ def export_target(code, law, args, files) -> int:
         build = target.build(code, chip, folder, sources=tuple(folder / name for name in firmware.SOURCES))
         made = {name: (folder / name).read_bytes() for name in (f"{code.name}.elf", f"{code.name}.map")}
     run = offline_run(law, Reference(), 1.0)
-    samples = zip(run.reference[::_ticks(law)], run.motor_position[::_ticks(law)], run.load_angle[::_ticks(law)])
+    every = _ticks(law)
+    samples = zip(run.reference[::every], run.motor_position[::every], run.load_angle[::every])
     core = Core(build)
     steps = firmware.interrupt_steps(core, samples)
     with files:

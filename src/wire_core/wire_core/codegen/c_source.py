@@ -41,14 +41,16 @@ class StateField:
 
 @dataclass(frozen=True)
 class GeneratedCode:
-    """The C of one law: ``NAME.h`` and ``NAME.c``, and the state struct's members (for a caller
-    that mirrors it, as ``sil`` does through ctypes)."""
+    """The C of one law: ``NAME.h`` and ``NAME.c``, the state struct's members (for a caller
+    that mirrors it, as ``sil`` does through ctypes) and the law's sample period (s, the header's
+    NAME_SAMPLE_PERIOD)."""
 
     name: str
     precision: str
     header: str
     source: str
     state: tuple
+    sample_period: float
 
     def files(self) -> dict:
         """{file name: text}."""
@@ -133,7 +135,8 @@ def generate(law: ControlLaw, precision: str = "double", realization: str = "des
     fields = state_fields(form, excitation)
     header = header_text(prefix, law, form, excitation, fields, precision, realization, limit,
                          source_line(law, shown_source))
-    return GeneratedCode(prefix, precision, header, source_text(prefix, form, excitation, precision), fields)
+    return GeneratedCode(prefix, precision, header, source_text(prefix, form, excitation, precision), fields,
+                         law.sample_period)
 
 
 def overflowing(law: ControlLaw, form: LawForm, excitation) -> None:

@@ -192,7 +192,7 @@ With an ST-LINK (stlink tools): `st-flash write {name}.bin 0x{flash:08X}`; or wi
 
 def project_files(code: GeneratedCode, chip: Part) -> dict:
     """{file name: text} of the firmware project (the law's own files apart)."""
-    name, period = code.name, sample_period(code)
+    name, period = code.name, code.sample_period
     arch = " ".join(TARGET_FLAGS[:3])
     common = " ".join(TARGET_FLAGS[3:])
     values = {"name": name, "name_upper": name.upper(), "part": chip.description, "part_name": chip.name,
@@ -201,13 +201,6 @@ def project_files(code: GeneratedCode, chip: Part) -> dict:
               "zig_arch": arch, "common": common}
     return {"startup.c": STARTUP, "main.c": MAIN.format(**values), "Makefile": MAKEFILE.format(**values),
             "README.md": README.format(**values), f"{name}.ld": linker_script(chip)}
-
-
-def sample_period(code: GeneratedCode) -> float:
-    """s: the law's sample period, from its header's NAME_SAMPLE_PERIOD."""
-    marker = f"#define {code.name.upper()}_SAMPLE_PERIOD "
-    line = next(line for line in code.header.splitlines() if line.startswith(marker))
-    return float(line.removeprefix(marker).split()[0].rstrip("f"))
 
 
 def interrupt_steps(core: Core, samples) -> list:
