@@ -43,7 +43,7 @@ from wire_core.simulation import JOINT_NAMES, RunLog, Trace
 from wire_core.validation import ConfigError, NumberDumper
 from wire_graph import contract, diagnostics, wire_format
 from wire_graph.pump import OBSERVER_GATHER, SubscriptionPump
-from wire_graph.runtime import STOP_SIGNALS, stop_on_signals
+from wire_graph.runtime import FINAL_ACK_WAIT, STOP_SIGNALS, stop_on_signals
 from wire_graph.tally import LockstepTally, StampGuard
 from wire_interfaces.msg import ActuatorCommand, AdcSample, ControllerStatus, PwmCommand
 
@@ -59,7 +59,7 @@ EXECUTABLES = {"plant": ("wire_plant_node", "wire_plant_node"),
                "recorder": ("wire_recorder_node", "wire_recorder")}
 DASHBOARD_BATCH = 500   # ticks (0.1 s simulated) per live dashboard update
 RECORDER_DRAIN = 120.0  # s of wall time the recorder may take to write its last messages
-STOP_GRACE = 5.0  # s between SIGINT and SIGKILL
+STOP_GRACE = FINAL_ACK_WAIT + 5.0  # s between SIGINT and SIGKILL: a node's last acknowledgement wait, and its exit
 PLANT_DRAIN = 1.0  # s of quiet after the plant has finished before the monitor stops receiving
 COMMAND_DRAIN = 10.0  # the same while samples still await a command and the watchdog never tripped
 LOG_NAME = "graph"  # composed: every node's log in <log dir>/graph_<pid>_<time>.log
