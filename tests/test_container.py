@@ -11,6 +11,7 @@ from sensor_msgs.msg import JointState
 import yaml
 
 from wire_recorder_node.bagfile import read_messages_list
+from wire_recorder_node.node import GRAPH_ENDED
 from wire_core.controller import Controller
 from wire_core.dsp import Dsp, DspConfig
 from wire_core.laws import load_law_file
@@ -64,7 +65,7 @@ def test_container_runs_the_graph_as_ros2_run_starts_it(tmp_path, ros_env):
 
 def test_a_recorder_whose_graph_ended_short_of_its_ticks_closes_its_bag_in_one_line(tmp_path, ros_env):
     """The recorder expects more ticks than the graph runs: once the container is gone it stops by
-    itself, status 1 and one line, and its bag holds every tick the graph ran."""
+    itself, status 3 and one line, and its bag holds every tick the graph ran."""
     bag = tmp_path / "short"
     override = {node: {"ros__parameters": {"lockstep_observers": 1}}
                 for node in ("wire_plant", "dsp_bridge", "wire_controller")}
@@ -84,7 +85,7 @@ def test_a_recorder_whose_graph_ended_short_of_its_ticks_closes_its_bag_in_one_l
             recorder.kill()
     assert container.returncode == 0, container.stderr
     assert (recorder.returncode, recorder_errors.strip().splitlines()[-1]) == (
-        1, f"wire_recorder: the graph ended with 500 of 800 ticks received (every lockstep publisher gone); "
+        GRAPH_ENDED, f"wire_recorder: the graph ended with 500 of 800 ticks received (every lockstep publisher gone); "
            f"the bag {bag} holds what came")
     messages, error = read_messages_list(bag, topics=["/clock"])
     assert error is None and len(messages) == 500

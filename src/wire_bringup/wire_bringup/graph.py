@@ -300,13 +300,14 @@ class GraphRun:
         return monitor
 
     def wait_for_recorder(self, directory: Path) -> None:
-        """The recorder stops by itself once it has every message (or once stopped); a failure is
-        the run's failure."""
+        """The recorder stops by itself once it has every message (or once stopped, or once the
+        nodes of a run stopped early are gone: GRAPH_ENDED); a failure is the run's failure."""
+        from wire_recorder_node.node import GRAPH_ENDED
         try:
             code = self.processes["recorder"].wait(timeout=RECORDER_DRAIN)
         except subprocess.TimeoutExpired:
             raise GraphError(f"recorder did not finish within {RECORDER_DRAIN:g} s") from None
-        if code != 0:
+        if code != 0 and not (code == GRAPH_ENDED and self.stopped):
             raise GraphError(failure_line("recorder", directory))
 
     def stop(self, monitor: "Monitor | None" = None) -> None:

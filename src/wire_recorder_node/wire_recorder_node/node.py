@@ -8,8 +8,9 @@ The bag is split as ``ros2 bag record`` splits it (``max_bag_size`` bytes, ``max
 It stops by itself once it has every message of ``expected_ticks`` ticks, or on SIGINT/SIGTERM;
 either way the bag is closed and complete. Should the graph end before every message of those
 ticks came (its nodes gone, what they sent and nobody received lost with them), it stops too,
-closes the bag with what came, and exits with status 1 and one line saying how many ticks came. Messages of another graph on the same domain (or of a
-replay) on the lockstep topics are never written (``StampGuard``): the first is named in the log and
+closes the bag with what came, and exits with status GRAPH_ENDED (3) and one line saying how many
+ticks came (``wire-sim run --processes`` takes it for the end of a run it stopped itself). Messages
+of another graph on the same domain (or of a replay) on the lockstep topics are never written (``StampGuard``): the first is named in the log and
 in metadata.yaml's ``custom_data.foreign``, and the bag keeps this run's messages, tick-complete.
 
 A parameter event is logged at the tick from whose integration on its change applies: the
@@ -41,6 +42,7 @@ from wire_graph.tally import LockstepTally, StampGuard
 
 from .bagfile import EVENT_TIMES, EVENT_TIMES_KEY, REORDER_WINDOW, BackgroundBagWriter, stamp_ns
 
+GRAPH_ENDED = 3   # exit status: every publisher gone before the messages of expected_ticks came
 STATUS_QOS = QoSProfile(depth=10)
 # /clock stamps kept with their source timestamps to place parameter events: 10,000 ticks (2 s
 # simulated), far more than a lockstep observer can fall behind the plant
@@ -282,4 +284,4 @@ def main(argv=None):
             print(f"{Recorder.NODE_NAME}: the graph ended with {recorder.tally.clocks} of {expected} ticks received "
                   f"(every lockstep publisher gone); the bag {recorder.bag.directory} holds what came", file=sys.stderr,
                   flush=True)
-            sys.exit(1)
+            sys.exit(GRAPH_ENDED)
