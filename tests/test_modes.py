@@ -87,8 +87,10 @@ def test_a_slow_subscriber_elsewhere_slows_the_loop_and_breaks_nothing(tmp_path,
     """An undeclared reliable keep-all subscriber in another process that sleeps in every callback, on
     every lockstep topic, beside a composed run: the run completes with no sample answered by the
     watchdog, its bag has every message, the summary names the subscriber. (With --processes such a
-    subscriber can stall a node's publisher past the watchdog: docs/contract.md.)"""
-    flags = []
+    subscriber can stall a node's publisher past the watchdog: docs/contract.md.) The run is paced
+    to the wall clock: nothing waits for an undeclared subscriber, and on a loaded machine its
+    discovery can take longer than an unpaced run's start and ticks."""
+    flags = ["--real-time-factor", "1"]
     slow = subprocess.Popen([sys.executable, str(REPO / "tests/slow_subscriber.py"), "0.0002"], env=ros_env,
                             stdout=subprocess.PIPE, text=True)
     try:
