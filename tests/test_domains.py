@@ -81,6 +81,22 @@ def test_the_domain_stays_claimed_while_a_node_of_the_run_lives(start):
     assert domains.claimed("run") == []
 
 
+def test_a_graph_lock_is_told_from_a_claim(start):
+    """graph_held (how long a parameter call looks for a node): true while a run holds the domain's
+    graph lock, false for a domain only claimed (a test session) and once the run is gone."""
+    holder, (claimed,) = start(HOLDER, "test")
+    run, (domain, node) = start(RUN)
+    assert domains.graph_held(domain) and not domains.graph_held(claimed)
+    assert domains.holder(claimed) is not None
+    for process in (run.pid, node):
+        os.kill(process, signal.SIGKILL)
+    run.wait()
+    deadline = time.monotonic() + 10
+    while domains.graph_held(domain) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not domains.graph_held(domain)
+
+
 def test_an_explicit_domain_is_claimed_when_free_and_refused_while_a_graph_is_on_it(start):
     """A domain given explicitly is claimed; a second graph on it is refused in one line naming the
     first, however the domain was reserved (here by a test session), until the first one's last

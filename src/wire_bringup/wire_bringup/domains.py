@@ -172,6 +172,18 @@ def _publisher_lock(domain_id: int) -> Path:
     return lock_dir() / f"{domain_id}.graph.lock"
 
 
+def graph_held(domain_id: int) -> bool:
+    """Whether a process of this machine holds domain_id's graph lock: a run or a replay is going
+    on it (or starting)."""
+    if domain_id not in DOMAINS or not _publisher_lock(domain_id).exists():
+        return False
+    handle = _lock(_publisher_lock(domain_id))
+    if handle is None:
+        return True
+    handle.close()
+    return False
+
+
 def hold_publisher(domain_id: int, purpose: str, option: str) -> None:
     """Take the domain's graph lock for the rest of this process: one graph (a run, a replay)
     publishes the lockstep topics on a domain of this machine at a time, whoever reserved the

@@ -6,9 +6,11 @@ node's. A run's participants announce themselves every 0.2 s (``domains.announce
 client looks for the node's service every POLL instead of rclpy's 0.25 s sleeps, so a call that
 finds its node costs the interpreter's start, one participant and the exchange of endpoints
 (0.1-0.2 s: Fast DDS answers a request for discovery data after 100 ms). It waits
-FIND_TIMEOUT for the node on a domain that a process of this machine holds (a run, a test: the
-graph may still be starting), and UNCLAIMED_FIND_TIMEOUT (four announcements of a run) on a domain
-nobody here holds, where only a graph elsewhere can be.
+FIND_TIMEOUT for the node on a domain whose graph lock a process of this machine holds (a run or
+a replay going, or starting: on a loaded machine its discovery can take seconds),
+HELD_FIND_TIMEOUT on a domain held without it (a test session: a graph of nodes started by hand
+may be there), and UNCLAIMED_FIND_TIMEOUT (four announcements of a run) on a domain nobody here
+holds, where only a graph elsewhere can be.
 
 Finding the service is not enough for an answer: the node may not have matched the client's
 response reader yet, and rmw_fastrtps drops a response sent before it has (it waits the response
@@ -33,7 +35,8 @@ from . import domains
 # A call returns as soon as it is answered; the timeouts bound only a graph that is not there or
 # does not answer, and leave room for a loaded machine (a run's process that keeps pace with the
 # wall clock on a busy core can take seconds to discover a new participant and answer it).
-FIND_TIMEOUT = 20.0           # s to find a node on a domain held by a process of this machine
+FIND_TIMEOUT = 20.0           # s to find a node on a domain a run or a replay of this machine is on
+HELD_FIND_TIMEOUT = 5.0       # s to find it on a domain held by a process of this machine, no graph lock
 UNCLAIMED_FIND_TIMEOUT = 0.8  # s to find it on a domain nobody here holds
 ANSWER_TIMEOUT = 20.0         # s for a found node to answer
 POLL = 0.01                   # s between two looks for the node's service
@@ -46,7 +49,8 @@ class ParameterClient:
 
     def __init__(self, domain_id: int):
         self.domain_id = domain_id
-        self.find_timeout = FIND_TIMEOUT if domains.holder(domain_id) is not None else UNCLAIMED_FIND_TIMEOUT
+        self.find_timeout = (FIND_TIMEOUT if domains.graph_held(domain_id) else
+                             HELD_FIND_TIMEOUT if domains.holder(domain_id) is not None else UNCLAIMED_FIND_TIMEOUT)
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("wire_sim_parameters", context=self.context,
