@@ -4,6 +4,7 @@ in the node's own value read back through GetParameters; with no graph, one line
 
 import json
 import os
+import signal
 import subprocess
 
 import pytest
@@ -12,8 +13,9 @@ from wire_bringup.parameters_client import ParameterClient
 
 from conftest import LiveRun
 
-# long enough for both calls and the read-back while the graph runs (processes: about 0.2x real time)
-MODES = {"composed": ["--real-time-factor", "1", "--duration", "8"], "processes": ["--processes", "--duration", "3"]}
+# until stopped: both calls and the read-back while the graph runs, however slow the machine
+# (composed at the wall clock's pace; processes: about 0.2x real time)
+MODES = {"composed": ["--real-time-factor", "1"], "processes": ["--processes"]}
 
 
 def wire_sim(env, *args):
@@ -23,7 +25,8 @@ def wire_sim(env, *args):
 @pytest.mark.parametrize("mode", MODES)
 def test_switch_and_param_take_effect_in_the_running_graph(ros_env, tmp_path, mode):
     domain = ros_env["ROS_DOMAIN_ID"]
-    with LiveRun(ros_env, *MODES[mode], "--json", "--domain-id", domain, "--log-dir", str(tmp_path / "logs")) as run:
+    with LiveRun(ros_env, *MODES[mode], "--duration", "0", "--json", "--domain-id", domain,
+                 "--log-dir", str(tmp_path / "logs")) as run:
         run.wait_running()
         switched = wire_sim(ros_env, "switch", "hinf", "--domain-id", domain)
         assert (switched.returncode, switched.stdout) == (0, "wire_controller: law = 'hinf'\n"), switched.stderr
@@ -32,8 +35,9 @@ def test_switch_and_param_take_effect_in_the_running_graph(ros_env, tmp_path, mo
         with ParameterClient(int(domain)) as client:
             assert client.get("wire_plant", "coulomb_friction") == 3.5          # default 6.0
             assert client.get("wire_controller", "law") == "hinf"
+        run.send_signal(signal.SIGINT)
         stdout, stderr = run.communicate(timeout=300)
-    assert run.returncode == 0, stderr
+    assert run.returncode == 130, stderr
     summary = json.loads(stdout)
     laws = summary["laws"]
     assert set(laws) == {"pd", "hinf"} and laws["pd"]["first_tick"] == 0

@@ -4,6 +4,7 @@ in the graph, switched to and from at run time; broken plug-ins refused in one l
 
 import json
 import shutil
+import signal
 import subprocess
 import time
 from dataclasses import fields
@@ -26,7 +27,7 @@ from wire_core.simulation import simulate
 from wire_core.validation import ConfigError
 from wire_graph import wire_format
 
-from conftest import REPO, LiveRun, node_logs
+from conftest import REPO, LiveRun, SimulatedClock, node_logs
 
 TICK = 200e-6
 EXAMPLE_LAWS = REPO / "examples/wire_sim_example_laws/controllers"
@@ -311,9 +312,9 @@ def test_run_time_switches_to_and_from_plug_ins_and_refused_broken_ones(ros_env,
     env = dict(ros_env, PYTHONPATH=f"{site}:{ros_env['PYTHONPATH']}")
     params = graph_files(tmp_path, "pd", *PLUG_INS, extra=files)
     logs, bag, trace_file = tmp_path / "logs", tmp_path / "bag", tmp_path / "trace.csv"
-    with LiveRun(env, "--params", str(params), "--duration", "20", "--json", "--real-time-factor", "1",
+    with LiveRun(env, "--params", str(params), "--duration", "0", "--json", "--real-time-factor", "1",
                  "--log-dir", str(logs), "--bag", str(bag), "--trace", str(trace_file),
-                 "--domain-id", env["ROS_DOMAIN_ID"]) as run:
+                 "--domain-id", env["ROS_DOMAIN_ID"]) as run:   # until stopped: however long the calls take
         run.wait_running()
         failed = "law: law broken_later failed: update raised RuntimeError: estimate diverged (reload its file"
         for law, refused in (("example_adaptive", None), ("broken_update", "broken"), ("example_pid", None),
@@ -330,8 +331,9 @@ def test_run_time_switches_to_and_from_plug_ins_and_refused_broken_ones(ros_env,
                     result.stderr
             else:
                 assert result.returncode == 0, result.stderr
+        run.send_signal(signal.SIGINT)
         stdout, stderr = run.communicate(timeout=120)
-    assert run.returncode == 0, stderr
+    assert run.returncode == 130, stderr
     summary = json.loads(stdout)
     assert set(summary["laws"]) == {"pd", *PLUG_INS, "broken_later"}
     failures = [line for line in node_logs(logs).splitlines() if "broken_later failed" in line]
@@ -396,16 +398,18 @@ def test_reload_of_a_plug_in_runs_its_code_as_it_is_now(ros_env, tmp_path, broke
         "controllers_dir": str(laws), "bumpless_time_constant": 0.0}}}))
     env = dict(ros_env, PYTHONPATH=f"{site}:{ros_env['PYTHONPATH']}", PYTHONDONTWRITEBYTECODE="1")
     trace = tmp_path / "trace.csv"
-    with LiveRun(env, "--params", str(params), "--duration", "3", "--real-time-factor", "1", "--json",
-                 "--trace", str(trace)) as run:
+    with LiveRun(env, "--params", str(params), "--duration", "0", "--real-time-factor", "1", "--json",
+                 "--trace", str(trace)) as run, SimulatedClock(env) as clock:   # until stopped, by simulated time
         run.wait_running()
-        time.sleep(0.5)
+        clock.wait_until(0.5, run)
         module.write_text(source.format(-0.125))
         with ParameterClient(int(env["ROS_DOMAIN_ID"])) as client:   # one discovery for both changes
             assert client.set("wire_controller", "reload", "constant") is None
             assert client.set("wire_controller", "law", "constant") is None
+        clock.wait_until(clock.wait_until(1e-9, run) + 0.2, run)   # the new code in charge for 0.2 s
+        run.send_signal(signal.SIGINT)
         stdout, stderr = run.communicate(timeout=120)
-    assert run.returncode == 0, stderr
+    assert run.returncode == 130, stderr
     assert "constant" in json.loads(stdout)["laws"]
     commands = np.genfromtxt(trace, delimiter=",", names=True)["command"]
     assert commands[-1] == -0.125 and 0.25 not in commands

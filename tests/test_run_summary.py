@@ -173,3 +173,30 @@ def test_a_ctrl_c_inside_a_c_callback_still_ends_the_command_in_one_line(tmp_pat
     result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60,
                             env=dict(os.environ, WIRE_SIM_CONFIG=str(REPO / "config")))
     assert result.returncode == 130 and result.stderr == "wire-sim: interrupted; nodes stopped\n", result.stderr
+
+
+def test_a_finalizer_that_fails_after_a_ctrl_c_is_not_reported(tmp_path):
+    """A Ctrl-C that leaves an object half-built (llvmlite's, inside numba: an interrupted
+    `identify` met one) makes its __del__ fail when it is collected on the way out: the command
+    still ends in its one line and status 130, without Python's "Exception ignored" report."""
+    (tmp_path / "bag").mkdir()
+    script = tmp_path / "finalizer.py"
+    script.write_text(
+        "import os, signal, sys, time\n"
+        "from wire_bringup import cli\n"
+        "class HalfBuilt:\n"
+        "    def __init__(self):\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "        time.sleep(1)\n"
+        "        self.handle = 1\n"
+        "    def __del__(self):\n"
+        "        del self.handle\n"
+        "def command(args):\n"
+        "    HalfBuilt()\n"
+        "    return 0\n"
+        "cli.identify.run = lambda args, config: command(args)\n"
+        "sys.exit(cli.main(['identify', 'bag']))\n")
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60,
+                            env=dict(os.environ, WIRE_SIM_CONFIG=str(REPO / "config")), cwd=tmp_path)
+    assert result.returncode == 130 and result.stderr == "wire-sim identify: interrupted; nothing written\n", \
+        result.stderr

@@ -39,8 +39,9 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
     (read back through GetParameters), the running law, and a bag that loses nothing."""
     laws, params = graph_files(tmp_path)
     logs, bag = tmp_path / "logs", tmp_path / "bag"
-    with LiveRun(ros_env, "--params", str(params), "--duration", "30", "--json", "--real-time-factor", "1",
+    with LiveRun(ros_env, "--params", str(params), "--duration", "0", "--json", "--real-time-factor", "1",
                  "--log-dir", str(logs), "--bag", str(bag), "--domain-id", ros_env["ROS_DOMAIN_ID"]) as run:
+        # until stopped: every call lands while it runs, however long the calls take
         run.wait_running()
         time.sleep(1.0)  # the loop is ticking (in real time): the switch lands mid-run
         switched = call(ros_env, "switch", "pd_soft")
@@ -73,14 +74,17 @@ def test_switch_reload_and_plant_parameters_at_run_time(tmp_path, ros_env):
             assert {key: client.get(key[0], key[1]) for key in before} == before
             assert before[("wire_plant", "coulomb_friction", -1.0)] == 3.0     # the last good value
             assert client.get("wire_controller", "law") == "pd_soft"
+        run.send_signal(signal.SIGINT)
         stdout, stderr = run.communicate(timeout=300)
-    assert run.returncode == 0, stderr
+    assert run.returncode == 130, stderr
     summary = json.loads(stdout)
-    assert summary["ticks"] == 150000
     assert set(summary["laws"]) == {"pd", "pd_soft"}          # the refused switch and reload changed nothing
-    assert summary["laws"]["pd_soft"]["first_tick"] > 0
+    assert summary["ticks"] > summary["laws"]["pd_soft"]["first_tick"] > 0
     states = [stamp for topic, _, stamp, _ in read_messages_list(bag)[0] if topic == "/wire/joint_states"]
-    assert len(states) == 150000 and summary["lost_messages"] == 0   # the bag lost nothing
+    # the bag lost nothing: every tick's state from 0 (Ctrl-C can cut the last tick's pass after its
+    # state went out and before its command came back: the summary counts the ticks answered)
+    assert states == [k * 200_000 for k in range(len(states))] and len(states) - summary["ticks"] in (0, 1)
+    assert summary["lost_messages"] == 0
     skipped = [line for line in node_logs(logs).splitlines() if "skipped" in line]
     assert len(skipped) == 1 and "broken.yaml: malformed YAML at line" in skipped[0]
 

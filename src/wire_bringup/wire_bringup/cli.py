@@ -472,15 +472,24 @@ def format_summary(summary: dict) -> str:
     return "\n".join([f"{header}, {simulated}", *(f"  {name:<{width}} {value}" for name, value in rows)])
 
 
+INTERRUPTED = threading.Event()   # a SIGINT or SIGTERM came: the command is on its way out
+
+
 def interrupt(signum, _frame):
+    """SIGINT and SIGTERM: KeyboardInterrupt (SIGTERM stops the nodes as Ctrl-C does), noted."""
+    INTERRUPTED.set()
     raise KeyboardInterrupt
 
 
 def interrupt_in_a_callback(unraisable):
     """sys.unraisablehook: a Ctrl-C that lands inside a C callback (numba's kernel cache, a ctypes
     call) cannot be raised there; it is delivered again, to be raised where Python can, so that the
-    command ends as interrupted in one line. Anything else is reported as Python does."""
+    command ends as interrupted in one line. Once interrupted, the error of a finalizer (``__del__``
+    of an object the interrupt left half-built, as llvmlite's are) is the interrupt's echo and is
+    not reported. Anything else is reported as Python does."""
     if not issubclass(unraisable.exc_type, KeyboardInterrupt):
+        if INTERRUPTED.is_set():
+            return None
         return sys.__unraisablehook__(unraisable)
     # from another thread 10 ms on: handled in this one once the hook and the callback returned
     threading.Timer(0.01, os.kill, (os.getpid(), signal.SIGINT)).start()
@@ -521,7 +530,7 @@ def main(argv=None) -> int:
         sys.stdout, sys.stderr = ClosedPipeGuard(sys.stdout), ClosedPipeGuard(sys.stderr)
     args = build_parser().parse_args(argv)
     signal.signal(signal.SIGTERM, interrupt)  # SIGTERM stops the nodes like Ctrl-C does
-    signal.signal(signal.SIGINT, signal.default_int_handler)   # even when started with SIGINT ignored
+    signal.signal(signal.SIGINT, interrupt)   # even when started with SIGINT ignored
     sys.unraisablehook = interrupt_in_a_callback
     try:
         code = args.func(args)
