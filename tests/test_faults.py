@@ -98,14 +98,19 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     run.until(lambda: len(seen.command_stamps) >= 1500, 120, "the loop to run")
     run.kill("controller")
     run.until(lambda: run.errors("dsp_bridge"), 60, "the bridge's ERROR")
-    # this monitor may lag behind the loop on a loaded machine: the dead controller's last command
-    # is the last one it has once it has 2000 ticks of PWM after it (the safe state's)
-    run.until(lambda: len([s for s in seen.pwm_stamps if s > seen.command_stamps[-1]]) >= 2000, 60,
-              "ticks in the safe state")
+    # the bridge's report is stamped with the sample it answered with the safe state, the one after
+    # the last command it had. That command need not reach this monitor: the commands in flight to it
+    # die with the controller's process, while the bridge had them
+    fault = run.errors("dsp_bridge")[0][0]
+    run.until(lambda: len([s for s in seen.pwm_stamps if s >= fault]) >= 2000, 60, "ticks in the safe state")
     last_command = seen.command_stamps[-1]
-    faulted = [(stamp, duty) for stamp, duty in zip(seen.pwm_stamps, seen.duties) if stamp > last_command]
-    # the very next sample (200 us later: within 1 ms of simulated time) already has PWM zero
-    assert faulted[0][0] - last_command == SAMPLE_NS
+    assert last_command < fault
+    stamps = list(seen.pwm_stamps)
+    faulted = [(stamp, duty) for stamp, duty in zip(seen.pwm_stamps, seen.duties) if stamp >= fault]
+    # the very sample the command did not come for (200 us after the last answered one) has PWM zero,
+    # and every sample after it
+    assert fault - SAMPLE_NS in stamps and faulted[0][0] == fault
+    assert [stamp - fault for stamp, _ in faulted] == [SAMPLE_NS * k for k in range(len(faulted))]
     assert all(duty == 0.0 for _, duty in faulted)
     assert "controller silent" in run.errors("dsp_bridge")[0][3]
     # cleared with no live controller (the dead one's endpoints are still matched): it trips again
@@ -121,7 +126,7 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     time.sleep(1.0)
     assert run.clear_fault().success
     run.until(lambda: seen.command_stamps[-1] > last_command, 60, "the restarted controller's commands")
-    rejoined = [(stamp, command) for stamp, command in zip(seen.command_stamps, seen.commands) if stamp > last_command]
+    rejoined = [(stamp, command) for stamp, command in zip(seen.command_stamps, seen.commands) if stamp > fault]
     first = rejoined[0][1]
     # bumpless: it starts from the safe state's zero (on failure: the controller's join line, the first commands seen)
     assert abs(first) <= 1e-9, (log.read_text().splitlines()[-1][-90:], rejoined[:3])
