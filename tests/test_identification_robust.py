@@ -176,22 +176,13 @@ def test_wild_readings_are_found_and_no_good_one_is():
 # ------------------------------------------------------------------------------------------
 # Identification through them
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_white_noise_of_2_steps_identifies_the_changed_plant(seed):
-    """The issue's case (before: a traceback, "SVD did not converge" in the eq. (2) fit): within
-    the tolerances, on two seeds of the noise."""
-    within(identified(sensors(noise=2.0, seed=seed)), CHANGED)
-
-
-def test_white_noise_of_4_steps_gives_a_model_or_one_line():
-    """At 4 steps the fit is not reliable (docs/identification.md, "Accuracy against noise"): a
-    model, or one line that says what to record instead; never a traceback."""
-    try:
-        result = identified(sensors(noise=4.0, seed=1))
-    except ConfigError as error:
-        assert str(error).startswith("identification: ") and "\n" not in str(error)
-    else:
-        assert np.isfinite(resonance(result.plant))
+@pytest.mark.parametrize("noise, seed", [(2.0, 0), (4.0, 0), (4.0, 1)])
+def test_white_noise_of_2_and_4_steps_identifies_the_changed_plant(noise, seed):
+    """The issue's cases, within the tolerances. Before: at 2 steps a traceback ("SVD did not
+    converge" in the eq. (2) fit); at 4 steps seed 0 stopped in a side valley along the mass split
+    (L +20 %, k_j +21 %: the grid's other finalists now find the lower one) and seed 1 was refused
+    as not converging (the final stage's first undamped steps threw it into that valley)."""
+    within(identified(sensors(noise=noise, seed=seed)), CHANGED)
 
 
 @pytest.mark.parametrize("imperfection", ["offset", "gain_error"])

@@ -31,7 +31,7 @@ from .response import frequency_response, excitation_response
 from .transfer_function import COEFFICIENTS, PHYSICAL, fit_transfer_function, _models
 from .two_mass import fit_two_mass
 from .friction import sweep_windows, friction_and_backlash, steady_mask
-from .output_error import starting_guess, fit_output_error, noise_floor, OUTPUT_ERROR_ITERATIONS
+from .output_error import starting_guesses, fit_output_error, noise_floor, OUTPUT_ERROR_ITERATIONS
 from .outliers import wild_readings, without_outliers
 from .procedure import identify
 
@@ -40,5 +40,5 @@ __all__ = ["FORCE_CONSTANT", "SATURATED", "SATURATED_SHARE", "Recording", "refus
            "FrequencyResponse", "TransferFunctionFit", "TwoMassFit", "FrictionBacklash", "ReplayedRecord",
            "OutputErrorFit", "Identification", "frequency_response", "excitation_response", "COEFFICIENTS", "PHYSICAL",
            "fit_transfer_function", "_models", "fit_two_mass", "sweep_windows", "friction_and_backlash", "steady_mask",
-           "starting_guess", "fit_output_error", "noise_floor", "OUTPUT_ERROR_ITERATIONS", "wild_readings",
+           "starting_guesses", "fit_output_error", "noise_floor", "OUTPUT_ERROR_ITERATIONS", "wild_readings",
            "without_outliers", "identify"]

@@ -18,15 +18,23 @@ The plant integrates: a slightly wrong friction makes the replay drift (0.3 rad 
 2.5 s for 1 % of F_c). That drift is information (F_c comes out to 1e-4) but makes V a narrow,
 curved valley far from the minimum. Hence the stages:
 
-1. ``starting_guess``: a rigid-body fit of the low-passed readings, (M + L) a + k_a v +
+1. ``starting_guesses``: a rigid-body fit of the low-passed readings, (M + L) a + k_a v +
    (F_c + F_cL) sign(v) = k_f u on the steady parts of the sweep, the stretch's jump between
    sweeps for b, then a grid of resonances, mass splits and wire dampings (and any candidates
    given: the eq. (2)-structure fit's plant) scored by the high-passed V on the first seconds.
 2. Levenberg-Marquardt on the high-passed residuals (HIGH_PASS Hz: the drift left out), then
-3. on V itself, in z = log(M, k_a, F_c, L, k_j/L, d_j/L, F_cL/L, b): the load's own dynamics
+3. on V itself (its first steps damped, FINAL_DAMPING: V starts far above its minimum there, with
+   the drift the high-passed stage left, and undamped Gauss-Newton steps that remove the drift
+   throw the wire's parameters into a side valley), in z = log(M, k_a, F_c, L, k_j/L, d_j/L, F_cL/L, b): the load's own dynamics
    (k_j/L, d_j/L, F_cL/L: its response to a stretch) and the mass L that scales its reaction on
    the motor, which the records determine last; in these coordinates that sloppy direction is one
    axis, which Levenberg-Marquardt's diagonal scaling then follows.
+
+4. When that fit is not determined (a mass or the stiffness with a standard error above SLOPPY,
+   the sign of a side valley along the mass split, where the cost is several thousand above the
+   true plant's) or is refused, the grid's other finalists are descended SCREEN_ITERATIONS
+   high-passed steps each; the lowest of them, if lower than the first start's, is fitted as in
+   2-3, and of the two fits the lower V wins.
 
 Finite-difference Jacobians (steps of 1e-4 in z, relative: the replay is smooth in theta at that
 scale although friction and backlash switch modes). Stopping: the Gauss-Newton step left is
@@ -38,21 +46,27 @@ the naive (J^T J)^-1 s^2.
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 import scipy.signal
 
 from .. import plant as kernel
 from ..plant import RANGES, PlantParameters, simulate_vectors
+from ..validation import ConfigError
 from .record import FORCE_CONSTANT, Recording, _fail
 from .results import TWO_MASS, OutputErrorFit, ReplayedRecord, resonance
 
-__all__ = ["starting_guess", "fit_output_error", "noise_floor", "OUTPUT_ERROR_ITERATIONS"]
+__all__ = ["starting_guesses", "fit_output_error", "noise_floor", "OUTPUT_ERROR_ITERATIONS"]
 
 STEP = 1e-4                   # finite-difference step in z (natural-log units: relative)
 TOLERANCE = 1e-2              # stop when the Gauss-Newton decrease left is below this (0.1 standard error)
 START_TOLERANCE = 1.0         # the high-passed stage only needs to come within a standard error of its minimum
 OUTPUT_ERROR_ITERATIONS = 60  # Levenberg-Marquardt iterations per stage (the final one's refused after them)
+START_DAMPING = 1e-3          # Levenberg-Marquardt's first damping (the high-passed stages)
+FINAL_DAMPING = 100.0         # the final stage's: its first steps close to gradient steps
+SLOPPY = 0.05                 # a larger relative standard error of M, L or k_j: not determined, try other starts
+SCREEN_ITERATIONS = 15        # high-passed steps of each other finalist, to find the valley it lies in
 MAX_LOG_STEP = 1.0            # a step changes no parameter by more than a factor e
 HIGH_PASS = 8.0               # Hz: the starting stages' residual filter (2nd-order Butterworth)
 GRID_SECONDS = 2.0            # s of the first record that score the starting grid
@@ -61,7 +75,8 @@ LOW_PASS = 20.0               # Hz: the rigid-body fit's filter (well below any 
 SANDWICH_BLOCK = 0.1          # s
 RESONANCE_MARGIN = 1.5       # the excitation's band must reach this many times the resonance
 RESONANCE_SPREAD = 0.02      # a resonance with a larger relative standard error is not determined
-MISFIT = 3.0                  # residual rms above this many times the readings' noise: the model does not fit
+MISFIT = 2.0                  # residual rms above this many times the readings' noise: the model does not fit (a
+                              # fit at the truth has 1.0 to 1.1; drift, not in the model, is fitted at 2.5 to 3)
 LOAD_SHARES = (0.01, 0.02, 0.04, 0.08, 0.16, 0.32)   # L / (M + L) on the grid
 DAMPING_RATIOS = (0.05, 0.2, 0.5)                    # of the wire mode, on the grid
 RESONANCES = 14                                      # on the grid, log-spaced over the excitation's band
@@ -101,6 +116,7 @@ class _Replay:
         self.records, self.base = records, base
         self.readings = [np.column_stack([r.motor_position, r.output_angle]) for r in records]
         self.simulations = 0
+        self.iterations = 0           # Levenberg-Marquardt iterations (Jacobians) on these records
 
     def vectors(self, thetas) -> tuple[np.ndarray, np.ndarray]:
         """PlantParameters.vector rows of TWO_MASS values over the base plant, and which are in RANGES."""
@@ -161,16 +177,18 @@ class _Cost:
 
 
 def _levenberg_marquardt(cost: _Cost, z: np.ndarray, tolerance: float, max_iterations: int, stage: str,
-                         refuse: bool = True):
+                         refuse: bool = True, damping: float = START_DAMPING):
     """Levenberg-Marquardt on the normalized residuals: the Jacobian by forward differences (one
-    batch of len(z) replays), two damped steps tried per batch, (A + lambda diag A) dz = -J^T r.
+    batch of len(z) replays), two damped steps tried per batch, (A + lambda diag A) dz = -J^T r,
+    lambda from ``damping`` on.
     Returns (z, residuals, jacobian at z, iterations); after max_iterations refuses, or with
     ``refuse`` False (a starting stage) returns where it got."""
     residuals = cost.residuals([z])[0]
     if not np.all(np.isfinite(residuals)):
         _fail(f"the output-error fit's {stage} starts at a plant the simulator cannot run ({_describe(z)})")
-    value, damping = float(residuals @ residuals), 1e-3
+    value = float(residuals @ residuals)
     for iteration in range(max_iterations + 1):
+        cost.replay.iterations += 1
         shifted = cost.residuals([z + STEP * unit for unit in np.eye(len(z))])
         jacobian = ((shifted - residuals) / STEP).T
         if not np.all(np.isfinite(jacobian)):
@@ -234,15 +252,15 @@ def _rigid_body(record: Recording, force_constant: float) -> tuple[float, float,
     return float(mass), float(damping), float(friction), jump
 
 
-def starting_guess(records: list[Recording], band: tuple[float, float], base: PlantParameters,
-                   candidates=(), sigma=None) -> np.ndarray:
-    """TWO_MASS values to start the fit from, derived from the records: the rigid-body fit gives
+def starting_guesses(records: list[Recording], band: tuple[float, float], base: PlantParameters,
+                     candidates=(), sigma=None) -> list[np.ndarray]:
+    """TWO_MASS values to start the fit from, best first, derived from the records: the rigid-body fit gives
     M + L, k_a, F_c + F_cL (2 % of it on the load) and b; a grid of RESONANCES resonances over
     [4 f0, f1] of the excitation's band (Hz), LOAD_SHARES and DAMPING_RATIOS sets M, L, k_j, d_j;
     the grid and ``candidates`` ({TWO_MASS name: value}, the rest from the rigid-body fit) are
     scored by the high-passed cost of the first GRID_SECONDS of the first record, and its FINALISTS
     best by that cost over the whole first record (on noisy readings 2 s may rank a wrong resonance
-    first): the least wins."""
+    first): the finalists in the order of that cost."""
     record = records[0]
     total, k_a, friction, jump = _rigid_body(record, base.force_constant)
     if total <= 0.0 or k_a <= 0.0 or friction <= 0.0:
@@ -264,7 +282,7 @@ def starting_guess(records: list[Recording], band: tuple[float, float], base: Pl
     scores = np.sum(cost.residuals([_coordinates(theta) for theta in grid]) ** 2, axis=1)
     finalists = [grid[index] for index in np.argsort(scores)[:FINALISTS]]
     whole = np.sum(_Cost(replay, sigma, HIGH_PASS).residuals([_coordinates(theta) for theta in finalists]) ** 2, axis=1)
-    return np.array(finalists[int(np.argmin(whole))])
+    return [np.array(finalists[index]) for index in np.argsort(whole)]
 
 
 def _noise_floors(record: Recording) -> np.ndarray:
@@ -277,28 +295,74 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
                      candidates=(), max_iterations: int = OUTPUT_ERROR_ITERATIONS,
                      base: PlantParameters | None = None) -> OutputErrorFit:
     """Fit TWO_MASS (k_f fixed) to the readings of ``records`` (the excitation record first; its
-    excitation's ``band`` in Hz) by output error, from ``starting_guess``; see the module.
+    excitation's ``band`` in Hz) by output error, from ``starting_guesses``; see the module.
     ``base`` gives the fields not fitted (k_f, F_max, r; default eq. (2)'s with ``force_constant``)."""
     base = (base or PlantParameters.identified(force_constant=force_constant)).replace(force_constant=force_constant)
     records = list(records)
     floors = [_noise_floors(record) for record in records]
     sigma = np.mean(floors, axis=0)
-    start = starting_guess(records, band, base, candidates, sigma)
+    starts = starting_guesses(records, band, base, candidates, sigma)
     replay = _Replay(records, base)
-    z, residuals, _, first = _levenberg_marquardt(_Cost(replay, sigma, HIGH_PASS), _coordinates(start),
-                                                  START_TOLERANCE, max_iterations, "high-passed stage", refuse=False)
-    _refuse_unexcited(band, resonance(base.replace(**dict(zip(TWO_MASS, _physical(z))))), "")
+    high_passed = _Cost(replay, sigma, HIGH_PASS)
+    descent = _levenberg_marquardt(high_passed, _coordinates(starts[0]), START_TOLERANCE, max_iterations,
+                                   "high-passed stage", refuse=False)
+    first = _attempt(replay, records, floors, sigma, band, starts[0], descent, max_iterations)
+    if isinstance(first, tuple) and _determined(first[0]):
+        return _counted(first[0], replay)
+    screened = [_levenberg_marquardt(high_passed, _coordinates(start), START_TOLERANCE,
+                                     min(SCREEN_ITERATIONS, max_iterations), "high-passed stage", refuse=False)
+                for start in starts[1:]]
+    values = [float(residuals @ residuals) for _, residuals, _, _ in screened]
+    attempts = [first]
+    if values and min(values) < float(descent[1] @ descent[1]):
+        best = int(np.argmin(values))
+        further = _levenberg_marquardt(high_passed, screened[best][0], START_TOLERANCE, max_iterations,
+                                       "high-passed stage", refuse=False)
+        attempts.append(_attempt(replay, records, floors, sigma, band, starts[best + 1], further, max_iterations))
+    fits = [attempt for attempt in attempts if isinstance(attempt, tuple)]
+    if not fits:
+        raise first
+    return _counted(min(fits, key=lambda attempt: attempt[1])[0], replay)
+
+
+def _counted(fit: OutputErrorFit, replay: _Replay) -> OutputErrorFit:
+    """``fit`` with the iterations and plant runs of every stage and attempt."""
+    return replace(fit, iterations=replay.iterations, simulations=replay.simulations)
+
+
+def _determined(fit: OutputErrorFit) -> bool:
+    """The masses and the stiffness within SLOPPY standard errors (relative): see the module, stage 4."""
+    return all(fit.standard_errors[name] <= SLOPPY * getattr(fit.parameters, name)
+               for name in ("motor_mass", "load_mass", "wire_stiffness"))
+
+
+def _attempt(replay: _Replay, records: list[Recording], floors, sigma: np.ndarray, band, start: np.ndarray,
+             descent, max_iterations: int):
+    """The final stage from a high-passed ``descent`` of ``start``: (the fit, its V over ``sigma``:
+    comparable between attempts), or the ConfigError that refused it."""
+    try:
+        return _final_stage(replay, records, floors, sigma, band, start, descent, max_iterations)
+    except ConfigError as error:
+        return error
+
+
+def _final_stage(replay: _Replay, records: list[Recording], floors, sigma: np.ndarray, band, start: np.ndarray,
+                 descent, max_iterations: int) -> tuple[OutputErrorFit, float]:
+    """Stage 3 of the module from the high-passed stage's (z, residuals, _, iterations), its checks,
+    and the standard errors."""
+    z, residuals, _, _ = descent
+    _refuse_unexcited(band, resonance(replay.base.replace(**dict(zip(TWO_MASS, _physical(z))))), "")
     settled = residuals.reshape(-1, 2)[round(1.0 / (HIGH_PASS * records[0].sample_period)):]
-    sigma = sigma * np.sqrt(np.mean(settled ** 2, axis=0))      # the readings' noise, from the residuals
-    cost = _Cost(replay, sigma)
-    z, residuals, jacobian, second = _levenberg_marquardt(cost, z, TOLERANCE, max_iterations, "final stage")
+    noise = sigma * np.sqrt(np.mean(settled ** 2, axis=0))      # the readings' noise, from the residuals
+    z, residuals, jacobian, _ = _levenberg_marquardt(_Cost(replay, noise), z, TOLERANCE, max_iterations,
+                                                          "final stage", damping=FINAL_DAMPING)
     naive, sandwich = _covariances(jacobian, residuals, records)
     derivative = np.array([(_with_resonance(z + 1e-6 * unit) - _with_resonance(z - 1e-6 * unit)) / 2e-6
                            for unit in np.eye(len(z))]).T
     names = (*TWO_MASS, "resonance")
     errors = [dict(zip(names, map(float, np.sqrt(np.diag(derivative @ c @ derivative.T))))) for c in (sandwich, naive)]
     theta = _physical(z)
-    parameters = base.replace(**dict(zip(TWO_MASS, map(float, theta))))
+    parameters = replay.base.replace(**dict(zip(TWO_MASS, map(float, theta))))
     replayed = []
     for number, record in enumerate(records):
         yhat = replay.positions(theta[None, :], number)[0][0]
@@ -306,8 +370,8 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
         offsets = error.mean(axis=0)
         replayed.append(ReplayedRecord(yhat, offsets, np.sqrt(np.mean((error - offsets) ** 2, axis=0)),
                                        floors[number]))
-    fit = OutputErrorFit(parameters, errors[0], errors[1], base.replace(**dict(zip(TWO_MASS, map(float, start)))),
-                         first + second, replay.simulations, tuple(replayed))
+    fit = OutputErrorFit(parameters, errors[0], errors[1], replay.base.replace(**dict(zip(TWO_MASS, map(float, start)))),
+                         0, 0, tuple(replayed))     # the counts: ``_counted``
     misfit = max(record.residual_rms[1] / record.noise_floor[1] for record in replayed)
     if misfit > MISFIT:
         _fail(f"the identified model does not explain the readings: the output's residual is {misfit:.3g} times the "
@@ -317,7 +381,8 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
     if spread > RESONANCE_SPREAD * peak:
         _fail(f"the record does not determine the resonance: {peak:.0f} +- {spread:.2g} rad/s (more than "
               f"{RESONANCE_SPREAD:.0%}); excite it longer or harder (docs/identification.md)")
-    return fit
+    value = float(np.sum((residuals.reshape(-1, 2) * (noise / sigma)) ** 2))
+    return fit, value
 
 
 def _refuse_unexcited(band: tuple[float, float], peak: float, spread: str) -> None:
