@@ -16,6 +16,7 @@ import math
 import numpy as np
 import pytest
 
+from wire_bringup.identify import sensor_paragraph
 from wire_core.controller import Controller
 from wire_core.dsp import DRIFT_STREAMS, OUTLIER_STREAMS, SENSOR_NOISE_STREAMS, Dsp, DspConfig
 from wire_core.excitation import Triangle
@@ -125,14 +126,19 @@ def test_low_frequency_noise_has_its_rms_and_correlation_time():
     sigma, lag = 8.0 * STEPS[0], round(0.05 / TICK)
     assert np.std(read) == pytest.approx(sigma, rel=0.1)
     assert np.corrcoef(read[:-lag], read[lag:])[0, 1] == pytest.approx(math.exp(-1.0), abs=0.08)
-    m = np.random.default_rng([5, DRIFT_STREAMS[0]]).standard_normal(100_000)
-    a = math.exp(-TICK / 0.05)
+    channel = dsp.motor_sensor
+    assert np.array_equal(read, [channel.value(channel.counts(value)) for value in drift_of(5, 0, sigma, 0.05, 100_000)])
+
+
+def drift_of(seed: int, sensor: int, sigma: float, time_constant: float, samples: int) -> np.ndarray:
+    """A sensor's low-frequency noise, filtered here from the draws of its stream [seed, DRIFT_STREAMS]."""
+    m = np.random.default_rng([seed, DRIFT_STREAMS[sensor]]).standard_normal(samples)
+    a = math.exp(-TICK / time_constant)
     d = np.empty_like(m)
     d[0] = sigma * m[0]
     for k in range(1, len(m)):
         d[k] = a * d[k - 1] + sigma * math.sqrt(1 - a * a) * m[k]
-    channel = dsp.motor_sensor
-    assert np.array_equal(read, [channel.value(channel.counts(value)) for value in d])
+    return d
 
 
 def test_wild_codes_come_at_their_rate_anywhere_in_the_adcs_range():
@@ -229,6 +235,31 @@ def test_every_imperfection_of_the_data_sheet_together():
         assert found == pytest.approx(true, rel=TOLERANCES[name]), name
     for replayed in result.output_error.records:     # the offsets read through the gain
         assert replayed.offsets == pytest.approx([20 * STEPS[0], 20 * STEPS[1]], rel=0.1)
+
+
+def test_low_frequency_noise_of_a_step_is_fitted_as_drifting_zeros():
+    """1 step rms of low-frequency noise (1 s correlation) on both sensors, the default plant.
+    Before: refused as a misfit (843 times the noise: a constant zero cannot follow it). Now the
+    sensors' zeros are fitted as piecewise-linear functions (knots 1 s apart): the plant within
+    the tolerances, and the fitted zeros follow the sensors' drift (regenerated from the DSP's
+    draws) as those functions can: the motor's within 0.05 step rms of the drift's own
+    least-squares fit on them; the output's correlated with it (its zero also takes the slow part
+    of the output's replay error, about half a step rms)."""
+    result = identified(sensors(drift=1.0), DEFAULT)
+    within(result, DEFAULT)
+    for replayed in result.output_error.records:
+        samples = len(replayed.zeros)
+        time = np.arange(samples) * TICK
+        knots = np.linspace(0.0, time[-1], round(time[-1]) + 1)      # evenly, about 1 s apart
+        hats = np.array([np.interp(time, knots, unit) for unit in np.eye(len(knots))]).T
+        fitted = [hats @ np.linalg.lstsq(hats, drift_of(0, sensor, step, 1.0, samples), rcond=None)[0]
+                  for sensor, step in enumerate(STEPS)]
+        assert np.std(replayed.zeros[:, 0] - fitted[0]) < 0.05 * STEPS[0]
+        assert np.corrcoef(replayed.zeros[:, 1], fitted[1])[0, 1] > 0.75
+    assert "the readings drift, and the zeros were fitted as piecewise-linear functions of time, knots 1 s apart" in \
+        sensor_paragraph(result, result.output_error)
+    plain = identified(sensors(noise=1.0, outlier_rate=DATA_SHEET["outlier_rate"]), DEFAULT)   # the wild codes' test's
+    assert "the readings drift" not in sensor_paragraph(plain, plain.output_error)
 
 
 def test_a_clipped_sensor_is_one_line_and_no_model():

@@ -85,7 +85,12 @@ def sensor_paragraph(result, fit) -> str:
     offsets = "; ".join(f"{run} run: motor {replayed.offsets[0] * 1e3:+.4g} mm, output {replayed.offsets[1] * 1e3:+.4g} mrad"
                         for run, replayed in zip(("excitation", "triangle"), fit.records))
     counts = "; ".join(f"{run} run: {motor} motor, {output} output" for run, (motor, output) in result.outliers.items())
-    return ("Sensors. Their **zero offsets are estimated** with the plant, each channel's per run (" + offsets + "). "
+    from wire_core.identification.output_error import DRIFT_KNOTS
+    drifting = any(replayed.zeros is not None for replayed in fit.records)
+    return ("Sensors. Their **zero offsets are estimated** with the plant, each channel's per run (" + offsets + (
+            "; on average: the readings drift, and the zeros were fitted as piecewise-linear functions of time, "
+            f"knots {DRIFT_KNOTS:g} s apart, which leaves the slowest part of the replay out of the fit" if drifting
+            else "") + "). "
             "Their **gains are not identifiable** from these records against the force constant k_f, which is fixed: "
             "a gain error g common to both sensors scales M, L, k_a, k_j and d_j by 1/(1 + g) and the backlash by "
             "(1 + g), and leaves F_c and the resonance; calibrate the sensors against a known displacement (1 % of "
@@ -242,7 +247,8 @@ def readings_figure(experiment, result):
                 (experiment.dsp.load_sensor, record.output_angle, 1e3, "output angle y", "mrad"))
     figure, axes = plt.subplots(3, 2, figsize=(12, 9), gridspec_kw={"height_ratios": [2, 2, 1.6]})
     for column, (channel, readings, scale, name, unit) in enumerate(channels):
-        model = replayed.simulated[:, column] + replayed.offsets[column]
+        zeros = replayed.offsets[column] if replayed.zeros is None else replayed.zeros[:, column]
+        model = replayed.simulated[:, column] + zeros
         model_readings = np.array([channel.value(channel.counts(value)) for value in model])
         whole, close, residual = axes[:, column]
         whole.plot(time, readings * scale, ".", color="C0", markersize=1, label="recorded readings (/dsp/adc)")

@@ -35,6 +35,12 @@ curved valley far from the minimum. Hence the stages:
    true plant's) or is refused, the grid's other finalists are descended SCREEN_ITERATIONS
    high-passed steps each; the lowest of them, if lower than the first start's, is fitted as in
    2-3, and of the two fits the lower V wins.
+5. When every fit so far is refused as a misfit (residuals above MISFIT times the readings'
+   noise), the sensors may drift (low-frequency noise, which a constant zero cannot follow): the
+   lowest high-passed descent is fitted again with each sensor's zero a piecewise-linear function
+   of time (knots DRIFT_KNOTS s apart, fitted by least squares with theta like the constants).
+   The drift below about 1 / (2 DRIFT_KNOTS) Hz is then left out of V, and with it some of what
+   the replay's own drift tells of the friction: the standard errors say how much.
 
 Finite-difference Jacobians (steps of 1e-4 in z, relative: the replay is smooth in theta at that
 scale although friction and backlash switch modes). Stopping: the Gauss-Newton step left is
@@ -67,6 +73,7 @@ START_DAMPING = 1e-3          # Levenberg-Marquardt's first damping (the high-pa
 FINAL_DAMPING = 100.0         # the final stage's: its first steps close to gradient steps
 SLOPPY = 0.05                 # a larger relative standard error of M, L or k_j: not determined, try other starts
 SCREEN_ITERATIONS = 15        # high-passed steps of each other finalist, to find the valley it lies in
+DRIFT_KNOTS = 1.0             # s: the knots of the sensors' drifting zeros (stage 5)
 MAX_LOG_STEP = 1.0            # a step changes no parameter by more than a factor e
 HIGH_PASS = 8.0               # Hz: the starting stages' residual filter (2nd-order Butterworth)
 GRID_SECONDS = 2.0            # s of the first record that score the starting grid
@@ -146,15 +153,27 @@ class _Replay:
 
 class _Cost:
     """Normalized residuals of parameter sets z: the readings less the replay, less the sensors'
-    zeros (``high_pass`` None) or high-passed (``high_pass`` Hz), over ``sigma`` per channel."""
+    zeros (``high_pass`` None: constants, or with ``drifting`` piecewise-linear functions of time,
+    knots DRIFT_KNOTS s apart, all fitted by least squares) or high-passed (``high_pass`` Hz), over
+    ``sigma`` per channel."""
 
     def __init__(self, replay: _Replay, sigma: np.ndarray, high_pass: float | None = None,
-                 samples: int | None = None):
+                 samples: int | None = None, drifting: bool = False):
         self.replay, self.sigma, self.samples = replay, np.asarray(sigma, dtype=float), samples
         self.filter = None
         if high_pass is not None:
             period = replay.records[0].sample_period
             self.filter = scipy.signal.butter(2, 2.0 * high_pass * period, "high")
+        self.bases = [_drift_basis(len(readings[:samples]), record.sample_period) if drifting else None
+                      for readings, record in zip(replay.readings, replay.records)]
+
+    def zeros(self, error: np.ndarray, record: int) -> np.ndarray:
+        """The sensors' zeros that fit ``error`` (n, samples, 2) best: its mean, or its projection on
+        the record's drift basis."""
+        basis = self.bases[record]
+        if basis is None:
+            return error.mean(axis=1, keepdims=True)
+        return np.einsum("sm,nmc->nsc", basis, np.einsum("sm,nsc->nmc", basis, error))
 
     def residuals(self, zs) -> np.ndarray:
         """(n, N): every record's residuals, channels interleaved per sample; inf where the plant
@@ -166,7 +185,7 @@ class _Cost:
             yhat, ok = self.replay.positions(thetas, number, samples)
             error = readings[None, :samples] - yhat
             if self.filter is None:
-                error -= error.mean(axis=1, keepdims=True)
+                error -= self.zeros(error, number)
             else:
                 error = scipy.signal.lfilter(*self.filter, error, axis=1)
             parts.append((error / self.sigma).reshape(len(zs), -1))
@@ -174,6 +193,15 @@ class _Cost:
         residuals = np.concatenate(parts, axis=1)
         residuals[~valid] = np.inf
         return residuals
+
+
+def _drift_basis(samples: int, period: float) -> np.ndarray:
+    """An orthonormal basis (samples, knots) of the piecewise-linear functions with knots every
+    DRIFT_KNOTS s over a record (evenly: the nearest count; the constants among them)."""
+    time = np.arange(samples) * period
+    knots = np.linspace(0.0, time[-1], max(2, round(time[-1] / DRIFT_KNOTS) + 1))
+    hats = np.array([np.interp(time, knots, unit) for unit in np.eye(len(knots))]).T
+    return np.linalg.qr(hats)[0]
 
 
 def _levenberg_marquardt(cost: _Cost, z: np.ndarray, tolerance: float, max_iterations: int, stage: str,
@@ -320,6 +348,11 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
                                        "high-passed stage", refuse=False)
         attempts.append(_attempt(replay, records, floors, sigma, band, starts[best + 1], further, max_iterations))
     fits = [attempt for attempt in attempts if isinstance(attempt, tuple)]
+    if not fits and all(isinstance(attempt, Misfit) for attempt in attempts):
+        lowest = min([descent, *([further] if len(attempts) > 1 else [])], key=lambda d: float(d[1] @ d[1]))
+        start = starts[0] if lowest is descent else starts[best + 1]
+        fits = [attempt for attempt in [_attempt(replay, records, floors, sigma, band, start, lowest, max_iterations,
+                                                 drifting=True)] if isinstance(attempt, tuple)]
     if not fits:
         raise first
     return _counted(min(fits, key=lambda attempt: attempt[1])[0], replay)
@@ -330,6 +363,10 @@ def _counted(fit: OutputErrorFit, replay: _Replay) -> OutputErrorFit:
     return replace(fit, iterations=replay.iterations, simulations=replay.simulations)
 
 
+class Misfit(ConfigError):
+    """A fit refused because its residuals are above MISFIT times the readings' noise."""
+
+
 def _determined(fit: OutputErrorFit) -> bool:
     """The masses and the stiffness within SLOPPY standard errors (relative): see the module, stage 4."""
     return all(fit.standard_errors[name] <= SLOPPY * getattr(fit.parameters, name)
@@ -337,25 +374,26 @@ def _determined(fit: OutputErrorFit) -> bool:
 
 
 def _attempt(replay: _Replay, records: list[Recording], floors, sigma: np.ndarray, band, start: np.ndarray,
-             descent, max_iterations: int):
+             descent, max_iterations: int, drifting: bool = False):
     """The final stage from a high-passed ``descent`` of ``start``: (the fit, its V over ``sigma``:
     comparable between attempts), or the ConfigError that refused it."""
     try:
-        return _final_stage(replay, records, floors, sigma, band, start, descent, max_iterations)
+        return _final_stage(replay, records, floors, sigma, band, start, descent, max_iterations, drifting)
     except ConfigError as error:
         return error
 
 
 def _final_stage(replay: _Replay, records: list[Recording], floors, sigma: np.ndarray, band, start: np.ndarray,
-                 descent, max_iterations: int) -> tuple[OutputErrorFit, float]:
+                 descent, max_iterations: int, drifting: bool = False) -> tuple[OutputErrorFit, float]:
     """Stage 3 of the module from the high-passed stage's (z, residuals, _, iterations), its checks,
     and the standard errors."""
     z, residuals, _, _ = descent
     _refuse_unexcited(band, resonance(replay.base.replace(**dict(zip(TWO_MASS, _physical(z))))), "")
     settled = residuals.reshape(-1, 2)[round(1.0 / (HIGH_PASS * records[0].sample_period)):]
     noise = sigma * np.sqrt(np.mean(settled ** 2, axis=0))      # the readings' noise, from the residuals
-    z, residuals, jacobian, _ = _levenberg_marquardt(_Cost(replay, noise), z, TOLERANCE, max_iterations,
-                                                          "final stage", damping=FINAL_DAMPING)
+    cost = _Cost(replay, noise, drifting=drifting)
+    z, residuals, jacobian, _ = _levenberg_marquardt(cost, z, TOLERANCE, max_iterations, "final stage",
+                                                     damping=FINAL_DAMPING)
     naive, sandwich = _covariances(jacobian, residuals, records)
     derivative = np.array([(_with_resonance(z + 1e-6 * unit) - _with_resonance(z - 1e-6 * unit)) / 2e-6
                            for unit in np.eye(len(z))]).T
@@ -367,15 +405,16 @@ def _final_stage(replay: _Replay, records: list[Recording], floors, sigma: np.nd
     for number, record in enumerate(records):
         yhat = replay.positions(theta[None, :], number)[0][0]
         error = replay.readings[number] - yhat
-        offsets = error.mean(axis=0)
-        replayed.append(ReplayedRecord(yhat, offsets, np.sqrt(np.mean((error - offsets) ** 2, axis=0)),
-                                       floors[number]))
+        zeros = cost.zeros(error[None], number)[0]
+        replayed.append(ReplayedRecord(yhat, error.mean(axis=0), np.sqrt(np.mean((error - zeros) ** 2, axis=0)),
+                                       floors[number], np.broadcast_to(zeros, error.shape).copy() if drifting else None))
     fit = OutputErrorFit(parameters, errors[0], errors[1], replay.base.replace(**dict(zip(TWO_MASS, map(float, start)))),
                          0, 0, tuple(replayed))     # the counts: ``_counted``
     misfit = max(record.residual_rms[1] / record.noise_floor[1] for record in replayed)
     if misfit > MISFIT:
-        _fail(f"the identified model does not explain the readings: the output's residual is {misfit:.3g} times the "
-              "readings' own noise (a plant that changed during the run, a sensor fault, or no 2-mass plant)")
+        raise Misfit(f"identification: the identified model does not explain the readings: the output's residual is "
+                     f"{misfit:.3g} times the readings' own noise (a plant that changed during the run, a sensor fault, "
+                     "sensors that drift more than about a step in a second, or no 2-mass plant)")
     peak, spread = resonance(parameters), errors[0]["resonance"]
     _refuse_unexcited(band, peak, f" (+- {spread:.2g} rad/s)")
     if spread > RESONANCE_SPREAD * peak:

@@ -95,6 +95,7 @@ class ReplayedRecord:
     offsets: np.ndarray        # (2,): readings - model, on average: the sensors' zeros
     residual_rms: np.ndarray   # (2,)
     noise_floor: np.ndarray    # (2,)
+    zeros: np.ndarray | None = None   # (samples, 2): the sensors' drifting zeros, when fitted so (else ``offsets``)
 
 
 @dataclass(frozen=True)
