@@ -183,22 +183,31 @@ def test_ctrl_c_at_random_moments_leaves_a_summary_and_a_complete_bag(tmp_path, 
         final_size = reference.bag_size()
         for index, (anchor, span, fraction) in enumerate(moments(pick, counts, running, closed)):
             second = (pick.uniform(0.0, 0.2), pick.choice([signal.SIGINT, signal.SIGTERM])) if index % 3 == 2 else None
-            for attempt in range(5):   # a run faster than the last one closed its bag first: again, in its time
+            interrupted = False
+            for attempt in range(5):
                 run = RecordedRun(tmp_path / f"{mode}-{index}-{attempt}", flags, duration)
                 outcome, closed_after = interrupt(run, anchor, fraction * span, second, final_size)
-                if outcome is not None:
+                if outcome is None:    # a run faster than the last one closed its bag first: again, in its time
+                    span = 0.9 * closed_after
+                    continue
+                interrupted = True
+                stdout, stderr = outcome["stdout"], outcome["stderr"]
+                where = (f"{mode} #{index}, {fraction * span:.3f} s after {anchor} (reference: running at "
+                         f"{running:.2f} s, closed at {closed:.2f} s), second signal {second}:\n{stdout}{stderr}")
+                assert outcome["returncode"] == 130, where
+                assert "Traceback" not in stderr and stderr.splitlines()[-1] == "wire-sim: interrupted; nodes stopped", \
+                    where
+                ticks = check_bag(run.bag, stdout, mode)
+                assert ticks <= expected, where
+                assert not running_nodes(run.claim.domain_id), where
+                landed.append((mode, anchor, outcome["before_running"], ticks))
+                if anchor != "start" or any(kind == mode and before for kind, _, before, _ in landed):
                     break
-                span = 0.9 * closed_after
-            assert outcome is not None, f"{mode} #{index}: every run closed its bag before {fraction:.2f} of the way"
-            stdout, stderr = outcome["stdout"], outcome["stderr"]
-            where = (f"{mode} #{index}, {fraction * span:.3f} s after {anchor} (reference: running at "
-                     f"{running:.2f} s, closed at {closed:.2f} s), second signal {second}:\n{stdout}{stderr}")
-            assert outcome["returncode"] == 130, where
-            assert "Traceback" not in stderr and stderr.splitlines()[-1] == "wire-sim: interrupted; nodes stopped", where
-            ticks = check_bag(run.bag, stdout, mode)
-            assert ticks <= expected, where
-            assert not running_nodes(run.claim.domain_id), where
-            landed.append((mode, anchor, outcome["before_running"], ticks))
+                # this run came up sooner than the reference did (the reference met a busier moment of a
+                # loaded machine) and no interrupt of this mode has come before "graph running" yet:
+                # again, at half the time
+                span *= 0.5
+            assert interrupted, f"{mode} #{index}: every run closed its bag before {fraction:.2f} of the way"
     for mode in MODES:   # some came before the first tick, some while it ran
         assert {before for kind, _, before, _ in landed if kind == mode} == {True, False}, landed
     print(f"{len(landed)} interrupts (mode, counted from, before 'graph running', ticks recorded): {landed}")
