@@ -99,12 +99,13 @@ def test_watchdog_zeroes_the_pwm_latches_and_a_restarted_controller_takes_over(o
     run.kill("controller")
     run.until(lambda: run.errors("dsp_bridge"), 60, "the bridge's ERROR")
     # the bridge's report is stamped with the sample it answered with the safe state, the one after
-    # the last command it had. That command need not reach this monitor: the commands in flight to it
-    # die with the controller's process, while the bridge had them
+    # the last command it had. The commands in flight die with the controller's process, each reader's
+    # copy alone: this monitor may lack the last command the bridge had, or have the one the bridge
+    # never got (that of the faulted sample itself)
     fault = run.errors("dsp_bridge")[0][0]
     run.until(lambda: len([s for s in seen.pwm_stamps if s >= fault]) >= 2000, 60, "ticks in the safe state")
     last_command = seen.command_stamps[-1]
-    assert last_command < fault
+    assert last_command <= fault
     stamps = list(seen.pwm_stamps)
     faulted = [(stamp, duty) for stamp, duty in zip(seen.pwm_stamps, seen.duties) if stamp >= fault]
     # the very sample the command did not come for (200 us after the last answered one) has PWM zero,

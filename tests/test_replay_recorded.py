@@ -62,9 +62,10 @@ def recorded(bag):
 @pytest.fixture(scope="module", params=list(MODES))
 def changed_run(request, tmp_path_factory):
     """A 2 s run of a PD law of its own (``pd_run``, only in the run's controllers_dir) on a 2 Hz
-    sine, paced to a quarter of real time, whose amplitude (0.5 -> 0.3 rad) and motor friction
+    sine, paced to a tenth of real time (20 s), whose amplitude (0.5 -> 0.3 rad) and motor friction
     (6 -> 9 N) are changed through the parameter services while it runs (the two calls, seconds
-    apart on a loaded machine, then land mid-run)."""
+    apart on a loaded machine, then land mid-run: at a quarter of real time two suites at once
+    took the friction's at 1.52 s, too late for the checks after it)."""
     folder = tmp_path_factory.mktemp(f"changed-{request.param}")
     laws = folder / "controllers"
     laws.mkdir()
@@ -73,7 +74,7 @@ def changed_run(request, tmp_path_factory):
     parameters.write_text(yaml.safe_dump({"wire_controller": {"ros__parameters": {"controllers_dir": str(laws)}}}))
     env, bag = ros_environment(), folder / "bag"
     with LiveRun(env, "--params", str(parameters), "--law", "pd_run", "--reference", "sine", "--frequency", "2",
-                 "--duration", "2", "--real-time-factor", "0.25", "--bag", str(bag), "--log-dir", str(folder / "logs"),
+                 "--duration", "2", "--real-time-factor", "0.1", "--bag", str(bag), "--log-dir", str(folder / "logs"),
                  *MODES[request.param]) as run:
         run.wait_running()
         with ParameterClient(int(env["ROS_DOMAIN_ID"])) as client:

@@ -80,17 +80,27 @@ class ParameterClient:
         return self.clients[key]
 
     def handshake(self, node_name: str, client, service_type) -> None:
-        """An empty request every RESEND until one is answered (ConfigError after ANSWER_TIMEOUT):
-        the node can answer this client from then on."""
+        """An empty request every RESEND until one of them is answered (ConfigError after
+        ANSWER_TIMEOUT): the node can answer this client from then on. Every request stays pending
+        until then: a node that serves its requests slowly (a paced composed run, one executor
+        callback per pass) answers the first ones first, and a client that dropped each request
+        at its resend waited for ever."""
         deadline = time.monotonic() + ANSWER_TIMEOUT
-        while True:
-            future = client.call_async(service_type.Request())
-            self.executor.spin_until_future_complete(future, timeout_sec=min(RESEND, deadline - time.monotonic()))
-            if future.done():
-                return
-            client.remove_pending_request(future)
-            if time.monotonic() >= deadline:
-                raise ConfigError(f"{node_name} did not answer within {ANSWER_TIMEOUT:g} s")
+        pending = []
+        try:
+            while True:
+                pending.append(client.call_async(service_type.Request()))
+                resend = min(time.monotonic() + RESEND, deadline)
+                while time.monotonic() < resend:
+                    self.executor.spin_once(timeout_sec=max(0.0, min(POLL, resend - time.monotonic())))
+                    if any(future.done() for future in pending):
+                        return
+                if time.monotonic() >= deadline:
+                    raise ConfigError(f"{node_name} did not answer within {ANSWER_TIMEOUT:g} s")
+        finally:
+            for future in pending:
+                if not future.done():
+                    client.remove_pending_request(future)
 
     def call(self, node_name: str, service_type, service: str, request):
         """One call of /node_name/service; the response."""
