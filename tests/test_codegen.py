@@ -22,6 +22,7 @@ import wire_sim as ws
 from wire_core import codegen
 from wire_core.controller import Controller, parse_schedule
 from wire_core.dsp import Dsp, DspConfig
+from wire_core.faults import DspFaults
 from wire_core.codegen.dsp_target import replay, sampled
 from wire_core.experiment import offline_run
 from wire_core.laws import Measurement, build_law, load_law_file
@@ -287,18 +288,26 @@ def test_no_c_compiler_and_a_failing_compile_are_one_line(tmp_path, monkeypatch)
 
 
 def test_the_api_runs_the_float_law_and_refuses_float_for_a_python_update():
-    run = ws.simulate("hinf", "square", 1.0, precision="float")
-    double = ws.simulate("hinf", "square", 1.0)
-    difference = np.max(np.abs(run.trace.command - double.trace.command))
-    assert 0.0 < difference < 0.01 and run.metrics["stable"]
-    assert np.array_equal(ws.simulate(ws.generated_law("hinf", "float"), "square", 1.0).trace.command,
-                          run.trace.command)
-    with pytest.raises(ConfigError, match=r"^precision: law identify has a Python update, which runs in double; "):
+    """The float law compiled (noisy sensors too) gives the generated C's commands, run step by
+    step; an excitation, a Python update or a DSP with faults in float: one line."""
+    noisy = DspConfig().replace(motor_sensor=dataclasses.replace(DspConfig().motor_sensor, noise=1e-3))
+    for dsp in (None, noisy):
+        run = ws.simulate("hinf", "square", 1.0, dsp=dsp, precision="float")
+        double = ws.simulate("hinf", "square", 1.0, dsp=dsp)
+        difference = np.max(np.abs(run.trace.command - double.trace.command))
+        assert 0.0 < difference < 0.01 and run.metrics["stable"]
+        assert np.array_equal(ws.simulate(ws.generated_law("hinf", "float"), "square", 1.0, dsp=dsp).trace.command,
+                              run.trace.command)
+    assert not np.array_equal(run.trace.command, ws.simulate("hinf", "square", 1.0, precision="float").trace.command)
+    with pytest.raises(ConfigError, match=r"^precision: law identify's excitation runs in double in the compiled loop; "):
         ws.simulate("identify", "square", 0.1, precision="float")
-    noisy = DspConfig().replace(motor_sensor=dataclasses.replace(DspConfig().motor_sensor, noise=1e-6))
-    with pytest.raises(ConfigError, match=r"^precision: this DSP \(motor_sensor\.noise: the compiled loop has no "
-                                          r"sensor noise or imperfections\) runs step by step, in double; "):
-        ws.simulate("hinf", "square", 0.1, dsp=noisy, precision="float")
+    with pytest.raises(ConfigError, match=r"^precision: law example_adaptive has a Python update, which runs in double; "):
+        ws.simulate(load_law_file(REPO / "examples/wire_sim_example_laws/controllers/example_adaptive.yaml"), "square",
+                    0.1, precision="float")
+    faulty = DspConfig().replace(faults=DspFaults(sensor="stuck"))
+    with pytest.raises(ConfigError, match=r"^precision: this DSP \(faults: the compiled loop has no fault injection\) "
+                                          r"runs step by step, in double; "):
+        ws.simulate("hinf", "square", 0.1, dsp=faulty, precision="float")
 
 
 class Counted(float):

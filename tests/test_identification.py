@@ -200,14 +200,6 @@ def test_the_shipped_identify_law_is_its_stabilizer_plus_the_excitation():
     assert np.max(np.abs(trace.command)) < 0.95
 
 
-def test_the_identify_law_refuses_the_compiled_loop_in_one_line():
-    """Sweeps and tuning run a fixed LawForm (closed_loop); the excitation is none: one line, no
-    AttributeError."""
-    from wire_core.closed_loop import LoopSetup
-    with pytest.raises(ConfigError, match=r"^law identify: no LawForm \(its update is Python\), so no compiled loop"):
-        LoopSetup.of(load_law_file(REPO / "config/controllers/identify.yaml"), Reference())
-
-
 @pytest.mark.parametrize("change, message", [
     ({"excitation": {"shape": "noise"}}, "coefficients.excitation.shape: must be one of chirp, multisine, prbs"),
     ({"excitation": {"shape": "chirp", "f2": 3.0}}, "coefficients.excitation.f2: unknown field of a chirp"),

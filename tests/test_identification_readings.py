@@ -58,8 +58,9 @@ def recorded(name: str, seconds: float = 10.5, dsp: DspConfig = None, periods: i
              faults: PlantFaults = None):
     """(law, readings record) of the experiment on plant ``name``, offline."""
     law, dsp = identify_law(periods=periods, f1=f1), dsp or noisy()
-    trace = simulate(WirePlant(PLANTS[name], tick=TICK, faults=faults), Dsp(dsp, TICK), Controller({"identify": law},
-                     SWEEP), round(seconds / TICK))
+    trace = (offline_run(law, SWEEP, seconds, PLANTS[name], dsp) if faults is None else    # compiled: test_closed_loop
+             simulate(WirePlant(PLANTS[name], tick=TICK, faults=faults), Dsp(dsp, TICK),
+                      Controller({"identify": law}, SWEEP), round(seconds / TICK)))
     return law, Recording.from_trace(trace, law.excitation, dsp, readings=True)
 
 
@@ -130,13 +131,9 @@ def test_sensor_noise_is_seeded_per_channel_and_reaches_the_readings():
     assert np.array_equal(again.command, trace.command) and not np.array_equal(other.command, trace.command)
 
 
-def test_the_compiled_loop_refuses_sensor_noise_and_offline_run_runs_it_step_by_step():
+def test_offline_run_runs_sensor_noise_compiled_with_the_step_by_step_loops_samples():
     law = load_law_file(REPO / "config/controllers/pd.yaml")
-    with pytest.raises(ConfigError, match=r"^load_sensor.noise: the compiled loop has no sensor noise or imperfections; use "
-                                          r"simulation.simulate$"):
-        closed_loop.LoopSetup.of(law, Reference(), noisy(0.0, 1e-3))
-    stepped = offline_run(law, Reference(), 0.5, DEFAULT, noisy())
-    assert np.array_equal(stepped.command, run_pd(noisy()).command)
+    assert np.array_equal(offline_run(law, Reference(), 0.5, DEFAULT, noisy()).command, run_pd(noisy()).command)
 
 
 @pytest.mark.parametrize("change, message", [
@@ -203,8 +200,7 @@ def test_the_triangle_record_folds_into_the_fit():
     """identify with a triangle record fits both records together: closer, smaller errors."""
     law, record = recorded("other")
     triangle_law = load_law_file(REPO / "config/controllers/identify_triangle.yaml")
-    trace = simulate(WirePlant(PLANTS["other"], tick=TICK), Dsp(noisy(), TICK),
-                     Controller({"pd": triangle_law}, Reference("triangle", 0.25, 1.0, 0.0)), round(8.0 / TICK))
+    trace = offline_run(triangle_law, Reference("triangle", 0.25, 1.0, 0.0), 8.0, PLANTS["other"], noisy())
     triangle = Recording.from_trace(trace, None, noisy(), readings=True)
     alone, both = identify(record, law.signal, None, None), identify(record, law.signal, triangle, None)
     assert len(both.output_error.records) == 2

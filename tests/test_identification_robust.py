@@ -3,8 +3,9 @@ normal operation (offset, gain error, low-frequency noise, wild codes), white no
 sensor steps rms, and the identification of a changed plant (motor mass +10 %, k_j +15 %, F_c 5 N,
 backlash 0.25 mm) from such readings, each imperfection alone and all together.
 
-The records come from the offline loop that mirrors the graph (``simulation.simulate``: the
-same DSP, the same draws; the graph's bridge reads the same codes: test_node_ticks). References:
+The records come from the compiled offline loop (``experiment.offline_run``: the samples of the
+step-by-step loop that mirrors the graph, the same draws, test_closed_loop; the graph's bridge
+reads the same codes: test_node_ticks). References:
 the true plant and the issue's tolerances (the 2-mass parameters 5 %, F_c and the backlash 10 %);
 numpy's generators drawn independently of the DSP for the readings' statistics.
 """
@@ -17,14 +18,13 @@ import numpy as np
 import pytest
 
 from wire_bringup.identify import sensor_paragraph
-from wire_core.controller import Controller
 from wire_core.dsp import DRIFT_STREAMS, OUTLIER_STREAMS, SENSOR_NOISE_STREAMS, Dsp, DspConfig
 from wire_core.excitation import Triangle
+from wire_core.experiment import offline_run
 from wire_core.identification import Recording, identify, resonance, wild_readings
 from wire_core.laws import load_law_file
-from wire_core.plant import PlantParameters, WirePlant
+from wire_core.plant import PlantParameters
 from wire_core.reference import Reference
-from wire_core.simulation import simulate
 from wire_core.validation import ConfigError
 
 from conftest import REPO
@@ -53,8 +53,7 @@ def sensors(seed: int = 0, **each) -> DspConfig:
 
 def record(plant, dsp, law_name, reference, seconds):
     law = load_law_file(REPO / "config/controllers" / f"{law_name}.yaml")
-    trace = simulate(WirePlant(plant, tick=TICK), Dsp(dsp, TICK), Controller({law_name: law}, reference),
-                     round(seconds / TICK))
+    trace = offline_run(law, reference, seconds, plant, dsp)
     return law, Recording.from_trace(trace, getattr(law, "excitation", None), dsp, readings=True)
 
 
@@ -169,7 +168,7 @@ def test_wild_readings_are_found_and_no_good_one_is():
     deviations) from its reading without is found, and no reading that is not wild is taken."""
     clean = sensors(noise=4.0, seed=2)
     law = load_law_file(REPO / "config/controllers/identify.yaml")
-    trace = simulate(WirePlant(CHANGED, tick=TICK), Dsp(clean, TICK), Controller({"identify": law}, SWEEP), 15000)
+    trace = offline_run(law, SWEEP, 3.0, CHANGED, clean)
     noisy = Recording.from_trace(trace, law.excitation, sensors(noise=4.0, outlier_rate=0.001, seed=2), readings=True)
     truth = Recording.from_trace(trace, law.excitation, clean, readings=True)
     for values, true, step in ((noisy.motor_position, truth.motor_position, STEPS[0]),

@@ -8,9 +8,9 @@ same samples: tests/test_graph.py).
 
 The runs are docs/identification.md's two (the shipped identify law on the +-10 rad sweep, the
 slow triangle), with the sensors' noise of half a step rms on both channels (0.25 mm, 0.75 mrad),
-through ``simulation.simulate``; each is identified from the plant's exact positions (the
-two-mass fit and the triangle's friction and backlash) and from the DSP's readings (the
-output-error fit of both records).
+through ``experiment.offline_run`` (compiled: the samples of ``simulation.simulate``); each is
+identified from the plant's exact positions (the two-mass fit and the triangle's friction and
+backlash) and from the DSP's readings (the output-error fit of both records).
 """
 
 import argparse
@@ -21,14 +21,13 @@ import time
 
 import numpy as np
 
-from wire_core.controller import Controller
-from wire_core.dsp import Dsp, DspConfig
+from wire_core.dsp import DspConfig
 from wire_core.excitation import Triangle
+from wire_core.experiment import offline_run
 from wire_core.identification import TWO_MASS, Recording, fit_output_error, identify, resonance
 from wire_core.laws import build_law, load_law_file
-from wire_core.plant import PlantParameters, WirePlant
+from wire_core.plant import PlantParameters
 from wire_core.reference import Reference
-from wire_core.simulation import simulate
 from wire_core.validation import ConfigError, argument, whole_number
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "controllers"
@@ -54,11 +53,9 @@ def runs(params, seconds=10.5, periods=20, seed=0):
     law = build_law({"law": "identify", "sample_period": TICK, "coefficients": {
         **document, "excitation": {**document["excitation"], "periods": periods}}})
     dsp = noisy(seed)
-    trace = simulate(WirePlant(params, tick=TICK), Dsp(dsp, TICK), Controller({"identify": law}, SWEEP),
-                     round(seconds / TICK))
+    trace = offline_run(law, SWEEP, seconds, params, dsp)
     excitation = tuple(Recording.from_trace(trace, law.excitation, dsp, readings=r) for r in (False, True))
-    slow = simulate(WirePlant(params, tick=TICK), Dsp(dsp, TICK),
-                    Controller({"pd": load_law_file(CONFIG / "identify_triangle.yaml")}, SLOW), round(8.0 / TICK))
+    slow = offline_run(load_law_file(CONFIG / "identify_triangle.yaml"), SLOW, 8.0, params, dsp)
     triangle = tuple(Recording.from_trace(slow, None, dsp, readings=r) for r in (False, True))
     return excitation, triangle, law
 
@@ -142,10 +139,8 @@ def noise_runs(params, steps: float):
     dsp = dsp.replace(motor_sensor=replace(dsp.motor_sensor, noise=steps * dsp.motor_sensor.resolution),
                       load_sensor=replace(dsp.load_sensor, noise=steps * dsp.load_sensor.resolution))
     law = load_law_file(CONFIG / "identify.yaml")
-    trace = simulate(WirePlant(params, tick=TICK), Dsp(dsp, TICK), Controller({"identify": law}, SWEEP),
-                     round(10.5 / TICK))
-    slow = simulate(WirePlant(params, tick=TICK), Dsp(dsp, TICK),
-                    Controller({"pd": load_law_file(CONFIG / "identify_triangle.yaml")}, SLOW), round(8.0 / TICK))
+    trace = offline_run(law, SWEEP, 10.5, params, dsp)
+    slow = offline_run(load_law_file(CONFIG / "identify_triangle.yaml"), SLOW, 8.0, params, dsp)
     return identify(Recording.from_trace(trace, law.excitation, dsp, readings=True), law.signal,
                     Recording.from_trace(slow, None, dsp, readings=True), Triangle(1.0, 1.0, 0.0, 2),
                     sweep=Triangle(10.0, 8.0, 0.0, 3))

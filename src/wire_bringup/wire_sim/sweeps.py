@@ -107,7 +107,7 @@ def sweep(laws, vary=DEFAULT_VARY, n: int = 100, seed: int = 0, duration: float 
     documents = {}
     for name in laws:
         path = coefficient_file(name, controllers_dir, "--laws")
-        if not load_law_file(path).compiled:    # refuse a bad file or law before any work starts
+        if not load_law_file(path).loop_compiled:    # refuse a bad file or law before any work starts
             raise ConfigError(f"--laws: law {name!r} has a Python update: a sweep runs compiled laws only "
                               "(docs/plugins.md)")
         documents[name] = read_yaml(path)

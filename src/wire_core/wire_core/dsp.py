@@ -22,7 +22,6 @@ NOISE_BLOCK = 4096              # draws a sensor's generators give at once (Dsp.
 DRAWS = 6                       # Dsp.counts[DRAWS + sensor]: the index of the sensor's next draws
 # Dsp.imperfections[sensor]: what a reading adds to the true value (``sensor_reading``)
 NOISE_RMS, GAIN_ERROR, ZERO_OFFSET, DRIFT_RMS, DRIFT_DECAY, OUTLIER_RATE = range(6)
-IMPERFECTIONS = ("noise", "offset", "gain_error", "drift", "outlier_rate")   # AdcChannel's, 0: none
 
 
 @njit(cache=True)
@@ -59,6 +58,41 @@ def sensor_reading(value, sensor, imperfections, drift_state, draws, index, top)
     if p[OUTLIER_RATE] > 0.0 and draws[sensor, 2, index] < p[OUTLIER_RATE]:
         wild = min(int(draws[sensor, 2, index] / p[OUTLIER_RATE] * (top + 1)), top)
     return value, wild
+
+
+@njit(cache=True)
+def takes_draws(p) -> bool:
+    """Whether a sensor's reading takes draws (``AdcChannel.draws``), of its row of imperfections."""
+    return p[NOISE_RMS] > 0.0 or p[DRIFT_RMS] > 0.0 or p[OUTLIER_RATE] > 0.0
+
+
+@njit(cache=True)
+def read_code(value, sensor, imperfections, drift_state, draws, counts, channels, codes):
+    """The ADC code of a sensor's reading of ``value`` (``Dsp.sensor_code``), its draws taken from
+    column ``counts[DRAWS + sensor]`` of ``draws``; ``channels``, ``codes``: resolution and lsb,
+    zero and top code of each sensor (``Dsp.kernel_arguments``)."""
+    p = imperfections[sensor]
+    if not (takes_draws(p) or p[GAIN_ERROR] != 0.0 or p[ZERO_OFFSET] != 0.0):
+        return adc_counts(value, channels[2 * sensor], channels[2 * sensor + 1], codes[2 * sensor],
+                          codes[2 * sensor + 1])
+    index = 0
+    if takes_draws(p):
+        index = counts[DRAWS + sensor]
+        counts[DRAWS + sensor] += 1
+    value, wild = sensor_reading(value, sensor, imperfections, drift_state, draws, index, codes[2 * sensor + 1])
+    if wild >= 0:
+        return wild
+    return adc_counts(value, channels[2 * sensor], channels[2 * sensor + 1], codes[2 * sensor], codes[2 * sensor + 1])
+
+
+@njit(cache=True)
+def read_codes(values, sensor, imperfections, draws, channels, codes):
+    """``read_code`` of a sensor's successive ``values`` from a run's start (its draws from column 0)."""
+    drift_state, counts = np.full(2, np.nan), np.zeros(DRAWS + 2, dtype=np.int64)
+    out = np.empty(values.size, dtype=np.int64)
+    for i in range(values.size):
+        out[i] = read_code(values[i], sensor, imperfections, drift_state, draws, counts, channels, codes)
+    return out
 
 
 @njit(cache=True)
@@ -231,14 +265,35 @@ class DspConfig:
     @property
     def not_compiled(self) -> str:
         """Why the compiled loops (``closed_loop``) cannot emulate this DSP, '' if they can: they have
-        no fault injection and no sensor imperfections (``simulation.simulate`` has both)."""
-        if self.faults.active:
-            return "faults: the compiled loop has no fault injection"
-        for channel in (self.motor_sensor, self.load_sensor):
-            for name in IMPERFECTIONS:
-                if getattr(channel, name) != 0.0:
-                    return f"{channel.name}.{name}: the compiled loop has no sensor noise or imperfections"
-        return ""
+        no fault injection (``simulation.simulate`` has)."""
+        return "faults: the compiled loop has no fault injection" if self.faults.active else ""
+
+    @property
+    def imperfections(self) -> np.ndarray:
+        """Each sensor's row of imperfections (``AdcChannel.imperfections``, ``sensor_reading``)."""
+        return np.array([channel.imperfections(self.sample_period) for channel in (self.motor_sensor, self.load_sensor)])
+
+    def readings(self, motor_positions: np.ndarray, load_angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the DSP reads (SI) of the true values of a run's successive samples: ``Dsp.sample``
+        of each from the run's start, the sensors' imperfections included, faults excluded."""
+        motor, load = self.motor_sensor, self.load_sensor
+        channels = np.array([motor.resolution, motor.lsb, load.resolution, load.lsb])
+        codes = np.array([motor.zero_code, motor.top_code, load.zero_code, load.top_code], dtype=np.int64)
+        draws = self.run_draws(len(motor_positions))
+        return tuple(channel.value(read_codes(np.ascontiguousarray(values, dtype=float), sensor, self.imperfections,
+                                              draws, channels, codes))
+                     for sensor, (channel, values) in enumerate(((motor, motor_positions), (load, load_angles))))
+
+    def run_draws(self, samples: int) -> np.ndarray:
+        """The draws of ``samples`` readings of each sensor at once, (2, 3, samples): those that
+        ``Dsp.next_draws`` takes block by block (numpy's Generator fills an array draw by draw), 0
+        for a sensor that draws nothing."""
+        draws = np.zeros((2, 3, samples))
+        for sensor, (channel, (white, drift, outlier)) in enumerate(zip((self.motor_sensor, self.load_sensor),
+                                                                         self.noise_generators())):
+            if channel.draws:
+                draws[sensor] = white.standard_normal(samples), drift.standard_normal(samples), outlier.random(samples)
+        return draws
 
     def replace(self, **changes) -> "DspConfig":
         return replace(self, **changes)
@@ -266,8 +321,7 @@ class Dsp:
         self._dac_zero = 1 << (config.dac_bits - 1)
         self.counts = np.array([0, self._dac_zero, 0, 0, -1, 0, NOISE_BLOCK, NOISE_BLOCK], dtype=np.int64)
         self.noise_draws = np.zeros((2, 3, NOISE_BLOCK))   # each sensor's next draws (``next_draws``)
-        self.imperfections = np.array([channel.imperfections(config.sample_period)
-                                       for channel in (config.motor_sensor, config.load_sensor)])
+        self.imperfections = config.imperfections
         self.drift_state = np.full(2, np.nan)               # each sensor's low-frequency noise (``sensor_reading``)
         faults = config.faults
         self._noise = np.random.default_rng([faults.seed, 0])   # independent streams per fault

@@ -38,12 +38,12 @@ def offline_run(law: ControlLaw, reference: Reference, duration: float,
     compiled in one piece, the law in ``precision`` (double, or the DSP's 32-bit float), or step by
     step (``simulation.simulate``, the loop the graph mirrors: the same samples, about 90x slower) for
     a law with a Python update (no LawForm, or its generated C: ``sil.GeneratedLaw``) or a DSP the
-    compiled loop does not emulate (``DspConfig.not_compiled``: sensor noise, faults)."""
+    compiled loop does not emulate (``DspConfig.not_compiled``: faults)."""
     params, ticks = params or PlantParameters.identified(), round(duration / tick)
-    if not law.compiled or (dsp is not None and dsp.not_compiled):
+    if not law.loop_compiled or (dsp is not None and dsp.not_compiled):
         # a copy runs: the caller's law keeps its state (an adaptive gain...)
         if one_of("precision", precision, PRECISIONS) != "double":
-            runs = (f"law {law.name} has a Python update, which runs" if not law.compiled
+            runs = (f"law {law.name} has a Python update, which runs" if not law.loop_compiled
                     else f"this DSP ({dsp.not_compiled}) runs step by step,")
             raise ConfigError(f"precision: {runs} in double; its generated C runs in float (sil.GeneratedLaw, --sil)")
         dsp = (dsp or DspConfig()).replace(sample_period=law.sample_period)

@@ -48,6 +48,7 @@ def load_offline_kernels() -> None:
     closed_loop.run_many(setup, [PlantParameters.identified()], 2)
     closed_loop.run(closed_loop.LoopSetup.of(build_law(_WARM_UP_LAW), Reference(), precision="float"),
                     PlantParameters.identified(), 2)
+    DspConfig().readings(np.zeros(2), np.zeros(2))     # Recording.from_trace's readings
 
 
 if __name__ == "__main__":   # make setup: fill the cache once, so that no process compiles;

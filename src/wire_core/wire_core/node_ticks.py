@@ -29,8 +29,7 @@ import numpy as np
 
 from .cdr import BILLION, get_f64, get_i32, get_stamp, get_u, matches, put_f64, put_stamp, put_u
 from .controller import Controller
-from .dsp import (DRIFT_RMS, GAIN_ERROR, NOISE_RMS, OUTLIER_RATE, ZERO_OFFSET, Dsp, DspConfig, adc_counts,
-                  dac_code, pwm_command, sensor_reading)
+from .dsp import Dsp, DspConfig, dac_code, pwm_command, read_code, takes_draws
 from .laws import Measurement, build_law
 from .laws.base import law_advance, law_output
 from .plant import MAX_EVENTS_PER_SUBSTEP, PlantParameters, WirePlant, actuator_force, plant_step, wire_force
@@ -109,29 +108,6 @@ def encode_pwm(pwm, pwm_at, stamp, code, dac_zero, delay, sampled, scratch):
 
 
 @njit(cache=True)
-def _draws(p) -> bool:
-    """Whether a sensor's reading takes draws (``AdcChannel.draws``)."""
-    return p[NOISE_RMS] > 0.0 or p[DRIFT_RMS] > 0.0 or p[OUTLIER_RATE] > 0.0
-
-
-@njit(cache=True)
-def _read(value, sensor, imperfections, drift_state, draws, counts, channels, codes):
-    """The ADC code of a sensor's reading of ``value`` (``Dsp.sensor_code``), its draws taken."""
-    p = imperfections[sensor]
-    if not (_draws(p) or p[GAIN_ERROR] != 0.0 or p[ZERO_OFFSET] != 0.0):
-        return adc_counts(value, channels[2 * sensor], channels[2 * sensor + 1], codes[2 * sensor],
-                          codes[2 * sensor + 1])
-    index = 0
-    if _draws(p):
-        index = counts[MOTOR_DRAW + sensor]
-        counts[MOTOR_DRAW + sensor] += 1
-    value, wild = sensor_reading(value, sensor, imperfections, drift_state, draws, index, codes[2 * sensor + 1])
-    if wild >= 0:
-        return wild
-    return adc_counts(value, channels[2 * sensor], channels[2 * sensor + 1], codes[2 * sensor], codes[2 * sensor + 1])
-
-
-@njit(cache=True)
 def bridge_state_tick(data, template, constant, at, unpadded, counts, channels, codes, imperfections, drift_state,
                       draws, tick_ns, ticks_per_report, dac_zero, adc, adc_at, measured, measured_at, pwm, pwm_at,
                       scratch):
@@ -151,15 +127,15 @@ def bridge_state_tick(data, template, constant, at, unpadded, counts, channels, 
     if tick_index % ticks_per_report == 0:
         return INTERPRETED
     sampling = tick_index >= counts[NEXT_SAMPLE]
-    if sampling and ((_draws(imperfections[0]) and counts[MOTOR_DRAW] >= draws.shape[2])
-                     or (_draws(imperfections[1]) and counts[LOAD_DRAW] >= draws.shape[2])):
+    if sampling and ((takes_draws(imperfections[0]) and counts[MOTOR_DRAW] >= draws.shape[2])
+                     or (takes_draws(imperfections[1]) and counts[LOAD_DRAW] >= draws.shape[2])):
         return INTERPRETED
     counts[NEXT_STATE] += tick_ns
     if not sampling:
         encode_pwm(pwm, pwm_at, now, counts[HELD_CODE], dac_zero, 0.0, False, scratch)
         return HELD
-    motor = _read(get_f64(data, at[2], scratch), 0, imperfections, drift_state, draws, counts, channels, codes)
-    load = _read(get_f64(data, at[3], scratch), 1, imperfections, drift_state, draws, counts, channels, codes)
+    motor = read_code(get_f64(data, at[2], scratch), 0, imperfections, drift_state, draws, counts, channels, codes)
+    load = read_code(get_f64(data, at[3], scratch), 1, imperfections, drift_state, draws, counts, channels, codes)
     put_stamp(adc, adc_at, now)
     put_u(adc, adc_at[2], 2, motor)
     put_u(adc, adc_at[3], 2, load)

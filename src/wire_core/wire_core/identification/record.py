@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dsp import Dsp, DspConfig, dac_code, pwm_command
+from ..dsp import DspConfig, dac_code, pwm_command
 from ..simulation import Trace
 from ..validation import ConfigError, non_negative, positive
 
@@ -82,7 +82,7 @@ class Recording:
         """From an offline run (``simulation.simulate``, the DSP sampling every tick): the
         controller's command through the DSP's DAC and PWM (what the plant applied), the excitation
         of each sample, and the plant's positions, or with ``readings`` what the DSP read of them
-        (``Dsp.sample`` of the run's DSP, its sensors' imperfections with their own generators: the
+        (``DspConfig.readings`` of the run's DSP, its sensors' imperfections with their own generators: the
         run's readings exactly)."""
         dsp = dsp or DspConfig()
         zero = 1 << (dsp.dac_bits - 1)
@@ -94,10 +94,7 @@ class Recording:
         if readings:
             if dsp.faults.active:
                 _fail("readings: the DSP's faults are not reproduced here (faults.* must be none)")
-            reader = Dsp(dsp, dsp.sample_period)
-            read = [reader.sample(motor, load) for motor, load in zip(*positions)]
-            positions = (np.array([reading.motor_position for reading in read]),
-                         np.array([reading.load_angle for reading in read]))
+            positions = dsp.readings(*positions)
             steps = (dsp.motor_sensor.resolution, dsp.load_sensor.resolution)
             ranges = tuple(channel.limits for channel in (dsp.motor_sensor, dsp.load_sensor))
         return cls(trace.time, applied, *positions, excitation, dsp.output_delay, k_t, steps, ranges)

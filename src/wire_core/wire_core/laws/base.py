@@ -282,6 +282,17 @@ class ControlLaw:
         return self._form
 
     @property
+    def loop_compiled(self) -> bool:
+        """Whether the compiled offline loop (``closed_loop``) can run the law (``loop_parts``)."""
+        return self.compiled
+
+    @property
+    def loop_parts(self) -> tuple:
+        """(LawForm, excitation r_k or None) of the compiled offline loop: the law's form, no
+        excitation; ConfigError in one line for a law with a Python update."""
+        return self.compiled_form, None
+
+    @property
     def form(self) -> LawForm:
         """The LawForm the compiled loops run; a law whose update is Python only has none."""
         try:

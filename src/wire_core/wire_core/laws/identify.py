@@ -87,6 +87,15 @@ class IdentifyLaw(ControlLaw):
     def linear_model(self):
         return self.stabilizer.linear_model()
 
+    @property
+    def loop_compiled(self) -> bool:
+        return self.stabilizer.compiled
+
+    @property
+    def loop_parts(self) -> tuple:
+        """The stabilizer's LawForm and r_k: the compiled offline loop adds r_k as ExcitedLaw does."""
+        return self.stabilizer.compiled_form, self.excitation
+
     def generated_parts(self):
         """The stabilizer's LawForm and the excitation table (the C adds r_k as ExcitedLaw does)."""
         return self.stabilizer.generated_parts()[0], self.table
