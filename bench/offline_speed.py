@@ -1,6 +1,7 @@
 """Offline simulator speed, side by side in one run: the step-by-step loop (what the ROS graph
-mirrors, one Python call per node per tick), the compiled loop (closed_loop.run), and a batch of
-plants over all cores (closed_loop.run_many).
+mirrors, one Python call per node per tick), the compiled loop (closed_loop.run), per shipped law
+and for the identification experiment with noisy sensors (the identify law, config/sensor_noise.yaml),
+and a batch of plants over all cores (closed_loop.run_many).
 
     python bench/offline_speed.py [--duration 2.0] [--plants 64] [--json]
 
@@ -9,9 +10,12 @@ Real-time factor = simulated s per wall s (5,000 ticks per simulated s). Targets
 """
 
 import argparse
+from dataclasses import replace
 import json
 from pathlib import Path
 import sys
+
+import yaml
 
 import numba
 import numpy as np
@@ -28,12 +32,22 @@ from wire_core.simulation import simulate
 from timing import best_of
 
 REPO = Path(__file__).resolve().parent.parent
-LAWS = ("pd", "observer", "smc", "hinf")
+LAWS = ("pd", "observer", "smc", "hinf", "identify")
 TICK = 200e-6
+NOISY = yaml.safe_load((REPO / "config/sensor_noise.yaml").read_text())["dsp_bridge"]["ros__parameters"]
 
 
 def law(name):
     return load_law_file(REPO / f"config/controllers/{name}.yaml")
+
+
+def dsp_of(name) -> DspConfig:
+    """The paper's DSP at the law's period; the identification experiment's with its sensors' noise."""
+    dsp = DspConfig(sample_period=law(name).sample_period)
+    if name != "identify":
+        return dsp
+    return dsp.replace(motor_sensor=replace(dsp.motor_sensor, **NOISY["motor_sensor"]),
+                       load_sensor=replace(dsp.load_sensor, **NOISY["load_sensor"]), noise_seed=NOISY["noise_seed"])
 
 
 def main(argv=None) -> dict:
@@ -47,10 +61,10 @@ def main(argv=None) -> dict:
     results = {}
     for name in LAWS:
         print(f"offline {name}: step by step, compiled...", file=sys.stderr)
-        dsp = DspConfig(sample_period=law(name).sample_period)
+        dsp = dsp_of(name)
         stepwise = best_of(1, lambda: simulate(WirePlant(params, tick=TICK), Dsp(dsp, TICK),
                                                Controller(law(name), Reference()), min(ticks, 5000)))
-        setup = LoopSetup.of(law(name), Reference())
+        setup = LoopSetup.of(law(name), Reference(), dsp)
         closed_loop.run(setup, params, 10)                       # load the compiled code
         compiled = best_of(3, lambda: closed_loop.run(setup, params, ticks))
         results[f"{name}_stepwise_real_time_factor"] = min(ticks, 5000) * TICK / stepwise
