@@ -287,10 +287,10 @@ class DspConfig:
     def run_draws(self, samples: int) -> np.ndarray:
         """The draws of ``samples`` readings of each sensor at once, (2, 3, samples): those that
         ``Dsp.next_draws`` takes block by block (numpy's Generator fills an array draw by draw), 0
-        for a sensor that draws nothing."""
-        draws = np.zeros((2, 3, samples))
-        for sensor, (channel, (white, drift, outlier)) in enumerate(zip((self.motor_sensor, self.load_sensor),
-                                                                         self.noise_generators())):
+        for a sensor that draws nothing (none at all when neither draws)."""
+        channels = (self.motor_sensor, self.load_sensor)
+        draws = np.zeros((2, 3, samples if any(channel.draws for channel in channels) else 0))
+        for sensor, (channel, (white, drift, outlier)) in enumerate(zip(channels, self.noise_generators())):
             if channel.draws:
                 draws[sensor] = white.standard_normal(samples), drift.standard_normal(samples), outlier.random(samples)
         return draws
