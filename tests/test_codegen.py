@@ -290,7 +290,7 @@ def test_no_c_compiler_and_a_failing_compile_are_one_line(tmp_path, monkeypatch)
 def test_the_api_runs_the_float_law_and_refuses_float_for_a_python_update():
     """The float law compiled (noisy sensors too) gives the generated C's commands, run step by
     step; an excitation, a Python update or a DSP with faults in float: one line."""
-    noisy = DspConfig().replace(motor_sensor=dataclasses.replace(DspConfig().motor_sensor, noise=1e-3))
+    noisy = DspConfig().replace(load_sensor=dataclasses.replace(DspConfig().load_sensor, noise=1e-3))   # hinf reads y
     for dsp in (None, noisy):
         run = ws.simulate("hinf", "square", 1.0, dsp=dsp, precision="float")
         double = ws.simulate("hinf", "square", 1.0, dsp=dsp)

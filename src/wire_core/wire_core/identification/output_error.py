@@ -52,7 +52,7 @@ the naive (J^T J)^-1 s^2.
 
 import itertools
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.signal
@@ -332,30 +332,32 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
     starts = starting_guesses(records, band, base, candidates, sigma)
     replay = _Replay(records, base)
     high_passed = _Cost(replay, sigma, HIGH_PASS)
-    descent = _levenberg_marquardt(high_passed, _coordinates(starts[0]), START_TOLERANCE, max_iterations,
-                                   "high-passed stage", refuse=False)
-    first = _attempt(replay, records, floors, sigma, band, starts[0], descent, max_iterations)
-    if isinstance(first, tuple) and _determined(first[0]):
-        return _counted(first[0], replay)
-    screened = [_levenberg_marquardt(high_passed, _coordinates(start), START_TOLERANCE,
-                                     min(SCREEN_ITERATIONS, max_iterations), "high-passed stage", refuse=False)
-                for start in starts[1:]]
-    values = [float(residuals @ residuals) for _, residuals, _, _ in screened]
-    attempts = [first]
-    if values and min(values) < float(descent[1] @ descent[1]):
-        best = int(np.argmin(values))
-        further = _levenberg_marquardt(high_passed, screened[best][0], START_TOLERANCE, max_iterations,
-                                       "high-passed stage", refuse=False)
-        attempts.append(_attempt(replay, records, floors, sigma, band, starts[best + 1], further, max_iterations))
-    fits = [attempt for attempt in attempts if isinstance(attempt, tuple)]
-    if not fits and all(isinstance(attempt, Misfit) for attempt in attempts):
-        lowest = min([descent, *([further] if len(attempts) > 1 else [])], key=lambda d: float(d[1] @ d[1]))
-        start = starts[0] if lowest is descent else starts[best + 1]
-        fits = [attempt for attempt in [_attempt(replay, records, floors, sigma, band, start, lowest, max_iterations,
-                                                 drifting=True)] if isinstance(attempt, tuple)]
+
+    def attempt(start, descent, drifting: bool = False) -> _Attempt:
+        return _attempt(replay, records, floors, sigma, band, start, descent, max_iterations, drifting)
+
+    def descend(z, iterations: int = max_iterations):
+        return _levenberg_marquardt(high_passed, z, START_TOLERANCE, iterations, "high-passed stage", refuse=False)
+
+    attempts = [attempt(starts[0], descend(_coordinates(starts[0])))]
+    if attempts[0].fit is None or not _determined(attempts[0].fit):
+        screened = [descend(_coordinates(start), min(SCREEN_ITERATIONS, max_iterations)) for start in starts[1:]]
+        if screened:
+            best = min(range(len(screened)), key=lambda index: _value(screened[index]))
+            if _value(screened[best]) < _value(attempts[0].descent):
+                attempts.append(attempt(starts[best + 1], descend(screened[best][0])))
+    if all(isinstance(tried.error, Misfit) for tried in attempts):
+        lowest = min(attempts, key=lambda tried: _value(tried.descent))
+        attempts.append(attempt(lowest.start, lowest.descent, drifting=True))
+    fits = [tried for tried in attempts if tried.fit is not None]
     if not fits:
-        raise first
-    return _counted(min(fits, key=lambda attempt: attempt[1])[0], replay)
+        raise attempts[0].error
+    return _counted(min(fits, key=lambda tried: tried.value).fit, replay)
+
+
+def _value(descent) -> float:
+    """V of a high-passed descent's residuals."""
+    return float(descent[1] @ descent[1])
 
 
 def _counted(fit: OutputErrorFit, replay: _Replay) -> OutputErrorFit:
@@ -373,14 +375,27 @@ def _determined(fit: OutputErrorFit) -> bool:
                for name in ("motor_mass", "load_mass", "wire_stiffness"))
 
 
+@dataclass(frozen=True)
+class _Attempt:
+    """The final stage from one start: its high-passed ``descent`` (z, residuals, jacobian,
+    iterations), and the fit with its V over sigma (comparable between attempts), or the error that
+    refused it."""
+
+    start: np.ndarray
+    descent: tuple
+    fit: OutputErrorFit | None
+    value: float
+    error: ConfigError | None
+
+
 def _attempt(replay: _Replay, records: list[Recording], floors, sigma: np.ndarray, band, start: np.ndarray,
-             descent, max_iterations: int, drifting: bool = False):
-    """The final stage from a high-passed ``descent`` of ``start``: (the fit, its V over ``sigma``:
-    comparable between attempts), or the ConfigError that refused it."""
+             descent, max_iterations: int, drifting: bool = False) -> _Attempt:
+    """The final stage from a high-passed ``descent`` of ``start``, or the ConfigError that refused it."""
     try:
-        return _final_stage(replay, records, floors, sigma, band, start, descent, max_iterations, drifting)
+        fit, value = _final_stage(replay, records, floors, sigma, band, start, descent, max_iterations, drifting)
     except ConfigError as error:
-        return error
+        return _Attempt(start, descent, None, math.inf, error)
+    return _Attempt(start, descent, fit, value, None)
 
 
 def _final_stage(replay: _Replay, records: list[Recording], floors, sigma: np.ndarray, band, start: np.ndarray,
@@ -412,9 +427,9 @@ def _final_stage(replay: _Replay, records: list[Recording], floors, sigma: np.nd
                          0, 0, tuple(replayed))     # the counts: ``_counted``
     misfit = max(record.residual_rms[1] / record.noise_floor[1] for record in replayed)
     if misfit > MISFIT:
-        raise Misfit(f"identification: the identified model does not explain the readings: the output's residual is "
-                     f"{misfit:.3g} times the readings' own noise (a plant that changed during the run, a sensor fault, "
-                     "sensors that drift more than about a step in a second, or no 2-mass plant)")
+        _fail(f"the identified model does not explain the readings: the output's residual is {misfit:.3g} times the "
+              "readings' own noise (a plant that changed during the run, a sensor fault, sensors that drift more "
+              "than about a step in a second, or no 2-mass plant)", Misfit)
     peak, spread = resonance(parameters), errors[0]["resonance"]
     _refuse_unexcited(band, peak, f" (+- {spread:.2g} rad/s)")
     if spread > RESONANCE_SPREAD * peak:

@@ -16,8 +16,8 @@ SATURATED = 1.0 - 1.0 / 2048   # |u| at or above this is the actuator's limit (t
 SATURATED_SHARE = 0.5          # a record saturated longer than this share of it is refused
 
 
-def _fail(reason: str):
-    raise ConfigError(f"identification: {reason}")
+def _fail(reason: str, kind: type[ConfigError] = ConfigError):
+    raise kind(f"identification: {reason}")
 
 
 @dataclass(frozen=True)
