@@ -58,14 +58,11 @@ class LoopSetup:
         if excitation is not None and precision != "double":
             raise ConfigError(f"precision: law {law.name}'s excitation runs in double in the compiled loop; "
                               "its generated C runs in float (sil.GeneratedLaw, --sil)")
-        motor, load = dsp.motor_sensor, dsp.load_sensor
         dac_zero = 1 << (dsp.dac_bits - 1)
         arguments = f.kernel_arguments(precision)
         return cls(law=arguments, excitation=excitation, sensors=dsp,
                    dsp=(whole_multiple("sample_period", dsp.sample_period, tick), dsp.output_delay,
-                        np.array([motor.resolution, motor.lsb, load.resolution, load.lsb]),
-                        np.array([motor.zero_code, motor.top_code, load.zero_code, load.top_code], dtype=np.int64),
-                        dsp.imperfections, dac_zero, 2 * dac_zero - 1),
+                        *dsp.adc_tables, dsp.imperfections, dac_zero, 2 * dac_zero - 1),
                    reference=reference.arguments, tick=float(tick), tick_ns=round(tick * 1e9),
                    substeps=substeps, intervals=tick_intervals(tick, substeps, dsp.output_delay),
                    limit=NUMBER_TYPES[precision](limit))

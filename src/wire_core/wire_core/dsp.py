@@ -273,16 +273,21 @@ class DspConfig:
         """Each sensor's row of imperfections (``AdcChannel.imperfections``, ``sensor_reading``)."""
         return np.array([channel.imperfections(self.sample_period) for channel in (self.motor_sensor, self.load_sensor)])
 
+    @property
+    def adc_tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(channels, codes) as ``read_code`` takes them: resolution and lsb, and zero and top code,
+        of the motor's and the load's channel."""
+        motor, load = self.motor_sensor, self.load_sensor
+        return (np.array([motor.resolution, motor.lsb, load.resolution, load.lsb]),
+                np.array([motor.zero_code, motor.top_code, load.zero_code, load.top_code], dtype=np.int64))
+
     def readings(self, motor_positions: np.ndarray, load_angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What the DSP reads (SI) of the true values of a run's successive samples: ``Dsp.sample``
         of each from the run's start, the sensors' imperfections included, faults excluded."""
-        motor, load = self.motor_sensor, self.load_sensor
-        channels = np.array([motor.resolution, motor.lsb, load.resolution, load.lsb])
-        codes = np.array([motor.zero_code, motor.top_code, load.zero_code, load.top_code], dtype=np.int64)
-        draws = self.run_draws(len(motor_positions))
-        return tuple(channel.value(read_codes(np.ascontiguousarray(values, dtype=float), sensor, self.imperfections,
-                                              draws, channels, codes))
-                     for sensor, (channel, values) in enumerate(((motor, motor_positions), (load, load_angles))))
+        arguments = (self.imperfections, self.run_draws(len(motor_positions)), *self.adc_tables)
+        return tuple(channel.value(read_codes(np.ascontiguousarray(values, dtype=float), sensor, *arguments))
+                     for sensor, (channel, values) in enumerate(((self.motor_sensor, motor_positions),
+                                                                 (self.load_sensor, load_angles))))
 
     def run_draws(self, samples: int) -> np.ndarray:
         """The draws of ``samples`` readings of each sensor at once, (2, 3, samples): those that
@@ -433,7 +438,4 @@ class Dsp:
         """(channels, codes, imperfections, drift state, draws): resolution and lsb, and zero and top
         code, of the motor's and the load's channel, their imperfections and their draws, as
         ``node_ticks.bridge_state_tick`` takes them."""
-        motor, load = self.config.motor_sensor, self.config.load_sensor
-        return (np.array([motor.resolution, motor.lsb, load.resolution, load.lsb]),
-                np.array([motor.zero_code, motor.top_code, load.zero_code, load.top_code], dtype=np.int64),
-                self.imperfections, self.drift_state, self.noise_draws)
+        return (*self.config.adc_tables, self.imperfections, self.drift_state, self.noise_draws)
