@@ -4,8 +4,8 @@ Three bare nodes in one context (one DDS participant), the graph's topics' messa
 (reliable, keep-all): plant -> bridge -> controller -> bridge -> plant, each hop one publish and
 one take right after it (Fast DDS delivers inside the publish), in one thread. ``messages``
 publishes and takes message objects; ``bytes`` the CDR bytes of wire_graph.wire_format, as the
-graph does. An observer node may take all four topics serialized after every tick and write them
-to an MCAP bag. With ``clock``, the plant also publishes /clock every tick and the bridge and the
+graph does. An observer node may take all four topics (and /clock, with ``clock``) serialized after
+every tick and write them to an MCAP bag. With ``clock``, the plant also publishes /clock every tick and the bridge and the
 controller run on simulated time (rclpy's TimeSource: a /clock reader each), whose readers are
 taken and dispatched every tick (``"every_tick"``) or every ``BATCH`` ticks (``"every_batch"``, as the
 composed graph does). Counts the takes that found nothing (0 expected).
@@ -84,13 +84,16 @@ def chain_rate(ticks: int, domain_id: int, kind: str = "bytes", record: bool = F
             observer = rclpy.create_node("bench_observer", context=context)
             writer = BagWriter(Path(directory) / "chain")
             observed = []
-            for topic, message_type in zip(TOPICS, TYPES):
+            recorded = list(zip(TOPICS, TYPES)) + ([("clock", Clock)] if clock else [])
+            for topic, message_type in recorded:
                 writer.add_topic("/" + topic, f"{message_type.__module__.split('.')[0]}/msg/{message_type.__name__}",
                                  LOCKSTEP_QOS)
-                observed.append(("/" + topic, observer.create_subscription(message_type, topic, lambda _m: None,
+                observed.append(("/" + topic, observer.create_subscription(message_type, "/" + topic if topic == "clock"
+                                                                           else topic, lambda _m: None,
                                                                            LOCKSTEP_QOS, raw=True)))
         needed = 2 if record else 1
-        while any(p.get_subscription_count() < needed for p in publishers):
+        while any(p.get_subscription_count() < needed for p in publishers) or (
+                record and clock_publisher is not None and clock_publisher.get_subscription_count() < 3):
             time.sleep(0.01)
         prepared = [payloads(kind, tick) for tick in range(ticks)]
         misses = 0

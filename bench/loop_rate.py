@@ -5,7 +5,7 @@
 The in-process figures are medians of ROUNDS repeats measured in turn. Prints plain rclpy round
 trips/s between two processes; the bare in-process chain (inprocess_chain.py: the graph's four hops
 in one process, with message objects, with CDR bytes as the graph sends them, and with an MCAP
-recorder), the graph chain (what the composed graph sends, with its observers' takes, and with the
+recorder, without and with /clock), the graph chain (what the composed graph sends, with its observers' takes, and with the
 recorder's writer), the composed graph per law, recording, and recording with the dashboard; the
 bare 3-process chain (raw_chain.py), the graph-faithful one (raw_graph_chain.py) and the graph in
 separate processes, plain and recording; and their ratios: the graph's figures over the chains that
@@ -132,7 +132,8 @@ def main(argv=None) -> dict:
     chains = (("inprocess_chain_messages", "messages", False, None), ("inprocess_chain", "bytes", False, None),
               ("inprocess_chain_clock_every_tick", "bytes", False, "every_tick"),
               ("inprocess_chain_clock_every_batch", "bytes", False, "every_batch"),
-              ("inprocess_chain_recording", "bytes", True, None))
+              ("inprocess_chain_recording", "bytes", True, None),
+              ("inprocess_chain_clock_recording", "bytes", True, "every_batch"))
     laws = ("pd", "observer", "smc", "hinf")
     rates = {}   # figure -> the rates of its repeats; the machine's speed drifts, so the figures are
     misses = {}  # measured in turn, ROUNDS times each, and their medians kept
@@ -177,6 +178,8 @@ def main(argv=None) -> dict:
     results.update({
         "composed_recording_over_graph_chain_recording": recording / results["graph_chain_recording_ticks_per_s"],
         "composed_recording_over_inprocess_chain_recording": recording / results["inprocess_chain_recording_ticks_per_s"],
+        "composed_recording_over_inprocess_chain_clock_recording":
+            recording / results["inprocess_chain_clock_recording_ticks_per_s"],
         "composed_dashboard_over_recording": results["composed_recording_dashboard_ticks_per_s"] / recording,
         "processes_over_raw_graph_chain": results["processes_ticks_per_s"] / results["raw_graph_chain_ticks_per_s"]})
     results.update({
@@ -201,6 +204,7 @@ def main(argv=None) -> dict:
     line("  + /clock, sim-time readers every tick", r["inprocess_chain_clock_every_tick_ticks_per_s"])
     line("  + /clock, sim-time readers per batch", r["inprocess_chain_clock_every_batch_ticks_per_s"])
     line("bare in-process chain, bytes + MCAP", r["inprocess_chain_recording_ticks_per_s"])
+    line("  + /clock (recorded), readers per batch", r["inprocess_chain_clock_recording_ticks_per_s"])
     line("graph chain (what the graph sends)", r["graph_chain_ticks_per_s"], f"  misses {r['graph_chain_misses']}")
     line("graph chain + the recorder's writer", r["graph_chain_recording_ticks_per_s"])
     for law in ("pd", "observer", "smc", "hinf"):
@@ -217,6 +221,8 @@ def main(argv=None) -> dict:
     print(f"ratio recording / graph chain + writer  {r['composed_recording_over_graph_chain_recording']:8.3f}  "
           "(target >= 0.5)")
     print(f"ratio recording / bytes + MCAP chain    {r['composed_recording_over_inprocess_chain_recording']:8.3f}")
+    print(f"ratio recording / + /clock, MCAP chain  {r['composed_recording_over_inprocess_chain_clock_recording']:8.3f}"
+          "  (target >= 0.5)")
     print(f"ratio dashboard / recording             {r['composed_dashboard_over_recording']:8.3f}  (target >= 0.9)")
     print(f"ratio processes / raw graph chain       {r['processes_over_raw_graph_chain']:8.3f}  (target >= 0.85)")
     print(f"ratio processes / raw 3-process chain   {r['processes_over_raw_chain']:8.3f}")

@@ -368,9 +368,9 @@ class Monitor(Node):
     (``StampGuard``: ``foreign`` says so, and the run stops). It also keeps the controller's
     run-time changes of the reference and puts the run's nodes' ERROR log lines on the terminal.
 
-    Composed with a recorder (``recorder``), it reads the lockstep topics' batches the recorder took
-    instead of taking them a second time (``Recorder.observer``): the nodes then wait for one
-    lockstep observer, the recorder."""
+    Composed with a recorder (``recorder``), it reads the lockstep topics' batches the recorder took,
+    stacked as the recorder stacked them, instead of taking them a second time (``Recorder.observer``):
+    the nodes then wait for one lockstep observer, the recorder."""
 
     def __init__(self, context=None, tick: float = 200e-6, recorder=None):
         super().__init__("wire_sim_monitor", context=context)
@@ -418,14 +418,16 @@ class Monitor(Node):
         """Another graph's message on a lockstep topic, in words (None: none seen)."""
         return self.guard.foreign
 
-    def on_batch(self, topic: str, batch: list) -> None:
+    def on_batch(self, topic: str, batch: list, rows=None, stamps=None) -> None:
         """The messages of one lockstep topic taken at once: the stamps guarded together (each one
         alone if one is off the run's timeline: ``StampGuard``), then the topic's handler
         (``kept[topic](messages, rows)``) with the messages accepted (``rows``: them stacked, when
-        all have one size)."""
+        all have one size; a recorder that took them gives them and their ``stamps``)."""
         kept = self.kept[topic]
-        rows = wire_format.stacked(batch, len(batch[0]))
-        if rows is not None and self.guard.accept_all(topic, wire_format.row_stamps(rows)):
+        if rows is None:
+            rows = wire_format.stacked(batch, len(batch[0]))
+            stamps = wire_format.row_stamps(rows) if rows is not None else None
+        if rows is not None and self.guard.accept_all(topic, stamps):
             kept(batch, rows)
             return
         accepted = [data for data in batch if self.guard.accept(topic, stamp_ns(data))]

@@ -116,7 +116,7 @@ def response_figure(result, truth_label: str):
         models["eq. (2) structure fitted to the response"] = (np.array(list(result.linear_fit.coefficients.values())),
                                                                "C2", "--")
     models["eq. (2) as printed (paper)"] = (response_coefficients(PlantParameters.identified()), "k", ":")
-    figure, axes = plt.subplots(3, 2, figsize=(12, 9), sharex=True, gridspec_kw={"height_ratios": [3, 2, 1.2]})
+    figure, axes = plt.subplots(3, 2, figsize=(12, 9), sharex=True, gridspec_kw={"height_ratios": [3, 2, 1.2]}, layout="constrained")
     for column, (name, measured, coherence, channel) in enumerate((
             ("output y_p (m)", response.output, response.output_coherence, 0),
             ("motor y_m (m)", response.motor, response.motor_coherence, 1))):
@@ -139,7 +139,6 @@ def response_figure(result, truth_label: str):
             axis.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend(fontsize=8, loc="lower left")
     figure.suptitle(f"Frequency response of {truth_label}: measurement, fits and eq. (2)")
-    figure.tight_layout()
     return figure
 
 
@@ -159,7 +158,7 @@ def paper_figure(result):
     identified = _models(response_coefficients(plant), 1j * dense)[0]
     printed = _models(response_coefficients(PlantParameters.identified()), 1j * dense)[0]
     at_points = _models(response_coefficients(plant), 1j * omega)[0]
-    figure, (gain, phase) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True)
+    figure, (gain, phase) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True, layout="constrained")
     gain.semilogx(omega, db(response.output), ".", color="C0", markersize=4, label="measured")
     gain.semilogx(dense, db(identified), "-", color="C1", label="identified 2-mass model")
     gain.semilogx(dense, db(printed), ":", color="k", label="eq. (2) as printed")
@@ -179,7 +178,6 @@ def paper_figure(result):
     gain.legend(fontsize=8, loc="lower left")
     friction = f"Coulomb friction {plant.coulomb_friction:.3g} N, backlash {plant.backlash * 1e3:.3g} mm"
     phase.text(0.02, 0.05, friction, transform=phase.transAxes, fontsize=9)
-    figure.tight_layout()
     return figure
 
 
@@ -192,7 +190,7 @@ def friction_figure(experiment, result):
     record, friction = experiment.recording, result.friction
     force = result.plant.force_constant * record.command
     stretch = (record.motor_position - record.load_position) * 1e3
-    figure, (top, bottom) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, layout="constrained")
     top.plot(record.time, force, color="C0", linewidth=0.6, label="actuator force k_f u")
     bottom.plot(record.time, stretch, color="C1", linewidth=0.6, label="wire stretch y_m - y_p")
     for number, window in enumerate(sweep_windows(record, experiment.triangle)):
@@ -211,7 +209,6 @@ def friction_figure(experiment, result):
     for axis in (top, bottom):
         axis.grid(True, alpha=0.3)
         axis.legend(fontsize=8, loc="upper right")
-    figure.tight_layout()
     return figure
 
 
@@ -243,13 +240,15 @@ def readings_figure(experiment, result):
     turns = np.nonzero(np.diff(np.sign(np.diff(slow))) != 0)[0] + window // 2
     middle = turns[np.argmin(np.abs(time[turns] - 0.5 * time[-1]))] if len(turns) else len(time) // 2
     zoom = np.abs(time - time[middle]) <= 0.03
-    channels = ((experiment.dsp.motor_sensor, record.motor_position, 1e3, "motor position y_m", "mm"),
-                (experiment.dsp.load_sensor, record.output_angle, 1e3, "output angle y", "mrad"))
-    figure, axes = plt.subplots(3, 2, figsize=(12, 9), gridspec_kw={"height_ratios": [2, 2, 1.6]})
+    dsp = experiment.dsp
+    models = [replayed.simulated[:, column] + (replayed.offsets[column] if replayed.zeros is None
+                                               else replayed.zeros[:, column]) for column in (0, 1)]
+    quantized = dsp.replace(motor_sensor=dsp.motor_sensor.exact(), load_sensor=dsp.load_sensor.exact()).readings(*models)
+    channels = ((dsp.motor_sensor, record.motor_position, 1e3, "motor position y_m", "mm"),
+                (dsp.load_sensor, record.output_angle, 1e3, "output angle y", "mrad"))
+    figure, axes = plt.subplots(3, 2, figsize=(12, 9), gridspec_kw={"height_ratios": [2, 2, 1.6]}, layout="constrained")
     for column, (channel, readings, scale, name, unit) in enumerate(channels):
-        zeros = replayed.offsets[column] if replayed.zeros is None else replayed.zeros[:, column]
-        model = replayed.simulated[:, column] + zeros
-        model_readings = np.array([channel.value(channel.counts(value)) for value in model])
+        model, model_readings = models[column], quantized[column]
         whole, close, residual = axes[:, column]
         whole.plot(time, readings * scale, ".", color="C0", markersize=1, label="recorded readings (/dsp/adc)")
         whole.plot(time, model * scale, "-", color="C1", linewidth=0.7, label="identified model (replayed)")
@@ -277,9 +276,8 @@ def readings_figure(experiment, result):
         residual.set_xlabel("time (s)")
         for axis in (whole, close, residual):
             axis.grid(True, alpha=0.3)
-            axis.legend(fontsize=7, loc="best")
+            axis.legend(fontsize=7, loc="upper right")
     figure.suptitle(f"Output-error fit on the DSP's readings of {experiment.file.parent.name}")
-    figure.tight_layout()
     return figure
 
 

@@ -151,6 +151,10 @@ class AdcChannel:
         positive(f"{self.name}.drift_time_constant", self.drift_time_constant)
         within(f"{self.name}.outlier_rate", self.outlier_rate, 0.0, 1.0)
 
+    def exact(self) -> "AdcChannel":
+        """This channel without its imperfections: its quantization alone."""
+        return replace(self, noise=0.0, offset=0.0, gain_error=0.0, drift=0.0, outlier_rate=0.0)
+
     @property
     def draws(self) -> bool:
         """Whether a reading takes draws (white or low-frequency noise, outliers)."""

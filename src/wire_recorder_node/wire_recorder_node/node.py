@@ -103,7 +103,9 @@ class Recorder(OneLineRefusals, Node):
                     topic, batch, record)
         self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True, batches=batches,
                                      gather=OBSERVER_GATHER)
-        self.observer = None   # observer(topic, messages) of each lockstep batch taken (a monitor in this process)
+        # observer(topic, messages, rows, stamps) of each lockstep batch taken (a monitor in this process;
+        # ``rows``, ``stamps``: wire_format.stacked and row_stamps of them, or None)
+        self.observer = None
 
     def graph_gone(self) -> bool:
         """The graph this recorder heard has ended: ticks came, and no lockstep topic has a
@@ -153,10 +155,10 @@ class Recorder(OneLineRefusals, Node):
         follows the topic's rule (``StampGuard.accept_all``), written and counted together; else
         each through ``record``, as it came."""
         messages = [data for data, _ in batch]
-        if self.observer is not None:
-            self.observer(topic, messages)
         rows = wire_format.stacked(messages, len(messages[0]))
         stamps = wire_format.row_stamps(rows) if rows is not None else None
+        if self.observer is not None:
+            self.observer(topic, messages, rows, stamps)
         if stamps is None or not self.guard.accept_all(topic, stamps):
             for data, info in batch:
                 record(data, info)
@@ -164,13 +166,10 @@ class Recorder(OneLineRefusals, Node):
         stamp_list = stamps.tolist()
         self.bag.write_many(topic, messages, stamp_list)
         self.received[topic] += len(batch)
-        lost, following = self.lost[topic], self.next_sequence[topic]
-        for _, info in batch:
-            sequence = info.get("publication_sequence_number")
-            if sequence:
-                lost += max(0, sequence - following)
-                following = sequence + 1
-        self.lost[topic], self.next_sequence[topic] = lost, following
+        first, last = (batch[end][1].get("publication_sequence_number") for end in (0, -1))
+        if first and last:   # one publisher's increasing numbers: the gaps before and inside the batch
+            self.lost[topic] += max(0, first - self.next_sequence[topic]) + (last - first + 1 - len(batch))
+            self.next_sequence[topic] = last + 1
         if topic == "/clock":
             if self.pending_events:
                 for (_, info), stamp in zip(batch, stamp_list):
