@@ -13,7 +13,7 @@ aligned to its size, counted from the end of the 4-byte encapsulation header.
 
 from dataclasses import dataclass
 
-from numba import njit
+from .jit import njit
 import numpy as np
 
 BILLION = 1_000_000_000

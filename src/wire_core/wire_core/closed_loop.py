@@ -16,7 +16,7 @@ and reference and command per tick, what the metrics need.
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from .jit import njit, prange
 
 from .dsp import DRAWS, DspConfig, dac_code, pwm_command, read_code
 from .laws import ControlLaw

@@ -9,7 +9,7 @@ motor ``adc_conversion + compute_time + dac_conversion`` after the sample instan
 from dataclasses import dataclass, field, replace
 import math
 
-from numba import njit
+from .jit import njit
 import numpy as np
 
 from .faults import DspFaults

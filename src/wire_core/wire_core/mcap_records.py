@@ -7,7 +7,7 @@ about 1 us a record, 17 s for the 17 M messages of a 10-minute bag; this one, a 
 """
 
 import numpy as np
-from numba import njit
+from .jit import njit
 
 MESSAGE = 0x05
 RECORD_HEADER = 9        # opcode (1 byte) + content length (8)

@@ -24,7 +24,7 @@ same ``sensor_reading`` and from the same blocks of draws as the interpreted pat
 
 import math
 
-from numba import njit
+from .jit import njit
 import numpy as np
 
 from .cdr import BILLION, get_f64, get_i32, get_stamp, get_u, matches, put_f64, put_stamp, put_u

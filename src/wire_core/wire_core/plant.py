@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, fields, replace as dataclass_replace
 
 import numpy as np
-from numba import njit, prange
+from .jit import njit, prange
 
 from .faults import PlantFaults
 from .validation import ConfigError, positive, whole_number, within

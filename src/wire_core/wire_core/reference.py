@@ -10,7 +10,7 @@ rising, at the constant speed 4 amplitude frequency (``excitation.Triangle``'s w
 from dataclasses import dataclass
 import math
 
-from numba import njit
+from .jit import njit
 
 from .dsp import DspConfig
 from .validation import ConfigError, finite, one_of

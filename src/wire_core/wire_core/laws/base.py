@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from typing import ClassVar, Mapping
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
 from ..validation import PRECISIONS, REALIZATIONS, ConfigError, finite, numeric_array, one_of, positive
 
