@@ -15,6 +15,7 @@ sequence as YAML text (what rosbag2_storage_mcap writes and parses).
 """
 
 from dataclasses import dataclass
+import fcntl
 import heapq
 import itertools
 from pathlib import Path
@@ -242,11 +243,18 @@ class BackgroundBagWriter:
     bag with what it received (end of file on its stdin)."""
 
     BATCH = 400   # messages per send (about 60 ticks)
+    # bytes of the pipe to the child (Linux's default is 64 KiB, about 1.5 sends): the loop then goes
+    # on while the child is off its core for a moment, instead of waiting on a full pipe
+    PIPE_SIZE = 1 << 20
 
     def __init__(self, path, metadata: dict | None = None, max_bag_size: int = 0, max_bag_duration: float = 0.0):
         self.directory, self.file = bag_paths(path)
         self.process = subprocess.Popen([sys.executable, "-m", "wire_recorder_node.bagfile"], stdin=subprocess.PIPE,
                                         stdout=subprocess.PIPE, start_new_session=True)
+        try:
+            fcntl.fcntl(self.process.stdin.fileno(), fcntl.F_SETPIPE_SZ, self.PIPE_SIZE)
+        except OSError:   # above the system's pipe-max-size: the default pipe, which only waits more often
+            pass
         self.pending = []
         self._send(("open", str(path), metadata, max_bag_size, max_bag_duration))
 
