@@ -6,12 +6,14 @@ docs/identification.md's two recordings, stage by stage.
 The recordings are made first (not timed): `wire-sim run` of the excitation (10.5 s) and of the slow
 triangle (8 s) with config/sensor_noise.yaml, as the page's block for the readings records them.
 Then ``--repeats`` times `wire-sim identify BAG --triangle BAG --readings` in a process of its own,
-and once the same command in this process with its stages timed: the imports, reading the bags, the
+and once the same command in this process with its stages timed: reading the bags, the
 identification (the output-error fit), the figures built and the files written (the report, three
-PNGs). Figures: the median of the repeats, and the stages of the timed run.
+PNGs), and its imports, timed in a fresh process. Figures: the median of the repeats, and the stages of the timed run.
 """
 
 import argparse
+import contextlib
+import io
 import json
 import os
 from pathlib import Path
@@ -35,15 +37,18 @@ STAGES = {"bags read": ("wire_bringup.experiment", "Experiment", "__init__"),
           "files written": ("wire_core.outputs", "Outputs", "write")}
 
 
+IMPORTS = ("wire_bringup.cli", "wire_bringup.identify", "wire_core.identification")   # before a bag is read
+
+
 def staged(arguments: list[str]) -> dict:
-    """Seconds of each of STAGES in one run of the command in this process, and of the imports
-    before it (wire_bringup.cli's own and the identification's)."""
+    """Seconds of each of STAGES in one run of the command in this process, and of the command's
+    imports (IMPORTS) in a process of their own."""
     import importlib
-    started = time.perf_counter()
+    probe = "import time; t = time.perf_counter(); " + "; ".join(f"import {module}" for module in IMPORTS) + \
+        "; print(time.perf_counter() - t)"
+    spent = {"imports (in a fresh process)": float(subprocess.run([sys.executable, "-c", probe], check=True,
+                                                                  capture_output=True, text=True).stdout)}
     from wire_bringup import cli
-    import wire_bringup.identify
-    import wire_core.identification   # noqa: F401 (what the command imports before it reads a bag)
-    spent = {"imports": time.perf_counter() - started}
 
     def timed(name, function):
         def run(*args, **kwargs):
@@ -62,7 +67,8 @@ def staged(arguments: list[str]) -> dict:
             else:
                 setattr(module, owner, timed(name, getattr(module, owner)))
     begun = time.perf_counter()
-    code = cli.main(arguments)
+    with contextlib.redirect_stdout(io.StringIO()):   # its "wrote ..." line
+        code = cli.main(arguments)
     if code:
         raise SystemExit(f"identify_command: the command failed (status {code})")
     spent["whole command (after the imports)"] = time.perf_counter() - begun

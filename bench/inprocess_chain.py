@@ -4,9 +4,9 @@ Three bare nodes in one context (one DDS participant), the graph's topics' messa
 (reliable, keep-all): plant -> bridge -> controller -> bridge -> plant, each hop one publish and
 one take right after it (Fast DDS delivers inside the publish), in one thread. ``messages``
 publishes and takes message objects; ``bytes`` the CDR bytes of wire_graph.wire_format, as the
-graph does. An observer node may take all four topics (and /clock, with ``clock``) serialized after
-every tick and write them to an MCAP bag. With ``clock``, the plant also publishes /clock every tick and the bridge and the
-controller run on simulated time (rclpy's TimeSource: a /clock reader each), whose readers are
+graph does. An observer node may take all four topics (and /clock, with ``clock``) serialized
+after every tick and write them to an MCAP bag. With ``clock``, the plant also publishes /clock
+every tick and the bridge and the controller run on simulated time (rclpy's TimeSource: a /clock reader each), whose readers are
 taken and dispatched every tick (``"every_tick"``) or every ``BATCH`` ticks (``"every_batch"``, as the
 composed graph does). Counts the takes that found nothing (0 expected).
 

@@ -2,14 +2,16 @@
 
     python bench/loop_rate.py [--duration 2.0] [--round-trips 3000] [--json]
 
-The in-process figures are medians of ROUNDS repeats measured in turn. Prints plain rclpy round
-trips/s between two processes; the bare in-process chain (inprocess_chain.py: the graph's four hops
-in one process, with message objects, with CDR bytes as the graph sends them, and with an MCAP
-recorder, without and with /clock), the graph chain (what the composed graph sends, with its observers' takes, and with the
-recorder's writer), the composed graph per law, recording, and recording with the dashboard; the
-bare 3-process chain (raw_chain.py), the graph-faithful one (raw_graph_chain.py) and the graph in
-separate processes, plain and recording; and their ratios: the graph's figures over the chains that
-send what it sends are the share of the transport's ceiling its own work leaves.
+Every figure is the median of ROUNDS rounds, each round measuring every figure in turn, and every
+ratio the median of the ROUNDS ratios of figures measured in one round (moments apart). Prints
+plain rclpy round trips/s between two processes; the bare in-process chain (inprocess_chain.py: the
+graph's four hops in one process, with message objects, with CDR bytes as the graph sends them, and
+with an MCAP recorder, without and with /clock), the graph chain (what the composed graph sends,
+with its observers' takes, and with the recorder's writer), the composed graph per law, recording,
+and recording with the dashboard; the bare 3-process chain (raw_chain.py), the graph-faithful one
+(raw_graph_chain.py) and the graph in separate processes, plain and recording; and their ratios:
+the graph's figures over the chains that send what it sends are the share of the transport's
+ceiling its own work leaves.
 """
 
 import argparse
@@ -36,7 +38,7 @@ from wire_graph.contract import LOCKSTEP_QOS
 from inprocess_chain import chain_rate, graph_chain_rate
 
 HERE = Path(__file__).resolve().parent
-ROUNDS = 3   # repeats of the in-process figures (medians)
+ROUNDS = 5   # rounds of every figure (medians; a ratio: the median of its rounds' ratios)
 REPO = HERE.parent
 
 
@@ -135,61 +137,59 @@ def main(argv=None) -> dict:
               ("inprocess_chain_recording", "bytes", True, None),
               ("inprocess_chain_clock_recording", "bytes", True, "every_batch"))
     laws = ("pd", "observer", "smc", "hinf")
-    rates = {}   # figure -> the rates of its repeats; the machine's speed drifts, so the figures are
-    misses = {}  # measured in turn, ROUNDS times each, and their medians kept
+    rates = {}   # figure -> its rate in each round; the machine's speed drifts (by half, from one minute to
+    misses = {}  # the next, on a shared host), so the figures are measured in turn, ROUNDS times each
+
+    def measured(key, outcome):
+        rates.setdefault(key, []).append(outcome["ticks_per_s"])
+        if outcome.get("misses") is not None:   # the in-process chains and the composed graph's schedule
+            misses[key] = misses.get(key, 0) + outcome["misses"]
     with tempfile.TemporaryDirectory() as directory:
         for round_ in range(ROUNDS):
             print(f"round {round_ + 1}/{ROUNDS}: the bare in-process chain (messages, CDR bytes, /clock readers, "
-                  "MCAP), the composed graph per law, recording, with the dashboard...", file=sys.stderr)
+                  "MCAP), the composed graph per law, recording, with the dashboard; the raw 3-process chains, "
+                  "the graph in separate processes...", file=sys.stderr)
             for key, kind, record, clock in chains:
-                chain = chain_rate(ticks, next(domains), kind, record, clock)
-                rates.setdefault(key, []).append(chain["ticks_per_s"])
-                misses[key] = misses.get(key, 0) + chain["misses"]
+                measured(key, chain_rate(ticks, next(domains), kind, record, clock))
             for key, record in (("graph_chain", False), ("graph_chain_recording", True)):
-                chain = graph_chain_rate(ticks, next(domains), record)
-                rates.setdefault(key, []).append(chain["ticks_per_s"])
-                misses[key] = misses.get(key, 0) + chain["misses"]
+                measured(key, graph_chain_rate(ticks, next(domains), record))
             for law in laws:
-                run = lockstep_rate(args.duration, next(domains), law=law)
-                rates.setdefault(f"composed_{law}", []).append(run["ticks_per_s"])
-                misses[f"composed_{law}"] = misses.get(f"composed_{law}", 0) + run["misses"]
-            rates.setdefault("composed_recording", []).append(lockstep_rate(
-                args.duration, next(domains), bag=Path(directory) / f"composed{round_}")["ticks_per_s"])
-            rates.setdefault("composed_recording_dashboard", []).append(lockstep_rate(
+                measured(f"composed_{law}", lockstep_rate(args.duration, next(domains), law=law))
+            measured("composed_recording", lockstep_rate(args.duration, next(domains),
+                                                         bag=Path(directory) / f"composed{round_}"))
+            measured("composed_recording_dashboard", lockstep_rate(
                 args.duration, next(domains), bag=Path(directory) / f"dashboard{round_}",
-                rrd=Path(directory) / f"c{round_}.rrd")["ticks_per_s"])
-        for key, values in rates.items():
-            results[f"{key}_ticks_per_s"] = statistics.median(values)
-        for key, count in misses.items():
-            results[f"{key}_misses"] = count
-        print("measuring the raw 3-process chain, without and with an observer...", file=sys.stderr)
-        results["raw_chain_ticks_per_s"] = raw_chain_rate(ticks // 2, next(domains))
-        results["raw_chain_observed_ticks_per_s"] = raw_chain_rate(ticks // 2, next(domains), observers=1)
-        results["raw_graph_chain_ticks_per_s"] = raw_graph_chain_rate(ticks // 2, next(domains))
-        print("measuring the graph in separate processes, plain and recording...", file=sys.stderr)
-        short = args.duration / 2
-        results["processes_ticks_per_s"] = lockstep_rate(short, next(domains), composed=False)["ticks_per_s"]
-        results["processes_recording_ticks_per_s"] = lockstep_rate(
-            short, next(domains), composed=False, bag=Path(directory) / "processes")["ticks_per_s"]
-    composed = results["composed_pd_ticks_per_s"]
-    graph_chain, recording = results["graph_chain_ticks_per_s"], results["composed_recording_ticks_per_s"]
-    results.update({f"composed_{law}_over_graph_chain": results[f"composed_{law}_ticks_per_s"] / graph_chain
-                    for law in laws})
+                rrd=Path(directory) / f"c{round_}.rrd"))
+            measured("raw_chain", {"ticks_per_s": raw_chain_rate(ticks // 2, next(domains))})
+            measured("raw_chain_observed", {"ticks_per_s": raw_chain_rate(ticks // 2, next(domains), observers=1)})
+            measured("raw_graph_chain", {"ticks_per_s": raw_graph_chain_rate(ticks // 2, next(domains))})
+            short = args.duration / 2
+            measured("processes", lockstep_rate(short, next(domains), composed=False))
+            measured("processes_recording", lockstep_rate(short, next(domains), composed=False,
+                                                          bag=Path(directory) / f"processes{round_}"))
+    for key, values in rates.items():
+        results[f"{key}_ticks_per_s"] = statistics.median(values)
+    for key, count in misses.items():
+        results[f"{key}_misses"] = count
+
+    def paired(numerator: str, denominator: str) -> float:
+        """The median over the rounds of numerator / denominator, each pair measured in one round."""
+        return statistics.median(a / b for a, b in zip(rates[numerator], rates[denominator]))
+    results.update({f"composed_{law}_over_graph_chain": paired(f"composed_{law}", "graph_chain") for law in laws})
     results.update({
-        "composed_recording_over_graph_chain_recording": recording / results["graph_chain_recording_ticks_per_s"],
-        "composed_recording_over_inprocess_chain_recording": recording / results["inprocess_chain_recording_ticks_per_s"],
+        "composed_recording_over_graph_chain_recording": paired("composed_recording", "graph_chain_recording"),
+        "composed_recording_over_inprocess_chain_recording": paired("composed_recording", "inprocess_chain_recording"),
         "composed_recording_over_inprocess_chain_clock_recording":
-            recording / results["inprocess_chain_clock_recording_ticks_per_s"],
-        "composed_dashboard_over_recording": results["composed_recording_dashboard_ticks_per_s"] / recording,
-        "processes_over_raw_graph_chain": results["processes_ticks_per_s"] / results["raw_graph_chain_ticks_per_s"]})
-    results.update({
-        "composed_real_time_factor": composed * 200e-6,
-        "composed_over_inprocess_chain": composed / results["inprocess_chain_ticks_per_s"],
-        "composed_over_inprocess_chain_messages": composed / results["inprocess_chain_messages_ticks_per_s"],
+            paired("composed_recording", "inprocess_chain_clock_recording"),
+        "composed_dashboard_over_recording": paired("composed_recording_dashboard", "composed_recording"),
+        "processes_over_raw_graph_chain": paired("processes", "raw_graph_chain"),
+        "processes_over_raw_chain": paired("processes", "raw_chain"),
+        "composed_over_inprocess_chain": paired("composed_pd", "inprocess_chain"),
+        "composed_over_inprocess_chain_messages": paired("composed_pd", "inprocess_chain_messages"),
+        "composed_over_processes": paired("composed_pd", "processes"),
+        "composed_real_time_factor": results["composed_pd_ticks_per_s"] * 200e-6,
         "composed_recording_real_time_factor": results["composed_recording_ticks_per_s"] * 200e-6,
-        "composed_recording_dashboard_real_time_factor": results["composed_recording_dashboard_ticks_per_s"] * 200e-6,
-        "processes_over_raw_chain": results["processes_ticks_per_s"] / results["raw_chain_ticks_per_s"],
-        "composed_over_processes": composed / results["processes_ticks_per_s"]})
+        "composed_recording_dashboard_real_time_factor": results["composed_recording_dashboard_ticks_per_s"] * 200e-6})
     if args.json:
         print(json.dumps(results))
         return results

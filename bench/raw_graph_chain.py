@@ -7,8 +7,9 @@ Per tick the graph's six lockstep messages as its nodes publish them (CDR bytes,
 its state and waits for the PWM; the bridge answers the state with an ADC sample and a measurement,
 and the command with the PWM; the controller answers the measurement with a command; the observer
 (the run monitor's process) takes all six. Each process takes raw on one rcl wait set, as the
-nodes' pump does, and the bridge and the controller also hold a /clock reader emptied on each pass
-(of which the nodes decode the last). loop_rate.py starts the four processes; the plant prints the
+nodes' pump does, and the bridge and the controller also hold a /clock reader, outside that wait
+set, emptied every SERVICE_PERIOD of wall time (the nodes decode its last message then, before they
+serve parameters). loop_rate.py starts the four processes; the plant prints the
 ticks/s as JSON.
 """
 
@@ -25,6 +26,7 @@ from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 from wire_graph import contract
 from wire_graph.contract import LOCKSTEP_QOS
 from wire_graph.pump import take_all
+from wire_graph.runtime import SERVICE_PERIOD
 
 from inprocess_chain import graph_payloads
 
@@ -54,11 +56,19 @@ def main():
     while (any(publisher.get_subscription_count() < READERS[index] for index, publisher in publishers.items())
            or any(subscription.get_publisher_count() < 1 for _, subscription in subscriptions)):
         time.sleep(0.01)
+    clocks = [subscription for index, subscription in subscriptions if index == 0 and args.role != "observer"]
+    subscriptions = [(index, subscription) for index, subscription in subscriptions if subscription not in clocks]
     wait_set = _rclpy.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, node.context.handle)
     counts = [0] * len(TOPICS)
+    next_clock = 0.0
 
     def receive() -> list:
-        """[(topic index, message)] of every message pending, after waiting for one."""
+        """[(topic index, message)] of every message pending, after waiting for one (and the /clock
+        reader emptied, every SERVICE_PERIOD)."""
+        nonlocal next_clock
+        if clocks and time.monotonic() >= next_clock:
+            take_all(clocks[0].handle, clocks[0].msg_type, True, False)
+            next_clock = time.monotonic() + SERVICE_PERIOD
         while True:
             taken = [(index, data) for index, subscription in subscriptions
                      for data in take_all(subscription.handle, subscription.msg_type, True, False)]
@@ -84,8 +94,7 @@ def main():
         expected = {"observer": args.ticks * len(TOPICS), "bridge": 2 * args.ticks, "controller": args.ticks}
         while sum(counts) < expected[args.role]:
             for index, _ in receive():
-                if index != 0 or args.role == "observer":
-                    counts[index] += 1
+                counts[index] += 1
                 tick = counts[index] - 1
                 for out in answers.get(index, ()):
                     publishers[out].handle.publish_raw(payloads[tick][out])

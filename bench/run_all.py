@@ -14,6 +14,7 @@ import sys
 
 import codegen_speed
 import design_time
+import identify_command
 import identify_speed
 import loop_rate
 import offline_speed
@@ -27,8 +28,8 @@ import tick_profile
 RESULTS = Path(__file__).resolve().parent / "results.json"
 BENCHMARKS = {"startup": startup, "param_latency": param_latency, "loop_rate": loop_rate, "tick_profile": tick_profile,
               "offline_speed": offline_speed, "python_control": python_control, "design_time": design_time,
-              "identify_speed": identify_speed, "plugin_law_speed": plugin_law_speed, "codegen_speed": codegen_speed,
-              "pil_speed": pil_speed}
+              "identify_speed": identify_speed, "identify_command": identify_command,
+              "plugin_law_speed": plugin_law_speed, "codegen_speed": codegen_speed, "pil_speed": pil_speed}
 ARGUMENTS = {"startup": ["--make-run"]}
 
 

@@ -185,9 +185,14 @@ def run(node_class, argv=None) -> None:
                 return
             node.get_logger().info("peers matched, starting")
             node.start()
-            # Lockstep messages go through the lean pump (of /clock only the last of what came is
-            # decoded); services and timers (parameters) through the executor every SERVICE_PERIOD.
-            pump = SubscriptionPump(node.context, node.subscriptions, batches=clock_batches(node.subscriptions))
+            # Lockstep messages go through the lean pump; services and timers (parameters) through
+            # the executor every SERVICE_PERIOD, right after the node's clock is set to the last
+            # /clock its reader holds (the only code that reads it), as the composed container
+            # does: the /clock of every tick does not wake the process.
+            readers = clock_batches(node.subscriptions)
+            pump = SubscriptionPump(node.context, [subscription for subscription in node.subscriptions
+                                                   if subscription not in readers])
+            clocks = SubscriptionPump(node.context, readers, batches=readers)
             next_service = 0.0
             while not stopped and not node.finished:
                 pump.pump(timeout_sec=SERVICE_PERIOD)
@@ -196,6 +201,7 @@ def run(node_class, argv=None) -> None:
                 except ConfigError as error:
                     refuse(node_class.NODE_NAME, error)
                 if time.monotonic() >= next_service:
+                    clocks.dispatch()
                     executor.spin_once(timeout_sec=0.0)
                     next_service = time.monotonic() + SERVICE_PERIOD
             node.flush()
