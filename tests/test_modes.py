@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 from wire_recorder_node.bagfile import read_messages_list
+from wire_bringup.domains import DISCOVERY_PROFILE, PROFILE_VARIABLE
 from wire_bringup.replay import LOCKSTEP_TOPICS
 from wire_core.controller import Controller, parse_schedule
 from wire_core.dsp import Dsp, DspConfig
@@ -89,9 +90,13 @@ def test_a_slow_subscriber_elsewhere_slows_the_loop_and_breaks_nothing(tmp_path,
     watchdog, its bag has every message, the summary names the subscriber. (With --processes such a
     subscriber can stall a node's publisher past the watchdog: docs/contract.md.) The run is paced
     to the wall clock: nothing waits for an undeclared subscriber, and on a loaded machine its
-    discovery can take longer than an unpaced run's start and ticks."""
+    discovery can take longer than an unpaced run's start and ticks. The subscriber announces itself
+    every 0.2 s, as the run's participants do (domains.DISCOVERY_PROFILE): with Fast DDS's default of
+    3 s, a lost first answer to the run's participant left the run to hear of it only at its next
+    announcement, near the end of the run on a loaded machine (the summary then named nobody)."""
     flags = ["--real-time-factor", "1"]
-    slow = subprocess.Popen([sys.executable, str(REPO / "tests/slow_subscriber.py"), "0.0002"], env=ros_env,
+    environment = dict(ros_env, **{PROFILE_VARIABLE: str(DISCOVERY_PROFILE)})
+    slow = subprocess.Popen([sys.executable, str(REPO / "tests/slow_subscriber.py"), "0.0002"], env=environment,
                             stdout=subprocess.PIPE, text=True)
     try:
         assert slow.stdout.readline().strip() == "subscribed"
