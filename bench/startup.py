@@ -7,7 +7,8 @@
   once the monitor has the first batch of ticks, 20 ms simulated after tick 0) and to the end of a
   one-tick run; the same with ``--processes``;
 - with ``--make-run``, ``make run`` (set-up check, the default 4 s experiment recorded to a bag),
-  whose bag is removed afterwards.
+  whose bag is removed afterwards; ``make setup`` runs first, untimed, so that a change to src/
+  since the last build is not timed as a run.
 Each figure is the median of ``--repeat`` tries.
 """
 
@@ -61,7 +62,8 @@ def main(argv=None) -> dict:
             "processes_first_tick_s": median(args.repeat, lambda: timed([*run, "--duration", "1", "--processes"],
                                                                         env, RUNNING)),
         }
-    if args.make_run:
+    if args.make_run:   # its set-up brought up to date first: after a change to src/ the first one rebuilds
+        subprocess.run(["make", "-s", "setup"], cwd=REPO, check=True, capture_output=True, timeout=1800)
         before = set((REPO / "bags").iterdir())
         results["make_run_s"] = timed(["make", "-s", "run"])
         for path in set((REPO / "bags").iterdir()) - before:
