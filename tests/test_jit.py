@@ -26,3 +26,33 @@ def test_a_kernel_that_calls_blas_is_refused_in_one_line():
     with pytest.raises(ImportError) as refused:
         product(np.ones(3))
     assert str(refused.value) == NO_BLAS
+
+
+def _exit_probe(before: str) -> subprocess.CompletedProcess:
+    """A fresh process that runs `before`, imports wire_core.jit, and reports at its very exit."""
+    probe = (f"import atexit, gc, sys\n{before}\n"
+             "atexit.register(lambda: print('frozen', gc.get_freeze_count() > 0))   # runs last\n"
+             "import wire_core.jit\n"
+             "from numba.misc import coverage_support\n"
+             "print('numba sees coverage', coverage_support.coverage_available)\n"
+             "print('coverage imported', 'coverage' in sys.modules)\n")
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    return result
+
+
+def test_numba_loads_without_coverage_and_the_process_ends_without_its_last_collections():
+    lines = _exit_probe("").stdout.splitlines()
+    assert lines == ["numba sees coverage False", "coverage imported False", "frozen True"]
+
+
+def test_a_running_coverage_measurement_is_still_seen_by_numba():
+    """coverage imported before the kernels (as `coverage run` and pytest-cov do) stays numba's."""
+    lines = _exit_probe("import coverage").stdout.splitlines()
+    assert lines == ["numba sees coverage True", "coverage imported True", "frozen True"]
+
+
+def test_coverage_imports_after_the_kernels_have_loaded():
+    result = subprocess.run([sys.executable, "-c", "import wire_core.jit, coverage; print(coverage.__name__)"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0 and result.stdout.strip() == "coverage", result.stderr

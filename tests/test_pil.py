@@ -158,7 +158,7 @@ def test_the_fault_reaches_the_summary():
     controller.sample(0.0, Measurement(0.0, 0.0))
     pil.core.write(pil.build.address("pd_step"), b"\xff\xde" * 2)
     controller.sample(2e-4, Measurement(0.0, 0.0))
-    figures = json.loads(WireControllerNode.pil_figures(SimpleNamespace(controller=controller))["pil"])
+    figures = json.loads(WireControllerNode.pil_figures(SimpleNamespace(controller=controller, pil=["pd"]))["pil"])
     assert figures["pd"]["steps"] == 1 and "pd_step: undefined instruction" in figures["pd"]["fault"]
     rows = dict(pil_rows({"part": "stm32f407", "realization": "designed", "laws": figures, "overruns": 0}))
     assert "pd_step: undefined instruction (a hard fault)" in rows["  pd fault"] and rows["  overruns"] == "0"

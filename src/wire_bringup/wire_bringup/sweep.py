@@ -16,7 +16,6 @@ from pathlib import Path
 import sys
 
 import numpy as np
-from tqdm import tqdm
 
 from wire_core.validation import ConfigError, argument, positive, seed, whole_number
 
@@ -57,6 +56,7 @@ def add_parser(commands, config_dir) -> None:
 
 
 def run(args, config: Path) -> int:
+    from tqdm import tqdm
     import wire_sim
     from wire_core.experiment import TICK
     from wire_core.plant import PlantParameters

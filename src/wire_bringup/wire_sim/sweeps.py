@@ -152,7 +152,7 @@ def chunk_size(duration: float) -> int:
 
 
 def _init_worker():
-    import numba
+    from wire_core.jit import numba   # numba loaded as the kernels load it
     numba.set_num_threads(1)   # one process per core already
 
 

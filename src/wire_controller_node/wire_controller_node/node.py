@@ -25,8 +25,6 @@ from wire_interfaces.msg import ActuatorCommand, ControllerStatus
 from wire_core.controller import Controller, parse_schedule
 from wire_core.laws import Measurement, load_law_file
 from wire_core.node_ticks import DONE, FOREIGN, LAST_SAMPLE, controller_tick
-from wire_core.codegen.pil import TargetLaw
-from wire_core.codegen.sil import GeneratedLaw
 from wire_core.codegen.target import DEFAULT_PART, part
 from wire_core.reference import Reference
 from wire_core.simulation import JOINT_NAMES
@@ -117,6 +115,8 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
         option = "sil" if name in self.sil else "pil" if name in self.pil else None
         if option is None:
             return law
+        from wire_core.codegen.pil import TargetLaw   # the C compiler and the emulated core: only
+        from wire_core.codegen.sil import GeneratedLaw   # a run with --sil or --pil loads them
         try:
             return GeneratedLaw(law, *self.sil_code) if option == "sil" else TargetLaw(law, *self.pil_code)
         except ConfigError as error:
@@ -125,6 +125,9 @@ class WireControllerNode(OneLineRefusals, LockstepNode):
     def pil_figures(self) -> dict:
         """{"pil": JSON of {law: its step profile (``StepProfile.as_dict``) and "fault": why it
         failed, or null}} of the laws on the target; {} without any."""
+        if not self.pil:
+            return {}
+        from wire_core.codegen.pil import TargetLaw
         profiles = {}
         for name, law in self.controller.laws.items():
             if isinstance(law, TargetLaw):
