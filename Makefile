@@ -48,8 +48,10 @@ VENV_ENV = env -u PYTHONPATH -u COLCON_PREFIX_PATH -u CMAKE_PREFIX_PATH -u PYTHO
   VIRTUAL_ENV=$(VENV) PATH=$(VENV)/bin:$$PATH AMENT_PREFIX_PATH=$(VENV) \
   LD_LIBRARY_PATH=$(subst $(space),:,$(strip $(VENV)/lib $(wildcard $(VENV)/lib/python3.*/site-packages/ros_*.libs)))$${LD_LIBRARY_PATH:+:$$LD_LIBRARY_PATH} \
   _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 $(BLAS_KERNEL)
-# The BLAS kernel of setup.bash (one on every x86-64 machine with AVX2: reproducible designs)
-BLAS_KERNEL := $(if $(shell grep -qw avx2 /proc/cpuinfo 2>/dev/null && grep -qw fma /proc/cpuinfo 2>/dev/null && echo y),OPENBLAS_CORETYPE=$${OPENBLAS_CORETYPE:-Haswell})
+# The BLAS kernel and numpy's loops of setup.bash (AVX2 on every x86-64 machine that has it:
+# reproducible designs)
+BLAS_KERNEL := $(if $(shell grep -qw avx2 /proc/cpuinfo 2>/dev/null && grep -qw fma /proc/cpuinfo 2>/dev/null && echo y),OPENBLAS_CORETYPE=$${OPENBLAS_CORETYPE:-Haswell}) \
+  $(if $(shell grep -qw avx512f /proc/cpuinfo 2>/dev/null && [ -z "$$NPY_DISABLE_CPU_FEATURES$$NPY_ENABLE_CPU_FEATURES" ] && echo y),NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR")
 
 # colcon's AMENT_PREFIX_PATH underlay lookup only warns that the venv prefix has no
 # local_setup.* files (it is not a colcon workspace); CMake finds the wheels' packages

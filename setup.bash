@@ -63,6 +63,11 @@ else
   if grep -qw avx2 /proc/cpuinfo 2>/dev/null && grep -qw fma /proc/cpuinfo 2>/dev/null; then
     export OPENBLAS_CORETYPE="${OPENBLAS_CORETYPE:-Haswell}"
   fi
+  # And numpy's own loops at the same level (AVX2): on an AVX-512 machine numpy picks AVX-512
+  # loops (powers, logarithms) whose last digits differ, unless the user chose numpy's features.
+  if grep -qw avx512f /proc/cpuinfo 2>/dev/null && [ -z "${NPY_DISABLE_CPU_FEATURES:-}${NPY_ENABLE_CPU_FEATURES:-}" ]; then
+    export NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR"
+  fi
 
   # Keep DDS discovery on this machine unless the user chose otherwise.
   export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"

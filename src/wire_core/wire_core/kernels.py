@@ -22,7 +22,7 @@ _WARM_UP_LAW = {"law": "pd", "sample_period": 2e-4,
 
 
 def load_kernels() -> None:
-    """Run each kernel once on scratch objects, with the argument types of real runs."""
+    """Run each kernel the nodes call once on scratch objects, with the argument types of real runs."""
     params = PlantParameters.identified()
     plant = WirePlant(params)
     for command, delay in ((0.8, 1e-5), (0.8, 0.0), (-0.8, 1e-5)):
@@ -36,12 +36,12 @@ def load_kernels() -> None:
     law.track(0.0)
     law.reset(Measurement(0.0, 0.0), 0.0, 0.0)
     Reference()(0.0)
-    simulate_plants([params], np.zeros(2))
     node_ticks.warm_up()
 
 
 def load_offline_kernels() -> None:
-    """The compiled closed loop too (offline runs, sweeps, tuning), and its float32 law (wire-sim dsp)."""
+    """The compiled closed loop too (offline runs, sweeps, tuning), its float32 law (wire-sim dsp), and
+    the batch of plants over the cores (simulate_plants)."""
     from . import closed_loop
     setup = closed_loop.LoopSetup.of(build_law(_WARM_UP_LAW), Reference())
     closed_loop.run(setup, PlantParameters.identified(), 2)
@@ -49,6 +49,7 @@ def load_offline_kernels() -> None:
     closed_loop.run(closed_loop.LoopSetup.of(build_law(_WARM_UP_LAW), Reference(), precision="float"),
                     PlantParameters.identified(), 2)
     DspConfig().readings(np.zeros(2), np.zeros(2))     # Recording.from_trace's readings
+    simulate_plants([PlantParameters.identified()], np.zeros(2))
 
 
 if __name__ == "__main__":   # make setup: fill the cache once, so that no process compiles;
