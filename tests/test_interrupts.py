@@ -14,6 +14,7 @@ import random
 import re
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -232,6 +233,28 @@ def test_ctrl_c_while_wire_sim_loads_its_modules_is_one_line(ros_env):
                 process.wait()
         assert process.returncode == 130 and "Traceback" not in stderr, stderr
         assert stderr.splitlines()[-1] in ("wire-sim: interrupted", "wire-sim: interrupted; nodes stopped"), stderr
+
+
+@pytest.mark.parametrize("argv, status", [(["bag", "info", "no-such-bag"], 2), (["run", "--duration", "-1"], 2),
+                                          (["--help"], 0)])
+def test_a_signal_in_the_exit_of_a_finished_command_is_ignored(ros_env, tmp_path, argv, status):
+    """Once a command is over (a refusal, an argument error, a help page), its process ignores
+    SIGINT and SIGTERM to the end: CPython's exit would put their default back (a Ctrl-C there
+    ended a refused `identify` by the signal, status -2, after its one line). The handlers are read
+    by the last exit handler, and a SIGINT sent there changes neither the status nor the output."""
+    probe = ("import atexit, os, signal, sys\n"
+             "def last():\n"
+             "    print('ignored', [signal.getsignal(s) is signal.SIG_IGN for s in (signal.SIGINT, signal.SIGTERM)])\n"
+             "    os.kill(os.getpid(), signal.SIGINT)\n"
+             "atexit.register(last)   # the first registered: the last to run\n"
+             f"sys.argv = ['wire-sim', *{argv!r}]\n"
+             "from wire_bringup.entry import main\n"
+             "sys.exit(main())\n")
+    result = subprocess.run([sys.executable, "-c", probe], env=ros_env, cwd=tmp_path, capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == status, result.stderr
+    assert result.stdout.splitlines()[-1] == "ignored [True, True]", result.stdout
+    assert "Traceback" not in result.stderr and "KeyboardInterrupt" not in result.stderr, result.stderr
 
 
 @pytest.mark.parametrize("package, executable, node, args", [
