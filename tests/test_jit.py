@@ -56,3 +56,26 @@ def test_coverage_imports_after_the_kernels_have_loaded():
     result = subprocess.run([sys.executable, "-c", "import wire_core.jit, coverage; print(coverage.__name__)"],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0 and result.stdout.strip() == "coverage", result.stderr
+
+
+def test_each_node_in_its_own_process_loads_its_own_kernels_before_it_starts(ros_env, tmp_path):
+    """--processes with two switches (pd, then hinf and observer): every kernel a node's process
+    loads from numba's cache (NUMBA_DEBUG_CACHE's lines in its log) is loaded before its "peers
+    matched" line, and each loads only the kernels of its role (its module's own, not the
+    others')."""
+    logs = tmp_path / "logs"
+    result = subprocess.run(["wire-sim", "run", "--processes", "--duration", "0.3", "--switch", "0.1:hinf,0.2:observer",
+                             "--log-dir", str(logs)], env=dict(ros_env, NUMBA_DEBUG_CACHE="1"), capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    kernels = {}
+    for role in ("plant", "bridge", "controller"):
+        lines = (logs / f"{role}.log").read_text().splitlines()
+        started = next(number for number, line in enumerate(lines) if "peers matched" in line)
+        loads = [line for line in lines if "[cache] data loaded" in line]
+        assert loads and all("[cache]" not in line for line in lines[started:]), role
+        kernels[role] = {line.split("__pycache__/")[1].split("-")[0] for line in loads}
+    assert all(name.startswith(("node_ticks.plant_", "plant.")) for name in kernels["plant"]), kernels["plant"]
+    assert all(name.startswith(("node_ticks.bridge_", "dsp.")) for name in kernels["bridge"]), kernels["bridge"]
+    assert all(name.startswith(("node_ticks.controller_", "base.law_", "reference.")) for name in kernels["controller"]), \
+        kernels["controller"]

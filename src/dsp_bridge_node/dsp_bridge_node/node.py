@@ -37,7 +37,8 @@ from wire_graph.runtime import LockstepNode, run
 
 
 class DspBridgeNode(OneLineRefusals, LockstepNode):
-    NODE_NAME = contract.NODE_NAMES["bridge"]
+    ROLE = "bridge"
+    NODE_NAME = contract.NODE_NAMES[ROLE]
     RUN_TIME = ("faults.",)
 
     def __init__(self):

@@ -39,7 +39,8 @@ FIRST_REPORT = 0.01  # s of simulated time after a switch to the first status na
 
 
 class WireControllerNode(OneLineRefusals, LockstepNode):
-    NODE_NAME = contract.NODE_NAMES["controller"]
+    ROLE = "controller"
+    NODE_NAME = contract.NODE_NAMES[ROLE]
     RUN_TIME = ("law", "reload", "reference.")
 
     def __init__(self):

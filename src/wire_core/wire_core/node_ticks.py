@@ -234,22 +234,27 @@ def controller_tick(data, template, constant, at, unpadded, io, counts, A, B, C,
     return DONE
 
 
-def warm_up() -> None:
-    """Each kernel once, with the argument types of the nodes' calls (``kernels.load_kernels``): a
-    message of no known shape, so that nothing is computed."""
+WARM_UP_LAW = {"law": "pd", "sample_period": 2e-4,
+               "coefficients": {"kp": 1.0, "kd": 0.01, "derivative_time_constant": 1e-3}}
+
+
+def warm_up(roles) -> None:
+    """Each kernel of the nodes of ``roles`` once, with the argument types of the nodes' calls
+    (``kernels.load_kernels``): a message of no known shape, so that nothing is computed."""
     data, scratch, buffer, at = bytes(64), np.zeros(8, np.uint8), np.zeros(64, np.uint8), np.zeros(8, np.int64)
     shape = (buffer, np.zeros(64, np.bool_), at, 64)
-    plant = WirePlant(PlantParameters.identified())
-    outputs = (buffer, at, buffer.copy(), at, scratch)
-    plant_encode(plant.io, plant.counts[0], plant.vector, 200_000, 1.0, *outputs)
-    plant_node_tick(data, *shape, plant.io, plant.counts, plant.vector, plant.table_pair, plant.pair_delays,
-                    plant.tick, 200_000, plant.substeps, MAX_EVENTS_PER_SUBSTEP, 1.0, *outputs)
-    dsp = Dsp(DspConfig(), 2e-4)
-    bridge_state_tick(data, *shape, dsp.counts, *dsp.kernel_arguments(), 200_000, 500, 2048, buffer, at, buffer, at,
-                      buffer, at, scratch)
-    bridge_command_tick(data, dsp.counts, 2e-4, 2048, 4095, 1e-5, buffer, at, np.zeros(1), scratch)
-    law = build_law({"law": "pd", "sample_period": 2e-4,
-                     "coefficients": {"kp": 1.0, "kd": 0.01, "derivative_time_constant": 1e-3}})
-    controller = Controller(law, Reference())
-    controller.sample(0.0, Measurement(0.0, 0.0))
-    controller_tick(data, *shape, controller.io, controller.counts, *controller.steady(), buffer, at, scratch)
+    if "plant" in roles:
+        plant = WirePlant(PlantParameters.identified())
+        outputs = (buffer, at, buffer.copy(), at, scratch)
+        plant_encode(plant.io, plant.counts[0], plant.vector, 200_000, 1.0, *outputs)
+        plant_node_tick(data, *shape, plant.io, plant.counts, plant.vector, plant.table_pair, plant.pair_delays,
+                        plant.tick, 200_000, plant.substeps, MAX_EVENTS_PER_SUBSTEP, 1.0, *outputs)
+    if "bridge" in roles:
+        dsp = Dsp(DspConfig(), 2e-4)
+        bridge_state_tick(data, *shape, dsp.counts, *dsp.kernel_arguments(), 200_000, 500, 2048, buffer, at, buffer,
+                          at, buffer, at, scratch)
+        bridge_command_tick(data, dsp.counts, 2e-4, 2048, 4095, 1e-5, buffer, at, np.zeros(1), scratch)
+    if "controller" in roles:
+        controller = Controller(build_law(WARM_UP_LAW), Reference())
+        controller.sample(0.0, Measurement(0.0, 0.0))
+        controller_tick(data, *shape, controller.io, controller.counts, *controller.steady(), buffer, at, scratch)

@@ -63,9 +63,10 @@ def stop_on_signals(stop, ignore_once_stopped: bool = False, ignore_after: bool 
 
 
 class LockstepNode(Node):
-    """A node of the lockstep loop. Subclasses list the peers they need, what ``start`` does and
-    which parameters may change at run time (``OneLineRefusals.RUN_TIME``); every other one is
-    read at start-up."""
+    """A node of the lockstep loop. Subclasses name their ROLE (a key of ``contract.NODE_NAMES``: the
+    kernels their process loads), list the peers they need, what ``start`` does and which
+    parameters may change at run time (``OneLineRefusals.RUN_TIME``); every other one is read at
+    start-up."""
 
     def __init__(self, name: str):
         super().__init__(name)
@@ -176,7 +177,7 @@ def run(node_class, argv=None) -> None:
                 node.refuse_unknown_overrides()
             except ConfigError as error:
                 refuse(node_class.NODE_NAME, error)
-            load_kernels()   # before the peers can match: no compile stall inside the loop
+            load_kernels((node_class.ROLE,))   # its own, before the peers can match: no compile stall in the loop
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             while not stopped and not node.peers_matched():

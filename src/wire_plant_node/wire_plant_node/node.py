@@ -32,7 +32,8 @@ FINAL_ACK_TIMEOUT = 60.0  # s of wall time the plant waits for every reader to a
 
 
 class WirePlantNode(OneLineRefusals, LockstepNode):
-    NODE_NAME = contract.NODE_NAMES["plant"]
+    ROLE = "plant"
+    NODE_NAME = contract.NODE_NAMES[ROLE]
     RUN_TIME = (*RANGES, "faults.")
 
     def __init__(self):
