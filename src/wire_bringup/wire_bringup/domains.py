@@ -96,6 +96,17 @@ def _lock(path: Path):
     return handle
 
 
+def _held(path: Path) -> bool:
+    """Whether another process holds the lock file ``path``: it exists and cannot be locked here."""
+    if not path.exists():
+        return False
+    handle = _lock(path)
+    if handle is None:
+        return True
+    handle.close()
+    return False
+
+
 def _hold(domain_id: int, purpose: str) -> DomainClaim | None:
     handle = _try_lock(domain_id)
     if handle is None:
@@ -121,11 +132,7 @@ def claim(purpose: str, first: int | None = None) -> DomainClaim:
 def holder(domain_id: int) -> list[str] | None:
     """What the lock file of a held domain says (``[purpose, pid]``, ``[]`` if it cannot be read),
     None if nobody holds domain_id (domains outside DOMAINS are never claimed)."""
-    if domain_id not in DOMAINS or not _lock_file(domain_id).exists():
-        return None
-    handle = _try_lock(domain_id)
-    if handle is not None:          # nobody holds it
-        handle.close()
+    if domain_id not in DOMAINS or not _held(_lock_file(domain_id)):
         return None
     try:
         return _lock_file(domain_id).read_text().split()
@@ -175,13 +182,7 @@ def _publisher_lock(domain_id: int) -> Path:
 def graph_held(domain_id: int) -> bool:
     """Whether a process of this machine holds domain_id's graph lock: a run or a replay is going
     on it (or starting)."""
-    if domain_id not in DOMAINS or not _publisher_lock(domain_id).exists():
-        return False
-    handle = _lock(_publisher_lock(domain_id))
-    if handle is None:
-        return True
-    handle.close()
-    return False
+    return domain_id in DOMAINS and _held(_publisher_lock(domain_id))
 
 
 def hold_publisher(domain_id: int, purpose: str, option: str) -> None:
