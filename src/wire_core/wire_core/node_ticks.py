@@ -28,12 +28,10 @@ from .jit import njit
 import numpy as np
 
 from .cdr import BILLION, get_f64, get_i32, get_stamp, get_u, matches, put_f64, put_stamp, put_u
-from .controller import Controller
-from .dsp import Dsp, DspConfig, dac_code, pwm_command, read_code, takes_draws
-from .laws import Measurement, build_law
+from .dsp import dac_code, pwm_command, read_code, takes_draws
 from .laws.base import law_advance, law_output
-from .plant import MAX_EVENTS_PER_SUBSTEP, PlantParameters, WirePlant, actuator_force, plant_step, wire_force
-from .reference import Reference, reference_value
+from .plant import MAX_EVENTS_PER_SUBSTEP, actuator_force, plant_step, wire_force
+from .reference import reference_value
 
 DONE, FOREIGN, INTERPRETED, SAMPLED, HELD, ZENO = range(6)
 
@@ -234,27 +232,30 @@ def controller_tick(data, template, constant, at, unpadded, io, counts, A, B, C,
     return DONE
 
 
-WARM_UP_LAW = {"law": "pd", "sample_period": 2e-4,
-               "coefficients": {"kp": 1.0, "kd": 0.01, "derivative_time_constant": 1e-3}}
-
-
-def warm_up(roles) -> None:
-    """Each kernel of the nodes of ``roles`` once, with the argument types of the nodes' calls
-    (``kernels.load_kernels``): a message of no known shape, so that nothing is computed."""
+def _warm_up_buffers():
+    """A message of no known shape and scratch buffers: a kernel called on them computes nothing."""
     data, scratch, buffer, at = bytes(64), np.zeros(8, np.uint8), np.zeros(64, np.uint8), np.zeros(8, np.int64)
-    shape = (buffer, np.zeros(64, np.bool_), at, 64)
-    if "plant" in roles:
-        plant = WirePlant(PlantParameters.identified())
-        outputs = (buffer, at, buffer.copy(), at, scratch)
-        plant_encode(plant.io, plant.counts[0], plant.vector, 200_000, 1.0, *outputs)
-        plant_node_tick(data, *shape, plant.io, plant.counts, plant.vector, plant.table_pair, plant.pair_delays,
-                        plant.tick, 200_000, plant.substeps, MAX_EVENTS_PER_SUBSTEP, 1.0, *outputs)
-    if "bridge" in roles:
-        dsp = Dsp(DspConfig(), 2e-4)
-        bridge_state_tick(data, *shape, dsp.counts, *dsp.kernel_arguments(), 200_000, 500, 2048, buffer, at, buffer,
-                          at, buffer, at, scratch)
-        bridge_command_tick(data, dsp.counts, 2e-4, 2048, 4095, 1e-5, buffer, at, np.zeros(1), scratch)
-    if "controller" in roles:
-        controller = Controller(build_law(WARM_UP_LAW), Reference())
-        controller.sample(0.0, Measurement(0.0, 0.0))
-        controller_tick(data, *shape, controller.io, controller.counts, *controller.steady(), buffer, at, scratch)
+    return data, (buffer, np.zeros(64, np.bool_), at, 64), scratch, buffer, at
+
+
+def warm_up_plant(plant) -> None:
+    """The plant node's kernels once, with the argument types of its calls (``kernels.load_kernels``)."""
+    data, shape, scratch, buffer, at = _warm_up_buffers()
+    outputs = (buffer, at, buffer.copy(), at, scratch)
+    plant_encode(plant.io, plant.counts[0], plant.vector, 200_000, 1.0, *outputs)
+    plant_node_tick(data, *shape, plant.io, plant.counts, plant.vector, plant.table_pair, plant.pair_delays,
+                    plant.tick, 200_000, plant.substeps, MAX_EVENTS_PER_SUBSTEP, 1.0, *outputs)
+
+
+def warm_up_bridge(dsp) -> None:
+    """The bridge node's kernels once, as ``warm_up_plant``."""
+    data, shape, scratch, buffer, at = _warm_up_buffers()
+    bridge_state_tick(data, *shape, dsp.counts, *dsp.kernel_arguments(), 200_000, 500, 2048, buffer, at, buffer, at,
+                      buffer, at, scratch)
+    bridge_command_tick(data, dsp.counts, 2e-4, 2048, 4095, 1e-5, buffer, at, np.zeros(1), scratch)
+
+
+def warm_up_controller(controller) -> None:
+    """The controller node's kernel once (a controller that has sampled), as ``warm_up_plant``."""
+    data, shape, scratch, buffer, at = _warm_up_buffers()
+    controller_tick(data, *shape, controller.io, controller.counts, *controller.steady(), buffer, at, scratch)
