@@ -403,3 +403,39 @@ def test_bags_written_by_another_rosbag2_writer_are_read(tmp_path, ros_env, vers
     info = json.loads(result.stdout)
     assert info["message_count"] == 10 and info["duration_ns"] == 9 * 200_000
     assert [(topic["topic"], topic["count"]) for topic in info["topics"]] == [("/clock", 10)]
+
+
+def test_closing_the_recorder_writes_what_was_delivered_and_not_yet_taken(tmp_path, ros_env):
+    """A run that stops between two of the recorder's drains (a node refusing another graph's
+    message stops a composed run at once) leaves its last messages in the recorder's readers:
+    closing the recorder takes and writes them, so the bag holds every message this run sent, in
+    order, each topic's ticks 0, 1, 2 (a bag once lost /clock's tick 0 but kept the state's)."""
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Header
+    from wire_recorder_node.node import Recorder
+    from test_interrupts import read_back
+    bag = tmp_path / "bag"
+    rclpy.init(args=["recorder", "--ros-args", "-p", f"bag:={bag}"], domain_id=int(ros_env["ROS_DOMAIN_ID"]),
+               signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        recorder = Recorder()
+        node = rclpy.create_node("sender")
+        publishers = [node.create_publisher(message_type, topic, LOCKSTEP_QOS)
+                      for topic, message_type in (("/clock", Clock), ("wire/joint_states", JointState))]
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not all(p.get_subscription_count() for p in publishers):
+            time.sleep(0.01)
+        for tick in range(3):
+            stamp = Time(nanosec=tick * 200_000)
+            publishers[0].publish(Clock(clock=stamp))
+            publishers[1].publish(JointState(header=Header(stamp=stamp), name=["motor"], position=[0.0]))
+        for publisher in publishers:
+            assert publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+        recorder.close()   # never pumped
+        recorder.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    messages = read_back(bag)
+    for topic in ("/clock", "/wire/joint_states"):
+        assert [log_time for name, log_time, _ in messages if name == topic] == [0, 200_000, 400_000], topic

@@ -234,6 +234,10 @@ class Recorder(OneLineRefusals, Node):
         self.bag.write("/parameter_events", data, earlier[-1] if earlier else self.clocks[0][1])
 
     def close(self) -> None:
+        """Take what was delivered and not yet written (a run that a node's refusal stopped between
+        two drains leaves this run's last messages in the readers), then close the bag."""
+        if self.context.ok():
+            self.drain()
         for _, data in self.pending_events:
             self.bag.write("/parameter_events", data, self.clocks[-1][1] if self.clocks else 0)
         self.pending_events = []
@@ -273,7 +277,6 @@ def main(argv=None):
             while not stopped and not (expected and recorder.tally.complete(expected)):
                 if not recorder.pump.pump(timeout_sec=0.1) and expected and recorder.graph_gone():
                     break
-            recorder.drain()   # what came until the stop
         finally:
             if recorder is not None:
                 recorder.close()
