@@ -32,9 +32,10 @@ curved valley far from the minimum. Hence the stages:
 
 4. When that fit is not determined (a mass or the stiffness with a standard error above SLOPPY,
    the sign of a side valley along the mass split, where the cost is several thousand above the
-   true plant's) or is refused, the grid's other finalists are descended SCREEN_ITERATIONS
-   high-passed steps each; the lowest of them, if lower than the first start's, is fitted as in
-   2-3, and of the two fits the lower V wins.
+   true plant's) or is refused, the grid's other finalists are screened by successive halving:
+   each descends SCREEN_STEPS high-passed steps, the lower half of them SCREEN_STEPS more, and so
+   on until one is left (13 short descents for 7 finalists); that one's high-passed descent, if it
+   ends lower than the first start's, is fitted as in 3, and of the two fits the lower V wins.
 5. When every fit so far is refused as a misfit (residuals above MISFIT times the readings'
    noise), the sensors may drift (low-frequency noise, which a constant zero cannot follow): the
    lowest high-passed descent is fitted again with each sensor's zero a piecewise-linear function
@@ -72,7 +73,7 @@ OUTPUT_ERROR_ITERATIONS = 60  # Levenberg-Marquardt iterations per stage (the fi
 START_DAMPING = 1e-3          # Levenberg-Marquardt's first damping (the high-passed stages)
 FINAL_DAMPING = 100.0         # the final stage's: its first steps close to gradient steps
 SLOPPY = 0.05                 # a larger relative standard error of M, L or k_j: not determined, try other starts
-SCREEN_ITERATIONS = 15        # high-passed steps of each other finalist, to find the valley it lies in
+SCREEN_STEPS = 3              # high-passed steps of each other finalist per round of the screening (halving)
 DRIFT_KNOTS = 1.0             # s: the knots of the sensors' drifting zeros (stage 5)
 MAX_LOG_STEP = 1.0            # a step changes no parameter by more than a factor e
 HIGH_PASS = 8.0               # Hz: the starting stages' residual filter (2nd-order Butterworth)
@@ -339,13 +340,23 @@ def fit_output_error(records: list[Recording], band: tuple[float, float], force_
     def descend(z, iterations: int = max_iterations):
         return _levenberg_marquardt(high_passed, z, START_TOLERANCE, iterations, "high-passed stage", refuse=False)
 
+    def screened(others) -> tuple:
+        """(start, z) of the start among ``others`` whose high-passed descent gets lowest, by
+        successive halving: each descends SCREEN_STEPS steps, the lower half (rounded up)
+        SCREEN_STEPS more from there, and so on until one is left."""
+        field = [(start, _coordinates(start)) for start in others]
+        while len(field) > 1:
+            descents = sorted(((start, descend(z, min(SCREEN_STEPS, max_iterations))) for start, z in field),
+                              key=lambda pair: _value(pair[1]))
+            field = [(start, descent[0]) for start, descent in descents[:(len(descents) + 1) // 2]]
+        return field[0]
+
     attempts = [attempt(starts[0], descend(_coordinates(starts[0])))]
-    if attempts[0].fit is None or not _determined(attempts[0].fit):
-        screened = [descend(_coordinates(start), min(SCREEN_ITERATIONS, max_iterations)) for start in starts[1:]]
-        if screened:
-            best = min(range(len(screened)), key=lambda index: _value(screened[index]))
-            if _value(screened[best]) < _value(attempts[0].descent):
-                attempts.append(attempt(starts[best + 1], descend(screened[best][0])))
+    if (attempts[0].fit is None or not _determined(attempts[0].fit)) and len(starts) > 1:
+        start, z = screened(starts[1:])
+        descent = descend(z)
+        if _value(descent) < _value(attempts[0].descent):
+            attempts.append(attempt(start, descent))
     if all(isinstance(tried.error, Misfit) for tried in attempts):
         lowest = min(attempts, key=lambda tried: _value(tried.descent))
         attempts.append(attempt(lowest.start, lowest.descent, drifting=True))
