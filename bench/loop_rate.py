@@ -3,7 +3,8 @@
     python bench/loop_rate.py [--duration 2.0] [--round-trips 3000] [--json]
 
 Every figure is the median of ROUNDS rounds, each round measuring every figure in turn, and every
-ratio the median of the ROUNDS ratios of figures measured in one round (moments apart). Prints
+ratio the median of the ROUNDS ratios of figures measured in one round (moments apart); the
+dashboard's, of 2 ROUNDS: recording and recording with the dashboard run A B B A each round. Prints
 plain rclpy round trips/s between two processes; the bare in-process chain (inprocess_chain.py: the
 graph's four hops in one process, with message objects, with CDR bytes as the graph sends them, and
 with an MCAP recorder, without and with /clock), the graph chain (what the composed graph sends,
@@ -139,6 +140,7 @@ def main(argv=None) -> dict:
     laws = ("pd", "observer", "smc", "hinf")
     rates = {}   # figure -> its rate in each round; the machine's speed drifts (by half, from one minute to
     misses = {}  # the next, on a shared host), so the figures are measured in turn, ROUNDS times each
+    dashboard_ratios = []   # recording with the dashboard over recording, two pairs a round
 
     def measured(key, outcome):
         rates.setdefault(key, []).append(outcome["ticks_per_s"])
@@ -155,11 +157,17 @@ def main(argv=None) -> dict:
                 measured(key, graph_chain_rate(ticks, next(domains), record))
             for law in laws:
                 measured(f"composed_{law}", lockstep_rate(args.duration, next(domains), law=law))
-            measured("composed_recording", lockstep_rate(args.duration, next(domains),
-                                                         bag=Path(directory) / f"composed{round_}"))
-            measured("composed_recording_dashboard", lockstep_rate(
-                args.duration, next(domains), bag=Path(directory) / f"dashboard{round_}",
-                rrd=Path(directory) / f"c{round_}.rrd"))
+            # recording and recording with the dashboard as A B B A: two pairs, one each way round (the
+            # machine's speed flips between two levels from one run to the next: a pair's ratio is noisy)
+            runs = []
+            for order, dashboard in enumerate((False, True, True, False)):
+                name = f"{round_}-{order}"
+                runs.append(lockstep_rate(args.duration, next(domains), bag=Path(directory) / f"bag{name}",
+                                          rrd=Path(directory) / f"{name}.rrd" if dashboard else None))
+            measured("composed_recording", runs[0])
+            measured("composed_recording_dashboard", runs[1])
+            dashboard_ratios += [runs[1]["ticks_per_s"] / runs[0]["ticks_per_s"],
+                                 runs[2]["ticks_per_s"] / runs[3]["ticks_per_s"]]
             measured("raw_chain", {"ticks_per_s": raw_chain_rate(ticks // 2, next(domains))})
             measured("raw_chain_observed", {"ticks_per_s": raw_chain_rate(ticks // 2, next(domains), observers=1)})
             measured("raw_graph_chain", {"ticks_per_s": raw_graph_chain_rate(ticks // 2, next(domains))})
@@ -181,7 +189,7 @@ def main(argv=None) -> dict:
         "composed_recording_over_inprocess_chain_recording": paired("composed_recording", "inprocess_chain_recording"),
         "composed_recording_over_inprocess_chain_clock_recording":
             paired("composed_recording", "inprocess_chain_clock_recording"),
-        "composed_dashboard_over_recording": paired("composed_recording_dashboard", "composed_recording"),
+        "composed_dashboard_over_recording": statistics.median(dashboard_ratios),
         "processes_over_raw_graph_chain": paired("processes", "raw_graph_chain"),
         "processes_over_raw_chain": paired("processes", "raw_chain"),
         "composed_over_inprocess_chain": paired("composed_pd", "inprocess_chain"),
@@ -223,7 +231,8 @@ def main(argv=None) -> dict:
     print(f"ratio recording / bytes + MCAP chain    {r['composed_recording_over_inprocess_chain_recording']:8.3f}")
     print(f"ratio recording / + /clock, MCAP chain  {r['composed_recording_over_inprocess_chain_clock_recording']:8.3f}"
           "  (target >= 0.5)")
-    print(f"ratio dashboard / recording             {r['composed_dashboard_over_recording']:8.3f}  (target >= 0.9)")
+    print(f"ratio dashboard / recording             {r['composed_dashboard_over_recording']:8.3f}  (target >= 0.9; "
+          f"{2 * ROUNDS} pairs, A B B A)")
     print(f"ratio processes / raw graph chain       {r['processes_over_raw_graph_chain']:8.3f}  (target >= 0.85)")
     print(f"ratio processes / raw 3-process chain   {r['processes_over_raw_chain']:8.3f}")
     print(f"ratio composed / bare chain (messages)  {r['composed_over_inprocess_chain_messages']:8.3f}")

@@ -250,7 +250,11 @@ def test_sweep_command_writes_results_plots_and_progress(tmp_path):
     (["--reference", "sawtooth"], "wire-sim: --reference: must be one of sine, square, step, triangle (got 'sawtooth')"),
     (["--laws", "nolaw"], "wire-sim: --laws: no coefficient file"),
     (["--map", "kj,mass"], "wire-sim: --map: expected two different ones of the varied parameters"),
-    (["--dask", "tcp://127.0.0.1:9"], "wire-sim: --dask: cannot reach the scheduler at tcp://127.0.0.1:9"),
+    # nothing listens at port 9: refused at once (Client itself would wait its 10 s, "Timed out ...")
+    (["--dask", "tcp://127.0.0.1:9"], "wire-sim: --dask: cannot reach the scheduler at tcp://127.0.0.1:9 "
+                                      "(Connection refused)"),
+    (["--dask", "tcp://no-such-host.invalid:8786"], "wire-sim: --dask: cannot reach the scheduler at "
+                                                    "tcp://no-such-host.invalid:8786 ("),
 ])
 def test_bad_sweep_arguments_give_one_line(tmp_path, arguments, reason):
     result, out = sweep(*arguments, tmp_path=tmp_path)

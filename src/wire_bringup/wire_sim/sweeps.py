@@ -1,6 +1,8 @@
 """Monte Carlo sweeps of plant parameters on the compiled loop, on a process pool or Dask."""
 
 from dataclasses import dataclass
+import socket
+from urllib.parse import urlsplit
 
 import numpy as np
 
@@ -156,12 +158,35 @@ def _init_worker():
     numba.set_num_threads(1)   # one process per core already
 
 
+def _refused(address: str) -> str | None:
+    """Why a tcp:// scheduler address (or a bare host:port) cannot answer, when that is known at
+    once: nothing listens at its port, or no such host. None otherwise: Client then tries for its
+    timeout (a host that is slow to answer)."""
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:   # not a port: Client says why
+        return None
+    if parts.scheme != "tcp" or not host or port is None:
+        return None
+    try:
+        socket.create_connection((host, port), timeout=2.0).close()
+    except (ConnectionRefusedError, socket.gaierror) as error:
+        return error.strerror or str(error)
+    except OSError:
+        return None
+    return None
+
+
 def _run_chunks(tasks: dict, workers, address):
     """Evaluate tasks {key: arguments} with ``wire_core.sweep.evaluate_chunk`` on a local process
     pool (``wire_core.parallel``) or a Dask scheduler; yields (key, results) as they finish."""
     from wire_core.parallel import as_finished
     from wire_core.sweep import evaluate_chunk
     if address:
+        refused = _refused(address)
+        if refused:
+            raise ConfigError(f"--dask: cannot reach the scheduler at {address} ({refused})")
         from distributed import Client, as_completed as dask_completed
         try:
             client = Client(address, timeout="10s")
