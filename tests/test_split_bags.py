@@ -177,21 +177,13 @@ def short_bag(tmp_path_factory):
     return bag
 
 
-def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_spacing(short_bag, ros_env, tmp_path):
-    """The recorder node (as ros2 run starts it) re-records a replay; a subscriber of this test notes
-    when each /clock was published (its source timestamp: the replay's pace, not this reader's):
-    never before its recorded time / rate, and at the recorded spacing (the span within 3 %) unless
-    the replay says it did not hold RATE, and then at the rate it says it held (the replay's every
-    message is checked in the re-recorded bag). RATE is one two cores hold (rate 1 is 30,000 messages/s to two subscribers here;
-    bench/long_bag.py measures the rates held)."""
-    expected = {}
-    for topic, _, log_time, data in read_messages_list(short_bag, topics=list(LOCKSTEP_TOPICS))[0]:
-        expected.setdefault(topic, []).append((log_time, bytes(data)))
-    ticks = len(expected["/clock"])
+def re_recorded(short_bag, ros_env, copy, topics, ticks):
+    """The recorder node (as ros2 run starts it) re-records ``wire-sim replay --rate RATE`` of
+    ``short_bag`` into ``copy``, while a reader of this process notes each /clock's (source
+    timestamp, stamp); returns those and the replay's (stdout, stderr)."""
     prefix = subprocess.run(["python", "-c", "from ament_index_python.packages import get_package_prefix;"
                              "print(get_package_prefix('wire_recorder_node'))"], env=ros_env, capture_output=True,
                             text=True, check=True).stdout.strip()
-    copy = tmp_path / "again"
     recorder = subprocess.Popen([f"{prefix}/lib/wire_recorder_node/wire_recorder", "--ros-args", "-p",
                                  f"bag:={copy}", "-p", f"expected_ticks:={ticks}"], env=ros_env,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -207,7 +199,7 @@ def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_sp
         deadline = time.monotonic() + 60   # the recorder up before the replay starts (which waits for its subscriptions)
         while time.monotonic() < deadline and "wire_recorder" not in node.get_node_names():
             pump.pump(timeout_sec=0.05)
-        replay = subprocess.Popen(["wire-sim", "replay", str(short_bag), "--rate", str(RATE), "--topics", *expected,
+        replay = subprocess.Popen(["wire-sim", "replay", str(short_bag), "--rate", str(RATE), "--topics", *topics,
                                    "--domain-id", ros_env["ROS_DOMAIN_ID"], "--wait-for-subscribers", "60"],
                                   env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 120
@@ -222,12 +214,33 @@ def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_sp
             recorder.kill()
             recorder.wait()
         rclpy.try_shutdown(context=context)
-    again = {}
-    for topic, _, log_time, data in read_messages_list(copy, topics=list(LOCKSTEP_TOPICS))[0]:
-        again.setdefault(topic, []).append((log_time, bytes(data)))
-    assert again == expected   # the same bytes at the same times, in order, on every topic
-    # this reader may be matched after the first messages (discovery on a loaded machine): the pace of
-    # those it got, which run on to the last, over at least half the recording
+    return arrivals, stdout, stderr
+
+
+def test_a_replayed_bag_re_recorded_has_the_messages_in_order_at_the_recorded_spacing(short_bag, ros_env, tmp_path):
+    """The recorder node (as ros2 run starts it) re-records a replay; a subscriber of this test notes
+    when each /clock was published (its source timestamp: the replay's pace, not this reader's):
+    never before its recorded time / rate, and at the recorded spacing (the span within 3 %) unless
+    the replay says it did not hold RATE, and then at the rate it says it held (the replay's every
+    message is checked in the re-recorded bag). RATE is one two cores hold (rate 1 is 30,000 messages/s to two subscribers here;
+    bench/long_bag.py measures the rates held)."""
+    expected = {}
+    for topic, _, log_time, data in read_messages_list(short_bag, topics=list(LOCKSTEP_TOPICS))[0]:
+        expected.setdefault(topic, []).append((log_time, bytes(data)))
+    ticks = len(expected["/clock"])
+    for attempt in range(3):
+        copy = tmp_path / f"again{attempt}"
+        arrivals, stdout, stderr = re_recorded(short_bag, ros_env, copy, list(expected), ticks)
+        again = {}
+        for topic, _, log_time, data in read_messages_list(copy, topics=list(LOCKSTEP_TOPICS))[0]:
+            again.setdefault(topic, []).append((log_time, bytes(data)))
+        assert again == expected   # the same bytes at the same times, in order, on every topic
+        # this reader may be matched after the first messages (on a loaded machine the replay's
+        # discovery of it once came 2.2 s after the recorder's, the replay waiting for one subscriber
+        # a topic): the pace of those it got, which run on to the last, over at least half the
+        # recording; again if it got fewer
+        if len(arrivals) >= ticks // 2:
+            break
     published, stamps = (np.array(column, dtype=np.int64) for column in zip(*arrivals))
     assert np.array_equal(stamps, [log_time for log_time, _ in expected["/clock"]][-len(stamps):])
     assert len(stamps) >= ticks // 2, f"{len(stamps)} of {ticks} /clock messages reached the test's reader"
