@@ -173,8 +173,8 @@ def _refused(address: str) -> str | None:
         socket.create_connection((host, port), timeout=2.0).close()
     except (ConnectionRefusedError, socket.gaierror) as error:
         return error.strerror or str(error)
-    except OSError:
-        return None
+    except OSError:   # a timeout, an unreachable network: Client tries for its own time
+        pass
     return None
 
 
