@@ -28,11 +28,12 @@ PATCH_STAMP := $(STAMPS)/wheel-cmake-patch
 SRC_LIST    := $(STAMPS)/src-files
 BUILD_STAMP := $(STAMPS)/colcon-build
 
-# Files under src/ that the build depends on (bytecode, caches and egg-info excluded).
+# Files under src/ that the build depends on (bytecode, caches, egg-info and the compiled
+# extensions that the build puts beside their package's sources excluded).
 # Their list is kept in $(SRC_LIST), rewritten only when it changes, so that removing
 # or renaming a file triggers a rebuild too.
 SRC_FILES := $(shell cd $(ROOT) && find src \( -name __pycache__ -o -name '*.egg-info' \
-               -o -name .pytest_cache \) -prune -o -type f ! -name '*.py[co]' -print 2>/dev/null | LC_ALL=C sort)
+               -o -name .pytest_cache \) -prune -o -type f ! -name '*.py[co]' ! -name '*.so' -print 2>/dev/null | LC_ALL=C sort)
 _ := $(shell mkdir -p $(STAMPS) && printf '%s\n' $(SRC_FILES) > $(SRC_LIST).new && \
        { cmp -s $(SRC_LIST).new $(SRC_LIST) && rm -f $(SRC_LIST).new || mv -f $(SRC_LIST).new $(SRC_LIST); })
 # A removed install/ means the build has to be redone whatever the stamp says.
@@ -137,6 +138,7 @@ bench: setup
 
 clean:
 	rm -rf $(ROOT)/build $(ROOT)/install $(ROOT)/log $(STAMPS)
+	find $(ROOT)/src -name '*.so' -delete
 
 distclean: clean
 	rm -rf $(VENV)

@@ -17,7 +17,8 @@ nodes' /clock readers emptied every ``BATCH`` ticks (``pump.latest_message``, as
 lockstep observer's readers of all six topics taken every ``BATCH`` ticks, a batch per topic: the run
 monitor's, or with ``record`` the recorder's, which takes them with their message info and hands them
 to its MCAP writer process (``BackgroundBagWriter``), as a recorded run does. The graph's ceiling on this transport: the composed graph over it is the
-share of its time the graph's own work leaves.
+share of its time the graph's own work leaves. It takes with rclpy's ``take_message``, as bare rclpy
+does; with ``takes="rcl_take"`` as the graph itself takes (``wire_graph.rcl_take``: the loop in C).
 """
 
 from pathlib import Path
@@ -33,10 +34,10 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from wire_core.simulation import JOINT_NAMES
-from wire_graph import contract, wire_format
+from wire_graph import contract, rcl_take, wire_format
 from wire_graph.composition import OBSERVER_BATCH as BATCH   # the container's ticks between two drains
 from wire_graph.contract import LOCKSTEP_QOS
-from wire_graph.pump import SubscriptionPump, clock_batches, take_all
+from wire_graph.pump import clock_batches
 from wire_interfaces.msg import AdcSample
 
 TOPICS = ("bench/state", "bench/measured", "bench/command", "bench/pwm")
@@ -140,18 +141,44 @@ def graph_payloads(tick: int) -> list:
             wire_format.encode_pwm(stamp, 2100, 0.1, True, 1e-5, True)]
 
 
-def graph_chain_rate(ticks: int, domain_id: int, record: bool = False) -> dict:
+def rclpy_take(subscription):
+    """The next serialized message of ``subscription`` (None: none), taken by rclpy."""
+    taken = subscription.handle.take_message(subscription.msg_type, True)
+    return None if taken is None else taken[0]
+
+
+def rclpy_take_all(subscription, with_info: bool):
+    """Every message pending on ``subscription``, taken by rclpy one at a time: the messages, or
+    ``with_info`` (messages, source timestamps, publication sequence numbers), as ``rcl_take``."""
+    taken = []
+    while (message := subscription.handle.take_message(subscription.msg_type, True)) is not None:
+        taken.append(message)
+    if not with_info:
+        return [data for data, _ in taken]
+    return ([data for data, _ in taken], [info["source_timestamp"] for _, info in taken],
+            [info["publication_sequence_number"] for _, info in taken])
+
+
+def rcl_take_all(subscription, with_info: bool):
+    """``rclpy_take_all`` in one call (``wire_graph.rcl_take``), as the graph takes."""
+    pointer = subscription.handle.pointer
+    return rcl_take.take_all_with_info(pointer) if with_info else rcl_take.take_all(pointer)
+
+
+def graph_chain_rate(ticks: int, domain_id: int, record: bool = False, takes: str = "rclpy") -> dict:
     """{"ticks_per_s", "misses"} of the chain that sends what the composed graph sends, its one
     lockstep observer taking every message as the graph's does: the run monitor's, or with ``record``
-    the recorder's, whose writer stores them (the graph's monitor then reads the recorder's batches)."""
+    the recorder's, whose writer stores them (the graph's monitor then reads the recorder's batches).
+    ``takes``: "rclpy" (``take_message``) or "rcl_take" (as the graph takes)."""
+    take, take_all = ((lambda subscription: rcl_take.take(subscription.handle.pointer)), rcl_take_all) \
+        if takes == "rcl_take" else (rclpy_take, rclpy_take_all)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     sim_time = [Parameter("use_sim_time", value=True)]
     roles = ("plant", "bridge", "controller") + (("recorder",) if record else ("monitor",))
     nodes = {role: rclpy.create_node(f"bench_graph_{role}", context=context, parameter_overrides=sim_time)
              for role in roles}
-    readers = clock_batches([subscription for node in nodes.values() for subscription in node.subscriptions])
-    clocks = SubscriptionPump(context, readers, batches=readers)
+    clocks = clock_batches([subscription for node in nodes.values() for subscription in node.subscriptions])
     hops, observed = [], []
     for topic, message_type, source, target in GRAPH_HOPS:
         publisher = nodes[source].create_publisher(message_type, topic, LOCKSTEP_QOS)
@@ -179,14 +206,17 @@ def graph_chain_rate(ticks: int, domain_id: int, record: bool = False) -> dict:
             for (publisher, reader), payload in zip(hops, prepared[tick]):
                 publisher.handle.publish_raw(payload)
                 if reader is not None:
-                    misses += reader.handle.take_message(reader.msg_type, True) is None
+                    misses += take(reader) is None
             if tick % BATCH == BATCH - 1:
-                clocks.dispatch()
+                for reader, latest in clocks.items():   # as pump.SubscriptionPump.dispatch does
+                    if messages := take_all(reader, False):
+                        latest(messages)
                 for observer, topic, subscription in observed:
-                    taken = take_all(subscription.handle, subscription.msg_type, True, observer == "recorder")
-                    if observer == "recorder" and taken:
-                        messages = [data for data, _ in taken]
-                        writer.write_many(topic, messages, [stamp_ns(data) for data in messages])
+                    if observer == "recorder":
+                        if messages := take_all(subscription, True)[0]:
+                            writer.write_many(topic, messages, [stamp_ns(data) for data in messages])
+                    else:
+                        take_all(subscription, False)
         rate = ticks / (time.perf_counter() - start)
         if writer:
             writer.close()

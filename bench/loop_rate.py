@@ -8,7 +8,8 @@ dashboard's, of 2 ROUNDS: recording and recording with the dashboard run A B B A
 plain rclpy round trips/s between two processes; the bare in-process chain (inprocess_chain.py: the
 graph's four hops in one process, with message objects, with CDR bytes as the graph sends them, and
 with an MCAP recorder, without and with /clock), the graph chain (what the composed graph sends,
-with its observers' takes, and with the recorder's writer), the composed graph per law, recording,
+with its observers' takes, and with the recorder's writer; taking with rclpy's take_message, as
+bare rclpy does, and once as the graph takes, with wire_graph.rcl_take), the composed graph per law, recording,
 and recording with the dashboard; the bare 3-process chain (raw_chain.py), the graph-faithful one
 (raw_graph_chain.py) and the graph in separate processes, plain and recording; and their ratios:
 the graph's figures over the chains that send what it sends are the share of the transport's
@@ -153,8 +154,9 @@ def main(argv=None) -> dict:
                   "the graph in separate processes...", file=sys.stderr)
             for key, kind, record, clock in chains:
                 measured(key, chain_rate(ticks, next(domains), kind, record, clock))
-            for key, record in (("graph_chain", False), ("graph_chain_recording", True)):
-                measured(key, graph_chain_rate(ticks, next(domains), record))
+            for key, record, takes in (("graph_chain", False, "rclpy"), ("graph_chain_recording", True, "rclpy"),
+                                       ("graph_chain_rcl_take", False, "rcl_take")):
+                measured(key, graph_chain_rate(ticks, next(domains), record, takes))
             for law in laws:
                 measured(f"composed_{law}", lockstep_rate(args.duration, next(domains), law=law))
             # recording and recording with the dashboard as A B B A: two pairs, one each way round (the
@@ -185,6 +187,7 @@ def main(argv=None) -> dict:
         return statistics.median(a / b for a, b in zip(rates[numerator], rates[denominator]))
     results.update({f"composed_{law}_over_graph_chain": paired(f"composed_{law}", "graph_chain") for law in laws})
     results.update({
+        "composed_pd_over_graph_chain_rcl_take": paired("composed_pd", "graph_chain_rcl_take"),
         "composed_recording_over_graph_chain_recording": paired("composed_recording", "graph_chain_recording"),
         "composed_recording_over_inprocess_chain_recording": paired("composed_recording", "inprocess_chain_recording"),
         "composed_recording_over_inprocess_chain_clock_recording":
@@ -215,6 +218,7 @@ def main(argv=None) -> dict:
     line("  + /clock (recorded), readers per batch", r["inprocess_chain_clock_recording_ticks_per_s"])
     line("graph chain (what the graph sends)", r["graph_chain_ticks_per_s"], f"  misses {r['graph_chain_misses']}")
     line("graph chain + the recorder's writer", r["graph_chain_recording_ticks_per_s"])
+    line("graph chain, taken with rcl_take", r["graph_chain_rcl_take_ticks_per_s"])
     for law in ("pd", "observer", "smc", "hinf"):
         line(f"composed graph, {law}", r[f"composed_{law}_ticks_per_s"], f"  misses {r[f'composed_{law}_misses']}")
     line("composed graph, recording a bag", r["composed_recording_ticks_per_s"])
@@ -226,6 +230,7 @@ def main(argv=None) -> dict:
     line("graph in separate processes, recording", r["processes_recording_ticks_per_s"])
     for law in laws:
         print(f"ratio composed {law:<8} / graph chain   {r[f'composed_{law}_over_graph_chain']:8.3f}  (target >= 0.5)")
+    print(f"ratio composed pd / chain with rcl_take {r['composed_pd_over_graph_chain_rcl_take']:8.3f}")
     print(f"ratio recording / graph chain + writer  {r['composed_recording_over_graph_chain_recording']:8.3f}  "
           "(target >= 0.5)")
     print(f"ratio recording / bytes + MCAP chain    {r['composed_recording_over_inprocess_chain_recording']:8.3f}")

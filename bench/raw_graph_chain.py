@@ -7,7 +7,7 @@ Per tick the graph's six lockstep messages as its nodes publish them (CDR bytes,
 its state and waits for the PWM; the bridge answers the state with an ADC sample and a measurement,
 and the command with the PWM; the controller answers the measurement with a command; the observer
 (the run monitor's process) takes all six. Each process takes raw on one rcl wait set, as the
-nodes' pump does, and the bridge and the controller also hold a /clock reader, outside that wait
+nodes' pump does, with rclpy's take_message (bare rclpy: the nodes take with wire_graph.rcl_take), and the bridge and the controller also hold a /clock reader, outside that wait
 set, emptied every SERVICE_PERIOD of wall time (the nodes decode its last message then, before they
 serve parameters). loop_rate.py starts the four processes; the plant prints the
 ticks/s as JSON.
@@ -25,10 +25,9 @@ from wire_interfaces.msg import ActuatorCommand, AdcSample, PwmCommand
 
 from wire_graph import contract
 from wire_graph.contract import LOCKSTEP_QOS
-from wire_graph.pump import take_all
 from wire_graph.runtime import SERVICE_PERIOD
 
-from inprocess_chain import graph_payloads
+from inprocess_chain import graph_payloads, rclpy_take_all
 
 TOPICS = (contract.CLOCK, contract.JOINT_STATES, contract.ADC, contract.MEASURED_JOINT_STATES, contract.COMMAND,
           contract.PWM)
@@ -67,11 +66,11 @@ def main():
         reader emptied, every SERVICE_PERIOD)."""
         nonlocal next_clock
         if clocks and time.monotonic() >= next_clock:
-            take_all(clocks[0].handle, clocks[0].msg_type, True, False)
+            rclpy_take_all(clocks[0], False)
             next_clock = time.monotonic() + SERVICE_PERIOD
         while True:
             taken = [(index, data) for index, subscription in subscriptions
-                     for data in take_all(subscription.handle, subscription.msg_type, True, False)]
+                     for data in rclpy_take_all(subscription, False)]
             if taken:
                 return taken
             wait_set.clear_entities()

@@ -28,6 +28,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from wire_core.kernels import load_kernels
 from wire_core.validation import ConfigError
 
+from . import rcl_take
 from .pump import SubscriptionPump, clock_batches
 from .runtime import FINAL_ACK_WAIT, SERVICE_PERIOD
 
@@ -36,11 +37,10 @@ START_POLL = 0.005    # s of wall time between two looks at the peers before the
 
 
 class LockstepSchedule:
-    """One tick per pass: take one message on each hop in order and dispatch it."""
+    """One tick per pass: take one message on each hop in order (serialized, ``rcl_take``) and dispatch it."""
 
     def __init__(self, context, hops, end_hop):
-        self.hops = [(subscription.handle, subscription.msg_type, subscription.raw, subscription.callback)
-                     for subscription in hops]
+        self.hops = [(subscription.handle.pointer, subscription.callback) for subscription in hops]
         self.end = hops.index(end_hop)
         self.wait_set = _rclpy.WaitSet(len(hops), 0, 0, 0, 0, 0, context.handle)
         self.handles = [subscription.handle for subscription in hops]
@@ -50,10 +50,11 @@ class LockstepSchedule:
         """One tick. On a miss, wait up to ``timeout_sec`` for any hop's message and return False."""
         end = self.end
         ended = False
-        for index, (handle, msg_type, raw, callback) in enumerate(self.hops):
-            taken = handle.take_message(msg_type, raw)
+        take = rcl_take.take
+        for index, (pointer, callback) in enumerate(self.hops):
+            taken = take(pointer)
             if taken is not None:
-                callback(taken[0])
+                callback(taken)
                 ended = ended or index == end
         if ended:
             return True

@@ -4,15 +4,18 @@ The executor builds a new wait set and a task per callback on every spin; for a
 subscriber that handles several messages per 200 us tick that machinery is the cost.
 ``SubscriptionPump`` takes every pending message of every subscription, in subscription
 order, and waits on its one wait set only when there is none. A subscription given a batch
-callback has its pending messages handed over as one list (an observer of the lockstep topics does
-its bookkeeping a batch at a time, not per message). An observer in a process of its own also lets
-messages gather between two takes (``gather``) instead of waking on each one.
+callback has its pending messages taken in one call (``rcl_take``: the loop in C) and handed over
+as one list (an observer of the lockstep topics does its bookkeeping a batch at a time, not per
+message). An observer in a process of its own also lets messages gather between two takes
+(``gather``) instead of waking on each one.
 """
 
 import time
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.serialization import deserialize_message
+
+from . import rcl_take
 
 OBSERVER_GATHER = 0.02   # s an observer in its own process lets messages gather (``gather``)
 
@@ -22,8 +25,8 @@ class SubscriptionPump:
                  gather: float = 0.0):
         """``with_info``: callbacks get (message, message info) — sequence numbers, timestamps.
         ``batches``: {subscription: callback} called once per dispatch with the list of what it took,
-        serialized (CDR bytes, or (bytes, info) pairs ``with_info``), instead of the subscription's
-        callback. ``gather``: s of wall time ``pump`` sleeps after it dispatched messages, so that the
+        serialized (CDR bytes; ``with_info``: the lists of the messages, their source timestamps and
+        their publication sequence numbers), instead of the subscription's callback. ``gather``: s of wall time ``pump`` sleeps after it dispatched messages, so that the
         next pump takes what came meanwhile as one batch (an observer in its own process: it wakes
         a few hundred times a second instead of on every message, and holds nothing back, its
         readers' keep-all histories holding what comes)."""
@@ -33,6 +36,7 @@ class SubscriptionPump:
         self.batches = dict(batches or {})
         self.subscriptions = list(subscriptions)
         self.handles = [subscription.handle for subscription in self.subscriptions]
+        self.take_batch = rcl_take.take_all_with_info if with_info else rcl_take.take_all
         self.wait_set = _rclpy.WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, context.handle)
 
     def pump(self, timeout_sec: float) -> int:
@@ -56,10 +60,19 @@ class SubscriptionPump:
         for subscription, handle in zip(self.subscriptions, self.handles):
             batch = self.batches.get(subscription)
             if batch is not None:
-                taken = take_all(handle, subscription.msg_type, True, self.with_info)
-                if taken:
+                taken = self.take_batch(handle.pointer)
+                if self.with_info:
+                    if taken[0]:
+                        batch(*taken)
+                        handled += len(taken[0])
+                elif taken:
                     batch(taken)
                     handled += len(taken)
+                continue
+            if subscription.raw and not self.with_info:
+                while (taken := rcl_take.take(handle.pointer)) is not None:
+                    subscription.callback(taken)
+                    handled += 1
                 continue
             while True:
                 taken = handle.take_message(subscription.msg_type, subscription.raw)
@@ -71,20 +84,6 @@ class SubscriptionPump:
                     subscription.callback(taken[0])
                 handled += 1
         return handled
-
-
-def take_all(handle, msg_type, raw: bool, with_info: bool) -> list:
-    """Every message pending on a subscription's handle: messages, or (message, info) pairs."""
-    taken = []
-    append = taken.append
-    take = handle.take_message
-    if with_info:
-        while (message := take(msg_type, raw)) is not None:
-            append(message)
-    else:
-        while (message := take(msg_type, raw)) is not None:
-            append(message[0])
-    return taken
 
 
 def latest_message(subscription):

@@ -99,8 +99,8 @@ class Recorder(OneLineRefusals, Node):
             subscription = self.create_subscription(message_type, topic, record, qos, raw=True)
             if resolved in lockstep:
                 self.lockstep_subscriptions.append(subscription)
-                batches[subscription] = lambda batch, topic=resolved, record=record: self.record_batch(
-                    topic, batch, record)
+                batches[subscription] = lambda messages, sources, sequences, topic=resolved, record=record: (
+                    self.record_batch(topic, messages, sources, sequences, record))
         self.pump = SubscriptionPump(self.context, self.subscriptions, with_info=True, batches=batches,
                                      gather=OBSERVER_GATHER)
         # observer(topic, messages, rows, stamps) of each lockstep batch taken (a monitor in this process;
@@ -150,39 +150,40 @@ class Recorder(OneLineRefusals, Node):
                 self.tally.pwm(stamp_ns(data), wire_format.decode_pwm(data)[5])
         return record
 
-    def record_batch(self, topic: str, batch: list, record) -> None:
-        """The messages of one lockstep topic taken at once ((message, info) pairs): when every stamp
-        follows the topic's rule (``StampGuard.accept_all``), written and counted together; else
-        each through ``record``, as it came."""
-        messages = [data for data, _ in batch]
+    def record_batch(self, topic: str, messages: list, sources: list, sequences: list, record) -> None:
+        """The messages of one lockstep topic taken at once, with their source timestamps and
+        publication sequence numbers: when every stamp follows the topic's rule
+        (``StampGuard.accept_all``), written and counted together; else each through ``record``, as
+        it came."""
         rows = wire_format.stacked(messages, len(messages[0]))
         stamps = wire_format.row_stamps(rows) if rows is not None else None
         if self.observer is not None:
             self.observer(topic, messages, rows, stamps)
         if stamps is None or not self.guard.accept_all(topic, stamps):
-            for data, info in batch:
-                record(data, info)
+            for data, source, sequence in zip(messages, sources, sequences):
+                record(data, {"source_timestamp": source, "publication_sequence_number": sequence})
             return
         stamp_list = stamps.tolist()
         self.bag.write_many(topic, messages, stamp_list)
-        self.received[topic] += len(batch)
-        first, last = (batch[end][1].get("publication_sequence_number") for end in (0, -1))
+        count = len(messages)
+        self.received[topic] += count
+        first, last = sequences[0], sequences[-1]
         if first and last:   # one publisher's increasing numbers: the gaps before and inside the batch
-            self.lost[topic] += max(0, first - self.next_sequence[topic]) + (last - first + 1 - len(batch))
+            self.lost[topic] += max(0, first - self.next_sequence[topic]) + (last - first + 1 - count)
             self.next_sequence[topic] = last + 1
         if topic == "/clock":
             if self.pending_events:
-                for (_, info), stamp in zip(batch, stamp_list):
-                    self.clock(info["source_timestamp"], stamp)
+                for source, stamp in zip(sources, stamp_list):
+                    self.clock(source, stamp)
             else:
-                self.clocks.extend((info["source_timestamp"], stamp) for (_, info), stamp in zip(batch, stamp_list))
-            self.tally.clocks += len(batch)
+                self.clocks.extend(zip(sources, stamp_list))
+            self.tally.clocks += count
         elif topic.endswith(contract.MEASURED_JOINT_STATES):
-            self.tally.measurements += len(batch)
+            self.tally.measurements += count
         elif topic.endswith(contract.ADC):
-            self.tally.adc_samples += len(batch)
+            self.tally.adc_samples += count
         elif topic.endswith(contract.JOINT_STATES):
-            self.tally.states += len(batch)
+            self.tally.states += count
         elif topic.endswith(contract.COMMAND):
             self.tally.commands_batch(stamp_list)
         elif topic.endswith(contract.PWM):
