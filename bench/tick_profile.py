@@ -18,10 +18,11 @@ from pathlib import Path
 import sys
 import tempfile
 import time
+from types import SimpleNamespace
 
 from wire_bringup.domains import claim
 from wire_bringup.graph import GraphRun, Monitor
-from wire_graph import composition, runtime
+from wire_graph import composition, rcl_take, runtime
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -43,26 +44,28 @@ def profile(duration: float, law: str, bag: Path | None) -> dict:
         if not hasattr(schedule, "timed"):
             schedule.timed = True
             hops = []
-            for handle, msg_type, raw, callback in schedule.hops:
+            for pointer, callback in schedule.hops:
                 name = f"{callback.__self__.get_name()}.{callback.__name__}"
 
                 def timed_callback(data, callback=callback, name=name):
                     started = clock()
                     callback(data)
                     spent[name] += clock() - started
-
-                def timed_take(msg_type, raw, take=handle.take_message):
-                    started = clock()
-                    taken = take(msg_type, raw)
-                    spent["schedule takes"] += clock() - started
-                    return taken
-                hops.append((TimedHandle(timed_take), msg_type, raw, timed_callback))
+                hops.append((pointer, timed_callback))
             schedule.hops = hops
         started = clock()
         result = run_pass(schedule, timeout_sec)
         spent["schedule passes"] += clock() - started
         return result
     composition.LockstepSchedule.run_pass = timed_pass
+    take = rcl_take.take
+
+    def timed_take(pointer):
+        started = clock()
+        taken = take(pointer)
+        spent["schedule takes"] += clock() - started
+        return taken
+    composition.rcl_take = SimpleNamespace(take=timed_take)   # the schedule's takes (run_pass looks it up)
 
     drain = composition.Container.drain
 
@@ -89,6 +92,7 @@ def profile(duration: float, law: str, bag: Path | None) -> dict:
         runtime.LockstepNode.send = send
         composition.LockstepSchedule.run_pass = run_pass
         composition.Container.drain = drain
+        composition.rcl_take = rcl_take
     ticks = len(monitor.log)
     per_tick = {f"{name} us": seconds / ticks * 1e6 for name, seconds in spent.items()}
     loop = monitor.wall_seconds()
@@ -101,13 +105,6 @@ def profile(duration: float, law: str, bag: Path | None) -> dict:
     per_tick["ticks_per_s"] = ticks / loop
     per_tick["whole run s"] = total
     return per_tick
-
-
-class TimedHandle:
-    """A subscription handle whose take_message is timed."""
-
-    def __init__(self, take):
-        self.take_message = take
 
 
 def main(argv=None) -> dict:
