@@ -1,6 +1,10 @@
 """wire_graph.rcl_take against rclpy's own take: the same messages, in the same order, with the
 same source timestamps and publication sequence numbers, from two readers of one topic."""
 
+import os
+from pathlib import Path
+import subprocess
+import sys
 import time
 
 import pytest
@@ -78,3 +82,14 @@ def test_take_and_take_all_give_what_rclpy_takes(node):
 def test_a_null_subscription_is_refused(node):
     with pytest.raises(ValueError, match="null subscription"):
         rcl_take.take(0)
+
+
+def test_a_build_without_rcl_headers_says_so_in_one_line():
+    """wire_graph's build needs rcl's headers from a ROS prefix: without one on AMENT_PREFIX_PATH it
+    stops with one line saying so, before it compiles anything."""
+    package = Path(__file__).resolve().parents[1] / "src" / "wire_graph"
+    result = subprocess.run([sys.executable, "setup.py", "--name"], cwd=package, capture_output=True, text=True,
+                            env=dict(os.environ, AMENT_PREFIX_PATH=str(package)), timeout=60)
+    assert result.returncode == 1
+    assert result.stderr.strip() == ("wire_graph: no ROS prefix on AMENT_PREFIX_PATH has rcl's headers "
+                                     "(include/rcl/rcl/subscription.h): build in a ROS 2 Jazzy environment (make setup)")

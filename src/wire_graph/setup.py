@@ -10,8 +10,11 @@ package_name = 'wire_graph'
 HEADER_PACKAGES = ['rcl', 'rmw', 'rcutils', 'rosidl_runtime_c', 'rosidl_typesupport_interface',
                    'rosidl_dynamic_typesupport', 'type_description_interfaces', 'service_msgs',
                    'builtin_interfaces', 'rcl_yaml_param_parser']
-prefix = next(Path(path) for path in os.environ['AMENT_PREFIX_PATH'].split(os.pathsep)
-              if (Path(path) / 'include' / 'rcl' / 'rcl' / 'subscription.h').is_file())
+prefixes = [Path(path) for path in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if path]
+prefix = next((path for path in prefixes if (path / 'include' / 'rcl' / 'rcl' / 'subscription.h').is_file()), None)
+if prefix is None:
+    raise SystemExit('wire_graph: no ROS prefix on AMENT_PREFIX_PATH has rcl\'s headers '
+                     '(include/rcl/rcl/subscription.h): build in a ROS 2 Jazzy environment (make setup)')
 
 setup(
     name=package_name,
