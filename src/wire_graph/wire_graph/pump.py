@@ -26,10 +26,12 @@ class SubscriptionPump:
         """``with_info``: callbacks get (message, message info) — sequence numbers, timestamps.
         ``batches``: {subscription: callback} called once per dispatch with the list of what it took,
         serialized (CDR bytes; ``with_info``: the lists of the messages, their source timestamps and
-        their publication sequence numbers), instead of the subscription's callback. ``gather``: s of wall time ``pump`` sleeps after it dispatched messages, so that the
-        next pump takes what came meanwhile as one batch (an observer in its own process: it wakes
-        a few hundred times a second instead of on every message, and holds nothing back, its
-        readers' keep-all histories holding what comes)."""
+        their publication sequence numbers), instead of the subscription's callback. ``gather``: s
+        of wall time ``pump`` sleeps after it dispatched messages, so that the next pump takes what
+        came meanwhile as one batch (an observer in its own process: it wakes a few hundred times a
+        second instead of on every message, and holds nothing back, its readers' keep-all histories
+        holding what comes). A raw subscription without a batch callback is taken through
+        ``rcl_take`` too, unless ``with_info``."""
         self.context = context
         self.gather = gather
         self.with_info = with_info
