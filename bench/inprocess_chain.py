@@ -159,6 +159,11 @@ def rclpy_take_all(subscription, with_info: bool):
             [info["publication_sequence_number"] for _, info in taken])
 
 
+def rcl_take_one(subscription):
+    """``rclpy_take`` with ``wire_graph.rcl_take``, as the graph takes."""
+    return rcl_take.take(subscription.handle.pointer)
+
+
 def rcl_take_all(subscription, with_info: bool):
     """``rclpy_take_all`` in one call (``wire_graph.rcl_take``), as the graph takes."""
     pointer = subscription.handle.pointer
@@ -170,8 +175,7 @@ def graph_chain_rate(ticks: int, domain_id: int, record: bool = False, takes: st
     lockstep observer taking every message as the graph's does: the run monitor's, or with ``record``
     the recorder's, whose writer stores them (the graph's monitor then reads the recorder's batches).
     ``takes``: "rclpy" (``take_message``) or "rcl_take" (as the graph takes)."""
-    take, take_all = ((lambda subscription: rcl_take.take(subscription.handle.pointer)), rcl_take_all) \
-        if takes == "rcl_take" else (rclpy_take, rclpy_take_all)
+    take, take_all = (rcl_take_one, rcl_take_all) if takes == "rcl_take" else (rclpy_take, rclpy_take_all)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     sim_time = [Parameter("use_sim_time", value=True)]

@@ -7,9 +7,9 @@ Per tick the graph's six lockstep messages as its nodes publish them (CDR bytes,
 its state and waits for the PWM; the bridge answers the state with an ADC sample and a measurement,
 and the command with the PWM; the controller answers the measurement with a command; the observer
 (the run monitor's process) takes all six. Each process takes raw on one rcl wait set, as the
-nodes' pump does, with rclpy's take_message (bare rclpy: the nodes take with wire_graph.rcl_take), and the bridge and the controller also hold a /clock reader, outside that wait
-set, emptied every SERVICE_PERIOD of wall time (the nodes decode its last message then, before they
-serve parameters). loop_rate.py starts the four processes; the plant prints the
+nodes' pump does, with rclpy's take_message (bare rclpy: the nodes take with wire_graph.rcl_take),
+and the bridge and the controller also hold a /clock reader, outside that wait set, emptied every
+SERVICE_PERIOD of wall time (the nodes decode its last message then, before they serve parameters). loop_rate.py starts the four processes; the plant prints the
 ticks/s as JSON.
 """
 

@@ -72,19 +72,27 @@ static int append(PyObject *list, PyObject *item)
     return failed ? -1 : 0;
 }
 
+/* Every message pending, in order, appended to `messages` and, when `sources` and `sequences` are
+ * given, its source timestamp and publication sequence number to them: 0, or -1 with an exception set. */
+static int take_pending(PyObject *pointer, PyObject *messages, PyObject *sources, PyObject *sequences)
+{
+    rmw_message_info_t info = rmw_get_zero_initialized_message_info();
+    int taken;
+    while ((taken = take_one(pointer, &info)) == 1) {
+        if (append(messages, taken_bytes()) < 0 ||
+            (sources != NULL && (append(sources, PyLong_FromLongLong(info.source_timestamp)) < 0 ||
+                                 append(sequences, PyLong_FromUnsignedLongLong(info.publication_sequence_number)) < 0))) {
+            return -1;
+        }
+    }
+    return taken;
+}
+
 static PyObject *take_all(PyObject *module, PyObject *pointer)
 {
     (void)module;
     PyObject *messages = PyList_New(0);
-    rmw_message_info_t info = rmw_get_zero_initialized_message_info();
-    int taken = messages == NULL ? -1 : 0;
-    while (messages != NULL && (taken = take_one(pointer, &info)) == 1) {
-        if (append(messages, taken_bytes()) < 0) {
-            taken = -1;
-            break;
-        }
-    }
-    if (taken < 0) {
+    if (messages == NULL || take_pending(pointer, messages, NULL, NULL) < 0) {
         Py_XDECREF(messages);
         return NULL;
     }
@@ -95,17 +103,8 @@ static PyObject *take_all_with_info(PyObject *module, PyObject *pointer)
 {
     (void)module;
     PyObject *messages = PyList_New(0), *sources = PyList_New(0), *sequences = PyList_New(0);
-    rmw_message_info_t info = rmw_get_zero_initialized_message_info();
-    int taken = messages == NULL || sources == NULL || sequences == NULL ? -1 : 0;
-    while (taken == 0 && (taken = take_one(pointer, &info)) == 1) {
-        if (append(messages, taken_bytes()) < 0 || append(sources, PyLong_FromLongLong(info.source_timestamp)) < 0 ||
-            append(sequences, PyLong_FromUnsignedLongLong(info.publication_sequence_number)) < 0) {
-            taken = -1;
-            break;
-        }
-        taken = 0;
-    }
-    if (taken < 0) {
+    if (messages == NULL || sources == NULL || sequences == NULL ||
+        take_pending(pointer, messages, sources, sequences) < 0) {
         Py_XDECREF(messages);
         Py_XDECREF(sources);
         Py_XDECREF(sequences);
